@@ -1,0 +1,20 @@
+"""ctrsim: decentralized multi-UAV close target reconnaissance (Shames, Fidan, Anderson)."""
+
+from .errors import CtrsimError, ScenarioError, ScenarioWarning
+from .result import Event, Result
+from .scenario import Scenario, builtin_names, load_scenario, loads_scenario
+from .sim import simulate
+
+__all__ = [
+    "CtrsimError",
+    "Event",
+    "Result",
+    "Scenario",
+    "ScenarioError",
+    "ScenarioWarning",
+    "builtin_names",
+    "load_scenario",
+    "loads_scenario",
+    "simulate",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,118 @@
+"""Grid geometry: world/cell conversion and supercover segment traversal (SPEC R5)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+WHITE = 0
+GRAY = 1
+BLACK = 2
+
+
+@njit(cache=True)
+def _push(out: np.ndarray, n: int, i: int, j: int) -> int:
+    """Append cell (i, j) to out[n]; return the new count."""
+    out[n, 0] = i
+    out[n, 1] = j
+    return n + 1
+
+
+@njit(cache=True)
+def supercover(i0: int, j0: int, i1: int, j1: int, out: np.ndarray) -> int:
+    """Write into out (rows of (i, j)) every cell met by the segment between two cell centres.
+
+    Integer supercover traversal (Dedu): where the segment passes exactly through a grid
+    corner, both side cells are included, matching R4's no-corner-cutting rule. out needs
+    2 * (|i1 - i0| + |j1 - j0|) + 1 rows. Returns the number of cells written.
+    """
+    n = _push(out, 0, i0, j0)
+    dx = i1 - i0
+    dy = j1 - j0
+    xstep = 1 if dx >= 0 else -1
+    ystep = 1 if dy >= 0 else -1
+    dx = abs(dx)
+    dy = abs(dy)
+    ddx = 2 * dx
+    ddy = 2 * dy
+    x = i0
+    y = j0
+    if ddx >= ddy:
+        error = dx
+        errorprev = dx
+        for _ in range(dx):
+            x += xstep
+            error += ddy
+            if error > ddx:
+                y += ystep
+                error -= ddx
+                if error + errorprev < ddx:
+                    n = _push(out, n, x, y - ystep)
+                elif error + errorprev > ddx:
+                    n = _push(out, n, x - xstep, y)
+                else:
+                    n = _push(out, n, x, y - ystep)
+                    n = _push(out, n, x - xstep, y)
+            n = _push(out, n, x, y)
+            errorprev = error
+    else:
+        error = dy
+        errorprev = dy
+        for _ in range(dy):
+            y += ystep
+            error += ddx
+            if error > ddy:
+                x += xstep
+                error -= ddy
+                if error + errorprev < ddy:
+                    n = _push(out, n, x - xstep, y)
+                elif error + errorprev > ddy:
+                    n = _push(out, n, x, y - ystep)
+                else:
+                    n = _push(out, n, x - xstep, y)
+                    n = _push(out, n, x, y - ystep)
+            n = _push(out, n, x, y)
+            errorprev = error
+    return n
+
+
+@njit(cache=True)
+def segment_clear(
+    colour: np.ndarray, i0: int, j0: int, i1: int, j1: int, free: np.ndarray, buf: np.ndarray
+) -> bool:
+    """Is every supercover cell of the segment white, or one of the cells listed in free?"""
+    n = supercover(i0, j0, i1, j1, buf)
+    for k in range(n):
+        a = buf[k, 0]
+        b = buf[k, 1]
+        if colour[a, b] == WHITE:
+            continue
+        ok = False
+        for f in range(free.shape[0]):
+            if free[f, 0] == a and free[f, 1] == b:
+                ok = True
+                break
+        if not ok:
+            return False
+    return True
+
+
+def supercover_cells(start: tuple[int, int], end: tuple[int, int]) -> list[tuple[int, int]]:
+    """The cells met by the segment joining the centres of two cells, in order of traversal."""
+    buf = np.empty((2 * (abs(end[0] - start[0]) + abs(end[1] - start[1])) + 1, 2), np.int64)
+    n = supercover(int(start[0]), int(start[1]), int(end[0]), int(end[1]), buf)
+    return [(int(a), int(b)) for a, b in buf[:n]]
+
+
+def cell_of(point: np.ndarray, origin: np.ndarray, resolution: float, shape: tuple[int, int]):
+    """Index (i, j) of the grid cell containing point (clipped to the grid)."""
+    i = int(np.floor((point[0] - origin[0]) / resolution))
+    j = int(np.floor((point[1] - origin[1]) / resolution))
+    return (min(max(i, 0), shape[0] - 1), min(max(j, 0), shape[1] - 1))
+
+
+def cell_centre(cell: tuple[int, int], origin: np.ndarray, resolution: float) -> np.ndarray:
+    """World coordinates of the centre of cell (i, j)."""
+    return np.array(
+        [origin[0] + (cell[0] + 0.5) * resolution, origin[1] + (cell[1] + 0.5) * resolution]
+    )

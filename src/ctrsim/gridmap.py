@@ -1,0 +1,181 @@
+"""Each agent's coloured grid map Psi_i (Section II-B, SPEC R1-R3), kept incrementally.
+
+Only cells within r_d of an agent can change in a step, so the map is never recoloured
+whole. A cell is black while it holds at least one black *source* (a detected static
+obstacle cell, or a detected agent, R1); gray while a black cell lies within the margin
+m = ceil(rho / delta_r) cells in x and y (the rectangle inflation of eq. 6 on the grid,
+R3); white otherwise. The map also keeps a running count of cells whose colour differs
+from the colour they had at the last planning attempt, so "map changed" (R6) costs O(1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .geometry import BLACK, GRAY, WHITE
+from .scenario import Scenario
+
+DIRTY_CAPACITY = 1 << 16
+_N_DIRTY, _N_DIFF, _OVERFLOW = 0, 1, 2
+
+
+def obstacle_grid(scenario: Scenario) -> np.ndarray:
+    """True obstacle cells (obstacles and no-fly zones) as a uint8 grid indexed [i, j]."""
+    nx, ny = scenario.world.shape
+    grid = np.zeros((nx, ny), np.uint8)
+    res = scenario.world.resolution
+    x0, y0 = scenario.world.origin
+    for o in scenario.obstacles:
+        i0 = round((o.corner[0] - x0) / res)
+        j0 = round((o.corner[1] - y0) / res)
+        grid[i0 : i0 + round(o.size[0] / res), j0 : j0 + round(o.size[1] / res)] = 1
+    return grid
+
+
+@njit(cache=True)
+def _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state):
+    """Recompute the colour of cell (a, b) and keep the diff count and dirty list current."""
+    if black[a, b] > 0:
+        c = BLACK
+    elif near[a, b] > 0:
+        c = GRAY
+    else:
+        c = WHITE
+    old = colour[a, b]
+    if c == old:
+        return
+    state[_N_DIFF] += (c != plan[a, b]) - (old != plan[a, b])
+    colour[a, b] = c
+    if dirty[a, b] == 0:
+        dirty[a, b] = 1
+        if state[_N_DIRTY] < dirty_list.shape[0]:
+            dirty_list[state[_N_DIRTY]] = a * colour.shape[1] + b
+            state[_N_DIRTY] += 1
+        else:
+            state[_OVERFLOW] = 1
+
+
+@njit(cache=True)
+def _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, state):
+    """Add delta (+1 or -1) black sources at cell (i, j); update its margin window."""
+    old = black[i, j]
+    black[i, j] = old + delta
+    if (old == 0) == (black[i, j] == 0):
+        return
+    d = 1 if old == 0 else -1
+    nx, ny = colour.shape
+    for a in range(max(0, i - m), min(nx, i + m + 1)):
+        for b in range(max(0, j - m), min(ny, j + m + 1)):
+            near[a, b] += d
+            _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state)
+
+
+@njit(cache=True)
+def _sense_static(
+    truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m,
+    black, near, colour, plan, dirty, dirty_list, state,
+):  # fmt: skip
+    """Update static obstacle cells seen from (x, y); (qx, qy) is the previous position.
+
+    SPEC R1: a cell is seen when its nearest point is within r of the agent. Cells seen
+    before and now out of range are forgotten unless remember (SPEC R2 "static").
+    """
+    nx, ny = truth.shape
+    lo_i = max(0, int(np.floor((min(x, qx) - r - x0) / res)) - 1)
+    hi_i = min(nx - 1, int(np.floor((max(x, qx) + r - x0) / res)) + 1)
+    lo_j = max(0, int(np.floor((min(y, qy) - r - y0) / res)) - 1)
+    hi_j = min(ny - 1, int(np.floor((max(y, qy) + r - y0) / res)) + 1)
+    r2 = r * r
+    for i in range(lo_i, hi_i + 1):
+        cx0 = x0 + i * res
+        dx = max(cx0 - x, 0.0, x - (cx0 + res))
+        for j in range(lo_j, hi_j + 1):
+            if truth[i, j] == 0:
+                continue
+            cy0 = y0 + j * res
+            dy = max(cy0 - y, 0.0, y - (cy0 + res))
+            want = dx * dx + dy * dy <= r2
+            if remember and seen[i, j] == 1:
+                want = True
+            if want != (seen[i, j] == 1):
+                seen[i, j] = 1 if want else 0
+                delta = 1 if want else -1
+                _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, state)
+
+
+@njit(cache=True)
+def _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, state):
+    """Replace the agent sources old_cells by new_cells (rows (i, j)); adds before removing."""
+    for k in range(new_cells.shape[0]):
+        _add_black(new_cells[k, 0], new_cells[k, 1], 1, m,
+                   black, near, colour, plan, dirty, dirty_list, state)  # fmt: skip
+    for k in range(old_cells.shape[0]):
+        _add_black(old_cells[k, 0], old_cells[k, 1], -1, m,
+                   black, near, colour, plan, dirty, dirty_list, state)  # fmt: skip
+
+
+@njit(cache=True)
+def _sync_plan(colour, plan, dirty, dirty_list, state):
+    """Make the plan snapshot equal to the current colours, touching only dirty cells."""
+    if state[_OVERFLOW] == 1:
+        plan[:, :] = colour
+        dirty[:, :] = 0
+    else:
+        ny = colour.shape[1]
+        for k in range(state[_N_DIRTY]):
+            a = dirty_list[k] // ny
+            b = dirty_list[k] % ny
+            plan[a, b] = colour[a, b]
+            dirty[a, b] = 0
+    state[_N_DIRTY] = 0
+    state[_N_DIFF] = 0
+    state[_OVERFLOW] = 0
+
+
+class AgentMap:
+    """One agent's map Psi_i: colours plus the bookkeeping that keeps updates local."""
+
+    def __init__(self, truth: np.ndarray, scenario: Scenario) -> None:
+        shape = truth.shape
+        self.truth = truth
+        self.m = scenario.margin_cells
+        self.origin = scenario.world.origin
+        self.res = scenario.world.resolution
+        self.r_d = scenario.agents.detection_radius
+        self.colour = np.zeros(shape, np.uint8)
+        self._black = np.zeros(shape, np.uint16)
+        self._near = np.zeros(shape, np.uint16)
+        self._seen = np.zeros(shape, np.uint8)
+        self._plan = np.zeros(shape, np.uint8)
+        self._dirty = np.zeros(shape, np.uint8)
+        self._dirty_list = np.zeros(DIRTY_CAPACITY, np.int64)
+        self._state = np.zeros(3, np.int64)
+        self._sources = np.zeros((0, 2), np.int64)
+        self._last: tuple[float, float] | None = None
+
+    def _buffers(self):
+        return (self._black, self._near, self.colour, self._plan, self._dirty,
+                self._dirty_list, self._state)  # fmt: skip
+
+    def sense(self, position: np.ndarray, agent_cells: np.ndarray, remember: bool) -> None:
+        """Re-colour from what is detected at position (R1): static cells and agent cells."""
+        x, y = float(position[0]), float(position[1])
+        qx, qy = self._last if self._last is not None else (x, y)
+        _sense_static(self.truth, self._seen, x, y, qx, qy, self.r_d, remember,
+                      self.origin[0], self.origin[1], self.res, self.m,
+                      *self._buffers())  # fmt: skip
+        self._last = (x, y)
+        cells = np.ascontiguousarray(agent_cells, dtype=np.int64).reshape(-1, 2)
+        if not np.array_equal(cells, self._sources):
+            _move_sources(cells, self._sources, self.m, *self._buffers())
+            self._sources = cells
+
+    @property
+    def changed(self) -> bool:
+        """Does the map differ from the one of the last planning attempt? (SPEC R6)"""
+        return bool(self._state[_N_DIFF] > 0)
+
+    def mark_planned(self) -> None:
+        """Record the current colours as the map the plan was made on."""
+        _sync_plan(self.colour, self._plan, self._dirty, self._dirty_list, self._state)

@@ -1,0 +1,77 @@
+"""Waypoint generation, Algorithm 1 as repaired by SPEC R5."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..geometry import BLACK, WHITE, segment_clear
+
+
+@njit(cache=True)
+def prune(path, n_escape, colour, buf, out):
+    """Write into out the indices into path of its waypoints (SPEC R5); return their count.
+
+    A segment is unobstructed when every supercover cell is white or one of the first
+    n_escape cells of path (an R4b escape prefix); consecutive cells of the path are a
+    legal A* move and always unobstructed.
+    """
+    n = path.shape[0]
+    free = path[:n_escape]
+    out[0] = 0
+    m = 1
+    i = 1
+    while i < n:
+        w = out[m - 1]
+        if i == w + 1 or segment_clear(
+            colour, path[w, 0], path[w, 1], path[i, 0], path[i, 1], free, buf
+        ):
+            i += 1
+        else:
+            out[m] = i - 1
+            m += 1
+    if out[m - 1] != n - 1:
+        out[m] = n - 1
+        m += 1
+    return m
+
+
+def _buffer(path: np.ndarray) -> np.ndarray:
+    """Scratch rows for the longest supercover between two cells of path."""
+    span = np.ptp(path, axis=0).sum() if len(path) else 0
+    return np.empty((2 * int(span) + 1, 2), np.int64)
+
+
+def waypoint_indices(path: np.ndarray, colour: np.ndarray, n_escape: int = 0) -> np.ndarray:
+    """Indices into the (k, 2) cell array path of the waypoints W (SPEC R5)."""
+    out = np.empty(len(path) + 1, np.int64)
+    m = prune(path, n_escape, colour, _buffer(path), out)
+    return out[:m]
+
+
+def waypoints(
+    path: list[tuple[int, int]],
+    blocked: np.ndarray,
+    free: int = 0,
+) -> list[tuple[int, int]]:
+    """Waypoint cells of an A* path on a bool grid (Algorithm 1, SPEC R5).
+
+    blocked marks the non-white cells; the first `free` cells of path (an R4b escape
+    prefix) count as white. The first and last cells of path are always kept.
+
+    >>> waypoints([(0, 0), (1, 1), (2, 2)], np.zeros((3, 3), bool))
+    [(0, 0), (2, 2)]
+    """
+    grid = np.asarray(blocked)
+    if grid.ndim != 2 or grid.dtype != np.bool_:
+        raise ValueError(f"blocked must be a 2-D bool array, got {grid.dtype} of shape {grid.shape}")
+    if len(path) == 0:
+        raise ValueError("path must hold at least one cell")
+    if not 0 <= free <= len(path):
+        raise ValueError(f"free = {free} must lie in [0, len(path) = {len(path)}]")
+    cells = np.asarray(path, np.int64).reshape(-1, 2)
+    if (cells < 0).any() or (cells >= np.array(grid.shape)).any():
+        raise ValueError(f"path has cells outside the grid of shape {grid.shape}")
+    colour = np.where(grid, BLACK, WHITE).astype(np.uint8)
+    idx = waypoint_indices(cells, colour, free)
+    return [(int(cells[k, 0]), int(cells[k, 1])) for k in idx]

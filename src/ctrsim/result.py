@@ -1,0 +1,95 @@
+"""The result of a run: arrays, events, metrics; saving and loading a run folder."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .scenario import Scenario, loads_scenario
+
+EVENT_KINDS = ("phase_switch", "replan", "no_path", "error")
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened at time `time` to agent `agent` (-1: the run as a whole)."""
+
+    time: float
+    agent: int
+    kind: str
+    detail: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> str:
+        """One line of events.jsonl."""
+        return json.dumps(
+            {"time": self.time, "agent": self.agent, "kind": self.kind, "detail": self.detail}
+        )
+
+
+@dataclass
+class Result:
+    """A run: t (T,), positions (T, n, 2), phase (T, n), rank (n,) (0: never entered), events."""
+
+    scenario: Scenario
+    t: np.ndarray
+    positions: np.ndarray
+    phase: np.ndarray
+    rank: np.ndarray
+    events: list[Event]
+    wall_time: float = 0.0
+
+    @property
+    def completed(self) -> bool:
+        """True unless the run stopped early on an error (recorded as an `error` event)."""
+        return not any(e.kind == "error" for e in self.events)
+
+    def metrics(self) -> dict[str, Any]:
+        """The metrics of section 5 of the core issue (see ctrsim.metrics)."""
+        from .metrics import compute_metrics
+
+        return compute_metrics(self)
+
+    def events_of(self, kind: str, agent: int | None = None) -> list[Event]:
+        """Events of one kind, optionally of one agent."""
+        return [e for e in self.events if e.kind == kind and (agent is None or e.agent == agent)]
+
+    def save(self, directory: str | Path) -> Path:
+        """Write scenario.toml, trajectory.npz, events.jsonl and metrics.json into directory."""
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "scenario.toml").write_text(self.scenario.to_toml(), encoding="utf-8")
+        np.savez_compressed(
+            out / "trajectory.npz",
+            t=self.t,
+            positions=self.positions,
+            phase=self.phase,
+            rank=self.rank,
+        )
+        with open(out / "events.jsonl", "w", encoding="utf-8") as fh:
+            fh.writelines(e.to_json() + "\n" for e in self.events)
+        (out / "metrics.json").write_text(
+            json.dumps(self.metrics(), indent=2) + "\n", encoding="utf-8"
+        )
+        return out
+
+    @classmethod
+    def load(cls, directory: str | Path) -> Result:
+        """Read a run folder written by save(); arrays and events come back exactly."""
+        src = Path(directory)
+        scenario = loads_scenario(
+            (src / "scenario.toml").read_text(encoding="utf-8"), str(src / "scenario.toml")
+        )
+        with np.load(src / "trajectory.npz") as data:
+            arrays = {k: data[k] for k in ("t", "positions", "phase", "rank")}
+        events = []
+        with open(src / "events.jsonl", encoding="utf-8") as fh:
+            for line in fh:
+                if line.strip():
+                    e = json.loads(line)
+                    events.append(Event(e["time"], e["agent"], e["kind"], e["detail"]))
+        metrics = json.loads((src / "metrics.json").read_text(encoding="utf-8"))
+        return cls(scenario=scenario, events=events, wall_time=metrics["wall_time"], **arrays)

@@ -1,0 +1,550 @@
+"""Scenarios: frozen dataclasses, TOML load and dump, validation (SPEC sections 1 and 6)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import warnings
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from .errors import ScenarioError, ScenarioWarning
+
+MEMORY_MODES = ("none", "static")  # SPEC R2
+REPLAN_POLICIES = ("on-change", "on-conflict")  # SPEC R6
+OBSTACLE_KINDS = ("obstacle", "no-fly")
+MAX_CELLS = 25_000_000
+MAX_STEPS = 20_000_000
+MAX_MARGIN_CELLS = 100
+MAX_AGENTS = 255
+
+Vec2 = tuple[float, float]
+
+
+def _kind(kind: str, **extra: Any) -> Any:
+    """Field metadata telling the generic TOML reader how to parse a key."""
+    return {"kind": kind, **extra}
+
+
+@dataclass(frozen=True)
+class World:
+    """Area of interest Omega_E = [x0, x0+L] x [y0, y0+W] on a grid of step delta_r (eq. 3)."""
+
+    origin: Vec2 = field(metadata=_kind("vec2"))
+    size: Vec2 = field(metadata=_kind("vec2"))
+    resolution: float = field(metadata=_kind("float"))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Number of grid cells along x and y."""
+        return (round(self.size[0] / self.resolution), round(self.size[1] / self.resolution))
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """An axis-aligned rectangle on the grid (eq. 4): an obstacle or a no-fly zone."""
+
+    corner: Vec2 = field(metadata=_kind("vec2"))
+    size: Vec2 = field(metadata=_kind("vec2"))
+    kind: str = field(default="obstacle", metadata=_kind("choice", choices=OBSTACLE_KINDS))
+
+    def inflated(self, rho: float) -> tuple[float, float, float, float]:
+        """The rectangle grown by rho on every side (eq. 6) as (xmin, ymin, xmax, ymax)."""
+        x, y = self.corner
+        return (x - rho, y - rho, x + self.size[0] + rho, y + self.size[1] + rho)
+
+
+@dataclass(frozen=True)
+class Target:
+    """The stationary target p_g, known to every agent."""
+
+    position: Vec2 = field(metadata=_kind("vec2"))
+
+
+@dataclass(frozen=True)
+class Formation:
+    """Circle radius L_g and the bands eps_g (eq. 12) and eps_a (eq. 17)."""
+
+    radius: float = field(metadata=_kind("float"))
+    eps_g: float = field(metadata=_kind("float"))
+    eps_a: float = field(metadata=_kind("float"))
+
+
+@dataclass(frozen=True)
+class Agents:
+    """Constant speed vbar, detection radius r_d, inflation rho, waypoint ball eps_w, starts."""
+
+    speed: float = field(metadata=_kind("float"))
+    detection_radius: float = field(metadata=_kind("float"))
+    rho: float = field(metadata=_kind("float"))
+    eps_w: float = field(metadata=_kind("float"))
+    starts: tuple[Vec2, ...] = field(metadata=_kind("points"))
+
+
+@dataclass(frozen=True)
+class Sim:
+    """Step, horizon, memory mode (R2), replan policy (R6) and the formation criterion."""
+
+    dt: float = field(metadata=_kind("float"))
+    t_max: float = field(metadata=_kind("float"))
+    memory: str = field(default="none", metadata=_kind("choice", choices=MEMORY_MODES))
+    replan: str = field(default="on-change", metadata=_kind("choice", choices=REPLAN_POLICIES))
+    formation_tol: float = field(default=0.05, metadata=_kind("float"))
+    hold_time: float | None = field(default=None, metadata=_kind("float"))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole scenario as read from its TOML file; derived values are properties."""
+
+    name: str
+    world: World
+    target: Target
+    formation: Formation
+    agents: Agents
+    sim: Sim
+    obstacles: tuple[Obstacle, ...] = ()
+    description: str = ""
+
+    @property
+    def n_agents(self) -> int:
+        """Number of agents n."""
+        return len(self.agents.starts)
+
+    @property
+    def side(self) -> float:
+        """Polygon side l = 2 L_g sin(pi/n) (sqrt(3) L_g for n = 3)."""
+        return 2.0 * self.formation.radius * math.sin(math.pi / self.n_agents)
+
+    @property
+    def l_a(self) -> float:
+        """Avoidance distance l_a = l/2 - eps_a (so that l_a + eps_a = l/2)."""
+        return self.side / 2.0 - self.formation.eps_a
+
+    @property
+    def switch_radius(self) -> float:
+        """Phase-switch radius D = 2 l + L_g."""
+        return 2.0 * self.side + self.formation.radius
+
+    @property
+    def hold_time(self) -> float:
+        """Time the formation must hold to count as reached (default one revolution)."""
+        if self.sim.hold_time is not None:
+            return self.sim.hold_time
+        return 2.0 * math.pi * self.formation.radius / self.agents.speed
+
+    @property
+    def steps(self) -> int:
+        """Number of Euler steps, round(t_max / dt)."""
+        return round(self.sim.t_max / self.sim.dt)
+
+    @property
+    def margin_cells(self) -> int:
+        """Gray margin width in cells, ceil(rho / delta_r) (SPEC R3)."""
+        return math.ceil(self.agents.rho / self.world.resolution - 1e-9)
+
+    def validate(self) -> Scenario:
+        """Check every bound of SPEC section 6; raise ScenarioError listing all problems."""
+        problems = _check_bounds(self)
+        if problems:
+            raise ScenarioError(problems, self.name)
+        _warn_obstacles_near_target(self)
+        return self
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as plain TOML-ready data (optional keys at their value omitted if None)."""
+        out: dict[str, Any] = {"name": self.name, "description": self.description}
+        for section in ("world", "target", "formation", "agents", "sim"):
+            out[section] = _table_to_dict(getattr(self, section))
+        if self.obstacles:
+            out["obstacles"] = [_table_to_dict(o) for o in self.obstacles]
+        return out
+
+    def to_toml(self) -> str:
+        """Serialise to TOML text that load_scenario reads back to an equal Scenario."""
+        return dump_toml(self.to_dict())
+
+
+def _table_to_dict(obj: Any) -> dict[str, Any]:
+    """Dataclass fields as lists/scalars, None values dropped."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if value is None:
+            continue
+        if f.metadata["kind"] == "points":
+            value = [list(p) for p in value]
+        elif f.metadata["kind"] == "vec2":
+            value = list(value)
+        out[f.name] = value
+    return out
+
+
+# ---------------------------------------------------------------- TOML writing
+
+
+def _toml_value(value: Any) -> str:
+    """One TOML value: strings, booleans, finite numbers and nested lists."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        escaped = value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
+        return f'"{escaped}"'
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {type(value).__name__} to TOML")
+
+
+def dump_toml(data: dict[str, Any]) -> str:
+    """Write a dict of scalars, tables and arrays of tables as TOML (enough for ctrsim files)."""
+    lines: list[str] = []
+    tables: list[tuple[str, dict[str, Any]]] = []
+    arrays: list[tuple[str, list[dict[str, Any]]]] = []
+    for key, value in data.items():
+        if isinstance(value, dict):
+            tables.append((key, value))
+        elif isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+            arrays.append((key, value))
+        else:
+            lines.append(f"{key} = {_toml_value(value)}")
+    for key, table in tables:
+        lines.append(f"\n[{key}]")
+        lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
+    for key, items in arrays:
+        for item in items:
+            lines.append(f"\n[[{key}]]")
+            lines.extend(f"{k} = {_toml_value(v)}" for k, v in item.items())
+    return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------- TOML reading
+
+
+class _Reader:
+    """Collects every problem while converting raw TOML data into dataclasses."""
+
+    def __init__(self) -> None:
+        self.problems: list[str] = []
+
+    def number(self, path: str, value: Any) -> float | None:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            self.problems.append(f"{path} = {value!r} must be a number")
+            return None
+        if not math.isfinite(value):
+            self.problems.append(f"{path} = {value!r} must be finite")
+            return None
+        return float(value)
+
+    def vec2(self, path: str, value: Any) -> Vec2 | None:
+        if not isinstance(value, list) or len(value) != 2:
+            self.problems.append(f"{path} = {value!r} must be a list of 2 numbers [x, y]")
+            return None
+        x, y = (self.number(f"{path}[{k}]", v) for k, v in enumerate(value))
+        return None if x is None or y is None else (x, y)
+
+    def points(self, path: str, value: Any) -> tuple[Vec2, ...] | None:
+        if not isinstance(value, list):
+            self.problems.append(f"{path} = {value!r} must be a list of [x, y] points")
+            return None
+        pts = [self.vec2(f"{path}[{k}]", v) for k, v in enumerate(value)]
+        if any(p is None for p in pts):
+            return None
+        return tuple(p for p in pts if p is not None)
+
+    def convert(self, path: str, meta: dict[str, Any], value: Any) -> Any:
+        kind = meta["kind"]
+        if kind == "float":
+            return self.number(path, value)
+        if kind == "vec2":
+            return self.vec2(path, value)
+        if kind == "points":
+            return self.points(path, value)
+        if kind == "choice":
+            if value not in meta["choices"]:
+                allowed = ", ".join(repr(c) for c in meta["choices"])
+                self.problems.append(f"{path} = {value!r} must be one of {allowed}")
+                return None
+            return value
+        raise AssertionError(kind)
+
+    def table(self, cls: type, path: str, raw: Any) -> Any:
+        """Build dataclass cls from the TOML table raw; None if any problem."""
+        if not isinstance(raw, dict):
+            self.problems.append(f"{path} must be a table, got {raw!r}")
+            return None
+        before = len(self.problems)
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        for key in raw:
+            if key not in fields:
+                known = ", ".join(fields)
+                self.problems.append(f"{path}.{key}: unknown key (known keys: {known})")
+        values: dict[str, Any] = {}
+        for name, f in fields.items():
+            if name in raw:
+                values[name] = self.convert(f"{path}.{name}", f.metadata, raw[name])
+            elif f.default is dataclasses.MISSING:
+                self.problems.append(f"{path}.{name}: missing required key")
+        if len(self.problems) > before:
+            return None
+        return cls(**values)
+
+
+_SECTIONS: dict[str, type] = {
+    "world": World,
+    "target": Target,
+    "formation": Formation,
+    "agents": Agents,
+    "sim": Sim,
+}
+
+
+def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scenario:
+    """Build and validate a Scenario from parsed TOML data; raise ScenarioError on any problem."""
+    reader = _Reader()
+    known = {"name", "description", "obstacles", *_SECTIONS}
+    for key in data:
+        if key not in known:
+            reader.problems.append(f"{key}: unknown top-level key (known: {', '.join(known)})")
+    name = data.get("name")
+    if not isinstance(name, str) or not name:
+        reader.problems.append(f"name = {name!r} must be a non-empty string")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        reader.problems.append(f"description = {description!r} must be a string")
+    sections = {}
+    for key, cls in _SECTIONS.items():
+        if key not in data:
+            reader.problems.append(f"[{key}]: missing required table")
+        else:
+            sections[key] = reader.table(cls, key, data[key])
+    raw_obstacles = data.get("obstacles", [])
+    obstacles = []
+    if not isinstance(raw_obstacles, list):
+        reader.problems.append("obstacles must be an array of tables [[obstacles]]")
+    else:
+        obstacles = [
+            reader.table(Obstacle, f"obstacles[{k}]", o) for k, o in enumerate(raw_obstacles)
+        ]
+    if reader.problems:
+        raise ScenarioError(reader.problems, source)
+    scenario = Scenario(
+        name=name, description=description, obstacles=tuple(obstacles), **sections
+    )
+    problems = _check_bounds(scenario)
+    if problems:
+        raise ScenarioError(problems, source)
+    _warn_obstacles_near_target(scenario)
+    return scenario
+
+
+def builtin_names() -> list[str]:
+    """Names of the scenarios shipped with ctrsim."""
+    folder = resources.files("ctrsim") / "scenarios"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(path_or_name: str | Path) -> Scenario:
+    """Load a scenario from a .toml path or a built-in name (see builtin_names())."""
+    text_path = str(path_or_name)
+    path = Path(text_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ScenarioError([f"{text_path}: no such scenario file"], text_path)
+        raw = path.read_bytes()
+        source = text_path
+    elif text_path in builtin_names():
+        raw = (resources.files("ctrsim") / "scenarios" / f"{text_path}.toml").read_bytes()
+        source = f"built-in {text_path}"
+    else:
+        names = ", ".join(builtin_names())
+        raise ScenarioError(
+            [f"{text_path!r} is neither a .toml file nor a built-in scenario ({names})"],
+            text_path,
+        )
+    return loads_scenario(raw.decode("utf-8"), source)
+
+
+def loads_scenario(text: str, source: str | None = None) -> Scenario:
+    """Parse scenario TOML text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError([f"not valid TOML: {exc}"], source) from None
+    return scenario_from_dict(data, source)
+
+
+# ---------------------------------------------------------------- bounds
+
+
+def _on_grid(value: float, res: float) -> bool:
+    """Is value an integer multiple of res (to 1e-9 relative)?"""
+    q = value / res
+    return abs(q - round(q)) <= 1e-9 * max(1.0, abs(q))
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, tuple):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return f"{v:g}" if isinstance(v, float) else repr(v)
+
+
+def _check_bounds(s: Scenario) -> list[str]:
+    """Every semantic bound of SPEC section 6 (types are already checked)."""
+    p: list[str] = []
+    w, f, a, sim = s.world, s.formation, s.agents, s.sim
+    res = w.resolution
+    positive = [
+        ("world.resolution", res),
+        ("world.size[0]", w.size[0]),
+        ("world.size[1]", w.size[1]),
+        ("formation.radius", f.radius),
+        ("formation.eps_g", f.eps_g),
+        ("formation.eps_a", f.eps_a),
+        ("agents.speed", a.speed),
+        ("agents.detection_radius", a.detection_radius),
+        ("agents.rho", a.rho),
+        ("agents.eps_w", a.eps_w),
+        ("sim.dt", sim.dt),
+        ("sim.t_max", sim.t_max),
+        ("sim.formation_tol", sim.formation_tol),
+    ]
+    if sim.hold_time is not None:
+        positive.append(("sim.hold_time", sim.hold_time))
+    bad = {key for key, v in positive if v <= 0}
+    p.extend(f"{key} = {_fmt(v)} must be > 0" for key, v in positive if key in bad)
+    if bad & {"world.resolution", "world.size[0]", "world.size[1]", "agents.speed", "sim.dt"}:
+        return p  # the remaining bounds divide by these
+    _check_world(s, p)
+    _check_motion(s, p)
+    if not {"agents.rho", "formation.radius", "formation.eps_a"} & bad:
+        _check_placement(s, p)
+    return p
+
+
+def _check_world(s: Scenario, p: list[str]) -> None:
+    w = s.world
+    res = w.resolution
+    for k, name in enumerate(("x0", "y0")):
+        if not _on_grid(w.origin[k], res):
+            p.append(f"world.origin[{k}] = {_fmt(w.origin[k])} ({name}) must be a multiple of "
+                     f"world.resolution = {_fmt(res)}")
+    for k, name in enumerate(("L", "W")):
+        if not _on_grid(w.size[k], res):
+            p.append(f"world.size[{k}] = {_fmt(w.size[k])} ({name}) must be a multiple of "
+                     f"world.resolution = {_fmt(res)}")
+    nx, ny = w.shape
+    if nx * ny > MAX_CELLS:
+        p.append(f"world: {nx} x {ny} = {nx * ny} cells exceeds the limit of {MAX_CELLS}")
+    x1, y1 = w.origin[0] + w.size[0], w.origin[1] + w.size[1]
+    for k, o in enumerate(s.obstacles):
+        key = f"obstacles[{k}]"
+        for axis in range(2):
+            if not _on_grid(o.corner[axis] - w.origin[axis], res):
+                p.append(f"{key}.corner[{axis}] = {_fmt(o.corner[axis])} is off the grid "
+                         f"(origin {_fmt(w.origin[axis])} + multiples of {_fmt(res)})")
+            if o.size[axis] <= 0:
+                p.append(f"{key}.size[{axis}] = {_fmt(o.size[axis])} must be > 0")
+            elif not _on_grid(o.size[axis], res):
+                p.append(f"{key}.size[{axis}] = {_fmt(o.size[axis])} must be a multiple of "
+                         f"world.resolution = {_fmt(res)}")
+        ox1, oy1 = o.corner[0] + o.size[0], o.corner[1] + o.size[1]
+        if o.corner[0] < w.origin[0] or o.corner[1] < w.origin[1] or ox1 > x1 or oy1 > y1:
+            p.append(f"{key} = corner {_fmt(o.corner)} size {_fmt(o.size)} extends outside the "
+                     f"area [{_fmt(w.origin[0])}, {_fmt(x1)}] x [{_fmt(w.origin[1])}, {_fmt(y1)}]")
+
+
+def _check_motion(s: Scenario, p: list[str]) -> None:
+    f, a, sim = s.formation, s.agents, s.sim
+    step = a.speed * sim.dt
+    for key, v in (("agents.eps_w", a.eps_w), ("formation.eps_g", f.eps_g),
+                   ("formation.eps_a", f.eps_a)):
+        if v > 0 and not step < v:
+            p.append(f"{key} = {_fmt(v)} must exceed agents.speed * sim.dt = {_fmt(step)} "
+                     "(SPEC section 6)")
+    if sim.t_max > 0 and sim.t_max < sim.dt:
+        p.append(f"sim.t_max = {_fmt(sim.t_max)} must be >= sim.dt = {_fmt(sim.dt)}")
+    if sim.t_max > 0 and s.steps > MAX_STEPS:
+        p.append(f"sim.t_max / sim.dt = {s.steps} steps exceeds the limit of {MAX_STEPS}")
+    if sim.formation_tol >= 1:
+        p.append(f"sim.formation_tol = {_fmt(sim.formation_tol)} must be < 1 (relative to L_g and l)")
+    if s.n_agents < 2:
+        p.append(f"agents.starts has {s.n_agents} agent(s); at least 2 are needed")
+    if s.n_agents > MAX_AGENTS:
+        p.append(f"agents.starts has {s.n_agents} agents; at most {MAX_AGENTS} are supported")
+    if a.rho > 0 and s.margin_cells > MAX_MARGIN_CELLS:
+        p.append(f"agents.rho = {_fmt(a.rho)} is {s.margin_cells} cells; at most "
+                 f"{MAX_MARGIN_CELLS} cells of world.resolution = {_fmt(s.world.resolution)}")
+
+
+def _inside_area(s: Scenario, pt: Vec2) -> bool:
+    (x0, y0), (L, W) = s.world.origin, s.world.size
+    return x0 <= pt[0] < x0 + L and y0 <= pt[1] < y0 + W
+
+
+def _cell_rect(s: Scenario, pt: Vec2) -> tuple[float, float, float, float]:
+    """World rectangle of the grid cell containing pt."""
+    res = s.world.resolution
+    (x0, y0) = s.world.origin
+    i = math.floor((pt[0] - x0) / res)
+    j = math.floor((pt[1] - y0) / res)
+    return (x0 + i * res, y0 + j * res, x0 + (i + 1) * res, y0 + (j + 1) * res)
+
+
+def _rects_meet_open(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+    """Do the interiors of two (xmin, ymin, xmax, ymax) rectangles intersect?"""
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def _check_placement(s: Scenario, p: list[str]) -> None:
+    f = s.formation
+    if f.eps_a >= s.side / 2 and s.n_agents >= 2:
+        p.append(f"formation.eps_a = {_fmt(f.eps_a)} must be < l/2 = {s.side / 2:g} "
+                 f"(n = {s.n_agents}, l = {s.side:g}) so that l_a = l/2 - eps_a > 0")
+    (x0, y0), (L, W) = s.world.origin, s.world.size
+    area = f"[{_fmt(x0)}, {_fmt(x0 + L)}) x [{_fmt(y0)}, {_fmt(y0 + W)})"
+    tgt = s.target.position
+    if not _inside_area(s, tgt):
+        p.append(f"target.position = {_fmt(tgt)} lies outside the area {area}")
+    else:
+        cell = _cell_rect(s, tgt)
+        for k, o in enumerate(s.obstacles):
+            if _rects_meet_open(cell, o.inflated(0.0)):
+                p.append(f"target.position = {_fmt(tgt)} lies inside obstacles[{k}] "
+                         f"(corner {_fmt(o.corner)}, size {_fmt(o.size)})")
+    rho = s.agents.rho
+    for n, start in enumerate(s.agents.starts):
+        key = f"agents.starts[{n}]"
+        if not _inside_area(s, start):
+            p.append(f"{key} = {_fmt(start)} lies outside the area {area}")
+            continue
+        cell = _cell_rect(s, start)
+        for k, o in enumerate(s.obstacles):
+            box = o.inflated(rho)
+            if _rects_meet_open(cell, box):
+                p.append(f"{key} = {_fmt(start)} lies inside obstacles[{k}] inflated by "
+                         f"agents.rho = {_fmt(rho)} (x in [{box[0]:g}, {box[2]:g}], "
+                         f"y in [{box[1]:g}, {box[3]:g}]); its grid cell must be white")
+
+
+def _warn_obstacles_near_target(s: Scenario) -> None:
+    """SPEC R14: obstacles are not avoided inside B(p_g, D); warn when one is there."""
+    gx, gy = s.target.position
+    D = s.switch_radius
+    for k, o in enumerate(s.obstacles):
+        xmin, ymin, xmax, ymax = o.inflated(s.agents.rho)
+        dx = max(xmin - gx, 0.0, gx - xmax)
+        dy = max(ymin - gy, 0.0, gy - ymax)
+        if math.hypot(dx, dy) < D:
+            warnings.warn(
+                f"{s.name}: obstacles[{k}] inflated by rho meets B(p_g, D = {D:g}); "
+                "phase 2 does not avoid obstacles (SPEC R14)",
+                ScenarioWarning,
+                stacklevel=3,
+            )

@@ -1,0 +1,196 @@
+"""The step loop (SPEC R15): phase switches and ranks, sensing and replanning, laws, Euler."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .control import follower_velocity, leader_velocity, slot_positions, transit_velocity
+from .control.formation import GUARD
+from .geometry import cell_centre, cell_of
+from .gridmap import AgentMap, obstacle_grid
+from .planning import Plan, Planner
+from .result import Event, Result
+from .scenario import Scenario
+
+PHASE_TRANSIT = 1  # phase 1: motion towards the target (Section III-A)
+PHASE_FORMATION = 2  # phase 2: reconnaissance near the target (Section III-B)
+
+
+@dataclass
+class _Agent:
+    """Mutable per-agent state of the step loop."""
+
+    index: int
+    map: AgentMap
+    heading: np.ndarray
+    plan: Plan | None = None
+    targets: np.ndarray | None = None  # world positions of the plan's waypoints
+    leg: int = 0  # index of the waypoint being flown to
+    attempted: bool = False
+
+
+class _Run:
+    """One simulation in progress; simulate() drives it step by step."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        s = scenario
+        self.s = s
+        self.n = s.n_agents
+        self.origin = np.asarray(s.world.origin, np.float64)
+        self.res = s.world.resolution
+        self.shape = s.world.shape
+        self.target = np.asarray(s.target.position, np.float64)
+        self.D = s.switch_radius
+        truth = obstacle_grid(s)
+        world = [*self.origin, self.res, *self.target, self.D]
+        self.planner = Planner(self.shape, world, cell_of(self.target, self.origin, self.res,
+                                                          self.shape))
+        starts = np.asarray(s.agents.starts, np.float64)
+        self.agents = []
+        for i in range(self.n):
+            to_target = self.target - starts[i]
+            norm = math.hypot(*to_target)
+            heading = to_target / norm if norm > GUARD else np.array([1.0, 0.0])
+            self.agents.append(_Agent(i, AgentMap(truth, s), heading))
+        self.phase = np.full(self.n, PHASE_TRANSIT, np.int8)
+        self.rank = np.zeros(self.n, np.int64)
+        self.events: list[Event] = []
+
+    # -- (1) phase switches and ranks, SPEC R9
+    def switch_phases(self, t: float, p: np.ndarray) -> None:
+        d = np.hypot(*(p - self.target).T)
+        for i in range(self.n):  # ties in one step go to the lower index (R9)
+            if self.phase[i] == PHASE_TRANSIT and d[i] <= self.D:
+                self.phase[i] = PHASE_FORMATION
+                self.rank[i] = int(self.rank.max()) + 1
+                self.events.append(Event(t, i, "phase_switch", {"rank": int(self.rank[i])}))
+
+    # -- (2) sensing and replanning, SPEC R1, R2, R6, R7, R13
+    def sense_and_plan(self, t: float, p: np.ndarray) -> None:
+        transit = np.flatnonzero(self.phase == PHASE_TRANSIT)
+        if len(transit) == 0:
+            return
+        diff = p[:, None, :] - p[None, :, :]
+        dist = np.hypot(diff[..., 0], diff[..., 1])
+        cells = np.floor((p - self.origin) / self.res).astype(np.int64)
+        cells = np.clip(cells, 0, np.array(self.shape) - 1)
+        remember = self.s.sim.memory == "static"
+        for i in transit:
+            a = self.agents[i]
+            seen = (dist[i] <= self.s.agents.detection_radius) & (np.arange(self.n) != i)
+            a.map.sense(p[i], cells[seen], remember)
+            if self._needs_plan(a):
+                self._replan(a, t, p[i], (int(cells[i, 0]), int(cells[i, 1])))
+
+    def _needs_plan(self, a: _Agent) -> bool:
+        if not a.attempted:
+            return True
+        if a.plan is None or self.s.sim.replan == "on-change":
+            return a.map.changed
+        return not a.plan.clear_from(a.leg - 1, a.map.colour)  # SPEC R6 "on-conflict"
+
+    def _replan(self, a: _Agent, t: float, position: np.ndarray, cell: tuple[int, int]) -> None:
+        reason = "initial" if not a.attempted else "map-change"
+        if a.plan is not None and self.s.sim.replan == "on-conflict":
+            reason = "conflict"
+        plan = self.planner.plan(a.map.colour, cell)
+        a.map.mark_planned()
+        a.attempted = True
+        if plan is None:  # SPEC R7: keep the previous plan, else fly straight at the target
+            fallback = "previous-plan" if a.plan is not None else "direct"
+            self.events.append(Event(t, a.index, "no_path", {"fallback": fallback}))
+            return
+        a.plan = plan
+        a.targets = np.array([cell_centre(c, self.origin, self.res) for c in plan.waypoints])
+        a.leg = 1 if len(plan.waypoints) > 1 else 0
+        self.events.append(Event(t, a.index, "replan", {
+            "reason": reason,
+            "waypoints": [[float(x), float(y)] for x, y in a.targets],
+        }))  # fmt: skip
+
+    # -- (3) velocities from each agent's law
+    def transit_velocity(self, a: _Agent, p: np.ndarray) -> np.ndarray:
+        """Law (9) along the plan's waypoints; straight at the target with no plan (R7)."""
+        aim = self.target
+        if a.targets is not None:
+            eps_w = self.s.agents.eps_w
+            while a.leg < len(a.targets) and math.dist(a.targets[a.leg], p) <= eps_w:
+                a.leg += 1
+            if a.leg < len(a.targets):
+                aim = a.targets[a.leg]
+        if math.dist(aim, p) <= GUARD:
+            return self.s.agents.speed * a.heading
+        return transit_velocity(p, aim, self.s.agents.speed)
+
+    def velocities(self, p: np.ndarray) -> np.ndarray:
+        s = self.s
+        v = np.empty_like(p)
+        by_rank = np.argsort(np.where(self.rank > 0, self.rank, self.n + 1), kind="stable")
+        leader = by_rank[0]
+        slots = None
+        if self.rank[leader] == 1:
+            slots = slot_positions(p[leader], self.target, s.formation.radius, self.n)
+        for i, a in enumerate(self.agents):
+            k = int(self.rank[i])
+            if self.phase[i] == PHASE_TRANSIT:
+                v[i] = self.transit_velocity(a, p[i])
+            elif k == 1:
+                v[i] = leader_velocity(p[i], self.target, s.formation.radius,
+                                       s.formation.eps_g, s.agents.speed, a.heading)  # fmt: skip
+            else:
+                v[i] = follower_velocity(p[i], slots[k - 1], p[by_rank[: k - 1]], s.l_a,
+                                         s.formation.eps_a, s.agents.speed, a.heading)  # fmt: skip
+            a.heading = v[i] / s.agents.speed
+        return v
+
+
+def simulate(
+    scenario: Scenario, progress: Callable[[int, int], None] | None = None
+) -> Result:
+    """Run a scenario from its starts to t_max (SPEC R15) and return the Result.
+
+    progress, if given, is called as progress(step, steps) every 100 steps. A failure
+    inside the loop is recorded as an `error` event and the steps so far are kept.
+    """
+    scenario.validate()
+    began = time.perf_counter()
+    run = _Run(scenario)
+    steps = scenario.steps
+    dt = scenario.sim.dt
+    t = np.arange(steps + 1) * dt
+    positions = np.empty((steps + 1, run.n, 2))
+    positions[0] = scenario.agents.starts
+    phase = np.empty((steps + 1, run.n), np.int8)
+    last = steps
+    for k in range(steps):
+        p = positions[k]
+        now = float(t[k])
+        try:
+            run.switch_phases(now, p)
+            phase[k] = run.phase
+            run.sense_and_plan(now, p)
+            positions[k + 1] = p + dt * run.velocities(p)
+        except Exception as exc:  # a run never loses what it computed so far
+            run.events.append(Event(now, -1, "error", {"message": repr(exc)}))
+            phase[k] = run.phase
+            last = k
+            break
+        if progress is not None and k % 100 == 0:
+            progress(k, steps)
+    else:
+        run.switch_phases(float(t[steps]), positions[steps])
+        phase[steps] = run.phase
+    return Result(
+        scenario=scenario,
+        t=t[: last + 1],
+        positions=positions[: last + 1],
+        phase=phase[: last + 1],
+        rank=run.rank.copy(),
+        events=run.events,
+        wall_time=time.perf_counter() - began,
+    )
