@@ -97,6 +97,14 @@ def segment_clear(
     return True
 
 
+def colour_of_blocked(blocked: np.ndarray) -> np.ndarray:
+    """A uint8 colour grid (BLACK where blocked) from a 2-D bool array, checked."""
+    grid = np.asarray(blocked)
+    if grid.ndim != 2 or grid.dtype != np.bool_:
+        raise ValueError(f"blocked must be a 2-D bool array, got {grid.dtype}, shape {grid.shape}")
+    return np.where(grid, BLACK, WHITE).astype(np.uint8)
+
+
 def supercover_cells(start: tuple[int, int], end: tuple[int, int]) -> list[tuple[int, int]]:
     """The cells met by the segment joining the centres of two cells, in order of traversal."""
     buf = np.empty((2 * (abs(end[0] - start[0]) + abs(end[1] - start[1])) + 1, 2), np.int64)

@@ -334,9 +334,7 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
         ]
     if reader.problems:
         raise ScenarioError(reader.problems, source)
-    scenario = Scenario(
-        name=name, description=description, obstacles=tuple(obstacles), **sections
-    )
+    scenario = Scenario(name=name, description=description, obstacles=tuple(obstacles), **sections)
     problems = _check_bounds(scenario)
     if problems:
         raise ScenarioError(problems, source)
@@ -433,12 +431,16 @@ def _check_world(s: Scenario, p: list[str]) -> None:
     res = w.resolution
     for k, name in enumerate(("x0", "y0")):
         if not _on_grid(w.origin[k], res):
-            p.append(f"world.origin[{k}] = {_fmt(w.origin[k])} ({name}) must be a multiple of "
-                     f"world.resolution = {_fmt(res)}")
+            p.append(
+                f"world.origin[{k}] = {_fmt(w.origin[k])} ({name}) must be a multiple of "
+                f"world.resolution = {_fmt(res)}"
+            )
     for k, name in enumerate(("L", "W")):
         if not _on_grid(w.size[k], res):
-            p.append(f"world.size[{k}] = {_fmt(w.size[k])} ({name}) must be a multiple of "
-                     f"world.resolution = {_fmt(res)}")
+            p.append(
+                f"world.size[{k}] = {_fmt(w.size[k])} ({name}) must be a multiple of "
+                f"world.resolution = {_fmt(res)}"
+            )
     nx, ny = w.shape
     if nx * ny > MAX_CELLS:
         p.append(f"world: {nx} x {ny} = {nx * ny} cells exceeds the limit of {MAX_CELLS}")
@@ -447,40 +449,55 @@ def _check_world(s: Scenario, p: list[str]) -> None:
         key = f"obstacles[{k}]"
         for axis in range(2):
             if not _on_grid(o.corner[axis] - w.origin[axis], res):
-                p.append(f"{key}.corner[{axis}] = {_fmt(o.corner[axis])} is off the grid "
-                         f"(origin {_fmt(w.origin[axis])} + multiples of {_fmt(res)})")
+                p.append(
+                    f"{key}.corner[{axis}] = {_fmt(o.corner[axis])} is off the grid "
+                    f"(origin {_fmt(w.origin[axis])} + multiples of {_fmt(res)})"
+                )
             if o.size[axis] <= 0:
                 p.append(f"{key}.size[{axis}] = {_fmt(o.size[axis])} must be > 0")
             elif not _on_grid(o.size[axis], res):
-                p.append(f"{key}.size[{axis}] = {_fmt(o.size[axis])} must be a multiple of "
-                         f"world.resolution = {_fmt(res)}")
+                p.append(
+                    f"{key}.size[{axis}] = {_fmt(o.size[axis])} must be a multiple of "
+                    f"world.resolution = {_fmt(res)}"
+                )
         ox1, oy1 = o.corner[0] + o.size[0], o.corner[1] + o.size[1]
         if o.corner[0] < w.origin[0] or o.corner[1] < w.origin[1] or ox1 > x1 or oy1 > y1:
-            p.append(f"{key} = corner {_fmt(o.corner)} size {_fmt(o.size)} extends outside the "
-                     f"area [{_fmt(w.origin[0])}, {_fmt(x1)}] x [{_fmt(w.origin[1])}, {_fmt(y1)}]")
+            p.append(
+                f"{key} = corner {_fmt(o.corner)} size {_fmt(o.size)} extends outside the "
+                f"area [{_fmt(w.origin[0])}, {_fmt(x1)}] x [{_fmt(w.origin[1])}, {_fmt(y1)}]"
+            )
 
 
 def _check_motion(s: Scenario, p: list[str]) -> None:
     f, a, sim = s.formation, s.agents, s.sim
     step = a.speed * sim.dt
-    for key, v in (("agents.eps_w", a.eps_w), ("formation.eps_g", f.eps_g),
-                   ("formation.eps_a", f.eps_a)):
+    for key, v in (
+        ("agents.eps_w", a.eps_w),
+        ("formation.eps_g", f.eps_g),
+        ("formation.eps_a", f.eps_a),
+    ):
         if v > 0 and not step < v:
-            p.append(f"{key} = {_fmt(v)} must exceed agents.speed * sim.dt = {_fmt(step)} "
-                     "(SPEC section 6)")
+            p.append(
+                f"{key} = {_fmt(v)} must exceed agents.speed * sim.dt = {_fmt(step)} "
+                "(SPEC section 6)"
+            )
     if sim.t_max > 0 and sim.t_max < sim.dt:
         p.append(f"sim.t_max = {_fmt(sim.t_max)} must be >= sim.dt = {_fmt(sim.dt)}")
     if sim.t_max > 0 and s.steps > MAX_STEPS:
         p.append(f"sim.t_max / sim.dt = {s.steps} steps exceeds the limit of {MAX_STEPS}")
     if sim.formation_tol >= 1:
-        p.append(f"sim.formation_tol = {_fmt(sim.formation_tol)} must be < 1 (relative to L_g and l)")
+        p.append(
+            f"sim.formation_tol = {_fmt(sim.formation_tol)} must be < 1 (relative to L_g and l)"
+        )
     if s.n_agents < 2:
         p.append(f"agents.starts has {s.n_agents} agent(s); at least 2 are needed")
     if s.n_agents > MAX_AGENTS:
         p.append(f"agents.starts has {s.n_agents} agents; at most {MAX_AGENTS} are supported")
     if a.rho > 0 and s.margin_cells > MAX_MARGIN_CELLS:
-        p.append(f"agents.rho = {_fmt(a.rho)} is {s.margin_cells} cells; at most "
-                 f"{MAX_MARGIN_CELLS} cells of world.resolution = {_fmt(s.world.resolution)}")
+        p.append(
+            f"agents.rho = {_fmt(a.rho)} is {s.margin_cells} cells; at most "
+            f"{MAX_MARGIN_CELLS} cells of world.resolution = {_fmt(s.world.resolution)}"
+        )
 
 
 def _inside_area(s: Scenario, pt: Vec2) -> bool:
@@ -505,8 +522,10 @@ def _rects_meet_open(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
 def _check_placement(s: Scenario, p: list[str]) -> None:
     f = s.formation
     if f.eps_a >= s.side / 2 and s.n_agents >= 2:
-        p.append(f"formation.eps_a = {_fmt(f.eps_a)} must be < l/2 = {s.side / 2:g} "
-                 f"(n = {s.n_agents}, l = {s.side:g}) so that l_a = l/2 - eps_a > 0")
+        p.append(
+            f"formation.eps_a = {_fmt(f.eps_a)} must be < l/2 = {s.side / 2:g} "
+            f"(n = {s.n_agents}, l = {s.side:g}) so that l_a = l/2 - eps_a > 0"
+        )
     (x0, y0), (L, W) = s.world.origin, s.world.size
     area = f"[{_fmt(x0)}, {_fmt(x0 + L)}) x [{_fmt(y0)}, {_fmt(y0 + W)})"
     tgt = s.target.position
@@ -516,8 +535,10 @@ def _check_placement(s: Scenario, p: list[str]) -> None:
         cell = _cell_rect(s, tgt)
         for k, o in enumerate(s.obstacles):
             if _rects_meet_open(cell, o.inflated(0.0)):
-                p.append(f"target.position = {_fmt(tgt)} lies inside obstacles[{k}] "
-                         f"(corner {_fmt(o.corner)}, size {_fmt(o.size)})")
+                p.append(
+                    f"target.position = {_fmt(tgt)} lies inside obstacles[{k}] "
+                    f"(corner {_fmt(o.corner)}, size {_fmt(o.size)})"
+                )
     rho = s.agents.rho
     for n, start in enumerate(s.agents.starts):
         key = f"agents.starts[{n}]"
@@ -528,9 +549,11 @@ def _check_placement(s: Scenario, p: list[str]) -> None:
         for k, o in enumerate(s.obstacles):
             box = o.inflated(rho)
             if _rects_meet_open(cell, box):
-                p.append(f"{key} = {_fmt(start)} lies inside obstacles[{k}] inflated by "
-                         f"agents.rho = {_fmt(rho)} (x in [{box[0]:g}, {box[2]:g}], "
-                         f"y in [{box[1]:g}, {box[3]:g}]); its grid cell must be white")
+                p.append(
+                    f"{key} = {_fmt(start)} lies inside obstacles[{k}] inflated by "
+                    f"agents.rho = {_fmt(rho)} (x in [{box[0]:g}, {box[2]:g}], "
+                    f"y in [{box[1]:g}, {box[3]:g}]); its grid cell must be white"
+                )
 
 
 def _warn_obstacles_near_target(s: Scenario) -> None:
@@ -548,3 +571,20 @@ def _warn_obstacles_near_target(s: Scenario) -> None:
                 ScenarioWarning,
                 stacklevel=3,
             )
+
+
+def with_overrides(scenario: Scenario, overrides: dict[str, Any]) -> Scenario:
+    """A copy of scenario with dotted keys (e.g. "sim.memory") set, validated again."""
+    data = scenario.to_dict()
+    problems = []
+    for dotted, value in overrides.items():
+        section, _, key = dotted.partition(".")
+        if not key:
+            data[section] = value
+        elif isinstance(data.get(section), dict):
+            data[section][key] = value
+        else:
+            problems.append(f"{dotted}: no such table [{section}] to set a key in")
+    if problems:
+        raise ScenarioError(problems, scenario.name)
+    return scenario_from_dict(data, f"{scenario.name} with overrides")

@@ -48,8 +48,9 @@ class _Run:
         self.D = s.switch_radius
         truth = obstacle_grid(s)
         world = [*self.origin, self.res, *self.target, self.D]
-        self.planner = Planner(self.shape, world, cell_of(self.target, self.origin, self.res,
-                                                          self.shape))
+        self.planner = Planner(
+            self.shape, world, cell_of(self.target, self.origin, self.res, self.shape)
+        )
         starts = np.asarray(s.agents.starts, np.float64)
         self.agents = []
         for i in range(self.n):
@@ -149,9 +150,7 @@ class _Run:
         return v
 
 
-def simulate(
-    scenario: Scenario, progress: Callable[[int, int], None] | None = None
-) -> Result:
+def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = None) -> Result:
     """Run a scenario from its starts to t_max (SPEC R15) and return the Result.
 
     progress, if given, is called as progress(step, steps) every 100 steps. A failure

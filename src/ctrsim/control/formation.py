@@ -48,9 +48,7 @@ def leader_velocity(
     return speed * (heading if unit is None else unit)  # (10)
 
 
-def slot_positions(
-    leader: np.ndarray, target: np.ndarray, radius: float, n: int
-) -> np.ndarray:
+def slot_positions(leader: np.ndarray, target: np.ndarray, radius: float, n: int) -> np.ndarray:
     """Slots p_gk, k = 1..n (SPEC R11): the leader projected on C(p_g, L_g), rotated clockwise.
 
     Row k-1 is the slot of rank k, at angle -2 pi (k-1) / n from the leader's projection.

@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..geometry import BLACK, WHITE
+from ..geometry import WHITE, colour_of_blocked
 
 SQRT2 = math.sqrt(2.0)
 GOAL_CELL = 0  # reach one cell; octile heuristic
@@ -242,14 +242,11 @@ def astar(
     >>> astar(np.zeros((3, 3), bool), (0, 0), (2, 2))
     [(0, 0), (1, 1), (2, 2)]
     """
-    grid = np.asarray(blocked)
-    if grid.ndim != 2 or grid.dtype != np.bool_:
-        raise ValueError(f"blocked must be a 2-D bool array, got {grid.dtype} of shape {grid.shape}")
-    shape = (int(grid.shape[0]), int(grid.shape[1]))
+    colour = colour_of_blocked(blocked)
+    shape = (int(colour.shape[0]), int(colour.shape[1]))
     s = _check_cell("start", start, shape)
     g = _check_cell("goal", goal, shape)
-    if grid[s] or grid[g]:
+    if colour[s] or colour[g]:
         return None
-    colour = np.where(grid, BLACK, WHITE).astype(np.uint8)
     cells = run_search(Workspace(shape), colour, s, GOAL_CELL, g)
     return None if cells is None else [(int(a), int(b)) for a, b in cells]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..geometry import BLACK, WHITE, segment_clear
+from ..geometry import colour_of_blocked, segment_clear
 
 
 @njit(cache=True)
@@ -62,16 +62,13 @@ def waypoints(
     >>> waypoints([(0, 0), (1, 1), (2, 2)], np.zeros((3, 3), bool))
     [(0, 0), (2, 2)]
     """
-    grid = np.asarray(blocked)
-    if grid.ndim != 2 or grid.dtype != np.bool_:
-        raise ValueError(f"blocked must be a 2-D bool array, got {grid.dtype} of shape {grid.shape}")
+    colour = colour_of_blocked(blocked)
     if len(path) == 0:
         raise ValueError("path must hold at least one cell")
     if not 0 <= free <= len(path):
         raise ValueError(f"free = {free} must lie in [0, len(path) = {len(path)}]")
     cells = np.asarray(path, np.int64).reshape(-1, 2)
-    if (cells < 0).any() or (cells >= np.array(grid.shape)).any():
-        raise ValueError(f"path has cells outside the grid of shape {grid.shape}")
-    colour = np.where(grid, BLACK, WHITE).astype(np.uint8)
+    if (cells < 0).any() or (cells >= np.array(colour.shape)).any():
+        raise ValueError(f"path has cells outside the grid of shape {colour.shape}")
     idx = waypoint_indices(cells, colour, free)
     return [(int(cells[k, 0]), int(cells[k, 1])) for k in idx]

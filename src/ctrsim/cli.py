@@ -1,0 +1,149 @@
+"""Command line: a thin shell over the Python API (run, validate, list)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tomllib
+import warnings
+from pathlib import Path
+
+from . import __version__
+from .errors import ScenarioError, ScenarioWarning
+from .scenario import builtin_names, load_scenario, with_overrides
+
+EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
+
+
+def _parse_set(items: list[str]) -> dict[str, object]:
+    """--set KEY=VALUE pairs; VALUE is read as TOML (numbers, strings, lists), else as text."""
+    out: dict[str, object] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise ScenarioError([f"--set {item!r} must look like table.key=value"])
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            out[key.strip()] = raw
+    return out
+
+
+def _print_problems(exc: ScenarioError) -> None:
+    where = f" ({exc.source})" if exc.source else ""
+    print(f"invalid scenario{where}: {len(exc.problems)} problem(s)", file=sys.stderr)
+    for p in exc.problems:
+        print(f"  - {p}", file=sys.stderr)
+
+
+def _summary(name: str, metrics: dict, out: Path) -> str:
+    if metrics["formation_reached"]:
+        formation = f"reached at t = {metrics['time_to_formation']:.1f}"
+    else:
+        formation = "not reached"
+    lines = [
+        f"scenario          {name}",
+        f"formation         {formation}",
+        f"final errors      radius {metrics['final_radius_error_max']:.3g}, "
+        f"side {metrics['final_side_error_max']:.3g}",
+        f"safety            min inter-agent {metrics['min_interagent_distance']:.3g}, "
+        f"steps inside obstacles {metrics['steps_inside_obstacle']}",
+        f"planning          {metrics['replans']} replans, "
+        f"{metrics['no_path_events']} no-path events",
+        f"ranks             {metrics['ranks']}",
+        f"time              {metrics['steps']} steps, sim {metrics['sim_time']:g} s, "
+        f"wall {metrics['wall_time']:.2f} s",
+        f"output            {out}",
+    ]
+    return "\n".join(lines)
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """ctrsim run: simulate, write the run folder and the figure, print a summary."""
+    from .sim import simulate
+    from .viz.plot import save_trajectory_figure
+
+    scenario = load_scenario(args.scenario)
+    if args.set:
+        scenario = with_overrides(scenario, _parse_set(args.set))
+    out = Path(args.out) if args.out else Path("runs") / scenario.name
+    result = simulate(scenario)
+    result.save(out)
+    save_trajectory_figure(result, out / "trajectory.png")
+    print(_summary(scenario.name, result.metrics(), out))
+    if not result.completed:
+        for e in result.events_of("error"):
+            print(f"error at t = {e.time:g}: {e.detail['message']}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """ctrsim validate: load and check a scenario file, print its derived values."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ScenarioWarning)
+        s = load_scenario(args.file)
+    for w in caught:
+        print(f"warning: {w.message}")
+    print(
+        f"{s.name}: valid ({s.n_agents} agents, grid {s.world.shape[0]} x {s.world.shape[1]}, "
+        f"l = {s.side:.4g}, l_a = {s.l_a:.4g}, D = {s.switch_radius:.4g}, {s.steps} steps)"
+    )
+    return EXIT_OK
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    """ctrsim list: the built-in scenarios with their descriptions."""
+    for name in builtin_names():
+        print(f"{name:14s} {load_scenario(name).description}")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ctrsim command."""
+    parser = argparse.ArgumentParser(
+        prog="ctrsim",
+        description="Decentralized multi-UAV close target reconnaissance: plan with A* on "
+        "sensed grid maps, then circle the target in a regular polygon.",
+    )
+    parser.add_argument("--version", action="version", version=f"ctrsim {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    run = sub.add_parser(
+        "run", help="simulate a scenario and write its run folder",
+        description="Simulate SCENARIO and write scenario.toml, trajectory.npz, events.jsonl, "
+        "metrics.json and trajectory.png into DIR. Exit 0 when the run completed (formation "
+        "reached or not), 2 for an invalid scenario, 1 otherwise.",
+    )  # fmt: skip
+    run.add_argument("scenario", metavar="SCENARIO", help="built-in name or path to a .toml file")
+    run.add_argument("--out", metavar="DIR", help="output folder (default: runs/<name>)")
+    run.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                     help="override a scenario key, e.g. --set sim.memory=static "
+                     "(repeatable; VALUE is read as TOML)")  # fmt: skip
+    run.set_defaults(func=cmd_run)
+    val = sub.add_parser(
+        "validate", help="check a scenario file",
+        description="Load and validate a scenario; list every problem. Exit 0 if valid, 2 if not.",
+    )  # fmt: skip
+    val.add_argument("file", metavar="FILE", help="built-in name or path to a .toml file")
+    val.set_defaults(func=cmd_validate)
+    lst = sub.add_parser(
+        "list",
+        help="list the built-in scenarios",
+        description="List the built-in scenarios with their descriptions.",
+    )
+    lst.set_defaults(func=cmd_list)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ctrsim console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ScenarioError as exc:
+        _print_problems(exc)
+        return EXIT_INVALID
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,145 @@
+"""The paper-style trajectory figure (Figs. 1 and 2). matplotlib is imported here only."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from ..result import Result
+
+AGENT_COLOURS = ("tab:blue", "tab:green", "tab:red", "tab:purple", "tab:orange", "tab:brown",
+                 "tab:pink", "tab:olive", "tab:cyan", "tab:gray")  # fmt: skip
+
+
+def _ordinal(k: int) -> str:
+    """Human label of a rank."""
+    return {0: "never entered", 1: "leader A1"}.get(k, f"follower A{k}")
+
+
+def trajectory_figure(result: Result):
+    """Figure of the run: obstacles, margins, paths with ranks, starts, target, circle, polygon."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle, Polygon, Rectangle
+
+    s = result.scenario
+    fig = Figure(figsize=(7.0, 7.0), dpi=110)
+    ax = fig.add_subplot()
+    (x0, y0), (L, W) = s.world.origin, s.world.size
+    ax.add_patch(Rectangle((x0, y0), L, W, fill=False, edgecolor="0.3", linewidth=1.0))
+    rho = s.agents.rho
+    labelled = set()
+    for o in s.obstacles:
+        xmin, ymin, xmax, ymax = o.inflated(rho)
+        ax.add_patch(
+            Rectangle(
+                (xmin, ymin),
+                xmax - xmin,
+                ymax - ymin,
+                facecolor="0.78",
+                edgecolor="none",
+                zorder=1,
+                label=None if "margin" in labelled else f"margin rho = {rho:g}",
+            )
+        )
+        labelled.add("margin")
+        if o.kind == "no-fly":
+            style = {"facecolor": "0.15", "hatch": "xx", "edgecolor": "tab:red", "linewidth": 1.2}
+        else:
+            style = {"facecolor": "black", "edgecolor": "black"}
+        label = "no-fly zone" if o.kind == "no-fly" else "obstacle"
+        ax.add_patch(
+            Rectangle(
+                o.corner, *o.size, zorder=2, label=None if label in labelled else label, **style
+            )
+        )
+        labelled.add(label)
+    pos = result.positions
+    for i in range(s.n_agents):
+        colour = AGENT_COLOURS[i % len(AGENT_COLOURS)]
+        k = int(result.rank[i])
+        ax.plot(
+            pos[:, i, 0],
+            pos[:, i, 1],
+            color=colour,
+            linewidth=1.3,
+            zorder=3,
+            label=f"agent {i}: {_ordinal(k)}",
+        )
+        ax.plot(
+            *pos[0, i, :2],
+            marker="o",
+            color=colour,
+            markersize=7,
+            zorder=4,
+            markeredgecolor="black",
+        )
+    target = s.target.position
+    ax.plot(
+        *target,
+        marker="*",
+        color="gold",
+        markersize=15,
+        markeredgecolor="black",
+        zorder=5,
+        label="target",
+    )
+    ax.add_patch(
+        Circle(
+            target,
+            s.formation.radius,
+            fill=False,
+            linestyle="--",
+            edgecolor="0.2",
+            zorder=4,
+            label=f"C(p_g, L_g = {s.formation.radius:g})",
+        )
+    )
+    ax.add_patch(
+        Circle(
+            target,
+            s.switch_radius,
+            fill=False,
+            linestyle=":",
+            edgecolor="0.5",
+            zorder=4,
+            label=f"B(p_g, D = {s.switch_radius:.3g})",
+        )
+    )
+    final = pos[-1, :, :2]
+    order = np.argsort(np.arctan2(*(final - np.asarray(target)).T[::-1]))
+    ax.add_patch(
+        Polygon(
+            final[order],
+            closed=True,
+            fill=False,
+            edgecolor="magenta",
+            linewidth=1.5,
+            zorder=6,
+            label="final formation",
+        )
+    )
+    ax.set_xlim(x0, x0 + L)
+    ax.set_ylim(y0, y0 + W)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    m = result.metrics()
+    status = (f"formation at t = {m['time_to_formation']:.1f}" if m["formation_reached"]
+              else "formation not reached")  # fmt: skip
+    ax.set_title(f"{s.name}: {status}")
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
+    fig.tight_layout()
+    return fig
+
+
+def save_trajectory_figure(result: Result, path: str | Path) -> Path:
+    """Write the trajectory figure as PNG."""
+    fig = trajectory_figure(result)
+    fig.savefig(path)
+    return Path(path)
