@@ -28,7 +28,7 @@ def trajectory_figure(result: Result):
     from matplotlib.patches import Circle, Polygon, Rectangle
 
     s = result.scenario
-    fig = Figure(figsize=(7.0, 7.0), dpi=110)
+    fig = Figure(figsize=(9.5, 7.0), dpi=110)
     ax = fig.add_subplot()
     (x0, y0), (L, W) = s.world.origin, s.world.size
     ax.add_patch(Rectangle((x0, y0), L, W, fill=False, edgecolor="0.3", linewidth=1.0))
@@ -133,7 +133,7 @@ def trajectory_figure(result: Result):
     status = (f"formation at t = {m['time_to_formation']:.1f}" if m["formation_reached"]
               else "formation not reached")  # fmt: skip
     ax.set_title(f"{s.name}: {status}")
-    ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0.0)
     fig.tight_layout()
     return fig
 
