@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -212,7 +213,7 @@ def test_leader_converges_to_circle_from_inside_and_outside() -> None:
             v = leader_velocity(p, TARGET, L_G, EPS_G, SPEED, heading)
             heading = v / SPEED
             p = p + dt * v
-        for (v0, outside), (v1, _) in zip(values, values[1:], strict=False):
+        for (v0, outside), (v1, _) in itertools.pairwise(values):
             if outside:
                 assert v1 <= v0 * (1 + 1e-12)
         assert abs(np.linalg.norm(p - TARGET) - L_G) < 0.02

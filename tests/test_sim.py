@@ -92,7 +92,8 @@ def test_followers_keep_distance_after_entry(runs: dict, name: str) -> None:
     for k in range(1, 3):
         start = _entry_step(r, order[k])
         for j in range(k):
-            d = np.linalg.norm(r.positions[start:, order[k]] - r.positions[start:, order[j]], axis=1)
+            gap = r.positions[start:, order[k]] - r.positions[start:, order[j]]
+            d = np.linalg.norm(gap, axis=1)
             assert d.min() >= bound
 
 
