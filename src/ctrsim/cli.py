@@ -61,7 +61,7 @@ def _summary(name: str, metrics: dict, out: Path) -> str:
 def cmd_run(args: argparse.Namespace) -> int:
     """ctrsim run: simulate, write the run folder and the figure, print a summary."""
     from .sim import simulate
-    from .viz.plot import save_trajectory_figure
+    from .viz.plot import save_figures
 
     scenario = load_scenario(args.scenario)
     if args.set:
@@ -69,7 +69,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / scenario.name
     result = simulate(scenario)
     result.save(out)
-    save_trajectory_figure(result, out / "trajectory.png")
+    save_figures(result, out)
     print(_summary(scenario.name, result.metrics(), out))
     if not result.completed:
         for e in result.events_of("error"):
@@ -143,6 +143,9 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         _print_problems(exc)
         return EXIT_INVALID
+    except OSError as exc:
+        print(f"ctrsim: {exc}", file=sys.stderr)
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":

@@ -71,6 +71,8 @@ class Formation:
     radius: float = field(metadata=_kind("float"))
     eps_g: float = field(metadata=_kind("float"))
     eps_a: float = field(metadata=_kind("float"))
+    altitude: float | None = field(default=None, metadata=_kind("float"))  # z_d, 3D only
+    eps_z: float | None = field(default=None, metadata=_kind("float"))  # 3D only
 
 
 @dataclass(frozen=True)
@@ -82,6 +84,8 @@ class Agents:
     rho: float = field(metadata=_kind("float"))
     eps_w: float = field(metadata=_kind("float"))
     starts: tuple[Vec2, ...] = field(metadata=_kind("points"))
+    altitudes: tuple[float, ...] | None = field(default=None, metadata=_kind("floats"))  # 3D
+    climb_speed: float | None = field(default=None, metadata=_kind("float"))  # vbar_z, 3D
 
 
 @dataclass(frozen=True)
@@ -113,6 +117,20 @@ class Scenario:
     def n_agents(self) -> int:
         """Number of agents n."""
         return len(self.agents.starts)
+
+    @property
+    def dim(self) -> int:
+        """2, or 3 when agents.altitudes is given (Section VI)."""
+        return 2 if self.agents.altitudes is None else 3
+
+    @property
+    def start_positions(self) -> tuple[tuple[float, ...], ...]:
+        """Starts as (x, y) or, in 3D, (x, y, z)."""
+        if self.agents.altitudes is None:
+            return self.agents.starts
+        return tuple(
+            (*p, z) for p, z in zip(self.agents.starts, self.agents.altitudes, strict=False)
+        )
 
     @property
     def side(self) -> float:
@@ -177,13 +195,26 @@ def _table_to_dict(obj: Any) -> dict[str, Any]:
             continue
         if f.metadata["kind"] == "points":
             value = [list(p) for p in value]
-        elif f.metadata["kind"] == "vec2":
+        elif f.metadata["kind"] in ("vec2", "floats"):
             value = list(value)
         out[f.name] = value
     return out
 
 
 # ---------------------------------------------------------------- TOML writing
+
+
+_TOML_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f",
+                 "\r": "\\r"}  # fmt: skip
+
+
+def _toml_char(c: str) -> str:
+    """One character of a TOML basic string, escaped where TOML requires it."""
+    if c in _TOML_ESCAPES:
+        return _TOML_ESCAPES[c]
+    if ord(c) < 0x20 or ord(c) == 0x7F:
+        return f"\\u{ord(c):04x}"
+    return c
 
 
 def _toml_value(value: Any) -> str:
@@ -195,8 +226,7 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, float):
         return repr(value)
     if isinstance(value, str):
-        escaped = value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
-        return f'"{escaped}"'
+        return '"' + "".join(_toml_char(c) for c in value) + '"'
     if isinstance(value, list | tuple):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {type(value).__name__} to TOML")
@@ -237,26 +267,44 @@ class _Reader:
         if isinstance(value, bool) or not isinstance(value, int | float):
             self.problems.append(f"{path} = {value!r} must be a number")
             return None
-        if not math.isfinite(value):
-            self.problems.append(f"{path} = {value!r} must be finite")
+        try:
+            number = float(value)
+        except OverflowError:
+            number = math.inf
+        if not math.isfinite(number):
+            shown = (
+                value
+                if isinstance(value, float)
+                else f"{number} (an integer of {len(str(value))} digits)"
+            )
+            self.problems.append(f"{path} = {shown} must be finite")
             return None
-        return float(value)
+        return number
 
     def vec2(self, path: str, value: Any) -> Vec2 | None:
-        if not isinstance(value, list) or len(value) != 2:
+        if not isinstance(value, list | tuple) or len(value) != 2:
             self.problems.append(f"{path} = {value!r} must be a list of 2 numbers [x, y]")
             return None
         x, y = (self.number(f"{path}[{k}]", v) for k, v in enumerate(value))
         return None if x is None or y is None else (x, y)
 
     def points(self, path: str, value: Any) -> tuple[Vec2, ...] | None:
-        if not isinstance(value, list):
+        if not isinstance(value, list | tuple):
             self.problems.append(f"{path} = {value!r} must be a list of [x, y] points")
             return None
         pts = [self.vec2(f"{path}[{k}]", v) for k, v in enumerate(value)]
         if any(p is None for p in pts):
             return None
         return tuple(p for p in pts if p is not None)
+
+    def floats(self, path: str, value: Any) -> tuple[float, ...] | None:
+        if not isinstance(value, list | tuple):
+            self.problems.append(f"{path} = {value!r} must be a list of numbers")
+            return None
+        values = [self.number(f"{path}[{k}]", v) for k, v in enumerate(value)]
+        if any(v is None for v in values):
+            return None
+        return tuple(v for v in values if v is not None)
 
     def convert(self, path: str, meta: dict[str, Any], value: Any) -> Any:
         kind = meta["kind"]
@@ -266,6 +314,8 @@ class _Reader:
             return self.vec2(path, value)
         if kind == "points":
             return self.points(path, value)
+        if kind == "floats":
+            return self.floats(path, value)
         if kind == "choice":
             if value not in meta["choices"]:
                 allowed = ", ".join(repr(c) for c in meta["choices"])
@@ -313,7 +363,9 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
         if key not in known:
             reader.problems.append(f"{key}: unknown top-level key (known: {', '.join(known)})")
     name = data.get("name")
-    if not isinstance(name, str) or not name:
+    if name is None:
+        reader.problems.append("name: missing required key")
+    elif not isinstance(name, str) or not name:
         reader.problems.append(f"name = {name!r} must be a non-empty string")
     description = data.get("description", "")
     if not isinstance(description, str):
@@ -366,7 +418,12 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
             [f"{text_path!r} is neither a .toml file nor a built-in scenario ({names})"],
             text_path,
         )
-    return loads_scenario(raw.decode("utf-8"), source)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError([f"{text_path}: not UTF-8 text ({exc.reason} at byte {exc.start})"],
+                            text_path) from None  # fmt: skip
+    return loads_scenario(text, source)
 
 
 def loads_scenario(text: str, source: str | None = None) -> Scenario:
@@ -417,12 +474,15 @@ def _check_bounds(s: Scenario) -> list[str]:
         positive.append(("sim.hold_time", sim.hold_time))
     bad = {key for key, v in positive if v <= 0}
     p.extend(f"{key} = {_fmt(v)} must be > 0" for key, v in positive if key in bad)
-    if bad & {"world.resolution", "world.size[0]", "world.size[1]", "agents.speed", "sim.dt"}:
-        return p  # the remaining bounds divide by these
-    _check_world(s, p)
-    _check_motion(s, p)
-    if not {"agents.rho", "formation.radius", "formation.eps_a"} & bad:
-        _check_placement(s, p)
+    grid_ok = not bad & {"world.resolution", "world.size[0]", "world.size[1]"}
+    if grid_ok:  # the grid checks divide by the resolution
+        _check_world(s, p)
+    if not bad & {"agents.speed", "sim.dt"}:
+        _check_motion(s, p, grid_ok)
+        _check_3d(s, p)
+    _check_agents(s, p)
+    if s.n_agents >= 2 and not bad & {"agents.rho", "formation.radius", "formation.eps_a"}:
+        _check_placement(s, p, grid_ok)
     return p
 
 
@@ -468,7 +528,14 @@ def _check_world(s: Scenario, p: list[str]) -> None:
             )
 
 
-def _check_motion(s: Scenario, p: list[str]) -> None:
+def _check_agents(s: Scenario, p: list[str]) -> None:
+    if s.n_agents < 2:
+        p.append(f"agents.starts has {s.n_agents} agent(s); at least 2 are needed")
+    if s.n_agents > MAX_AGENTS:
+        p.append(f"agents.starts has {s.n_agents} agents; at most {MAX_AGENTS} are supported")
+
+
+def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
     f, a, sim = s.formation, s.agents, s.sim
     step = a.speed * sim.dt
     for key, v in (
@@ -489,14 +556,42 @@ def _check_motion(s: Scenario, p: list[str]) -> None:
         p.append(
             f"sim.formation_tol = {_fmt(sim.formation_tol)} must be < 1 (relative to L_g and l)"
         )
-    if s.n_agents < 2:
-        p.append(f"agents.starts has {s.n_agents} agent(s); at least 2 are needed")
-    if s.n_agents > MAX_AGENTS:
-        p.append(f"agents.starts has {s.n_agents} agents; at most {MAX_AGENTS} are supported")
-    if a.rho > 0 and s.margin_cells > MAX_MARGIN_CELLS:
+    if grid_ok and a.rho > 0 and s.margin_cells > MAX_MARGIN_CELLS:
         p.append(
             f"agents.rho = {_fmt(a.rho)} is {s.margin_cells} cells; at most "
             f"{MAX_MARGIN_CELLS} cells of world.resolution = {_fmt(s.world.resolution)}"
+        )
+
+
+def _check_3d(s: Scenario, p: list[str]) -> None:
+    """Section VI keys: all of them with agents.altitudes, none without."""
+    a, f = s.agents, s.formation
+    keys = {"agents.climb_speed": a.climb_speed, "formation.altitude": f.altitude,
+            "formation.eps_z": f.eps_z}  # fmt: skip
+    if a.altitudes is None:
+        p.extend(f"{k} = {_fmt(v)} is only meaningful with agents.altitudes (a 3D run)"
+                 for k, v in keys.items() if v is not None)  # fmt: skip
+        return
+    p.extend(f"{k}: missing required key for a 3D run (agents.altitudes is set)"
+             for k, v in keys.items() if v is None)  # fmt: skip
+    if len(a.altitudes) != len(a.starts):
+        p.append(
+            f"agents.altitudes has {len(a.altitudes)} values; one per agent "
+            f"({len(a.starts)} starts) is needed"
+        )
+    if a.climb_speed is not None and not 0 < a.climb_speed < a.speed:
+        p.append(
+            f"agents.climb_speed = {_fmt(a.climb_speed)} must lie in (0, agents.speed = "
+            f"{_fmt(a.speed)}) (SPEC section 5)"
+        )
+    if f.eps_z is not None and f.eps_z <= 0:
+        p.append(f"formation.eps_z = {_fmt(f.eps_z)} must be > 0")
+    elif (
+        f.eps_z is not None and a.climb_speed is not None and not a.climb_speed * s.sim.dt < f.eps_z
+    ):
+        p.append(
+            f"formation.eps_z = {_fmt(f.eps_z)} must exceed agents.climb_speed * sim.dt = "
+            f"{_fmt(a.climb_speed * s.sim.dt)}"
         )
 
 
@@ -519,7 +614,7 @@ def _rects_meet_open(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
     return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
-def _check_placement(s: Scenario, p: list[str]) -> None:
+def _check_placement(s: Scenario, p: list[str], grid_ok: bool) -> None:
     f = s.formation
     if f.eps_a >= s.side / 2 and s.n_agents >= 2:
         p.append(
@@ -531,7 +626,7 @@ def _check_placement(s: Scenario, p: list[str]) -> None:
     tgt = s.target.position
     if not _inside_area(s, tgt):
         p.append(f"target.position = {_fmt(tgt)} lies outside the area {area}")
-    else:
+    elif grid_ok:
         cell = _cell_rect(s, tgt)
         for k, o in enumerate(s.obstacles):
             if _rects_meet_open(cell, o.inflated(0.0)):
@@ -544,6 +639,8 @@ def _check_placement(s: Scenario, p: list[str]) -> None:
         key = f"agents.starts[{n}]"
         if not _inside_area(s, start):
             p.append(f"{key} = {_fmt(start)} lies outside the area {area}")
+            continue
+        if not grid_ok:
             continue
         cell = _cell_rect(s, start)
         for k, o in enumerate(s.obstacles):

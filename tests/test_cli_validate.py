@@ -1,0 +1,276 @@
+"""Command line: ctrsim validate, list, and run with an invalid scenario (exit codes, output)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import ctrsim
+from ctrsim.cli import main
+
+VALID_TOML = """\
+name = "cli-base"
+description = "A small valid scenario for the CLI tests."
+
+[world]
+origin = [0.0, 0.0]
+size = [100.0, 100.0]
+resolution = 1.0
+
+[[obstacles]]
+corner = [40.0, 40.0]
+size = [10.0, 10.0]
+
+[target]
+position = [80.0, 80.0]
+
+[formation]
+radius = 5.0
+eps_g = 0.5
+eps_a = 1.0
+
+[agents]
+speed = 1.0
+detection_radius = 10.0
+rho = 2.0
+eps_w = 0.3
+starts = [[5.0, 5.0], [10.0, 5.0], [5.0, 10.0]]
+
+[sim]
+dt = 0.1
+t_max = 50.0
+"""
+
+# Three independent problems: eps_w <= speed*dt, a start outside the area, target in the obstacle.
+INVALID_TOML = (
+    VALID_TOML.replace("eps_w = 0.3", "eps_w = 0.05")
+    .replace("[10.0, 5.0]", "[150.0, 5.0]")
+    .replace("position = [80.0, 80.0]", "position = [45.0, 45.0]")
+)
+
+
+def _write(folder: Path, name: str, text: str) -> Path:
+    path = folder / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _expected_problems(text: str) -> list[str]:
+    with pytest.raises(ctrsim.ScenarioError) as info:
+        ctrsim.loads_scenario(text)
+    return info.value.problems
+
+
+@pytest.fixture
+def valid_file(tmp_path: Path) -> Path:
+    """A valid scenario file."""
+    return _write(tmp_path, "valid.toml", VALID_TOML)
+
+
+@pytest.fixture
+def invalid_file(tmp_path: Path) -> Path:
+    """A scenario file with three bound violations."""
+    return _write(tmp_path, "invalid.toml", INVALID_TOML)
+
+
+# ------------------------------------------------------------------ validate
+
+
+def test_validate_valid_file_returns_0(valid_file, capsys):
+    """validate on a valid file exits 0, says it is valid, and writes nothing to stderr."""
+    assert main(["validate", str(valid_file)]) == 0
+    out, err = capsys.readouterr()
+    assert "cli-base: valid" in out
+    assert err == ""
+
+
+def test_validate_prints_derived_values(valid_file, capsys):
+    """validate reports n, the grid, l, l_a, D and the number of steps."""
+    main(["validate", str(valid_file)])
+    out = capsys.readouterr().out
+    for part in ("3 agents", "grid 100 x 100", "l = 8.66", "l_a = 3.33", "D = 22.32", "500 steps"):
+        assert part in out
+
+
+@pytest.mark.parametrize("name", ctrsim.builtin_names())
+def test_validate_builtin_name_returns_0(name, capsys):
+    """validate accepts a built-in name."""
+    assert main(["validate", name]) == 0
+    assert "valid" in capsys.readouterr().out
+
+
+def test_validate_invalid_file_returns_2(invalid_file, capsys):
+    """validate on an invalid file exits 2."""
+    assert main(["validate", str(invalid_file)]) == 2
+
+
+def test_validate_prints_every_problem_to_stderr(invalid_file, capsys):
+    """Every problem is printed to stderr, after a header with the file and the count."""
+    expected = _expected_problems(INVALID_TOML)
+    assert len(expected) == 3
+    main(["validate", str(invalid_file)])
+    out, err = capsys.readouterr()
+    assert str(invalid_file) in err
+    assert "3 problem(s)" in err
+    for problem in expected:
+        assert f"  - {problem}" in err
+    assert "valid (" not in out
+
+
+def test_validate_invalid_file_prints_no_traceback(invalid_file, capsys):
+    """An invalid scenario is reported without a Python traceback."""
+    main(["validate", str(invalid_file)])
+    out, err = capsys.readouterr()
+    assert "Traceback" not in out + err
+    assert "ScenarioError" not in out + err
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        pytest.param("name = \n", "not valid TOML", id="bad-toml"),
+        pytest.param(
+            VALID_TOML.replace("detection_radius", "detection_raduis"),
+            "agents.detection_raduis",
+            id="typo",
+        ),
+        pytest.param(VALID_TOML.replace("radius = 5.0", "radius = nan"), "nan", id="nan"),
+        pytest.param(VALID_TOML + 'memory = "forever"\n', "'none', 'static'", id="bad-enum"),
+    ],
+)
+def test_validate_reports_schema_problems(tmp_path, capsys, text, needle):
+    """Syntax errors, typos, NaN and bad enums all exit 2 with the problem on stderr."""
+    path = _write(tmp_path, "bad.toml", text)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert needle in err
+    assert "Traceback" not in err
+
+
+def test_validate_missing_file_returns_2(tmp_path, capsys):
+    """A path that does not exist exits 2 and names the path."""
+    path = tmp_path / "nope.toml"
+    assert main(["validate", str(path)]) == 2
+    assert str(path) in capsys.readouterr().err
+
+
+def test_validate_unknown_name_returns_2(capsys):
+    """A name that is neither a file nor a built-in exits 2 and lists the built-ins."""
+    assert main(["validate", "no-such-scenario"]) == 2
+    err = capsys.readouterr().err
+    for name in ctrsim.builtin_names():
+        assert name in err
+
+
+def test_validate_warning_is_printed_and_exit_is_0(tmp_path, capsys):
+    """A scenario with an obstacle inside B(p_g, D) is valid (exit 0) but prints the warning."""
+    text = VALID_TOML.replace("corner = [40.0, 40.0]", "corner = [70.0, 60.0]").replace(
+        "size = [10.0, 10.0]", "size = [5.0, 5.0]"
+    )
+    path = _write(tmp_path, "near.toml", text)
+    assert main(["validate", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "warning:" in out
+    assert "R14" in out
+
+
+def test_validate_non_utf8_file_returns_2(tmp_path, capsys):
+    """A file that is not UTF-8 exits 2 with a message, not a traceback."""
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(VALID_TOML.replace("A small", "A sm\xe4ll").encode("latin-1"))
+    assert main(["validate", str(path)]) == 2
+
+
+def test_validate_without_file_is_a_usage_error(capsys):
+    """validate without FILE is an argparse usage error (exit 2)."""
+    with pytest.raises(SystemExit) as info:
+        main(["validate"])
+    assert info.value.code == 2
+    assert "FILE" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ list
+
+
+def test_list_returns_0(capsys):
+    """list exits 0."""
+    assert main(["list"]) == 0
+
+
+@pytest.mark.parametrize("name", ctrsim.builtin_names())
+def test_list_prints_each_builtin_with_its_description(name, capsys):
+    """Each built-in appears on a line together with its description."""
+    main(["list"])
+    lines = capsys.readouterr().out.splitlines()
+    description = ctrsim.load_scenario(name).description
+    assert any(line.split()[0] == name and description in line for line in lines), lines
+
+
+def test_list_prints_one_line_per_builtin(capsys):
+    """list prints exactly one line per built-in and nothing to stderr."""
+    main(["list"])
+    out, err = capsys.readouterr()
+    assert len(out.splitlines()) == len(ctrsim.builtin_names())
+    assert err == ""
+
+
+# ------------------------------------------------------------------ run with an invalid scenario
+
+
+def test_run_invalid_file_returns_2_with_problems(invalid_file, tmp_path, monkeypatch, capsys):
+    """run on an invalid scenario exits 2, lists every problem and writes no run folder."""
+    monkeypatch.chdir(tmp_path)
+    out_dir = tmp_path / "out"
+    assert main(["run", str(invalid_file), "--out", str(out_dir)]) == 2
+    err = capsys.readouterr().err
+    for problem in _expected_problems(INVALID_TOML):
+        assert problem in err
+    assert "Traceback" not in err
+    assert not out_dir.exists()
+    assert not (tmp_path / "runs").exists()
+
+
+def test_run_bad_override_returns_2(valid_file, tmp_path, monkeypatch, capsys):
+    """run --set with a value outside an enumeration exits 2 before simulating."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(valid_file), "--set", "sim.memory=forever"]) == 2
+    err = capsys.readouterr().err
+    assert "sim.memory" in err
+    assert "'forever'" in err
+    assert not (tmp_path / "runs").exists()
+
+
+def test_run_malformed_set_returns_2(valid_file, tmp_path, monkeypatch, capsys):
+    """run --set without '=' exits 2 with a message saying what it must look like."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(valid_file), "--set", "sim.memory"]) == 2
+    assert "table.key=value" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ the installed command
+
+
+def _run_module(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "ctrsim", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=cwd,
+        check=False,
+    )
+
+
+def test_module_help_and_validate_help(tmp_path):
+    """python -m ctrsim --help and ctrsim validate --help exit 0 and name their arguments."""
+    top = _run_module("--help", cwd=tmp_path)
+    assert top.returncode == 0, top.stderr
+    for command in ("run", "validate", "list"):
+        assert command in top.stdout
+    val = _run_module("validate", "--help", cwd=tmp_path)
+    assert val.returncode == 0, val.stderr
+    assert "FILE" in val.stdout
+    assert "built-in name or path" in val.stdout
