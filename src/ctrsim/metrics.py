@@ -46,6 +46,9 @@ def formation_ok(scenario: Scenario, positions: np.ndarray) -> np.ndarray:
     r_ok = (radius_errors(positions, target, scenario.formation.radius)
             <= tol * scenario.formation.radius).all(axis=-1)  # fmt: skip
     s_ok = (side_errors(positions, target, scenario.side) <= tol * scenario.side).all(axis=-1)
+    if scenario.dim == 3:  # in 3D the polygon must also lie in the plane z = z_d
+        z_err = np.abs(positions[..., 2] - scenario.formation.altitude)
+        r_ok &= (z_err <= tol * scenario.formation.radius).all(axis=-1)
     return r_ok & s_ok
 
 
@@ -62,13 +65,12 @@ def first_hold(ok: np.ndarray, hold_steps: int) -> int | None:
 
 
 def pairwise_min(positions: np.ndarray) -> float:
-    """Smallest distance between two agents over the whole run."""
-    p = positions[..., :2]
-    d = p[:, :, None, :] - p[:, None, :, :]
-    dist = np.hypot(d[..., 0], d[..., 1])
-    n = p.shape[1]
-    dist[:, np.arange(n), np.arange(n)] = np.inf
-    return float(dist.min())
+    """Smallest distance between two agents over the whole run (in 3D, in space)."""
+    best = math.inf
+    for i in range(positions.shape[1] - 1):
+        d = positions[:, i + 1 :] - positions[:, i : i + 1]
+        best = min(best, float(np.sqrt((d**2).sum(axis=-1)).min()))
+    return best
 
 
 def obstacle_clearance(scenario: Scenario, positions: np.ndarray) -> float | None:
@@ -112,7 +114,7 @@ def compute_metrics(result: Result) -> dict[str, Any]:
     hold_steps = math.ceil(s.hold_time / s.sim.dt - 1e-9)
     k = first_hold(formation_ok(s, pos), hold_steps)
     kinds = [e.kind for e in result.events]
-    return {
+    out = {
         "formation_reached": k is not None,
         "time_to_formation": None if k is None else float(result.t[k]),
         "final_radius_error_max": float(radius_errors(pos[-1], target, s.formation.radius).max()),
@@ -128,3 +130,6 @@ def compute_metrics(result: Result) -> dict[str, Any]:
         "steps": len(result.t) - 1,
         "wall_time": float(result.wall_time),
     }
+    if s.dim == 3:
+        out["final_altitude_error_max"] = float(np.abs(pos[-1, :, 2] - s.formation.altitude).max())
+    return out

@@ -9,7 +9,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .control import follower_velocity, leader_velocity, slot_positions, transit_velocity
+from .control import (
+    altitude_velocity,
+    follower_velocity,
+    leader_velocity,
+    slot_positions,
+    transit_velocity,
+)
 from .control.formation import GUARD
 from .geometry import cell_centre, cell_of
 from .gridmap import AgentMap, obstacle_grid
@@ -64,7 +70,7 @@ class _Run:
 
     # -- (1) phase switches and ranks, SPEC R9
     def switch_phases(self, t: float, p: np.ndarray) -> None:
-        d = np.hypot(*(p - self.target).T)
+        d = np.hypot(*(p[:, :2] - self.target).T)  # in 3D: a vertical cylinder (Section VI)
         for i in range(self.n):  # ties in one step go to the lower index (R9)
             if self.phase[i] == PHASE_TRANSIT and d[i] <= self.D:
                 self.phase[i] = PHASE_FORMATION
@@ -78,7 +84,7 @@ class _Run:
             return
         diff = p[:, None, :] - p[None, :, :]
         dist = np.hypot(diff[..., 0], diff[..., 1])
-        cells = np.floor((p - self.origin) / self.res).astype(np.int64)
+        cells = np.floor((p[:, :2] - self.origin) / self.res).astype(np.int64)
         cells = np.clip(cells, 0, np.array(self.shape) - 1)
         remember = self.s.sim.memory == "static"
         for i in transit:
@@ -128,8 +134,10 @@ class _Run:
             return self.s.agents.speed * a.heading
         return transit_velocity(p, aim, self.s.agents.speed)
 
-    def velocities(self, p: np.ndarray) -> np.ndarray:
+    def velocities(self, p3: np.ndarray) -> np.ndarray:
+        """Every agent's velocity; in 3D phase 2 adds the altitude law (SPEC section 5)."""
         s = self.s
+        p = p3[:, :2]
         v = np.empty_like(p)
         by_rank = np.argsort(np.where(self.rank > 0, self.rank, self.n + 1), kind="stable")
         leader = by_rank[0]
@@ -147,7 +155,15 @@ class _Run:
                 v[i] = follower_velocity(p[i], slots[k - 1], p[by_rank[: k - 1]], s.l_a,
                                          s.formation.eps_a, s.agents.speed, a.heading)  # fmt: skip
             a.heading = v[i] / s.agents.speed
-        return v
+        if s.dim == 2:
+            return v
+        f = s.formation
+        v3 = np.zeros_like(p3)
+        v3[:, :2] = v
+        for i in np.flatnonzero(self.phase == PHASE_FORMATION):
+            v3[i] = altitude_velocity(v[i], p3[i], self.target, f.altitude, f.eps_z,
+                                      s.agents.speed, s.agents.climb_speed)  # fmt: skip
+        return v3
 
 
 def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = None) -> Result:
@@ -162,8 +178,8 @@ def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = N
     steps = scenario.steps
     dt = scenario.sim.dt
     t = np.arange(steps + 1) * dt
-    positions = np.empty((steps + 1, run.n, 2))
-    positions[0] = scenario.agents.starts
+    positions = np.empty((steps + 1, run.n, scenario.dim))
+    positions[0] = scenario.start_positions
     phase = np.empty((steps + 1, run.n), np.int8)
     last = steps
     for k in range(steps):

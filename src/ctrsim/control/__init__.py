@@ -1,5 +1,6 @@
 """Control laws as pure functions: positions and parameters in, velocity out."""
 
+from .altitude import altitude_velocity
 from .formation import (
     follower_velocity,
     leader_velocity,
@@ -9,6 +10,7 @@ from .formation import (
 from .transit import transit_velocity
 
 __all__ = [
+    "altitude_velocity",
     "follower_velocity",
     "leader_velocity",
     "saturation",

@@ -143,3 +143,64 @@ def save_trajectory_figure(result: Result, path: str | Path) -> Path:
     fig = trajectory_figure(result)
     fig.savefig(path)
     return Path(path)
+
+
+def trajectory_figure_3d(result: Result):
+    """3D view of a Section VI run: paths from their altitudes to the circle at z = z_d."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    s = result.scenario
+    fig = Figure(figsize=(8.0, 7.0), dpi=110)
+    ax = fig.add_subplot(projection="3d")
+    pos = result.positions
+    for i in range(s.n_agents):
+        colour = AGENT_COLOURS[i % len(AGENT_COLOURS)]
+        ax.plot(pos[:, i, 0], pos[:, i, 1], pos[:, i, 2], color=colour, linewidth=1.2,
+                label=f"agent {i}: {_ordinal(int(result.rank[i]))}")  # fmt: skip
+        ax.scatter(*pos[0, i], color=colour, edgecolor="black", s=30)
+    gx, gy = s.target.position
+    z_d = s.formation.altitude
+    angle = np.linspace(0.0, 2.0 * np.pi, 200)
+    ax.plot(
+        gx + s.formation.radius * np.cos(angle),
+        gy + s.formation.radius * np.sin(angle),
+        np.full_like(angle, z_d),
+        "k--",
+        linewidth=1.0,
+        label=f"C(p_g, L_g) at z_d = {z_d:g}",
+    )
+    ax.plot([gx, gx], [gy, gy], [0.0, z_d], color="gold", linewidth=2.0, label="target axis")
+    top = max(float(pos[..., 2].max()), z_d) * 1.05
+    for o in s.obstacles:
+        x0, y0, x1, y1 = o.inflated(0.0)
+        colour = "tab:red" if o.kind == "no-fly" else "black"
+        for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1)):
+            ax.plot([x, x], [y, y], [0.0, top], color=colour, linewidth=0.6, alpha=0.6)
+        for z in (0.0, top):
+            ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], [z] * 5, color=colour,
+                    linewidth=0.6, alpha=0.6)  # fmt: skip
+    (wx, wy), (L, W) = s.world.origin, s.world.size
+    ax.set_xlim(wx, wx + L)
+    ax.set_ylim(wy, wy + W)
+    ax.set_zlim(0.0, top)
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+    ax.set_title(f"{s.name}: 3D view")
+    ax.legend(loc="upper left", fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def save_figures(result: Result, directory: str | Path) -> list[Path]:
+    """Write trajectory.png (in 3D: the top view) and, for 3D runs, trajectory-3d.png."""
+    out = Path(directory)
+    paths = [save_trajectory_figure(result, out / "trajectory.png")]
+    if result.scenario.dim == 3:
+        fig = trajectory_figure_3d(result)
+        fig.savefig(out / "trajectory-3d.png")
+        paths.append(out / "trajectory-3d.png")
+    return paths
