@@ -105,6 +105,19 @@ def colour_of_blocked(blocked: np.ndarray) -> np.ndarray:
     return np.where(grid, BLACK, WHITE).astype(np.uint8)
 
 
+def as_cell(name: str, cell: object, shape: tuple[int, int]) -> tuple[int, int]:
+    """Check that cell is an (i, j) pair of ints inside a grid of shape; return it."""
+    try:
+        i, j = cell  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {cell!r} must be an (i, j) pair of ints") from None
+    if not all(isinstance(c, int | np.integer) and not isinstance(c, bool) for c in (i, j)):
+        raise ValueError(f"{name} = {cell!r} must be an (i, j) pair of ints")
+    if not (0 <= i < shape[0] and 0 <= j < shape[1]):
+        raise ValueError(f"{name} = {(int(i), int(j))} lies outside the grid of shape {shape}")
+    return int(i), int(j)
+
+
 def supercover_cells(start: tuple[int, int], end: tuple[int, int]) -> list[tuple[int, int]]:
     """The cells met by the segment joining the centres of two cells, in order of traversal."""
     buf = np.empty((2 * (abs(end[0] - start[0]) + abs(end[1] - start[1])) + 1, 2), np.int64)

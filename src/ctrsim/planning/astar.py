@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..geometry import WHITE, colour_of_blocked
+from ..geometry import WHITE, as_cell, colour_of_blocked
 
 SQRT2 = math.sqrt(2.0)
 GOAL_CELL = 0  # reach one cell; octile heuristic
@@ -220,17 +220,6 @@ def run_search(
     return np.stack([lin // ny, lin % ny], axis=1)
 
 
-def _check_cell(name: str, cell: object, shape: tuple[int, int]) -> tuple[int, int]:
-    """Validate a (i, j) cell argument against the grid shape."""
-    try:
-        i, j = (int(c) for c in cell)  # type: ignore[union-attr]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} = {cell!r} must be an (i, j) pair of ints") from None
-    if not (0 <= i < shape[0] and 0 <= j < shape[1]):
-        raise ValueError(f"{name} = {(i, j)} lies outside the grid of shape {shape}")
-    return i, j
-
-
 def astar(
     blocked: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
 ) -> list[tuple[int, int]] | None:
@@ -244,8 +233,8 @@ def astar(
     """
     colour = colour_of_blocked(blocked)
     shape = (int(colour.shape[0]), int(colour.shape[1]))
-    s = _check_cell("start", start, shape)
-    g = _check_cell("goal", goal, shape)
+    s = as_cell("start", start, shape)
+    g = as_cell("goal", goal, shape)
     if colour[s] or colour[g]:
         return None
     cells = run_search(Workspace(shape), colour, s, GOAL_CELL, g)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..geometry import colour_of_blocked, segment_clear
+from ..geometry import as_cell, colour_of_blocked, segment_clear
 
 
 @njit(cache=True)
@@ -63,12 +63,20 @@ def waypoints(
     [(0, 0), (2, 2)]
     """
     colour = colour_of_blocked(blocked)
+    shape = (int(colour.shape[0]), int(colour.shape[1]))
     if len(path) == 0:
         raise ValueError("path must hold at least one cell")
+    cells = np.array([as_cell(f"path[{k}]", c, shape) for k, c in enumerate(path)], np.int64)
+    steps = np.abs(np.diff(cells, axis=0)).max(axis=1) if len(cells) > 1 else np.ones(0)
+    if (steps != 1).any():
+        k = int(np.flatnonzero(steps != 1)[0])
+        raise ValueError(
+            f"path[{k}] = {path[k]} and path[{k + 1}] = {path[k + 1]} are not "
+            "neighbouring cells (an A* path moves one cell at a time)"
+        )
+    if isinstance(free, bool) or not isinstance(free, int | np.integer):
+        raise ValueError(f"free = {free!r} must be an int")
     if not 0 <= free <= len(path):
         raise ValueError(f"free = {free} must lie in [0, len(path) = {len(path)}]")
-    cells = np.asarray(path, np.int64).reshape(-1, 2)
-    if (cells < 0).any() or (cells >= np.array(colour.shape)).any():
-        raise ValueError(f"path has cells outside the grid of shape {colour.shape}")
     idx = waypoint_indices(cells, colour, free)
     return [(int(cells[k, 0]), int(cells[k, 1])) for k in idx]
