@@ -164,12 +164,13 @@ class Scenario:
         """Gray margin width in cells, ceil(rho / delta_r) (SPEC R3)."""
         return math.ceil(self.agents.rho / self.world.resolution - 1e-9)
 
-    def validate(self) -> Scenario:
+    def validate(self, warn: bool = True) -> Scenario:
         """Check every bound of SPEC section 6; raise ScenarioError listing all problems."""
         problems = _check_bounds(self)
         if problems:
             raise ScenarioError(problems, self.name)
-        _warn_obstacles_near_target(self)
+        if warn:
+            _warn_obstacles_near_target(self)
         return self
 
     def to_dict(self) -> dict[str, Any]:

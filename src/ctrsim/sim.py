@@ -172,7 +172,7 @@ def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = N
     progress, if given, is called as progress(step, steps) every 100 steps. A failure
     inside the loop is recorded as an `error` event and the steps so far are kept.
     """
-    scenario.validate()
+    scenario.validate(warn=False)  # loading warned already
     began = time.perf_counter()
     run = _Run(scenario)
     steps = scenario.steps
