@@ -98,11 +98,11 @@ def segment_clear(
 
 
 def colour_of_blocked(blocked: np.ndarray) -> np.ndarray:
-    """A uint8 colour grid (BLACK where blocked) from a 2-D bool array, checked."""
+    """A uint8 grid, non-white (1) where blocked, from a 2-D bool array, checked; no copy."""
     grid = np.asarray(blocked)
     if grid.ndim != 2 or grid.dtype != np.bool_:
         raise ValueError(f"blocked must be a 2-D bool array, got {grid.dtype}, shape {grid.shape}")
-    return np.where(grid, BLACK, WHITE).astype(np.uint8)
+    return np.ascontiguousarray(grid).view(np.uint8)
 
 
 def as_cell(name: str, cell: object, shape: tuple[int, int]) -> tuple[int, int]:

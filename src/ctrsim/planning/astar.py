@@ -30,6 +30,7 @@ class Workspace:
 
     def __init__(self, shape: tuple[int, int]) -> None:
         n = shape[0] * shape[1]
+        cap = n + 16  # heap capacity; compacted to the open nodes (< n) when full
         self.shape = shape
         self.arrays = (
             np.zeros(n, np.int32),  # straight moves of g
@@ -37,59 +38,113 @@ class Workspace:
             np.zeros(n, np.int64),  # parent
             np.zeros(n, np.int32),  # generation in which the node was opened
             np.zeros(n, np.int32),  # generation in which the node was closed
-            np.zeros(n, np.int64),  # heap of nodes
-            np.zeros(n, np.int64),  # position of a node in the heap
-            np.zeros(n, np.float64),  # f key
-            np.zeros(n, np.float64),  # h key
+            np.zeros((cap, 3), np.float64),  # heap rows (f, h, node)
             np.zeros(n, np.int64),  # path output
         )
         self.generation = np.zeros(1, np.int32)
 
 
+_WORKSPACES: dict[tuple[int, int], Workspace] = {}
+
+
+def workspace_for(shape: tuple[int, int]) -> Workspace:
+    """A Workspace for grids of this shape, kept between calls (the last few shapes)."""
+    ws = _WORKSPACES.pop(shape, None) or Workspace(shape)
+    _WORKSPACES[shape] = ws
+    while len(_WORKSPACES) > 4:
+        del _WORKSPACES[next(iter(_WORKSPACES))]
+    return ws
+
+
 @njit(cache=True, inline="always")
-def _less(a, b, fkey, hkey):
-    if fkey[a] != fkey[b]:
-        return fkey[a] < fkey[b]
-    if hkey[a] != hkey[b]:
-        return hkey[a] < hkey[b]
-    return a < b
+def _before(f1, h1, n1, f2, h2, n2):
+    """Heap order: smaller f, then smaller h (deeper), then smaller cell index."""
+    if f1 != f2:
+        return f1 < f2
+    if h1 != h2:
+        return h1 < h2
+    return n1 < n2
 
 
-@njit(cache=True)
-def _sift_up(heap, hpos, k, fkey, hkey):
-    node = heap[k]
+@njit(cache=True, inline="always")
+def _push(heap, size, f, h, node):
+    """Insert (f, h, node) into the 4-ary heap of the given size; return the new size.
+
+    heap rows are (f, h, node) packed as float64 (cell indices are exact below 2**53), so
+    the four children of an entry sit side by side in memory.
+    """
+    k = size
     while k > 0:
-        parent = (k - 1) >> 1
-        other = heap[parent]
-        if not _less(node, other, fkey, hkey):
+        parent = (k - 1) >> 2
+        if not _before(f, h, node, heap[parent, 0], heap[parent, 1], heap[parent, 2]):
             break
-        heap[k] = other
-        hpos[other] = k
+        heap[k, 0] = heap[parent, 0]
+        heap[k, 1] = heap[parent, 1]
+        heap[k, 2] = heap[parent, 2]
         k = parent
-    heap[k] = node
-    hpos[node] = k
+    heap[k, 0] = f
+    heap[k, 1] = h
+    heap[k, 2] = node
+    return size + 1
 
 
-@njit(cache=True)
-def _sift_down(heap, hpos, size, fkey, hkey):
-    node = heap[0]
+@njit(cache=True, inline="always")
+def _pop(heap, size):
+    """Remove the first entry of the heap (read it before calling); return the new size.
+
+    Bottom-up: the hole left at the root sinks to a leaf along the smallest children,
+    then the last entry is sifted up from there (fewer comparisons than a plain sift-down,
+    since the last entry usually belongs near the bottom).
+    """
+    size -= 1
+    if size == 0:
+        return 0
     k = 0
     while True:
-        child = 2 * k + 1
-        if child >= size:
+        first = 4 * k + 1
+        if first >= size:
             break
-        if child + 1 < size and _less(heap[child + 1], heap[child], fkey, hkey):
-            child += 1
-        if not _less(heap[child], node, fkey, hkey):
+        best = first
+        for c in range(first + 1, min(first + 4, size)):
+            if _before(heap[c, 0], heap[c, 1], heap[c, 2],
+                       heap[best, 0], heap[best, 1], heap[best, 2]):  # fmt: skip
+                best = c
+        heap[k, 0] = heap[best, 0]
+        heap[k, 1] = heap[best, 1]
+        heap[k, 2] = heap[best, 2]
+        k = best
+    f, h, node = heap[size, 0], heap[size, 1], heap[size, 2]
+    while k > 0:
+        parent = (k - 1) >> 2
+        if not _before(f, h, node, heap[parent, 0], heap[parent, 1], heap[parent, 2]):
             break
-        heap[k] = heap[child]
-        hpos[heap[k]] = k
-        k = child
-    heap[k] = node
-    hpos[node] = k
+        heap[k, 0] = heap[parent, 0]
+        heap[k, 1] = heap[parent, 1]
+        heap[k, 2] = heap[parent, 2]
+        k = parent
+    heap[k, 0] = f
+    heap[k, 1] = h
+    heap[k, 2] = node
+    return size
 
 
 @njit(cache=True)
+def _compact(heap, size, closed, gen):
+    """Drop entries of closed nodes and re-heapify; lazy deletion leaves those behind."""
+    keep = 0
+    for k in range(size):
+        if closed[np.int64(heap[k, 2])] != gen:
+            heap[keep, 0] = heap[k, 0]
+            heap[keep, 1] = heap[k, 1]
+            heap[keep, 2] = heap[k, 2]
+            keep += 1
+    size = 0
+    for k in range(keep):
+        size = _push(heap, size, heap[k, 0], heap[k, 1], heap[k, 2])
+    return size
+
+
+@njit(cache=True, inline="always")
 def _heuristic(i, j, mode, gi, gj, world):
     """Return (h, straight part, diagonal part) of the admissible, consistent heuristic."""
     if mode == GOAL_CELL:
@@ -106,7 +161,7 @@ def _heuristic(i, j, mode, gi, gj, world):
     return 0.0, 0, 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _is_goal(i, j, mode, gi, gj, colour, world):
     if mode == GOAL_CELL:
         return i == gi and j == gj
@@ -121,72 +176,67 @@ def _is_goal(i, j, mode, gi, gj, colour, world):
 
 @njit(cache=True)
 def search(colour, max_pass, si, sj, mode, gi, gj, world,
-           gs, gd, parent, opened, closed, heap, hpos, fkey, hkey, path, generation):  # fmt: skip
+           gs, gd, parent, opened, closed, heap, path, generation):  # fmt: skip
     """Best-first search from (si, sj); write the path as linear indices; return its length.
 
     A cell may be entered when colour <= max_pass (WHITE for R4, GRAY for the R4b escape);
     a diagonal move also needs both cells it would cut past to be enterable (no corner
-    cutting). Returns 0 when no goal is reachable.
+    cutting). Returns 0 when no goal is reachable. The heap uses lazy deletion: an entry
+    whose node is already closed is skipped, which pops nodes in exactly the order of
+    (f, h, index) that a decrease-key heap would.
     """
     nx, ny = colour.shape
+    cells = colour.reshape(-1)
     generation[0] += 1
     gen = generation[0]
     start = si * ny + sj
     gs[start] = 0
     gd[start] = 0
     parent[start] = -1
-    h, hs, hd = _heuristic(si, sj, mode, gi, gj, world)
-    fkey[start] = h
-    hkey[start] = h
     opened[start] = gen
-    heap[0] = start
-    hpos[start] = 0
-    size = 1
+    h, hs, hd = _heuristic(si, sj, mode, gi, gj, world)
+    size = _push(heap, 0, h, h, start)
     goal = -1
     while size > 0:
-        node = heap[0]
-        size -= 1
-        if size > 0:
-            heap[0] = heap[size]
-            _sift_down(heap, hpos, size, fkey, hkey)
+        node = np.int64(heap[0, 2])
+        size = _pop(heap, size)
+        if closed[node] == gen:
+            continue
         closed[node] = gen
         i = node // ny
-        j = node % ny
+        j = node - i * ny
         if _is_goal(i, j, mode, gi, gj, colour, world):
             goal = node
             break
+        g_s = gs[node]
+        g_d = gd[node]
         for d in range(8):
-            a = i + _DI[d]
-            b = j + _DJ[d]
-            if a < 0 or a >= nx or b < 0 or b >= ny or colour[a, b] > max_pass:
+            di = _DI[d]
+            dj = _DJ[d]
+            a = i + di
+            b = j + dj
+            if a < 0 or a >= nx or b < 0 or b >= ny:
+                continue
+            nb = node + di * ny + dj
+            if cells[nb] > max_pass or closed[nb] == gen:
                 continue
             diagonal = d >= 4
-            if diagonal and (colour[a, j] > max_pass or colour[i, b] > max_pass):
+            if diagonal and (cells[node + di * ny] > max_pass or cells[node + dj] > max_pass):
                 continue
-            nb = a * ny + b
-            if closed[nb] == gen:
-                continue
-            ns = gs[node] + (0 if diagonal else 1)
-            nd = gd[node] + (1 if diagonal else 0)
+            ns = g_s + (0 if diagonal else 1)
+            nd = g_d + (1 if diagonal else 0)
             g_new = ns + nd * SQRT2
             if opened[nb] == gen and g_new >= gs[nb] + gd[nb] * SQRT2:
                 continue
+            opened[nb] = gen
             gs[nb] = ns
             gd[nb] = nd
             parent[nb] = node
             h, hs, hd = _heuristic(a, b, mode, gi, gj, world)
-            if mode == GOAL_CELL:
-                fkey[nb] = (ns + hs) + (nd + hd) * SQRT2
-            else:
-                fkey[nb] = g_new + h
-            hkey[nb] = h
-            if opened[nb] != gen:
-                opened[nb] = gen
-                heap[size] = nb
-                size += 1
-                _sift_up(heap, hpos, size - 1, fkey, hkey)
-            else:
-                _sift_up(heap, hpos, hpos[nb], fkey, hkey)
+            f = (ns + hs) + (nd + hd) * SQRT2 if mode == GOAL_CELL else g_new + h
+            if size == heap.shape[0]:
+                size = _compact(heap, size, closed, gen)
+            size = _push(heap, size, f, h, nb)
     if goal < 0:
         return 0
     n = 0
@@ -211,6 +261,10 @@ def run_search(
     """Run one search on a uint8 colour grid; return the (k, 2) array of cells or None."""
     if world is None:
         world = np.zeros(6)
+    if ws.generation[0] >= np.iinfo(np.int32).max - 1:  # stamps would wrap: start afresh
+        ws.arrays[3][:] = 0
+        ws.arrays[4][:] = 0
+        ws.generation[0] = 0
     n = search(colour, max_pass, start[0], start[1], mode, goal[0], goal[1], world,
                *ws.arrays, ws.generation)  # fmt: skip
     if n == 0:
@@ -237,5 +291,5 @@ def astar(
     g = as_cell("goal", goal, shape)
     if colour[s] or colour[g]:
         return None
-    cells = run_search(Workspace(shape), colour, s, GOAL_CELL, g)
+    cells = run_search(workspace_for(shape), colour, s, GOAL_CELL, g)
     return None if cells is None else [(int(a), int(b)) for a, b in cells]
