@@ -480,3 +480,23 @@ def test_planner_reuse_matches_fresh_planner() -> None:
                 assert np.array_equal(a.cells, p.cells)
                 assert a.n_escape == p.n_escape
                 assert np.array_equal(a.waypoints, p.waypoints)
+
+
+def test_heap_compaction_keeps_results() -> None:
+    """A heap smaller than the number of pushes (so compacted) finds the same paths.
+
+    Going (1, 0) -> (1, 299) opens about 790 cells, at most about 490 open at once.
+    """
+    from ctrsim.planning.astar import GOAL_CELL, Workspace, run_search
+
+    rng = np.random.default_rng(11)
+    grid = rng.random((3, 300)) < 0.15
+    grid[1, :] = False  # a free middle lane: every goal is reachable
+    colour = grid.view(np.uint8)
+    normal = Workspace(grid.shape)
+    small = Workspace(grid.shape)
+    small.arrays = (*small.arrays[:6], np.zeros((600, 3)), small.arrays[7])
+    for goal in [(1, 299), (0, 298), (2, 297)]:
+        a = run_search(normal, colour, (1, 0), GOAL_CELL, goal)
+        b = run_search(small, colour, (1, 0), GOAL_CELL, goal)
+        assert a is not None and np.array_equal(a, b)

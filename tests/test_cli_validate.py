@@ -200,20 +200,33 @@ def test_list_returns_0(capsys):
     assert main(["list"]) == 0
 
 
+def _list_entries(out: str) -> dict[str, str]:
+    """Parse `ctrsim list` output: a name at the left margin, its wrapped description after."""
+    entries: dict[str, str] = {}
+    name = None
+    for line in out.splitlines():
+        if line and not line[0].isspace():
+            name, _, rest = line.partition(" ")
+            entries[name] = rest.strip()
+        elif name is not None:
+            entries[name] += " " + line.strip()
+    return entries
+
+
 @pytest.mark.parametrize("name", ctrsim.builtin_names())
 def test_list_prints_each_builtin_with_its_description(name, capsys):
-    """Each built-in appears on a line together with its description."""
+    """Each built-in appears with its (wrapped) description."""
     main(["list"])
-    lines = capsys.readouterr().out.splitlines()
+    entries = _list_entries(capsys.readouterr().out)
     description = ctrsim.load_scenario(name).description
-    assert any(line.split()[0] == name and description in line for line in lines), lines
+    assert " ".join(entries[name].split()) == " ".join(description.split())
 
 
-def test_list_prints_one_line_per_builtin(capsys):
-    """list prints exactly one line per built-in and nothing to stderr."""
+def test_list_prints_one_entry_per_builtin(capsys):
+    """list prints exactly one entry per built-in and nothing to stderr."""
     main(["list"])
     out, err = capsys.readouterr()
-    assert len(out.splitlines()) == len(ctrsim.builtin_names())
+    assert sorted(_list_entries(out)) == ctrsim.builtin_names()
     assert err == ""
 
 

@@ -1111,3 +1111,20 @@ def test_value_in_message_uses_the_given_number():
     """The eps_w message shows both the value and speed*dt exactly as computed."""
     problems = _problems(_mutated({"agents.speed": 2.0, "agents.eps_w": 0.15}))
     assert any(re.search(r"agents\.eps_w = 0\.15\b.*\b0\.2\b", p) for p in problems), problems
+
+
+def test_key_and_bound_problems_reported_together():
+    """A typo'd key, a bad enum and violated bounds elsewhere all come in one error."""
+    data = tomllib.loads(BASE_TOML)
+    data["agents"]["detection_raduis"] = data["agents"].pop("detection_radius")
+    data["agents"]["eps_w"] = 0.05
+    data["sim"]["memory"] = "statc"
+    data["target"]["position"] = [5000.0, 1.0]
+    problems = _problems(dump_toml(data))
+    joined = "\n".join(problems)
+    assert "agents.detection_raduis: unknown key" in joined
+    assert "agents.detection_radius: missing required key" in joined
+    assert "agents.eps_w = 0.05 must exceed" in joined
+    assert "sim.memory = 'statc'" in joined
+    assert "target.position = [5000, 1] lies outside" in joined
+    assert not any("detection_radius =" in p for p in problems)

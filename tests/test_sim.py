@@ -225,3 +225,18 @@ def test_no_path_is_recorded_and_run_finishes() -> None:
     assert np.dot(heading, to_target) / (np.linalg.norm(heading) * np.linalg.norm(to_target)) > (
         1 - 1e-9
     )
+
+
+def test_interrupt_keeps_the_steps_so_far() -> None:
+    """Ctrl-C (or any failure) mid-run ends the run with an error event and keeps p(0..k)."""
+    s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 50.0})
+
+    def progress(step: int, steps: int) -> None:
+        if step == 200:
+            raise KeyboardInterrupt
+
+    r = ctrsim.simulate(s, progress=progress)
+    assert not r.completed
+    assert len(r.t) == 201 and r.positions.shape == (201, 3, 2)
+    assert r.events_of("error")[0].time == pytest.approx(20.0)
+    assert r.metrics()["steps"] == 200

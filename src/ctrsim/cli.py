@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
+import textwrap
 import tomllib
 import warnings
 from pathlib import Path
@@ -36,7 +38,7 @@ def _print_problems(exc: ScenarioError) -> None:
         print(f"  - {p}", file=sys.stderr)
 
 
-def _summary(name: str, metrics: dict, out: Path) -> str:
+def _summary(name: str, metrics: dict, out: Path, tol_r: float, tol_l: float) -> str:
     if metrics["formation_reached"]:
         formation = f"reached at t = {metrics['time_to_formation']:.1f}"
     else:
@@ -44,8 +46,9 @@ def _summary(name: str, metrics: dict, out: Path) -> str:
     lines = [
         f"scenario          {name}",
         f"formation         {formation}",
-        f"final errors      radius {metrics['final_radius_error_max']:.3g}, "
-        f"side {metrics['final_side_error_max']:.3g}",
+        f"final errors      radius {metrics['final_radius_error_max']:.3g} "
+        f"(tolerance {tol_r:.3g}), side {metrics['final_side_error_max']:.3g} "
+        f"(tolerance {tol_l:.3g})",
         f"safety            min inter-agent {metrics['min_interagent_distance']:.3g}, "
         f"steps inside obstacles {metrics['steps_inside_obstacle']}",
         f"planning          {metrics['replans']} replans, "
@@ -67,10 +70,23 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.set:
         scenario = with_overrides(scenario, _parse_set(args.set))
     out = Path(args.out) if args.out else Path("runs") / scenario.name
+    try:  # fail before simulating, not after
+        out.mkdir(parents=True, exist_ok=True)
+        (out / ".ctrsim-write-test").touch()
+        (out / ".ctrsim-write-test").unlink()
+    except OSError as exc:
+        print(f"ctrsim: cannot write the run folder {out}: {exc.strerror}", file=sys.stderr)
+        return EXIT_FAILED
     result = simulate(scenario)
     result.save(out)
-    save_figures(result, out)
-    print(_summary(scenario.name, result.metrics(), out))
+    try:
+        save_figures(result, out)
+    except Exception as exc:  # the run folder is written; a figure problem is reported
+        print(f"ctrsim: could not draw the figure: {exc!r}", file=sys.stderr)
+        return EXIT_FAILED
+    tol = scenario.sim.formation_tol
+    print(_summary(scenario.name, result.metrics(), out, tol * scenario.formation.radius,
+                   tol * scenario.side))  # fmt: skip
     if not result.completed:
         for e in result.events_of("error"):
             print(f"error at t = {e.time:g}: {e.detail['message']}", file=sys.stderr)
@@ -93,9 +109,20 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    """ctrsim list: the built-in scenarios with their descriptions."""
+    """ctrsim list: the built-in scenarios with their descriptions, wrapped to the terminal."""
+    width = max(60, shutil.get_terminal_size((100, 24)).columns - 1)
     for name in builtin_names():
-        print(f"{name:14s} {load_scenario(name).description}")
+        head = f"{name:12s}  "
+        text = load_scenario(name).description
+        print(
+            textwrap.fill(
+                text,
+                width,
+                initial_indent=head,
+                subsequent_indent=" " * len(head),
+                break_on_hyphens=False,
+            )
+        )
     return EXIT_OK
 
 

@@ -18,6 +18,7 @@ REPLAN_POLICIES = ("on-change", "on-conflict")  # SPEC R6
 OBSTACLE_KINDS = ("obstacle", "no-fly")
 MAX_CELLS = 25_000_000
 MAX_STEPS = 20_000_000
+MAX_BYTES = 8 * 2**30  # trajectory plus agent maps
 MAX_MARGIN_CELLS = 100
 MAX_AGENTS = 255
 
@@ -162,7 +163,8 @@ class Scenario:
     @property
     def margin_cells(self) -> int:
         """Gray margin width in cells, ceil(rho / delta_r) (SPEC R3)."""
-        return math.ceil(self.agents.rho / self.world.resolution - 1e-9)
+        q = self.agents.rho / self.world.resolution
+        return max(1, math.ceil(q - 1e-9 * max(1.0, q))) if q > 0 else 0
 
     def validate(self, warn: bool = True) -> Scenario:
         """Check every bound of SPEC section 6; raise ScenarioError listing all problems."""
@@ -263,6 +265,7 @@ class _Reader:
 
     def __init__(self) -> None:
         self.problems: list[str] = []
+        self.failed: list[str] = []  # key paths that could not be read
 
     def number(self, path: str, value: Any) -> float | None:
         if isinstance(value, bool) or not isinstance(value, int | float):
@@ -326,26 +329,42 @@ class _Reader:
         raise AssertionError(kind)
 
     def table(self, cls: type, path: str, raw: Any) -> Any:
-        """Build dataclass cls from the TOML table raw; None if any problem."""
-        if not isinstance(raw, dict):
-            self.problems.append(f"{path} must be a table, got {raw!r}")
-            return None
-        before = len(self.problems)
+        """Build dataclass cls from the TOML table raw.
+
+        A key that is missing or unreadable gets a stand-in value and its path goes into
+        self.failed, so the bounds of the other keys can still be checked (and problems
+        that involve a failed key are not reported twice).
+        """
         fields = {f.name: f for f in dataclasses.fields(cls)}
+        if not isinstance(raw, dict):
+            if raw is None:
+                self.problems.append(f"[{path}]: missing required table")
+            else:
+                self.problems.append(f"{path} must be a table, got {raw!r}")
+            raw = {}
         for key in raw:
             if key not in fields:
                 known = ", ".join(fields)
                 self.problems.append(f"{path}.{key}: unknown key (known keys: {known})")
         values: dict[str, Any] = {}
         for name, f in fields.items():
+            value = None
             if name in raw:
-                values[name] = self.convert(f"{path}.{name}", f.metadata, raw[name])
+                value = self.convert(f"{path}.{name}", f.metadata, raw[name])
             elif f.default is dataclasses.MISSING:
                 self.problems.append(f"{path}.{name}: missing required key")
-        if len(self.problems) > before:
-            return None
+            else:
+                continue
+            if value is None:
+                self.failed.append(f"{path}.{name}")
+                value = (
+                    _STAND_IN[f.metadata["kind"]] if f.default is dataclasses.MISSING else f.default
+                )
+            values[name] = value
         return cls(**values)
 
+
+_STAND_IN = {"float": 1.0, "vec2": (0.0, 0.0), "points": ((0.0, 0.0), (1.0, 1.0)), "floats": None}
 
 _SECTIONS: dict[str, type] = {
     "world": World,
@@ -371,24 +390,21 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
     description = data.get("description", "")
     if not isinstance(description, str):
         reader.problems.append(f"description = {description!r} must be a string")
-    sections = {}
-    for key, cls in _SECTIONS.items():
-        if key not in data:
-            reader.problems.append(f"[{key}]: missing required table")
-        else:
-            sections[key] = reader.table(cls, key, data[key])
+    sections = {key: reader.table(cls, key, data.get(key)) for key, cls in _SECTIONS.items()}
     raw_obstacles = data.get("obstacles", [])
-    obstacles = []
     if not isinstance(raw_obstacles, list):
         reader.problems.append("obstacles must be an array of tables [[obstacles]]")
-    else:
-        obstacles = [
-            reader.table(Obstacle, f"obstacles[{k}]", o) for k, o in enumerate(raw_obstacles)
-        ]
-    if reader.problems:
-        raise ScenarioError(reader.problems, source)
-    scenario = Scenario(name=name, description=description, obstacles=tuple(obstacles), **sections)
-    problems = _check_bounds(scenario)
+        raw_obstacles = []
+    obstacles = tuple(
+        reader.table(Obstacle, f"obstacles[{k}]", o) for k, o in enumerate(raw_obstacles)
+    )
+    scenario = Scenario(name=name if isinstance(name, str) and name else "unnamed",
+                        description=description if isinstance(description, str) else "",
+                        obstacles=obstacles, **sections)  # fmt: skip
+    # bounds of everything that could be read; those involving an unreadable key are moot
+    problems = reader.problems + [
+        p for p in _check_bounds(scenario) if not any(key in p for key in reader.failed)
+    ]
     if problems:
         raise ScenarioError(problems, source)
     _warn_obstacles_near_target(scenario)
@@ -553,6 +569,15 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
         p.append(f"sim.t_max = {_fmt(sim.t_max)} must be >= sim.dt = {_fmt(sim.dt)}")
     if sim.t_max > 0 and s.steps > MAX_STEPS:
         p.append(f"sim.t_max / sim.dt = {s.steps} steps exceeds the limit of {MAX_STEPS}")
+    elif grid_ok and sim.t_max > 0:
+        nx, ny = s.world.shape
+        need = (s.steps + 1) * s.n_agents * (s.dim * 8 + 1) + s.n_agents * nx * ny * 8
+        if need > MAX_BYTES:
+            p.append(
+                f"the run needs about {need / 2**30:.1f} GiB (trajectory of {s.steps} steps "
+                f"and {s.n_agents} maps of {nx} x {ny} cells); the limit is "
+                f"{MAX_BYTES / 2**30:.0f} GiB: shorten sim.t_max or coarsen world.resolution"
+            )
     if sim.formation_tol >= 1:
         p.append(
             f"sim.formation_tol = {_fmt(sim.formation_tol)} must be < 1 (relative to L_g and l)"
@@ -655,14 +680,27 @@ def _check_placement(s: Scenario, p: list[str], grid_ok: bool) -> None:
 
 
 def _warn_obstacles_near_target(s: Scenario) -> None:
-    """SPEC R14: obstacles are not avoided inside B(p_g, D); warn when one is there."""
+    """SPEC R14: obstacles are not avoided inside B(p_g, D); warn when one is there.
+
+    Also warn when the formation circle (with the avoidance band) leaves the area: the
+    agents would fly outside Omega_E, where a map marks them on the nearest border cell.
+    """
     gx, gy = s.target.position
+    (x0, y0), (L, W) = s.world.origin, s.world.size
+    reach = s.formation.radius + s.formation.eps_g + s.side / 2
+    if min(gx - x0, x0 + L - gx, gy - y0, y0 + W - gy) < reach:
+        warnings.warn(
+            f"{s.name}: the formation circle L_g + eps_g + l/2 = {reach:g} around the target "
+            "reaches outside the area; agents may leave it",
+            ScenarioWarning,
+            stacklevel=3,
+        )
     D = s.switch_radius
     for k, o in enumerate(s.obstacles):
         xmin, ymin, xmax, ymax = o.inflated(s.agents.rho)
         dx = max(xmin - gx, 0.0, gx - xmax)
         dy = max(ymin - gy, 0.0, gy - ymax)
-        if math.hypot(dx, dy) < D:
+        if math.hypot(dx, dy) <= D:
             warnings.warn(
                 f"{s.name}: obstacles[{k}] inflated by rho meets B(p_g, D = {D:g}); "
                 "phase 2 does not avoid obstacles (SPEC R14)",

@@ -13,11 +13,11 @@ from .control import (
     altitude_velocity,
     follower_velocity,
     leader_velocity,
-    slot_positions,
+    slot_position,
     transit_velocity,
 )
 from .control.formation import GUARD
-from .geometry import cell_centre, cell_of
+from .geometry import cell_of
 from .gridmap import AgentMap, obstacle_grid
 from .planning import Plan, Planner
 from .result import Event, Result
@@ -38,6 +38,7 @@ class _Agent:
     targets: np.ndarray | None = None  # world positions of the plan's waypoints
     leg: int = 0  # index of the waypoint being flown to
     attempted: bool = False
+    failed_at: tuple[int, int] | None = None  # cell of the last attempt, if it found no path
 
 
 class _Run:
@@ -64,18 +65,27 @@ class _Run:
             norm = math.hypot(*to_target)
             heading = to_target / norm if norm > GUARD else np.array([1.0, 0.0])
             self.agents.append(_Agent(i, AgentMap(truth, s), heading))
+        self.r_d2 = s.agents.detection_radius**2
+        self.not_self = ~np.eye(self.n, dtype=bool)
+        self.last_cell = np.array(self.shape) - 1
         self.phase = np.full(self.n, PHASE_TRANSIT, np.int8)
         self.rank = np.zeros(self.n, np.int64)
+        self.by_rank = np.arange(self.n)  # agents by rank; those without one last
         self.events: list[Event] = []
 
     # -- (1) phase switches and ranks, SPEC R9
     def switch_phases(self, t: float, p: np.ndarray) -> None:
-        d = np.hypot(*(p[:, :2] - self.target).T)  # in 3D: a vertical cylinder (Section VI)
+        if self.rank.all():
+            return
+        offset = p[:, :2] - self.target
+        d = np.hypot(offset[:, 0], offset[:, 1])  # in 3D: a vertical cylinder (Section VI)
         for i in range(self.n):  # ties in one step go to the lower index (R9)
             if self.phase[i] == PHASE_TRANSIT and d[i] <= self.D:
                 self.phase[i] = PHASE_FORMATION
                 self.rank[i] = int(self.rank.max()) + 1
                 self.events.append(Event(t, i, "phase_switch", {"rank": int(self.rank[i])}))
+                self.by_rank = np.argsort(np.where(self.rank > 0, self.rank, self.n + 1),
+                                          kind="stable")  # fmt: skip
 
     # -- (2) sensing and replanning, SPEC R1, R2, R6, R7, R13
     def sense_and_plan(self, t: float, p: np.ndarray) -> None:
@@ -83,25 +93,32 @@ class _Run:
         if len(transit) == 0:
             return
         diff = p[:, None, :] - p[None, :, :]
-        dist = np.hypot(diff[..., 0], diff[..., 1])
+        detected = (diff * diff).sum(axis=-1) <= self.r_d2  # R1: within r_d (in space in 3D)
+        detected &= self.not_self
         cells = np.floor((p[:, :2] - self.origin) / self.res).astype(np.int64)
-        cells = np.clip(cells, 0, np.array(self.shape) - 1)
+        cells = np.minimum(np.maximum(cells, 0), self.last_cell)
         remember = self.s.sim.memory == "static"
         for i in transit:
             a = self.agents[i]
-            seen = (dist[i] <= self.s.agents.detection_radius) & (np.arange(self.n) != i)
+            seen = detected[i]
             a.map.sense(p[i], cells[seen], remember)
-            if self._needs_plan(a):
-                self._replan(a, t, p[i], (int(cells[i, 0]), int(cells[i, 1])))
+            cell = (int(cells[i, 0]), int(cells[i, 1]))
+            if self._needs_plan(a, cell):
+                self._replan(a, t, cell)
 
-    def _needs_plan(self, a: _Agent) -> bool:
+    def _needs_plan(self, a: _Agent, cell: tuple[int, int]) -> bool:
+        """SPEC R6: is a fresh plan due? A failed attempt (R7) is retried once the map or
+        the agent's cell has changed, since on the same map from the same cell it would
+        fail again."""
         if not a.attempted:
             return True
-        if a.plan is None or self.s.sim.replan == "on-change":
+        if a.failed_at is not None:
+            return a.map.changed or cell != a.failed_at
+        if self.s.sim.replan == "on-change":
             return a.map.changed
-        return not a.plan.clear_from(a.leg - 1, a.map.colour)  # SPEC R6 "on-conflict"
+        return not self.planner.clear_from(a.plan, a.leg, a.map.colour, cell)
 
-    def _replan(self, a: _Agent, t: float, position: np.ndarray, cell: tuple[int, int]) -> None:
+    def _replan(self, a: _Agent, t: float, cell: tuple[int, int]) -> None:
         reason = "initial" if not a.attempted else "map-change"
         if a.plan is not None and self.s.sim.replan == "on-conflict":
             reason = "conflict"
@@ -109,15 +126,17 @@ class _Run:
         a.map.mark_planned()
         a.attempted = True
         if plan is None:  # SPEC R7: keep the previous plan, else fly straight at the target
+            a.failed_at = cell
             fallback = "previous-plan" if a.plan is not None else "direct"
             self.events.append(Event(t, a.index, "no_path", {"fallback": fallback}))
             return
+        a.failed_at = None
         a.plan = plan
-        a.targets = np.array([cell_centre(c, self.origin, self.res) for c in plan.waypoints])
+        a.targets = self.origin + (plan.waypoints + 0.5) * self.res  # cell centres
         a.leg = 1 if len(plan.waypoints) > 1 else 0
         self.events.append(Event(t, a.index, "replan", {
             "reason": reason,
-            "waypoints": [[float(x), float(y)] for x, y in a.targets],
+            "waypoints": a.targets.tolist(),
         }))  # fmt: skip
 
     # -- (3) velocities from each agent's law
@@ -139,11 +158,8 @@ class _Run:
         s = self.s
         p = p3[:, :2]
         v = np.empty_like(p)
-        by_rank = np.argsort(np.where(self.rank > 0, self.rank, self.n + 1), kind="stable")
-        leader = by_rank[0]
-        slots = None
-        if self.rank[leader] == 1:
-            slots = slot_positions(p[leader], self.target, s.formation.radius, self.n)
+        by_rank = self.by_rank
+        leader = p[by_rank[0]]
         for i, a in enumerate(self.agents):
             k = int(self.rank[i])
             if self.phase[i] == PHASE_TRANSIT:
@@ -152,7 +168,8 @@ class _Run:
                 v[i] = leader_velocity(p[i], self.target, s.formation.radius,
                                        s.formation.eps_g, s.agents.speed, a.heading)  # fmt: skip
             else:
-                v[i] = follower_velocity(p[i], slots[k - 1], p[by_rank[: k - 1]], s.l_a,
+                slot = slot_position(leader, self.target, s.formation.radius, self.n, k)
+                v[i] = follower_velocity(p[i], slot, p[by_rank[: k - 1]], s.l_a,
                                          s.formation.eps_a, s.agents.speed, a.heading)  # fmt: skip
             a.heading = v[i] / s.agents.speed
         if s.dim == 2:
@@ -170,7 +187,8 @@ def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = N
     """Run a scenario from its starts to t_max (SPEC R15) and return the Result.
 
     progress, if given, is called as progress(step, steps) every 100 steps. A failure
-    inside the loop is recorded as an `error` event and the steps so far are kept.
+    inside the loop, or Ctrl-C, is recorded as an `error` event and the steps so far are
+    kept: the Result then covers t_0 .. t_k.
     """
     scenario.validate(warn=False)  # loading warned already
     began = time.perf_counter()
@@ -190,13 +208,13 @@ def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = N
             phase[k] = run.phase
             run.sense_and_plan(now, p)
             positions[k + 1] = p + dt * run.velocities(p)
-        except Exception as exc:  # a run never loses what it computed so far
+            if progress is not None and k % 100 == 0:
+                progress(k, steps)
+        except (Exception, KeyboardInterrupt) as exc:  # never lose what was computed so far
             run.events.append(Event(now, -1, "error", {"message": repr(exc)}))
             phase[k] = run.phase
             last = k
             break
-        if progress is not None and k % 100 == 0:
-            progress(k, steps)
     else:
         run.switch_phases(float(t[steps]), positions[steps])
         phase[steps] = run.phase

@@ -5,6 +5,7 @@ from .formation import (
     follower_velocity,
     leader_velocity,
     saturation,
+    slot_position,
     slot_positions,
 )
 from .transit import transit_velocity
@@ -14,6 +15,7 @@ __all__ = [
     "follower_velocity",
     "leader_velocity",
     "saturation",
+    "slot_position",
     "slot_positions",
     "transit_velocity",
 ]

@@ -13,10 +13,10 @@ import numpy as np
 GUARD = 1e-9  # below this a norm counts as zero (SPEC R14)
 
 
-def _unit(v: np.ndarray) -> np.ndarray | None:
-    """v / ||v||, or None when ||v|| <= GUARD."""
-    norm = math.hypot(v[0], v[1])
-    return None if norm <= GUARD else v / norm
+def _unit(x: float, y: float) -> tuple[float, float] | None:
+    """(x, y) / ||(x, y)||, or None when the norm is <= GUARD."""
+    norm = math.hypot(x, y)
+    return None if norm <= GUARD else (x / norm, y / norm)
 
 
 def saturation(d: float, l_a: float, eps_a: float) -> float:
@@ -36,28 +36,33 @@ def leader_velocity(
     heading: np.ndarray,
 ) -> np.ndarray:
     """Leader law (10)-(14): radial blend sigma_1 towards C(p_g, L_g), tangential CCW."""
-    offset = np.asarray(target, np.float64) - np.asarray(position, np.float64)
-    d_g = math.hypot(offset[0], offset[1])
+    ox = float(target[0]) - float(position[0])
+    oy = float(target[1]) - float(position[1])
+    d_g = math.hypot(ox, oy)
     if d_g <= GUARD:  # SPEC R14: at the target exactly
-        return speed * heading
-    v_r = offset / d_g  # (13)
-    v_t = np.array([v_r[1], -v_r[0]])  # (14): [[0, 1], [-1, 0]] v_r, counter-clockwise
+        return speed * np.asarray(heading, np.float64)
+    rx, ry = ox / d_g, oy / d_g  # (13)
+    tx, ty = ry, -rx  # (14): [[0, 1], [-1, 0]] v_r, counter-clockwise
     sigma = min(1.0, max(-1.0, (d_g - radius) / eps_g))  # (12)
-    v_p = sigma * v_r + (1.0 - abs(sigma)) * v_t  # (11)
-    unit = _unit(v_p)
-    return speed * (heading if unit is None else unit)  # (10)
+    rest = 1.0 - abs(sigma)
+    unit = _unit(sigma * rx + rest * tx, sigma * ry + rest * ty)  # (11)
+    if unit is None:
+        return speed * np.asarray(heading, np.float64)
+    return np.array([speed * unit[0], speed * unit[1]])  # (10)
+
+
+def slot_position(leader: np.ndarray, target: np.ndarray, radius: float, n: int, k: int):
+    """Slot p_gk of rank k (1-based) of n (SPEC R11): the leader's projection on
+    C(p_g, L_g) rotated clockwise by 2 pi (k-1) / n."""
+    gx, gy = float(target[0]), float(target[1])
+    theta = math.atan2(float(leader[1]) - gy, float(leader[0]) - gx)
+    angle = theta - 2.0 * math.pi * (k - 1) / n
+    return np.array([gx + radius * math.cos(angle), gy + radius * math.sin(angle)])
 
 
 def slot_positions(leader: np.ndarray, target: np.ndarray, radius: float, n: int) -> np.ndarray:
-    """Slots p_gk, k = 1..n (SPEC R11): the leader projected on C(p_g, L_g), rotated clockwise.
-
-    Row k-1 is the slot of rank k, at angle -2 pi (k-1) / n from the leader's projection.
-    """
-    target = np.asarray(target, np.float64)
-    offset = np.asarray(leader, np.float64) - target
-    theta = math.atan2(offset[1], offset[0])
-    angles = theta - 2.0 * math.pi * np.arange(n) / n
-    return target + radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    """All n slots, row k-1 for rank k (see slot_position)."""
+    return np.array([slot_position(leader, target, radius, n, k) for k in range(1, n + 1)])
 
 
 def follower_velocity(
@@ -75,18 +80,23 @@ def follower_velocity(
     (the first follower A_2) the avoidance direction is the unit vector away from the
     leader (19); with more (A_3 and R12) it is the s-weighted sum of (20)-(21).
     """
-    p = np.asarray(position, np.float64)
-    lower = np.asarray(lower, np.float64).reshape(-1, 2)
-    away = p - lower
-    dists = np.hypot(away[:, 0], away[:, 1])
-    if (dists <= GUARD).any():  # SPEC R14: on top of another agent, no direction away
-        return speed * heading
-    units = away / dists[:, None]
-    weights = np.array([saturation(float(d), l_a, eps_a) for d in dists])
-    sigma = saturation(float(dists.min()), l_a, eps_a)  # (17), (18)
-    v_a = units[0] if len(lower) == 1 else (weights[:, None] * units).sum(axis=0)  # (19)-(21)
-    v_g = _unit(np.asarray(slot, np.float64) - p)  # (22)
-    if v_g is None:  # SPEC R14: on the slot exactly
-        v_g = heading
-    unit = _unit(sigma * v_a + (1.0 - sigma) * v_g)  # (16)
-    return speed * (heading if unit is None else unit)  # (15)
+    px, py = float(position[0]), float(position[1])
+    others = np.asarray(lower, np.float64).reshape(-1, 2).tolist()
+    ax = ay = 0.0
+    d_min = math.inf
+    for qx, qy in others:
+        d = math.hypot(px - qx, py - qy)
+        if d <= GUARD:  # SPEC R14: on top of another agent, no direction away
+            return speed * np.asarray(heading, np.float64)
+        w = 1.0 if len(others) == 1 else saturation(d, l_a, eps_a)  # (19) vs (20)-(21)
+        ax += w * (px - qx) / d
+        ay += w * (py - qy) / d
+        d_min = min(d_min, d)
+    sigma = saturation(d_min, l_a, eps_a)  # (17), (18)
+    to_slot = _unit(float(slot[0]) - px, float(slot[1]) - py)  # (22)
+    if to_slot is None:  # SPEC R14: on the slot exactly
+        to_slot = (float(heading[0]), float(heading[1]))
+    unit = _unit(sigma * ax + (1.0 - sigma) * to_slot[0], sigma * ay + (1.0 - sigma) * to_slot[1])
+    if unit is None:
+        return speed * np.asarray(heading, np.float64)
+    return np.array([speed * unit[0], speed * unit[1]])  # (15), (16)

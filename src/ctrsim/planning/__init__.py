@@ -5,12 +5,62 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..geometry import GRAY, WHITE, segment_clear
-from .astar import GOAL_BALL, GOAL_CELL, GOAL_WHITE, Workspace, astar, run_search
-from .waypoints import waypoint_indices, waypoints
+from .astar import GOAL_BALL, GOAL_CELL, GOAL_WHITE, Workspace, astar, search
+from .waypoints import prune, waypoints
 
 __all__ = ["Plan", "Planner", "astar", "waypoints"]
+
+
+@njit(cache=True)
+def _copy_path(lin, n, ny, out, at):
+    """Append n linear cell indices as (i, j) rows of out from row at; return the new end."""
+    for k in range(n):
+        out[at + k, 0] = lin[k] // ny
+        out[at + k, 1] = lin[k] % ny
+    return at + n
+
+
+@njit(cache=True)
+def _make_plan(colour, si, sj, gi, gj, world, gs, gd, parent, opened, closed, fbest, heap, lin,
+               generation, cells, wp, buf):  # fmt: skip
+    """R4 + R4b + R5 in one call: write S into cells, waypoint indices into wp.
+
+    Returns (len(S), escape prefix length, number of waypoints); len(S) = 0 when there is
+    no path, -1 on a heap overflow (a bug).
+    """
+    ny = colour.shape[1]
+    n_cells = 0
+    if colour[si, sj] != WHITE:  # SPEC R4b: escape through non-black cells first
+        n = search(colour, GRAY, si, sj, GOAL_WHITE, 0, 0, world,
+                   gs, gd, parent, opened, closed, fbest, heap, lin, generation)  # fmt: skip
+        if n <= 0:
+            return n, 0, 0
+        n_cells = _copy_path(lin, n - 1, ny, cells, 0)
+        si, sj = lin[n - 1] // ny, lin[n - 1] % ny
+    n_escape = n_cells
+    # SPEC R4: the target's cell, or any white cell inside B(p_g, D) when it is not white
+    mode = GOAL_CELL if colour[gi, gj] == WHITE else GOAL_BALL
+    n = search(colour, WHITE, si, sj, mode, gi, gj, world,
+               gs, gd, parent, opened, closed, fbest, heap, lin, generation)  # fmt: skip
+    if n <= 0:
+        return n, 0, 0
+    n_cells = _copy_path(lin, n, ny, cells, n_cells)
+    n_wp = prune(cells[:n_cells], n_escape, colour, buf, wp)
+    return n_cells, n_escape, n_wp
+
+
+@njit(cache=True)
+def _plan_clear(colour, w, leg, ci, cj, free, buf):
+    """Are the agent's cell -> W_leg and every segment W_leg -> ... -> W_M unobstructed?"""
+    if leg < w.shape[0] and not segment_clear(colour, ci, cj, w[leg, 0], w[leg, 1], free, buf):
+        return False
+    for k in range(leg, w.shape[0] - 1):
+        if not segment_clear(colour, w[k, 0], w[k, 1], w[k + 1, 0], w[k + 1, 1], free, buf):
+            return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -21,42 +71,35 @@ class Plan:
     n_escape: int
     waypoints: np.ndarray
 
-    def clear_from(self, leg: int, colour: np.ndarray) -> bool:
-        """Is every segment W_leg -> W_leg+1 -> ... -> W_M unobstructed on colour? (R6)"""
-        w = self.waypoints
-        free = self.cells[: self.n_escape]
-        span = int(np.ptp(w, axis=0).sum()) if len(w) else 0
-        buf = np.empty((2 * span + 1, 2), np.int64)
-        return all(
-            segment_clear(colour, w[k, 0], w[k, 1], w[k + 1, 0], w[k + 1, 1], free, buf)
-            for k in range(max(leg, 0), len(w) - 1)
-        )
-
 
 class Planner:
-    """Plans on any agent map of one world; owns the reusable A* workspace."""
+    """Plans on any agent map of one world; owns the reusable work arrays."""
 
     def __init__(self, shape: tuple[int, int], world: np.ndarray, goal: tuple[int, int]) -> None:
         self.ws = Workspace(shape)
+        n = shape[0] * shape[1]
+        self.cells = np.zeros((n, 2), np.int64)
+        self.wp = np.zeros(n + 1, np.int64)
+        self.buf = np.zeros((2 * (shape[0] + shape[1]) + 1, 2), np.int64)
         self.world = np.asarray(world, np.float64)  # x0, y0, res, gx, gy, D
         self.goal = goal
 
     def plan(self, colour: np.ndarray, start: tuple[int, int]) -> Plan | None:
         """A fresh plan from start on colour (R4, R4b, R5), or None when no path exists."""
-        prefix = np.zeros((0, 2), np.int64)
-        if colour[start] != WHITE:
-            # SPEC R4b: escape to the nearest white cell through non-black cells
-            prefix = run_search(self.ws, colour, start, GOAL_WHITE, max_pass=GRAY)
-            if prefix is None:
-                return None
-            start = (int(prefix[-1, 0]), int(prefix[-1, 1]))
-        if colour[self.goal] == WHITE:
-            rest = run_search(self.ws, colour, start, GOAL_CELL, self.goal)
-        else:
-            # SPEC R4: the target's cell is not white; any white cell inside B(p_g, D) will do
-            rest = run_search(self.ws, colour, start, GOAL_BALL, world=self.world)
-        if rest is None:
+        n, n_escape, n_wp = _make_plan(colour, start[0], start[1], self.goal[0], self.goal[1],
+                                       self.world, *self.ws.arrays, self.ws.generation,
+                                       self.cells, self.wp, self.buf)  # fmt: skip
+        if n < 0:
+            raise RuntimeError("A* heap overflow: the workspace is smaller than the grid")
+        if n == 0:
             return None
-        n_escape = len(prefix) - 1 if len(prefix) else 0
-        cells = np.concatenate([prefix[:-1], rest]) if len(prefix) else rest
-        return Plan(cells, n_escape, cells[waypoint_indices(cells, colour, n_escape)])
+        cells = self.cells[:n].copy()
+        return Plan(cells, n_escape, cells[self.wp[:n_wp]])
+
+    def clear_from(self, plan: Plan, leg: int, colour: np.ndarray, cell: tuple[int, int]) -> bool:
+        """Is the rest of plan, from the agent's cell through W_leg to W_M, unobstructed?
+
+        SPEC R6 "on-conflict"; cells of the plan's R4b escape prefix count as white.
+        """
+        free = plan.cells[: plan.n_escape]
+        return bool(_plan_clear(colour, plan.waypoints, leg, cell[0], cell[1], free, self.buf))

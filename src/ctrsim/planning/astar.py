@@ -21,6 +21,7 @@ GOAL_CELL = 0  # reach one cell; octile heuristic
 GOAL_BALL = 1  # reach any white cell whose centre lies in a ball; distance-to-ball heuristic
 GOAL_WHITE = 2  # reach the nearest white cell (R4b escape); no heuristic
 
+_LAST_GENERATION = np.iinfo(np.int32).max - 1
 _DI = np.array([1, -1, 0, 0, 1, 1, -1, -1], np.int64)
 _DJ = np.array([0, 0, 1, -1, 1, -1, 1, -1], np.int64)
 
@@ -38,6 +39,7 @@ class Workspace:
             np.zeros(n, np.int64),  # parent
             np.zeros(n, np.int32),  # generation in which the node was opened
             np.zeros(n, np.int32),  # generation in which the node was closed
+            np.zeros(n, np.float64),  # f of the node's latest heap entry
             np.zeros((cap, 3), np.float64),  # heap rows (f, h, node)
             np.zeros(n, np.int64),  # path output
         )
@@ -129,11 +131,16 @@ def _pop(heap, size):
 
 
 @njit(cache=True)
-def _compact(heap, size, closed, gen):
-    """Drop entries of closed nodes and re-heapify; lazy deletion leaves those behind."""
+def _compact(heap, size, closed, gen, fbest):
+    """Keep one entry per open node (its latest, smallest f) and re-heapify.
+
+    Lazy deletion leaves entries of closed nodes and stale entries behind; afterwards
+    the heap holds at most one entry per open node, so fewer than the grid's cells.
+    """
     keep = 0
     for k in range(size):
-        if closed[np.int64(heap[k, 2])] != gen:
+        node = np.int64(heap[k, 2])
+        if closed[node] != gen and heap[k, 0] == fbest[node]:
             heap[keep, 0] = heap[k, 0]
             heap[keep, 1] = heap[k, 1]
             heap[keep, 2] = heap[k, 2]
@@ -176,17 +183,21 @@ def _is_goal(i, j, mode, gi, gj, colour, world):
 
 @njit(cache=True)
 def search(colour, max_pass, si, sj, mode, gi, gj, world,
-           gs, gd, parent, opened, closed, heap, path, generation):  # fmt: skip
+           gs, gd, parent, opened, closed, fbest, heap, path, generation):  # fmt: skip
     """Best-first search from (si, sj); write the path as linear indices; return its length.
 
     A cell may be entered when colour <= max_pass (WHITE for R4, GRAY for the R4b escape);
     a diagonal move also needs both cells it would cut past to be enterable (no corner
-    cutting). Returns 0 when no goal is reachable. The heap uses lazy deletion: an entry
-    whose node is already closed is skipped, which pops nodes in exactly the order of
-    (f, h, index) that a decrease-key heap would.
+    cutting). Returns 0 when no goal is reachable (-1: heap overflow, a bug). The heap
+    uses lazy deletion: an entry whose node is already closed is skipped, which pops
+    nodes in exactly the order of (f, h, index) that a decrease-key heap would.
     """
     nx, ny = colour.shape
     cells = colour.reshape(-1)
+    if generation[0] >= _LAST_GENERATION:  # the stamps would wrap: start afresh
+        opened[:] = 0
+        closed[:] = 0
+        generation[0] = 0
     generation[0] += 1
     gen = generation[0]
     start = si * ny + sj
@@ -195,6 +206,7 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world,
     parent[start] = -1
     opened[start] = gen
     h, hs, hd = _heuristic(si, sj, mode, gi, gj, world)
+    fbest[start] = h
     size = _push(heap, 0, h, h, start)
     goal = -1
     while size > 0:
@@ -234,8 +246,11 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world,
             parent[nb] = node
             h, hs, hd = _heuristic(a, b, mode, gi, gj, world)
             f = (ns + hs) + (nd + hd) * SQRT2 if mode == GOAL_CELL else g_new + h
+            fbest[nb] = f
             if size == heap.shape[0]:
-                size = _compact(heap, size, closed, gen)
+                size = _compact(heap, size, closed, gen, fbest)
+                if size == heap.shape[0]:  # cannot happen with Workspace's capacity
+                    return -1
             size = _push(heap, size, f, h, nb)
     if goal < 0:
         return 0
@@ -261,12 +276,10 @@ def run_search(
     """Run one search on a uint8 colour grid; return the (k, 2) array of cells or None."""
     if world is None:
         world = np.zeros(6)
-    if ws.generation[0] >= np.iinfo(np.int32).max - 1:  # stamps would wrap: start afresh
-        ws.arrays[3][:] = 0
-        ws.arrays[4][:] = 0
-        ws.generation[0] = 0
     n = search(colour, max_pass, start[0], start[1], mode, goal[0], goal[1], world,
                *ws.arrays, ws.generation)  # fmt: skip
+    if n < 0:
+        raise RuntimeError("A* heap overflow: the workspace is smaller than the grid")
     if n == 0:
         return None
     ny = colour.shape[1]

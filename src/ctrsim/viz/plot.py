@@ -12,6 +12,13 @@ if TYPE_CHECKING:
 
 AGENT_COLOURS = ("tab:blue", "tab:green", "tab:red", "tab:purple", "tab:orange", "tab:brown",
                  "tab:pink", "tab:olive", "tab:cyan", "tab:gray")  # fmt: skip
+LINE_STYLES = ("-", "--", ":", "-.")
+
+
+def _agent_style(i: int) -> dict:
+    """Colour and line style of agent i: unique for up to 40 agents."""
+    n = len(AGENT_COLOURS)
+    return {"color": AGENT_COLOURS[i % n], "linestyle": LINE_STYLES[(i // n) % len(LINE_STYLES)]}
 
 
 def _ordinal(k: int) -> str:
@@ -21,9 +28,6 @@ def _ordinal(k: int) -> str:
 
 def trajectory_figure(result: Result):
     """Figure of the run: obstacles, margins, paths with ranks, starts, target, circle, polygon."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle, Polygon, Rectangle
 
@@ -61,12 +65,13 @@ def trajectory_figure(result: Result):
         labelled.add(label)
     pos = result.positions
     for i in range(s.n_agents):
-        colour = AGENT_COLOURS[i % len(AGENT_COLOURS)]
+        style = _agent_style(i)
+        colour = style["color"]
         k = int(result.rank[i])
         ax.plot(
             pos[:, i, 0],
             pos[:, i, 1],
-            color=colour,
+            **style,
             linewidth=1.3,
             zorder=3,
             label=f"agent {i}: {_ordinal(k)}",
@@ -147,9 +152,6 @@ def save_trajectory_figure(result: Result, path: str | Path) -> Path:
 
 def trajectory_figure_3d(result: Result):
     """3D view of a Section VI run: paths from their altitudes to the circle at z = z_d."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
     s = result.scenario
@@ -157,8 +159,9 @@ def trajectory_figure_3d(result: Result):
     ax = fig.add_subplot(projection="3d")
     pos = result.positions
     for i in range(s.n_agents):
-        colour = AGENT_COLOURS[i % len(AGENT_COLOURS)]
-        ax.plot(pos[:, i, 0], pos[:, i, 1], pos[:, i, 2], color=colour, linewidth=1.2,
+        style = _agent_style(i)
+        colour = style["color"]
+        ax.plot(pos[:, i, 0], pos[:, i, 1], pos[:, i, 2], **style, linewidth=1.2,
                 label=f"agent {i}: {_ordinal(int(result.rank[i]))}")  # fmt: skip
         ax.scatter(*pos[0, i], color=colour, edgecolor="black", s=30)
     gx, gy = s.target.position
@@ -173,7 +176,7 @@ def trajectory_figure_3d(result: Result):
         label=f"C(p_g, L_g) at z_d = {z_d:g}",
     )
     ax.plot([gx, gx], [gy, gy], [0.0, z_d], color="gold", linewidth=2.0, label="target axis")
-    top = max(float(pos[..., 2].max()), z_d) * 1.05
+    top = max(float(pos[..., 2].max()), z_d, 1.0) * 1.05
     for o in s.obstacles:
         x0, y0, x1, y1 = o.inflated(0.0)
         colour = "tab:red" if o.kind == "no-fly" else "black"
