@@ -1,0 +1,116 @@
+"""Time series of a run: formation errors, pairwise distances, the phase and rank timeline."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..metrics import radius_errors, side_errors
+from .plot import _agent_style
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from ..result import Result
+
+KINDS = ("errors", "distances", "phases")
+MAX_POINTS = 4000  # samples drawn per curve; the data itself is never decimated
+
+
+def _decimate(n: int) -> slice:
+    """A stride that keeps at most MAX_POINTS of n samples, the first included."""
+    return slice(None, None, max(1, -(-n // MAX_POINTS)))
+
+
+def _errors(ax_r, ax_s, result: Result) -> None:
+    s = result.scenario
+    take = _decimate(len(result.t))
+    t = result.t[take]
+    target = np.asarray(s.target.position)
+    rad = radius_errors(result.positions[take], target, s.formation.radius)
+    for i in range(s.n_agents):
+        ax_r.plot(t, rad[:, i], label=f"agent {i}", linewidth=1.0, **_agent_style(i))
+    tol = s.sim.formation_tol
+    ax_r.axhline(tol * s.formation.radius, color="black", linestyle="--", linewidth=0.8,
+                 label="tolerance")  # fmt: skip
+    ax_r.set_yscale("symlog", linthresh=0.01)
+    ax_r.set_ylim(bottom=0.0)
+    ax_r.set_ylabel("| ||p_i - p_g|| - L_g |")
+    ax_r.legend(fontsize=7, ncol=2, loc="upper right")
+    side = side_errors(result.positions[take], target, s.side)
+    ax_s.plot(t, side.max(axis=1), color="tab:red", linewidth=1.0, label="largest side error")
+    ax_s.plot(t, side.min(axis=1), color="tab:blue", linewidth=0.8, label="smallest side error")
+    ax_s.axhline(tol * s.side, color="black", linestyle="--", linewidth=0.8, label="tolerance")
+    ax_s.set_yscale("symlog", linthresh=0.01)
+    ax_s.set_ylim(bottom=0.0)
+    ax_s.set_ylabel("| ||p_i - p_j|| - l |, neighbours")
+    ax_s.legend(fontsize=7, loc="upper right")
+
+
+def _distances(ax, result: Result) -> None:
+    s = result.scenario
+    take = _decimate(len(result.t))
+    t = result.t[take]
+    p = result.positions[take]
+    for i in range(s.n_agents):
+        for j in range(i + 1, s.n_agents):
+            d = np.sqrt(((p[:, i] - p[:, j]) ** 2).sum(axis=-1))
+            ax.plot(t, d, linewidth=0.8, label=f"{i}-{j}" if s.n_agents <= 6 else None)
+    bound = s.l_a - s.formation.eps_a
+    ax.axhline(bound, color="black", linestyle="--", linewidth=1.0,
+               label=f"l_a - eps_a = {bound:.3g}")  # fmt: skip
+    ax.axhline(s.side, color="gray", linestyle=":", linewidth=1.0, label=f"l = {s.side:.3g}")
+    ax.set_yscale("log")
+    ax.set_ylabel("||p_i - p_j||")
+    ax.legend(fontsize=7, ncol=3, loc="upper right")
+
+
+def _phases(ax, result: Result) -> None:
+    s = result.scenario
+    t = result.t
+    for i in range(s.n_agents):
+        entered = np.flatnonzero(result.phase[:, i] == 2)
+        end = t[-1]
+        colour = _agent_style(i)["color"]
+        if len(entered):
+            k = entered[0]
+            ax.barh(i, t[k] - t[0], left=t[0], color=colour, alpha=0.35, height=0.6)
+            ax.barh(i, end - t[k], left=t[k], color=colour, height=0.6)
+            ax.text(t[k], i, f"  rank {int(result.rank[i])}", va="center", fontsize=8)
+        else:
+            ax.barh(i, end - t[0], left=t[0], color=colour, alpha=0.35, height=0.6)
+            ax.text(t[0], i, "  never entered B(p_g, D)", va="center", fontsize=8)
+        replans = [e.time for e in result.events_of("replan", i)]
+        ax.plot(replans, [i + 0.36] * len(replans), "|", color="black", markersize=4)
+    ax.set_yticks(range(s.n_agents), [f"agent {i}" for i in range(s.n_agents)])
+    ax.invert_yaxis()
+    ax.set_title("pale: phase 1 (ticks: replans); solid: phase 2 from entry into B(p_g, D)",
+                 fontsize=9)  # fmt: skip
+
+
+def series_figure(result: Result, kind: str) -> Figure:
+    """Figure of one kind of time series: "errors", "distances" or "phases"."""
+    from matplotlib.figure import Figure
+
+    if kind not in KINDS:
+        raise ValueError(f"kind = {kind!r} must be one of {', '.join(KINDS)}")
+    fig = Figure(figsize=(9.0, 6.0 if kind == "errors" else 4.5), dpi=100)
+    if kind == "errors":
+        ax_r, ax_s = fig.subplots(2, 1, sharex=True)
+        _errors(ax_r, ax_s, result)
+        ax = ax_s
+    else:
+        ax = fig.add_subplot()
+        (_distances if kind == "distances" else _phases)(ax, result)
+    ax.set_xlabel("t [s]")
+    fig.suptitle(f"{result.scenario.name}: {kind}")
+    fig.tight_layout()
+    return fig
+
+
+def save_series(result: Result, kind: str, path: str | Path) -> Path:
+    """Write one time-series figure as PNG."""
+    series_figure(result, kind).savefig(path)
+    return Path(path)
