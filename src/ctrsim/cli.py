@@ -11,10 +11,15 @@ import warnings
 from pathlib import Path
 
 from . import __version__
-from .errors import ScenarioError, ScenarioWarning
+from .errors import CtrsimError, ScenarioError, ScenarioWarning
 from .scenario import builtin_names, load_scenario, with_overrides
+from .viz.series import KINDS
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
+
+
+class RunFolderError(CtrsimError):
+    """A path given as a run folder is not one."""
 
 
 def _parse_set(items: list[str]) -> dict[str, object]:
@@ -87,10 +92,49 @@ def cmd_run(args: argparse.Namespace) -> int:
     tol = scenario.sim.formation_tol
     print(_summary(scenario.name, result.metrics(), out, tol * scenario.formation.radius,
                    tol * scenario.side))  # fmt: skip
+    if args.animate:
+        from .viz.animate import animate
+
+        animate(result, out / "animation.gif")
+        print(f"animation       {out / 'animation.gif'}")
     if not result.completed:
         for e in result.events_of("error"):
             print(f"error at t = {e.time:g}: {e.detail['message']}", file=sys.stderr)
         return EXIT_FAILED
+    return EXIT_OK
+
+
+def _load_run(run_dir: str):
+    """A run folder as a Result, or a clear error."""
+    from .result import Result
+
+    folder = Path(run_dir)
+    missing = [f for f in ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json")
+               if not (folder / f).is_file()]  # fmt: skip
+    if missing:
+        raise RunFolderError(f"{run_dir}: not a run folder (missing {', '.join(missing)})")
+    return Result.load(folder)
+
+
+def cmd_animate(args: argparse.Namespace) -> int:
+    """ctrsim animate: write an animation of a run folder."""
+    from .viz.animate import animate
+
+    result = _load_run(args.run_dir)
+    out = Path(args.out) if args.out else Path(args.run_dir) / "animation.gif"
+    animate(result, out, fps=args.fps, speed=args.speed)
+    print(f"animation written to {out}")
+    return EXIT_OK
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """ctrsim plot: write one time-series figure of a run folder."""
+    from .viz.series import save_series
+
+    result = _load_run(args.run_dir)
+    out = Path(args.out) if args.out else Path(args.run_dir) / f"{args.kind}.png"
+    save_series(result, args.kind, out)
+    print(f"{args.kind} plot written to {out}")
     return EXIT_OK
 
 
@@ -146,7 +190,40 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                      help="override a scenario key, e.g. --set sim.memory=static "
                      "(repeatable; VALUE is read as TOML)")  # fmt: skip
+    run.add_argument(
+        "--animate",
+        action="store_true",
+        help="also write animation.gif into DIR (see ctrsim animate)",
+    )
     run.set_defaults(func=cmd_run)
+    anim = sub.add_parser(
+        "animate", help="animate a run folder (GIF, or MP4 with the video extra)",
+        description="Render a run folder as an animation: obstacles, margins, each agent with "
+        "its heading, sensing disk, fading trail, current waypoints, rank and phase. GIF by "
+        'default; an .mp4 --out needs pip install "ctrsim[video]".',
+    )  # fmt: skip
+    anim.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by ctrsim run")
+    anim.add_argument(
+        "--out", metavar="FILE", help="output .gif or .mp4 (default RUN_DIR/animation.gif)"
+    )
+    anim.add_argument("--fps", type=float, default=15.0, help="frames per second (default 15)")
+    anim.add_argument(
+        "--speed",
+        type=float,
+        metavar="X",
+        help="simulated seconds per second of animation (default: the run in 20 s)",
+    )
+    anim.set_defaults(func=cmd_animate)
+    plot = sub.add_parser(
+        "plot", help="time-series plots of a run folder",
+        description="Plot a run's time series as PNG: errors (each agent's radius error and "
+        "the side errors), distances (pairwise, against l_a - eps_a) or phases (phase and "
+        "rank timeline with the replans).",
+    )  # fmt: skip
+    plot.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by ctrsim run")
+    plot.add_argument("--kind", choices=KINDS, required=True, help="which time series")
+    plot.add_argument("--out", metavar="FILE", help="output PNG (default RUN_DIR/KIND.png)")
+    plot.set_defaults(func=cmd_plot)
     val = sub.add_parser(
         "validate", help="check a scenario file",
         description="Load and validate a scenario; list every problem. Exit 0 if valid, 2 if not.",
@@ -170,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         _print_problems(exc)
         return EXIT_INVALID
-    except OSError as exc:
+    except (OSError, CtrsimError, ValueError) as exc:
         print(f"ctrsim: {exc}", file=sys.stderr)
         return EXIT_FAILED
 

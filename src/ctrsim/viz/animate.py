@@ -1,0 +1,269 @@
+"""Animations of a run: GIF (Pillow, streamed) or MP4 (the `video` extra).
+
+Frames are drawn one at a time on one matplotlib figure and handed straight to the
+writer, so memory stays flat however many frames there are. Pillow's own multi-frame
+GIF save keeps every frame until the end, so the GIF is written here block by block.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+import sys
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..errors import CtrsimError
+from .plot import _agent_style
+
+if TYPE_CHECKING:
+    from ..result import Result
+
+TRAIL_SECONDS = 40.0  # simulated seconds of fading trail behind each agent
+
+
+def frame_times(result: Result, fps: float, speed: float | None) -> np.ndarray:
+    """Simulated times of the frames: speed simulated seconds per second of animation.
+
+    The default speed plays the whole run in 20 s. There are floor(T / speed * fps) + 1
+    frames, the first at t = 0.
+    """
+    if fps <= 0:
+        raise ValueError(f"fps = {fps} must be > 0")
+    total = float(result.t[-1] - result.t[0])
+    speed = total / 20.0 if speed is None else speed
+    if not speed > 0:
+        raise ValueError(f"speed = {speed} must be > 0 (simulated seconds per second)")
+    n = math.floor(total / speed * fps + 1e-9) + 1
+    return result.t[0] + np.arange(n) * (speed / fps)
+
+
+def _plans(result: Result) -> list[tuple[np.ndarray, list[np.ndarray]]]:
+    """Per agent: times of its replans and the waypoints of each."""
+    out = []
+    for i in range(result.scenario.n_agents):
+        events = result.events_of("replan", i)
+        times = np.array([e.time for e in events])
+        out.append((times, [np.asarray(e.detail["waypoints"]) for e in events]))
+    return out
+
+
+class _Frames:
+    """Draws the frames of one run on a single reused figure."""
+
+    def __init__(self, result: Result, dpi: int) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.collections import LineCollection
+        from matplotlib.figure import Figure
+        from matplotlib.patches import Circle, Rectangle
+
+        self.r = result
+        s = result.scenario
+        self.fig = Figure(figsize=(6.4, 6.4), dpi=dpi)
+        self.canvas = FigureCanvasAgg(self.fig)
+        ax = self.fig.add_axes((0.08, 0.06, 0.9, 0.88))
+        (x0, y0), (L, W) = s.world.origin, s.world.size
+        for o in s.obstacles:
+            xmin, ymin, xmax, ymax = o.inflated(s.agents.rho)
+            ax.add_patch(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, color="0.8", lw=0))
+        for o in s.obstacles:
+            style = ({"facecolor": "0.15", "hatch": "xx", "edgecolor": "tab:red"}
+                     if o.kind == "no-fly" else {"facecolor": "black"})  # fmt: skip
+            ax.add_patch(Rectangle(o.corner, *o.size, **style))
+        g = s.target.position
+        ax.add_patch(Circle(g, s.formation.radius, fill=False, ls="--", ec="0.3"))
+        ax.add_patch(Circle(g, s.switch_radius, fill=False, ls=":", ec="0.6"))
+        ax.plot(*g, marker="*", color="gold", markersize=14, markeredgecolor="black")
+        ax.set_xlim(x0, x0 + L)
+        ax.set_ylim(y0, y0 + W)
+        ax.set_aspect("equal")
+        self.time = ax.set_title("")
+        self.agents = []
+        for i in range(s.n_agents):
+            colour = _agent_style(i)["color"]
+            self.agents.append({
+                "disk": ax.add_patch(Circle((0, 0), s.agents.detection_radius, color=colour,
+                                            alpha=0.08, lw=0)),
+                "trail": ax.add_collection(LineCollection([], linewidths=1.6)),
+                "plan": ax.plot([], [], ls="--", marker=".", color=colour, lw=0.8, ms=4)[0],
+                "dot": ax.plot([], [], "o", color=colour, markeredgecolor="black", ms=6)[0],
+                "head": ax.plot([], [], "-", color="black", lw=1.2)[0],
+                "label": ax.text(0, 0, "", fontsize=7, color=colour, fontweight="bold"),
+                "rgb": _rgb(colour),
+            })  # fmt: skip
+        self.plans = _plans(result)
+        self.entry = [self._entry_time(i) for i in range(s.n_agents)]
+
+    def _entry_time(self, i: int) -> float:
+        k = np.flatnonzero(self.r.phase[:, i] == 2)
+        return float(self.r.t[k[0]]) if len(k) else math.inf
+
+    def draw(self, t: float) -> np.ndarray:
+        """The frame at simulated time t as an (h, w, 3) uint8 array."""
+        r = self.r
+        dt = r.scenario.sim.dt
+        k = min(round((t - r.t[0]) / dt), len(r.t) - 1)
+        k0 = max(0, k - int(TRAIL_SECONDS / dt))
+        stride = max(1, (k - k0) // 120)
+        for i, art in enumerate(self.agents):
+            p = r.positions[k, i]
+            trail = r.positions[k0 : k + 1 : stride, i, :2]
+            segs = np.stack([trail[:-1], trail[1:]], axis=1) if len(trail) > 1 else []
+            alpha = np.linspace(0.05, 1.0, max(len(segs), 1))[: len(segs)]
+            art["trail"].set_segments(segs)
+            art["trail"].set_color(np.column_stack([np.tile(art["rgb"], (len(segs), 1)), alpha]))
+            art["dot"].set_data([p[0]], [p[1]])
+            heading = r.positions[min(k + 1, len(r.t) - 1), i] - r.positions[max(k - 1, 0), i]
+            norm = float(np.hypot(heading[0], heading[1])) or 1.0
+            tip = p[:2] + 4.0 * heading[:2] / norm
+            art["head"].set_data([p[0], tip[0]], [p[1], tip[1]])
+            phase1 = r.t[k] < self.entry[i]
+            art["disk"].set_center((p[0], p[1]))
+            art["disk"].set_visible(phase1)
+            times, plans = self.plans[i]
+            j = int(np.searchsorted(times, r.t[k], side="right")) - 1
+            if phase1 and j >= 0:
+                ahead = _remaining(plans[j], p[:2])
+                art["plan"].set_data(ahead[:, 0], ahead[:, 1])
+            else:
+                art["plan"].set_data([], [])
+            rank = int(r.rank[i]) if not phase1 else 0
+            text = f"{i}: phase 1" if phase1 else f"{i}: A{rank}"
+            if r.positions.shape[-1] == 3:
+                text += f", z = {p[2]:.0f}"
+            art["label"].set_position((p[0] + 2.0, p[1] + 2.0))
+            art["label"].set_text(text)
+        self.time.set_text(f"{r.scenario.name}   t = {r.t[k]:7.1f} s")
+        self.canvas.draw()
+        return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
+
+
+def _rgb(colour: str) -> np.ndarray:
+    from matplotlib.colors import to_rgb
+
+    return np.array(to_rgb(colour))
+
+
+def _remaining(waypoints: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """The agent's position followed by the waypoints it has not yet passed (nearest on)."""
+    if len(waypoints) == 0:
+        return p[None]
+    nearest = int(np.argmin(np.hypot(*(waypoints - p).T)))
+    nxt = min(nearest + 1, len(waypoints) - 1)
+    return np.vstack([p, waypoints[nxt:]])
+
+
+def _palette() -> bytes:
+    """A fixed 256-colour palette: a 6x6x6 colour cube and 40 grays (GIF needs one palette)."""
+    cube = [(r * 51, g * 51, b * 51) for r in range(6) for g in range(6) for b in range(6)]
+    grays = [(v, v, v) for v in np.linspace(8, 248, 40).astype(int)]
+    return bytes(np.array(cube + grays, np.uint8).ravel())
+
+
+class GifWriter:
+    """A looping animated GIF written one frame at a time (constant memory)."""
+
+    def __init__(self, path: str | Path, size: tuple[int, int], fps: float) -> None:
+        from PIL import Image
+
+        self.fh = open(path, "wb")  # noqa: SIM115 (closed in close())
+        self.delay = max(2, round(100 / fps))  # GIF delays are in 1/100 s
+        palette = _palette()
+        self.palette = Image.new("P", (1, 1))
+        self.palette.putpalette(palette)
+        w, h = size
+        self.fh.write(b"GIF89a" + struct.pack("<HHBBB", w, h, 0xF7, 0, 0) + palette)
+        self.fh.write(b"!\xff\x0bNETSCAPE2.0\x03\x01\x00\x00\x00")  # loop forever
+
+    def add(self, frame: np.ndarray) -> None:
+        """Append an (h, w, 3) uint8 frame."""
+        from PIL import GifImagePlugin, Image
+
+        image = Image.fromarray(frame).quantize(palette=self.palette, dither=Image.Dither.NONE)
+        for chunk in GifImagePlugin.getdata(image, duration=self.delay * 10):
+            self.fh.write(chunk)
+
+    def close(self) -> None:
+        """Write the trailer and close the file."""
+        self.fh.write(b";")
+        self.fh.close()
+
+
+def _ffmpeg():
+    """The imageio_ffmpeg module, or an error with the install hint."""
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise CtrsimError(
+            'MP4 output needs imageio-ffmpeg: pip install "ctrsim[video]" (or write a .gif)'
+        ) from None
+    return imageio_ffmpeg
+
+
+class Mp4Writer:
+    """An MP4 (H.264) through imageio-ffmpeg, the `video` extra."""
+
+    def __init__(self, path: str | Path, size: tuple[int, int], fps: float) -> None:
+        self.gen = _ffmpeg().write_frames(str(path), size, fps=fps, macro_block_size=1,
+                                               quality=7)  # fmt: skip
+        self.gen.send(None)
+
+    def add(self, frame: np.ndarray) -> None:
+        """Append an (h, w, 3) uint8 frame."""
+        self.gen.send(np.ascontiguousarray(frame))
+
+    def close(self) -> None:
+        """Finish the file."""
+        self.gen.close()
+
+
+def _bar(done: int, total: int) -> None:
+    """A one-line progress bar on stderr, redrawn at each whole percent."""
+    if done != total and 100 * done // total == 100 * (done - 1) // total:
+        return
+    width = 30
+    filled = width * done // max(total, 1)
+    end = "\n" if done == total else ""
+    sys.stderr.write(f"\rrendering [{'#' * filled}{'.' * (width - filled)}] {done}/{total}{end}")
+    sys.stderr.flush()
+
+
+def render_frames(result: Result, times: np.ndarray, dpi: int = 100) -> Iterator[np.ndarray]:
+    """Yield the frames at the given simulated times, one at a time."""
+    frames = _Frames(result, dpi)
+    for t in times:
+        yield frames.draw(float(t))
+
+
+def animate(
+    result: Result,
+    out: str | Path,
+    fps: float = 15.0,
+    speed: float | None = None,
+    dpi: int = 100,
+    progress: Callable[[int, int], None] | None = _bar,
+) -> Path:
+    """Write an animation of result to out (.gif, or .mp4 with the video extra); return out."""
+    out = Path(out)
+    suffix = out.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise ValueError(f"out = {str(out)!r}: the animation must be a .gif or an .mp4 file")
+    if suffix == ".mp4":
+        _ffmpeg()  # fail before rendering anything
+    times = frame_times(result, fps, speed)
+    writer = None
+    try:
+        for n, frame in enumerate(render_frames(result, times, dpi), start=1):
+            if writer is None:
+                size = (frame.shape[1], frame.shape[0])
+                writer = (GifWriter if suffix == ".gif" else Mp4Writer)(out, size, fps)
+            writer.add(frame)
+            if progress is not None:
+                progress(n, len(times))
+    finally:
+        if writer is not None:
+            writer.close()
+    return out

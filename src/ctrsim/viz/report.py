@@ -1,0 +1,188 @@
+"""A self-contained HTML report of a run folder: canvas replay, time series, metrics, scenario.
+
+Everything is inline (script, style, images as data URIs), so the file opens offline. The
+replay shows at most MAX_FRAMES evenly spaced frames with rounded coordinates; the run
+folder is only read, never changed.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import math
+import re
+from importlib import resources
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .plot import AGENT_COLOURS
+from .series import KINDS, series_figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from ..result import Result
+
+MAX_FRAMES = 2000  # frames embedded for the replay
+DECIMALS = 2  # coordinates are embedded to the centimetre
+TIME_DECIMALS = 6
+_PLACEHOLDER = re.compile(r"\{\{([A-Z_]+)\}\}")
+
+
+def frame_indices(n_samples: int, max_frames: int = MAX_FRAMES) -> np.ndarray:
+    """Indices of at most max_frames of n_samples samples at a fixed stride, first and last kept."""
+    if n_samples <= max_frames:
+        return np.arange(n_samples)
+    stride = math.ceil((n_samples - 1) / (max_frames - 1))
+    take = np.arange(0, n_samples, stride)
+    return take if take[-1] == n_samples - 1 else np.append(take, n_samples - 1)
+
+
+def _headings(positions: np.ndarray) -> np.ndarray:
+    """Heading angle (T, n) in the x-y plane from each step to the next (the last repeats)."""
+    if len(positions) < 2:
+        return np.zeros(positions.shape[:2])
+    step = np.diff(positions[..., :2], axis=0)
+    step = np.concatenate([step, step[-1:]])
+    return np.arctan2(step[..., 1], step[..., 0])
+
+
+def _plans(result: Result, agent: int) -> list[list[Any]]:
+    """[time, flat waypoint coordinates] of each replan of agent; repeats of a plan dropped."""
+    plans: list[list[Any]] = []
+    for e in result.events_of("replan", agent):
+        flat = np.round(np.asarray(e.detail["waypoints"], float).reshape(-1), DECIMALS).tolist()
+        if not plans or plans[-1][1] != flat:
+            plans.append([round(e.time, TIME_DECIMALS), flat])
+    return plans
+
+
+def _rounded(values: np.ndarray, decimals: int = DECIMALS) -> list:
+    """An array as nested lists of rounded floats (compact JSON)."""
+    return np.round(values, decimals).tolist()
+
+
+def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
+    """The replay as JSON-ready data: the scene, the decimated frames and each agent's plans."""
+    from matplotlib.colors import to_hex
+
+    s = result.scenario
+    take = frame_indices(len(result.t), max_frames)
+    pos = result.positions[take]
+    heading = _headings(result.positions)[take]
+    entry_rank = {e.agent: e.detail["rank"] for e in result.events_of("phase_switch")}
+    agents = []
+    for i in range(s.n_agents):
+        agents.append({
+            "colour": to_hex(AGENT_COLOURS[i % len(AGENT_COLOURS)]),
+            "x": _rounded(pos[:, i, 0]),
+            "y": _rounded(pos[:, i, 1]),
+            "z": _rounded(pos[:, i, 2]) if pos.shape[-1] == 3 else None,
+            "heading": _rounded(heading[:, i], 3),
+            "phase": "".join(str(int(p)) for p in result.phase[take, i]),
+            "rank": int(entry_rank.get(i, result.rank[i])),
+            "plans": _plans(result, i),
+        })  # fmt: skip
+    return {
+        "name": s.name,
+        "dim": s.dim,
+        "origin": list(s.world.origin),
+        "size": list(s.world.size),
+        "obstacles": [[*o.corner, *o.size, o.kind] for o in s.obstacles],
+        "rho": s.agents.rho,
+        "target": list(s.target.position),
+        "radius": s.formation.radius,
+        "switch_radius": s.switch_radius,
+        "detection_radius": s.agents.detection_radius,
+        "steps": len(result.t) - 1,
+        "t": _rounded(result.t[take], TIME_DECIMALS),
+        "agents": agents,
+    }
+
+
+def embed_json(data: Any) -> str:
+    """JSON text safe inside a <script> element ("<" escaped, so no "</script>" or "<!--")."""
+    text = json.dumps(data, separators=(",", ":"), allow_nan=False)
+    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+
+
+def _png_data_uri(fig: Figure) -> str:
+    """A matplotlib figure as a base64 PNG data URI."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def format_metric(value: Any) -> str:
+    """A metrics.json value as shown in the table: floats to 6 significant digits."""
+    if isinstance(value, bool) or value is None:
+        return json.dumps(value)
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, list):
+        return ", ".join(format_metric(v) for v in value)
+    return str(value)
+
+
+def _metrics_table(metrics: dict[str, Any]) -> str:
+    """The rows of the metrics table as HTML."""
+    return "\n".join(
+        f'<tr data-key="{html.escape(key)}"><th>{html.escape(key)}</th>'
+        f"<td>{html.escape(format_metric(value))}</td></tr>"
+        for key, value in metrics.items()
+    )
+
+
+def _series_images(result: Result) -> str:
+    """The time-series figures as inline <img> elements."""
+    return "\n".join(
+        f'<figure><img id="series-{kind}" alt="{kind} of {html.escape(result.scenario.name)}" '
+        f'src="{_png_data_uri(series_figure(result, kind))}"></figure>'
+        for kind in KINDS
+    )
+
+
+def _summary(metrics: dict[str, Any]) -> str:
+    """One line on the formation, for the page header."""
+    if metrics.get("formation_reached"):
+        return f"formation reached at t = {metrics['time_to_formation']:.1f} s"
+    return "formation not reached"
+
+
+def _fill(template: str, values: dict[str, str]) -> str:
+    """Replace each {{NAME}} of the template in one pass (inserted text is not scanned)."""
+    return _PLACEHOLDER.sub(lambda m: values[m.group(1)], template)
+
+
+def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
+    """Write the self-contained report.html of a run folder (default run_dir/report.html)."""
+    from ..result import Result
+
+    src = Path(run_dir)
+    result = Result.load(src)
+    metrics = json.loads((src / "metrics.json").read_text(encoding="utf-8"))
+    s = result.scenario
+    template = (resources.files(__package__) / "report_template.html").read_text("utf-8")
+    page = _fill(
+        template,
+        {
+            "TITLE": html.escape(f"ctrsim report: {s.name}"),
+            "NAME": html.escape(s.name),
+            "DESCRIPTION": html.escape(s.description),
+            "SUMMARY": html.escape(
+                f"{_summary(metrics)}; {s.n_agents} agents, {len(result.t) - 1} steps, "
+                f"{s.dim}D" + (" (replay: top view)" if s.dim == 3 else "")
+            ),
+            "DATA": embed_json(replay_data(result)),
+            "SERIES": _series_images(result),
+            "METRICS": _metrics_table(metrics),
+            "SCENARIO": html.escape((src / "scenario.toml").read_text(encoding="utf-8")),
+        },
+    )
+    target = Path(out) if out is not None else src / "report.html"
+    target.write_text(page, encoding="utf-8")
+    return target

@@ -1,0 +1,150 @@
+"""Animations and time-series plots of a run folder (ctrsim animate, ctrsim plot)."""
+
+from __future__ import annotations
+
+import builtins
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import ctrsim
+from ctrsim.cli import main
+from ctrsim.scenario import with_overrides
+from ctrsim.viz.animate import animate, frame_times, render_frames
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory) -> ctrsim.Result:
+    """pocket for 60 s, saved to a run folder."""
+    r = ctrsim.simulate(with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 60.0}))
+    r.save(tmp_path_factory.mktemp("short"))
+    return r
+
+
+@pytest.fixture(scope="module")
+def long_run_dir(tmp_path_factory):
+    """A 10,000-step run folder (pocket for 1,000 s)."""
+    folder = tmp_path_factory.mktemp("long")
+    s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 1000.0})
+    ctrsim.simulate(s).save(folder)
+    return folder
+
+
+@pytest.mark.parametrize(("fps", "speed", "frames"), [(10, 6.0, 101), (15, None, 301), (4, 60, 5)])
+def test_frame_count_is_duration_times_fps(short_run, fps, speed, frames) -> None:
+    """Frames = floor(T / speed * fps) + 1; the default plays the run in 20 s."""
+    times = frame_times(short_run, fps, speed)
+    assert len(times) == frames
+    assert times[0] == 0.0 and times[-1] <= short_run.t[-1] + 1e-9
+
+
+def test_gif_has_every_frame_and_frames_change(short_run, tmp_path) -> None:
+    """The GIF holds one frame per frame time; the first and last frames differ."""
+    out = animate(short_run, tmp_path / "a.gif", fps=5, speed=6.0, dpi=50, progress=None)
+    with Image.open(out) as im:
+        assert im.n_frames == len(frame_times(short_run, 5, 6.0)) == 51
+        first = np.asarray(im.convert("RGB"))
+        im.seek(im.n_frames - 1)
+        last = np.asarray(im.convert("RGB"))
+    assert first.shape == last.shape
+    assert (first != last).any(axis=-1).mean() > 0.001
+
+
+def test_frames_show_agents_moving(short_run) -> None:
+    """Consecutive rendered frames differ where the agents move, and only a little."""
+    a, b = list(render_frames(short_run, np.array([10.0, 30.0]), dpi=50))
+    changed = (a != b).any(axis=-1).mean()
+    assert 0.0005 < changed < 0.5
+
+
+def test_bad_arguments_are_clear_errors(short_run, tmp_path) -> None:
+    """A wrong suffix, fps or speed is a ValueError naming it."""
+    with pytest.raises(ValueError, match=r"must be a \.gif or an \.mp4"):
+        animate(short_run, tmp_path / "a.avi", progress=None)
+    with pytest.raises(ValueError, match="fps = 0"):
+        frame_times(short_run, 0, None)
+    with pytest.raises(ValueError, match="speed = -1"):
+        frame_times(short_run, 10, -1.0)
+
+
+def test_mp4_without_extra_gives_install_hint(short_run, tmp_path, monkeypatch) -> None:
+    """MP4 needs the video extra; without it the error says how to install it."""
+    real_import = builtins.__import__
+
+    def no_ffmpeg(name, *args, **kwargs):
+        if name == "imageio_ffmpeg":
+            raise ImportError(name)
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_ffmpeg)
+    with pytest.raises(ctrsim.CtrsimError, match=r'pip install "ctrsim\[video\]"'):
+        animate(short_run, tmp_path / "a.mp4", progress=None)
+    assert not (tmp_path / "a.mp4").exists()
+
+
+def test_mp4_with_extra(short_run, tmp_path) -> None:
+    """With imageio-ffmpeg an MP4 of the right frame count is written."""
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    out = animate(short_run, tmp_path / "a.mp4", fps=5, speed=6.0, dpi=50, progress=None)
+    reader = imageio_ffmpeg.read_frames(str(out))
+    next(reader)
+    assert sum(1 for _ in reader) == 51
+
+
+PEAK = """
+import resource, sys
+import ctrsim
+from ctrsim.viz.animate import animate
+r = ctrsim.Result.load(sys.argv[1])
+animate(r, sys.argv[2], fps=float(sys.argv[3]), speed=10.0, dpi=40, progress=None)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def test_gif_memory_stays_flat(long_run_dir, tmp_path) -> None:
+    """A 10,000-step run: 10x more frames cost no more than a few MiB of peak memory."""
+    peaks = {}
+    for fps in (0.25, 2.5):  # 26 and 251 frames
+        out = subprocess.run(
+            [sys.executable, "-c", PEAK, str(long_run_dir), str(tmp_path / f"{fps}.gif"), str(fps)],
+            capture_output=True, text=True, check=True, timeout=600,
+        )  # fmt: skip
+        peaks[fps] = int(out.stdout.split()[-1]) / 1024  # MiB
+    with Image.open(tmp_path / "2.5.gif") as im:
+        assert im.n_frames == 251
+    # 225 more frames of 256 x 256 RGB held in memory would add over 40 MiB
+    assert peaks[2.5] - peaks[0.25] < 15, peaks
+
+
+@pytest.mark.parametrize("kind", ["errors", "distances", "phases"])
+def test_plot_command_writes_png(short_run, tmp_path, kind) -> None:
+    """ctrsim plot RUN_DIR --kind K writes a PNG (default RUN_DIR/K.png)."""
+    run_dir = tmp_path / "run"
+    short_run.save(run_dir)
+    assert main(["plot", str(run_dir), "--kind", kind]) == 0
+    with Image.open(run_dir / f"{kind}.png") as im:
+        assert im.size[0] > 400
+        assert len(set(np.asarray(im.convert("L")).ravel().tolist())) > 10
+
+
+def test_animate_command_and_bad_folder(short_run, tmp_path, capsys) -> None:
+    """ctrsim animate writes RUN_DIR/animation.gif; a non-run folder exits 1 clearly."""
+    run_dir = tmp_path / "run"
+    short_run.save(run_dir)
+    assert main(["animate", str(run_dir), "--fps", "2", "--speed", "30"]) == 0
+    with Image.open(run_dir / "animation.gif") as im:
+        assert im.n_frames == 5
+    assert main(["animate", str(tmp_path / "nothing")]) == 1
+    assert "not a run folder" in capsys.readouterr().err
+
+
+def test_run_with_animate_flag(tmp_path) -> None:
+    """ctrsim run --animate writes the animation next to the run files."""
+    out = tmp_path / "r"
+    assert main(["run", "pocket", "--out", str(out), "--set", "sim.t_max=10", "--animate"]) == 0
+    assert (out / "animation.gif").stat().st_size > 0
+    assert json.loads((out / "metrics.json").read_text())["steps"] == 100
