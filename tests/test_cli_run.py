@@ -16,7 +16,7 @@ RUN_FILES = ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json", 
 METRIC_KEYS = {
     "formation_reached", "time_to_formation", "final_radius_error_max", "final_side_error_max",
     "min_interagent_distance", "min_obstacle_clearance", "steps_inside_obstacle", "replans",
-    "no_path_events", "path_length", "ranks", "sim_time", "steps", "wall_time",
+    "no_path_events", "deadlocks", "path_length", "ranks", "sim_time", "steps", "wall_time",
 }  # fmt: skip
 
 

@@ -46,6 +46,7 @@ def test_paper_scenarios_reach_formation_safely(runs: dict, name: str) -> None:
     assert m["final_radius_error_max"] < 0.05 * 10.0
     assert m["final_side_error_max"] < 0.05 * math.sqrt(3) * 10.0
     assert m["no_path_events"] == 0
+    assert m["deadlocks"] == 0  # SPEC R8's detector raises no false alarm here
 
 
 @pytest.mark.parametrize("name", PAPER)

@@ -96,7 +96,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         from .viz.animate import animate
 
         animate(result, out / "animation.gif")
-        print(f"animation       {out / 'animation.gif'}")
+        print(f"animation         {out / 'animation.gif'}")
+    if args.report:
+        from .viz.report import write_report
+
+        print(f"report            {write_report(out)}")
     if not result.completed:
         for e in result.events_of("error"):
             print(f"error at t = {e.time:g}: {e.detail['message']}", file=sys.stderr)
@@ -135,6 +139,15 @@ def cmd_plot(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path(args.run_dir) / f"{args.kind}.png"
     save_series(result, args.kind, out)
     print(f"{args.kind} plot written to {out}")
+    return EXIT_OK
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """ctrsim report: write the self-contained HTML report of a run folder."""
+    from .viz.report import write_report
+
+    _load_run(args.run_dir)  # a clear error for a folder that is not a run
+    print(f"report written to {write_report(args.run_dir, args.out)}")
     return EXIT_OK
 
 
@@ -195,6 +208,8 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="also write animation.gif into DIR (see ctrsim animate)",
     )
+    run.add_argument("--report", action="store_true",
+                     help="also write report.html into DIR (see ctrsim report)")  # fmt: skip
     run.set_defaults(func=cmd_run)
     anim = sub.add_parser(
         "animate", help="animate a run folder (GIF, or MP4 with the video extra)",
@@ -224,6 +239,15 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--kind", choices=KINDS, required=True, help="which time series")
     plot.add_argument("--out", metavar="FILE", help="output PNG (default RUN_DIR/KIND.png)")
     plot.set_defaults(func=cmd_plot)
+    rep = sub.add_parser(
+        "report", help="write a self-contained HTML report of a run folder",
+        description="Write one HTML file that opens offline: a replay of the run (play, "
+        "pause, time slider, speed, layers for sensing disks, plans and trails), its time "
+        "series, metrics and scenario.",
+    )  # fmt: skip
+    rep.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by ctrsim run")
+    rep.add_argument("--out", metavar="FILE", help="output file (default RUN_DIR/report.html)")
+    rep.set_defaults(func=cmd_report)
     val = sub.add_parser(
         "validate", help="check a scenario file",
         description="Load and validate a scenario; list every problem. Exit 0 if valid, 2 if not.",

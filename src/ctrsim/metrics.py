@@ -124,6 +124,7 @@ def compute_metrics(result: Result) -> dict[str, Any]:
         "steps_inside_obstacle": steps_inside_obstacle(s, pos),
         "replans": kinds.count("replan"),
         "no_path_events": kinds.count("no_path"),
+        "deadlocks": kinds.count("deadlock"),
         "path_length": path_lengths(pos),
         "ranks": [int(r) for r in result.rank],
         "sim_time": float(result.t[-1]),

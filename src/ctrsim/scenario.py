@@ -15,6 +15,7 @@ from .errors import ScenarioError, ScenarioWarning
 
 MEMORY_MODES = ("none", "static")  # SPEC R2
 REPLAN_POLICIES = ("on-change", "on-conflict")  # SPEC R6
+DEADLOCK_MODES = ("off", "detect", "resolve")  # SPEC R8
 OBSTACLE_KINDS = ("obstacle", "no-fly")
 MAX_CELLS = 25_000_000
 MAX_STEPS = 20_000_000
@@ -99,6 +100,8 @@ class Sim:
     replan: str = field(default="on-change", metadata=_kind("choice", choices=REPLAN_POLICIES))
     formation_tol: float = field(default=0.05, metadata=_kind("float"))
     hold_time: float | None = field(default=None, metadata=_kind("float"))
+    deadlock: str = field(default="detect", metadata=_kind("choice", choices=DEADLOCK_MODES))
+    deadlock_window: float = field(default=60.0, metadata=_kind("float"))  # T_dl, SPEC R8
 
 
 @dataclass(frozen=True)
@@ -486,6 +489,7 @@ def _check_bounds(s: Scenario) -> list[str]:
         ("sim.dt", sim.dt),
         ("sim.t_max", sim.t_max),
         ("sim.formation_tol", sim.formation_tol),
+        ("sim.deadlock_window", sim.deadlock_window),
     ]
     if sim.hold_time is not None:
         positive.append(("sim.hold_time", sim.hold_time))
@@ -565,6 +569,11 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
                 f"{key} = {_fmt(v)} must exceed agents.speed * sim.dt = {_fmt(step)} "
                 "(SPEC section 6)"
             )
+    if 0 < sim.deadlock_window < 10 * sim.dt:
+        p.append(
+            f"sim.deadlock_window = {_fmt(sim.deadlock_window)} must be at least "
+            f"10 * sim.dt = {_fmt(10 * sim.dt)}"
+        )
     if sim.t_max > 0 and sim.t_max < sim.dt:
         p.append(f"sim.t_max = {_fmt(sim.t_max)} must be >= sim.dt = {_fmt(sim.dt)}")
     if sim.t_max > 0 and s.steps > MAX_STEPS:

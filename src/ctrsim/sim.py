@@ -17,6 +17,7 @@ from .control import (
     transit_velocity,
 )
 from .control.formation import GUARD
+from .deadlock import MAX_GROWTH, DeadlockDetector
 from .geometry import cell_of
 from .gridmap import AgentMap, obstacle_grid
 from .planning import Plan, Planner
@@ -39,6 +40,8 @@ class _Agent:
     leg: int = 0  # index of the waypoint being flown to
     attempted: bool = False
     failed_at: tuple[int, int] | None = None  # cell of the last attempt, if it found no path
+    remember: bool = False  # keeps the static obstacles it has seen (R2 "static", or R8)
+    growth: int = 0  # cells by which others enlarge this agent when they see it (R8)
 
 
 class _Run:
@@ -64,7 +67,8 @@ class _Run:
             to_target = self.target - starts[i]
             norm = math.hypot(*to_target)
             heading = to_target / norm if norm > GUARD else np.array([1.0, 0.0])
-            self.agents.append(_Agent(i, AgentMap(truth, s), heading))
+            self.agents.append(_Agent(i, AgentMap(truth, s), heading,
+                                      remember=s.sim.memory == "static"))  # fmt: skip
         self.r_d2 = s.agents.detection_radius**2
         self.not_self = ~np.eye(self.n, dtype=bool)
         self.last_cell = np.array(self.shape) - 1
@@ -72,6 +76,11 @@ class _Run:
         self.rank = np.zeros(self.n, np.int64)
         self.by_rank = np.arange(self.n)  # agents by rank; those without one last
         self.events: list[Event] = []
+        self.deadlocks = None
+        if s.sim.deadlock != "off":
+            window = max(1, round(s.sim.deadlock_window / s.sim.dt))
+            threshold = s.agents.speed * s.sim.deadlock_window / 10.0
+            self.deadlocks = DeadlockDetector(self.n, window, threshold)
 
     # -- (1) phase switches and ranks, SPEC R9
     def switch_phases(self, t: float, p: np.ndarray) -> None:
@@ -97,14 +106,45 @@ class _Run:
         detected &= self.not_self
         cells = np.floor((p[:, :2] - self.origin) / self.res).astype(np.int64)
         cells = np.minimum(np.maximum(cells, 0), self.last_cell)
-        remember = self.s.sim.memory == "static"
         for i in transit:
             a = self.agents[i]
-            seen = detected[i]
-            a.map.sense(p[i], cells[seen], remember)
+            a.map.sense(p[i], self._agent_cells(cells, detected[i]), a.remember)
             cell = (int(cells[i, 0]), int(cells[i, 1]))
             if self._needs_plan(a, cell):
                 self._replan(a, t, cell)
+
+    def _agent_cells(self, cells: np.ndarray, seen: np.ndarray) -> np.ndarray:
+        """Cells occupied by the detected agents (R1), each grown by its R8 enlargement."""
+        blocks = []
+        for j in np.flatnonzero(seen):
+            g = self.agents[j].growth
+            if g == 0:
+                blocks.append(cells[j : j + 1])
+                continue
+            di, dj = np.mgrid[-g : g + 1, -g : g + 1]
+            block = cells[j] + np.stack([di.ravel(), dj.ravel()], axis=1)
+            inside = ((block >= 0) & (block <= self.last_cell)).all(axis=1)
+            blocks.append(block[inside])
+        return np.concatenate(blocks) if blocks else cells[:0]
+
+    # -- SPEC R8: cyclic behaviour, and the Remark-3 heuristic when resolving
+    def check_deadlocks(self, k: int, t: float, p: np.ndarray) -> None:
+        if self.deadlocks is None:
+            return
+        offset = p[:, :2] - self.target
+        d = np.hypot(offset[:, 0], offset[:, 1])
+        for i in self.deadlocks.update(k, d, self.phase == PHASE_TRANSIT):
+            a = self.agents[i]
+            self.events.append(Event(t, i, "deadlock", {
+                "best_distance": float(self.deadlocks.best[i]),
+                "window": self.s.sim.deadlock_window,
+            }))  # fmt: skip
+            if self.s.sim.deadlock == "resolve":
+                a.growth = min(a.growth + 1, MAX_GROWTH)
+                a.remember = True
+                self.events.append(Event(t, i, "deadlock_resolution", {
+                    "growth_cells": a.growth, "memory": "static",
+                }))  # fmt: skip
 
     def _needs_plan(self, a: _Agent, cell: tuple[int, int]) -> bool:
         """SPEC R6: is a fresh plan due? A failed attempt (R7) is retried once the map or
@@ -206,6 +246,7 @@ def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = N
         try:
             run.switch_phases(now, p)
             phase[k] = run.phase
+            run.check_deadlocks(k, now, p)
             run.sense_and_plan(now, p)
             positions[k + 1] = p + dt * run.velocities(p)
             if progress is not None and k % 100 == 0:

@@ -19,13 +19,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..result import Result
 from .plot import AGENT_COLOURS
 from .series import KINDS, series_figure
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
-
-    from ..result import Result
 
 MAX_FRAMES = 2000  # frames embedded for the replay
 DECIMALS = 2  # coordinates are embedded to the centimetre
@@ -160,8 +159,6 @@ def _fill(template: str, values: dict[str, str]) -> str:
 
 def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
     """Write the self-contained report.html of a run folder (default run_dir/report.html)."""
-    from ..result import Result
-
     src = Path(run_dir)
     result = Result.load(src)
     metrics = json.loads((src / "metrics.json").read_text(encoding="utf-8"))
@@ -184,5 +181,6 @@ def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
         },
     )
     target = Path(out) if out is not None else src / "report.html"
+    target.parent.mkdir(parents=True, exist_ok=True)
     target.write_text(page, encoding="utf-8")
     return target

@@ -1,0 +1,132 @@
+"""The report page in a real headless Chromium (Playwright): it plays, seeks and toggles layers.
+
+Skipped, with the reason, when playwright is not importable or /usr/bin/chromium is missing.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import ctrsim
+from ctrsim.scenario import with_overrides
+from ctrsim.viz.report import write_report
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--headless", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]  # fmt: skip
+
+try:
+    from playwright.sync_api import sync_playwright
+except ImportError:
+    pytest.skip(
+        'playwright is not importable (pip install "ctrsim[browser]")', allow_module_level=True
+    )
+if not CHROMIUM.exists():
+    pytest.skip(f"{CHROMIUM} does not exist (apt-get install chromium)", allow_module_level=True)
+
+pytestmark = pytest.mark.browser
+CANVAS = "document.getElementById('replay').toDataURL()"
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory) -> Path:
+    """The report of a 600-step pocket run (every agent still in phase 1, with plans)."""
+    scenario = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 60.0})
+    run_dir = ctrsim.simulate(scenario).save(tmp_path_factory.mktemp("run"))
+    return write_report(run_dir)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """One headless Chromium for the module."""
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield browser
+        browser.close()
+
+
+@pytest.fixture
+def page(browser, report):
+    """The report opened from its file:// URL; console and page errors fail the test."""
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    page.goto(report.as_uri())
+    page.wait_for_selector("#agents tbody tr")
+    yield page
+    page.close()
+    assert errors == []
+
+
+def _seek(page, frame: int) -> None:
+    """Move the time slider to a frame, as a user dragging it would."""
+    page.fill("#slider", str(frame))
+
+
+def test_page_opens_at_the_first_frame(page) -> None:
+    """Slider at 0 over all frames, the time shown, one table row per agent."""
+    assert page.input_value("#slider") == "0"
+    assert page.get_attribute("#slider", "max") == "600"
+    assert page.text_content("#time") == "t = 0.0 s / 60.0 s"
+    assert page.locator("#agents tbody tr").count() == 3
+
+
+def test_play_advances_the_slider_and_the_canvas(page) -> None:
+    """Play moves the slider and redraws the canvas; pause stops both."""
+    before = page.evaluate(CANVAS)
+    page.click("#play")
+    assert page.text_content("#play") == "Pause"
+    page.wait_for_function("Number(document.getElementById('slider').value) >= 5", timeout=10_000)
+    page.click("#play")
+    assert page.text_content("#play") == "Play"
+    stopped = page.input_value("#slider")
+    assert page.evaluate(CANVAS) != before
+    assert page.text_content("#time") != "t = 0.0 s / 60.0 s"
+    page.wait_for_timeout(200)
+    assert page.input_value("#slider") == stopped
+
+
+def test_playback_stops_at_the_end_at_high_speed(page) -> None:
+    """At 500x the 60 s run ends within a second, on the last frame, and Play restarts it."""
+    page.select_option("#speed", "500")
+    page.click("#play")
+    page.wait_for_function("document.getElementById('play').textContent === 'Play'", timeout=5000)
+    assert page.input_value("#slider") == "600"
+    assert page.text_content("#time") == "t = 60.0 s / 60.0 s"
+    page.select_option("#speed", "1")
+    page.click("#play")  # from the last frame, Play starts again at the first
+    assert int(page.input_value("#slider")) < 100
+    page.click("#play")
+
+
+def test_slider_seeks(page) -> None:
+    """Dragging the slider shows that frame's time and moves the agents."""
+    before = page.evaluate(CANVAS)
+    _seek(page, 300)
+    assert page.text_content("#time") == "t = 30.0 s / 60.0 s"
+    assert page.evaluate(CANVAS) != before
+
+
+@pytest.mark.parametrize("layer", ["disks", "plans", "trails"])
+def test_layer_checkbox_changes_the_canvas(page, layer) -> None:
+    """Unticking a layer changes the picture; ticking it again restores it exactly."""
+    _seek(page, 300)
+    shown = page.evaluate(CANVAS)
+    page.uncheck(f"#layer-{layer}")
+    hidden = page.evaluate(CANVAS)
+    assert hidden != shown
+    page.check(f"#layer-{layer}")
+    assert page.evaluate(CANVAS) == shown
+
+
+def test_screenshot(page, tmp_path) -> None:
+    """A full-page screenshot and one of the canvas are non-empty PNGs."""
+    _seek(page, 300)
+    whole = page.screenshot(path=tmp_path / "report.png", full_page=True)
+    canvas = page.locator("#replay").screenshot(path=tmp_path / "canvas.png")
+    for data, path in ((whole, tmp_path / "report.png"), (canvas, tmp_path / "canvas.png")):
+        assert path.stat().st_size > 10_000
+        assert data.startswith(b"\x89PNG\r\n\x1a\n")
