@@ -148,3 +148,15 @@ def test_run_with_animate_flag(tmp_path) -> None:
     assert main(["run", "pocket", "--out", str(out), "--set", "sim.t_max=10", "--animate"]) == 0
     assert (out / "animation.gif").stat().st_size > 0
     assert json.loads((out / "metrics.json").read_text())["steps"] == 100
+
+
+def test_report_command_and_run_flag(short_run, tmp_path, capsys) -> None:
+    """ctrsim report RUN_DIR writes report.html; run --report does it after the run."""
+    run_dir = tmp_path / "run"
+    short_run.save(run_dir)
+    assert main(["report", str(run_dir)]) == 0
+    assert (run_dir / "report.html").read_text(encoding="utf-8").startswith("<!DOCTYPE html>")
+    assert main(["report", str(tmp_path / "nothing")]) == 1
+    out = tmp_path / "r"
+    assert main(["run", "pocket", "--out", str(out), "--set", "sim.t_max=10", "--report"]) == 0
+    assert (out / "report.html").stat().st_size > 10_000
