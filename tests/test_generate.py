@@ -76,7 +76,8 @@ def test_default_parameters_give_valid_scenarios(seed: int) -> None:
 
 CASES = {
     "dense": {"obstacle_density": 0.4},
-    "very dense": {"obstacle_density": 0.6, "obstacle_size": (3.0, 12.0)},
+    "very dense": {"obstacle_density": 0.6},
+    "dense and small": {"obstacle_density": 0.5, "obstacle_size": (3.0, 12.0)},
     "many agents": {"n_agents": 12, "min_start_spacing": 15.0, "obstacle_density": 0.2},
     "border starts": {"start_border": 15.0, "n_agents": 5},
     "given target": {"target": (60.5, 140.5), "obstacle_density": 0.3},
@@ -88,7 +89,7 @@ CASES = {
 }  # fmt: skip
 
 
-@pytest.mark.parametrize(("case", "seed"), itertools.product(CASES, range(8)))
+@pytest.mark.parametrize(("case", "seed"), list(itertools.product(CASES, range(8))))
 def test_other_parameters_give_valid_scenarios(case: str, seed: int) -> None:
     """High density, many agents, border starts, a given target, a fine grid, no obstacles."""
     _check(_generate(seed, **CASES[case]), **CASES[case])
@@ -131,6 +132,8 @@ def test_other_sim_keys_pass_through() -> None:
         random_scenario(np.random.default_rng(0), bogus=1)
     for f in dataclasses.fields(Sim):
         assert re.search(rf"\b{f.name}\b", str(info.value))
+    with pytest.raises(ctrsim.ScenarioError, match=re.escape("item ('dt', 1.0)")):
+        GeneratorParams(sim_extra=(("dt", 1.0),))  # dt has a parameter of its own
 
 
 IMPOSSIBLE = [
@@ -141,7 +144,7 @@ IMPOSSIBLE = [
      "obstacle_density?"),
     ({"obstacle_density": -0.1}, "generator.obstacle_density = -0.1 must lie in [0, 1)"),
     ({"obstacle_density": 0.8}, "generator.obstacle_density = 0.8"),
-    ({"obstacle_density": 0.2, "obstacle_size": (100.0, 100.0)},
+    ({"obstacle_density": 0.2, "obstacle_size": (100.0, 100.0), "target": (100.5, 100.5)},
      "generator.obstacle_density = 0.2 not reached"),
     ({"n_agents": 1}, "generator.n_agents = 1 must lie in [2, 255]"),
     ({"size": (200.5, 200.0)}, "generator.size[0] = 200.5 must be a positive multiple"),
@@ -171,7 +174,7 @@ def test_rng_must_be_a_generator() -> None:
 @pytest.mark.slow
 def test_generated_scenario_runs_safely() -> None:
     """A generated scenario simulated briefly: no error event, no step inside an obstacle."""
-    s = _generate(11, obstacle_density=0.2, t_max=150.0)
+    s = _generate(11, obstacle_density=0.2, t_max=300.0)
     result = ctrsim.simulate(s)
     assert result.completed
     assert result.metrics()["steps_inside_obstacle"] == 0

@@ -151,6 +151,27 @@ def cmd_report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """ctrsim sweep: run (or resume) a sweep into DIR/results.sqlite."""
+    from .sweep import format_table, load_sweep, read_rows, run_sweep, summarise
+
+    sweep = load_sweep(args.sweep)
+    ran, skipped = run_sweep(sweep, args.out, workers=args.workers, dask=args.dask,
+                             keep_trajectories=args.keep_trajectories)  # fmt: skip
+    keys, rows = read_rows(args.out)
+    print(f"{sweep.name}: {ran} runs now, {skipped} already done, {len(rows)} of {sweep.total}")
+    print(format_table(summarise(keys, rows, keys)), end="")
+    return EXIT_OK
+
+
+def cmd_sweep_report(args: argparse.Namespace) -> int:
+    """ctrsim sweep-report: plots and a markdown table of a sweep folder."""
+    from .viz.sweep_report import write_sweep_report
+
+    print(f"report written to {write_sweep_report(args.dir, csv_out=args.csv)}")
+    return EXIT_OK
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     """ctrsim validate: load and check a scenario file, print its derived values."""
     with warnings.catch_warnings(record=True) as caught:
@@ -248,6 +269,33 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by ctrsim run")
     rep.add_argument("--out", metavar="FILE", help="output file (default RUN_DIR/report.html)")
     rep.set_defaults(func=cmd_report)
+    swp = sub.add_parser(
+        "sweep", help="run a Monte Carlo sweep (resumable)",
+        description="Run every run of SWEEP (a sweep .toml or a built-in sweep name) into "
+        "DIR/results.sqlite, one row per run committed as it finishes. Running the same "
+        "command again resumes: finished runs are skipped. A local process pool by default; "
+        '--dask local or --dask tcp://host:8786 needs pip install "ctrsim[dask]".',
+    )  # fmt: skip
+    swp.add_argument("sweep", metavar="SWEEP", help="a sweep .toml file or a built-in sweep")
+    swp.add_argument("--out", metavar="DIR", required=True, help="the sweep folder")
+    swp.add_argument("--workers", type=int, metavar="N",
+                     help="worker processes (default: the CPU count)")  # fmt: skip
+    swp.add_argument(
+        "--dask",
+        metavar="local|ADDRESS",
+        help="run on a dask LocalCluster ('local') or an existing scheduler",
+    )
+    swp.add_argument("--keep-trajectories", action="store_true",
+                     help="also write each run's folder under DIR/runs/")  # fmt: skip
+    swp.set_defaults(func=cmd_sweep)
+    srep = sub.add_parser(
+        "sweep-report", help="plots and tables of a sweep folder",
+        description="Success rate, deadlock rate and time to formation against each grid "
+        "dimension: DIR/report.md with one PNG per dimension; --csv adds DIR/runs.csv.",
+    )  # fmt: skip
+    srep.add_argument("dir", metavar="DIR", help="a folder written by ctrsim sweep")
+    srep.add_argument("--csv", action="store_true", help="also export every run to runs.csv")
+    srep.set_defaults(func=cmd_sweep_report)
     val = sub.add_parser(
         "validate", help="check a scenario file",
         description="Load and validate a scenario; list every problem. Exit 0 if valid, 2 if not.",

@@ -23,6 +23,7 @@ import numpy as np
 from scipy import ndimage
 
 from .errors import ScenarioError
+from .geometry import cell_of
 from .scenario import MAX_AGENTS, Agents, Formation, Scenario, Sim, Target, Vec2, World
 from .scenario import scenario_from_dict as _from_dict
 
@@ -63,6 +64,7 @@ class GeneratorParams:
     sim_extra: tuple[tuple[str, Any], ...] = ()  # other [sim] keys, e.g. formation_tol
 
     def __post_init__(self) -> None:
+        """Check every parameter; raise ScenarioError listing all the problems."""
         problems = _check_params(self)
         if problems:
             raise ScenarioError(problems, SOURCE)
@@ -112,6 +114,13 @@ def _check_params(p: GeneratorParams) -> list[str]:
         out.append(f"generator.target = {p.target!r} must be None or a pair of finite numbers")
     if not isinstance(p.n_agents, Integral) or isinstance(p.n_agents, bool):
         out.append(f"generator.n_agents = {p.n_agents!r} must be an integer")
+    passable = _sim_keys()
+    for pair in p.sim_extra:
+        if not (isinstance(pair, tuple) and len(pair) == 2 and pair[0] in passable):
+            out.append(
+                f"generator.sim_extra item {pair!r} must be a (key, value) pair with key one of "
+                f"{', '.join(passable)}"
+            )
     if out:  # the bounds below need the types
         return out
     for key in _POSITIVE:
@@ -156,10 +165,20 @@ def _check_grid(p: GeneratorParams, out: list[str]) -> None:
         )
 
 
+def _own_keys() -> list[str]:
+    """The GeneratorParams fields that are passed as keyword arguments."""
+    return [f.name for f in dataclasses.fields(GeneratorParams) if f.name != "sim_extra"]
+
+
+def _sim_keys() -> list[str]:
+    """The Sim fields without a GeneratorParams field of their own: passed through."""
+    own = _own_keys()
+    return [f.name for f in dataclasses.fields(Sim) if f.name not in own]
+
+
 def _params(params: dict[str, Any]) -> GeneratorParams:
-    """GeneratorParams from keyword arguments; other keys of Sim go to sim_extra."""
-    own = [f.name for f in dataclasses.fields(GeneratorParams) if f.name != "sim_extra"]
-    sim_keys = [f.name for f in dataclasses.fields(Sim) if f.name not in own]
+    """GeneratorParams from keyword arguments; the other keys of Sim go to sim_extra."""
+    own, sim_keys = _own_keys(), _sim_keys()
     known = own + sim_keys
     unknown = [key for key in params if key not in known]
     if unknown:
@@ -191,7 +210,7 @@ def random_scenario(rng: np.random.Generator, **params: Any) -> Scenario:
             failure = str(exc)
             continue
         return _build(rng, p, frame, target, rects, starts)
-    raise ScenarioError([f"{failure} (in each of {LAYOUTS} layouts drawn)"], SOURCE)
+    raise ScenarioError([f"{failure} (the last of {LAYOUTS} layouts drawn; all failed)"], SOURCE)
 
 
 class _LayoutError(Exception):
@@ -204,7 +223,7 @@ def _coord(v: float) -> float:
 
 
 def _frame(p: GeneratorParams) -> Scenario:
-    """The fixed parts of the scenario (no obstacles, stand-in starts), for derived values."""
+    """The fixed parts of the scenario (no obstacles, stand-in starts); checks the target."""
     formation = Formation(p.radius, p.eps_g, 1.0 if p.eps_a is None else p.eps_a)
     target = p.target if p.target is not None else (0.0, 0.0)
     frame = Scenario(
@@ -220,18 +239,21 @@ def _frame(p: GeneratorParams) -> Scenario:
         frame = dataclasses.replace(frame, formation=dataclasses.replace(formation, eps_a=eps_a))
     reach = p.radius + p.eps_g + frame.side / 2
     if p.target_border is not None and p.target_border < reach:
-        raise ScenarioError(
-            [f"generator.target_border = {p.target_border!r} must be >= L_g + eps_g + l/2 = "
-             f"{reach:g} so that the formation circle stays inside the area"], SOURCE,
-        )  # fmt: skip
+        problem = (
+            f"generator.target_border = {p.target_border!r} must be >= L_g + eps_g + l/2 = "
+            f"{reach:g} so that the formation circle stays inside the area"
+        )
+        raise ScenarioError([problem], SOURCE)
     if p.target is not None:
         room = min(float(_border_distance(p, target[k], k)) for k in range(2))
-        if room < _target_margin(p, frame):
-            raise ScenarioError(
-                [f"generator.target = {p.target!r} is {room:g} from the border of the area; "
-                 f"at least {_target_margin(p, frame):g} is needed (generator.target_border "
-                 f"= {p.target_border!r}; None means D)"], SOURCE,
-            )  # fmt: skip
+        margin = _target_margin(p, frame)
+        if room < margin:
+            problem = (
+                f"generator.target = {p.target!r} is {room:g} from the border of the area "
+                f"(< 0: outside); at least {margin:g} is needed (generator.target_border = "
+                f"{p.target_border!r}; None means D)"
+            )
+            raise ScenarioError([problem], SOURCE)
     return frame
 
 
@@ -261,11 +283,12 @@ def _draw_target(rng: np.random.Generator, p: GeneratorParams, frame: Scenario) 
         centres = _centres(p, axis)
         ok = np.flatnonzero(_border_distance(p, centres, axis) >= margin * (1 + _TOL))
         if ok.size == 0:
-            raise ScenarioError(
-                [f"generator.size = {p.size!r} leaves no target position {margin:g} from the "
-                 f"border (generator.target_border = {p.target_border!r}; None means D); "
-                 "enlarge the area"], SOURCE,
-            )  # fmt: skip
+            problem = (
+                f"generator.size = {p.size!r} leaves no target position {margin:g} from the "
+                f"border (generator.target_border = {p.target_border!r}; None means D); "
+                "enlarge the area"
+            )
+            raise ScenarioError([problem], SOURCE)
         out.append(float(centres[ok[rng.integers(ok.size)]]))
     return (out[0], out[1])
 
@@ -371,8 +394,7 @@ def _place_starts(
     blocked = _inflate(rects, m, p.shape)
     labels, _ = ndimage.label(~blocked)
     xs, ys = _centres(p, 0), _centres(p, 1)
-    ti, tj = (min(max(math.floor((target[k] - p.origin[k]) / p.resolution), 0), p.shape[k] - 1)
-              for k in range(2))  # fmt: skip
+    ti, tj = cell_of(np.asarray(target), np.asarray(p.origin), p.resolution, p.shape)
     ok = (labels == labels[ti, tj]) & (labels > 0) & ~_inflate(rects, m + 1, p.shape)
     far = frame.switch_radius + p.start_clearance
     ok &= np.hypot(xs[:, None] - target[0], ys[None, :] - target[1]) > far * (1 + _TOL)

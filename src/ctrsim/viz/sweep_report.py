@@ -1,0 +1,51 @@
+"""ctrsim sweep-report: rates against each grid dimension, as PNG plots and markdown."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from ..sweep import format_table, read_rows, summarise
+
+RATES = (("success_rate", "formation reached"), ("deadlock_rate", "runs with a deadlock"),
+         ("time_to_formation_mean", "mean time to formation [s]"))  # fmt: skip
+
+
+def _dimension_figure(key: str, table: list[dict]):
+    """Three panels: success rate, deadlock rate and mean time to formation against key."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10.0, 3.2), dpi=100)
+    axes = fig.subplots(1, 3)
+    labels = [str(r[key]) for r in table]
+    for ax, (metric, title) in zip(axes, RATES, strict=True):
+        values = [r[metric] if r[metric] is not None else 0.0 for r in table]
+        ax.bar(labels, values, color="tab:blue" if metric != "deadlock_rate" else "tab:red")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel(key)
+        if metric != "time_to_formation_mean":
+            ax.set_ylim(0.0, 1.0)
+    fig.tight_layout()
+    return fig
+
+
+def write_sweep_report(directory: str | Path, csv_out: bool = False) -> Path:
+    """Write report.md and one PNG per grid dimension into directory; optionally runs.csv."""
+    folder = Path(directory)
+    keys, rows = read_rows(folder)
+    lines = [f"# Sweep report: {folder.name}", "",
+             f"{len(rows)} runs, {sum(r['status'] != 'ok' for r in rows)} errors.", ""]  # fmt: skip
+    for key in keys:
+        table = summarise(keys, rows, [key])
+        png = folder / f"by-{key.replace('.', '-')}.png"
+        _dimension_figure(key, table).savefig(png)
+        lines += [f"## Against `{key}`", "", format_table(table), f"![{key}]({png.name})", ""]
+    lines += ["## Every grid point", "", format_table(summarise(keys, rows, keys))]
+    report = folder / "report.md"
+    report.write_text("\n".join(lines), encoding="utf-8")
+    if csv_out:
+        with open(folder / "runs.csv", "w", newline="", encoding="utf-8") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else ["run_id"])
+            writer.writeheader()
+            writer.writerows(rows)
+    return report

@@ -1,0 +1,213 @@
+"""Monte Carlo sweeps: seeding, storage, resume, failures, workers, dask, the report."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import ctrsim.sim
+from ctrsim.cli import main
+from ctrsim.sweep import (
+    SweepError,
+    build_scenario,
+    builtin_sweeps,
+    load_sweep,
+    read_rows,
+    run_seed,
+    run_sweep,
+)
+
+pytestmark = pytest.mark.slow
+
+SMALL = """
+scenario = "pocket"
+runs_per_point = 2
+seed = 5
+[perturb]
+starts = 4.0
+[grid]
+"sim.memory" = ["none", "static"]
+"sim.t_max" = [30.0, 40.0]
+"""
+
+GENERATED = """
+runs_per_point = 2
+seed = 11
+[generator]
+t_max = 60.0
+size = [120.0, 120.0]
+[grid]
+"generator.obstacle_density" = [0.05, 0.15]
+"sim.deadlock" = ["detect", "resolve"]
+"""
+
+
+def _write(tmp_path, text: str, name: str = "sweep.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _results(directory) -> list[dict]:
+    """Stored rows without wall_time, the only field allowed to differ between runs."""
+    return [{k: v for k, v in r.items() if k != "wall_time"} for r in read_rows(directory)[1]]
+
+
+def test_grid_points_and_seeds() -> None:
+    """The grid is the cartesian product; seeds come from (sweep seed, point, repetition)."""
+    sweep = load_sweep(_write_tmp(SMALL))
+    assert sweep.total == 8 and len(sweep.points) == 4
+    assert sweep.points[1] == {"sim.memory": "none", "sim.t_max": 40.0}
+    a = np.random.default_rng(run_seed(sweep, 2, 1)).random()
+    b = np.random.default_rng(run_seed(sweep, 2, 1)).random()
+    c = np.random.default_rng(run_seed(sweep, 1, 2)).random()
+    assert a == b != c
+
+
+def _write_tmp(text: str):
+    import tempfile
+
+    folder = tempfile.mkdtemp()
+    path = os.path.join(folder, "sweep.toml")
+    with open(path, "w") as fh:
+        fh.write(text)
+    return path
+
+
+def test_perturb_moves_starts_and_keeps_them_valid() -> None:
+    """perturb.starts jitters each start within the radius; every run differs; all valid."""
+    sweep = load_sweep(_write_tmp(SMALL))
+    base = np.asarray(ctrsim.load_scenario("pocket").agents.starts)
+    seen = []
+    for rep in range(6):
+        s = build_scenario(sweep, sweep.points[0], np.random.default_rng(run_seed(sweep, 0, rep)))
+        moved = np.linalg.norm(np.asarray(s.agents.starts) - base, axis=1)
+        assert (moved <= 4.0 + 1e-6).all() and (moved > 0).any()
+        seen.append(s.agents.starts)
+    assert len(set(seen)) == 6
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("runs_per_point = 2\n", "exactly one of scenario"),
+        ('scenario = "pocket"\nrun_per_point = 2\n', "run_per_point: unknown key"),
+        ('scenario = "pocket"\n[grid]\n"sim.memory" = ["forever"]\n', "sim.memory = 'forever'"),
+        ('scenario = "pocket"\n[grid]\nmemory = ["none"]\n', "must be dotted"),
+        (
+            'scenario = "pocket"\n[grid]\n"generator.obstacle_density" = [0.1]\n',
+            "need a [generator]",
+        ),
+        ('scenario = "pocket"\nruns_per_point = 0\n', "runs_per_point = 0"),
+        ("[generator]\nt_max = 10.0\n[perturb]\nstarts = 2.0\n", "perturb applies to a fixed"),
+    ],
+)
+def test_bad_sweep_files_are_clear_errors(text: str, message: str) -> None:
+    """Every problem of a sweep file is a SweepError naming the key and value."""
+    with pytest.raises(SweepError) as err:
+        load_sweep(_write_tmp(text))
+    assert message in str(err.value)
+
+
+def test_same_results_with_1_and_2_workers_and_dask(tmp_path) -> None:
+    """Every metric of every run is identical with 1 worker, 2 workers and a dask cluster."""
+    sweep = load_sweep(_write(tmp_path, GENERATED))
+    run_sweep(sweep, tmp_path / "one", workers=1, progress=None)
+    run_sweep(sweep, tmp_path / "two", workers=2, progress=None)
+    one, two = _results(tmp_path / "one"), _results(tmp_path / "two")
+    assert len(one) == sweep.total and one == two
+    assert all(r["status"] == "ok" for r in one)
+    pytest.importorskip("distributed", reason="the dask extra is not installed")
+    run_sweep(sweep, tmp_path / "dask", workers=2, dask="local", progress=None)
+    assert _results(tmp_path / "dask") == one
+
+
+def test_resume_after_kill_minus_9(tmp_path) -> None:
+    """kill -9 mid-sweep loses only the run in flight; resuming completes with no duplicate."""
+    path = _write(tmp_path, SMALL)
+    reference = tmp_path / "reference"
+    run_sweep(load_sweep(path), reference, workers=1, progress=None)
+    out = tmp_path / "killed"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ctrsim", "sweep", str(path), "--out", str(out), "--workers", "1"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    db = out / "results.sqlite"
+    deadline = time.monotonic() + 120
+    stored = 0
+    while time.monotonic() < deadline and proc.poll() is None:
+        if db.exists():
+            try:
+                with sqlite3.connect(db, timeout=1) as con:
+                    stored = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+            except sqlite3.OperationalError:
+                stored = 0
+        if stored >= 2:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = len(read_rows(out)[1])
+    assert 2 <= partial < 8, "the sweep should have been killed part-way"
+    ran, skipped = run_sweep(load_sweep(path), out, workers=2, progress=None)
+    assert skipped == partial and ran == 8 - partial
+    rows = _results(out)
+    assert [r["run_id"] for r in rows] == list(range(8))
+    assert rows == _results(reference)
+
+
+def test_failing_run_is_recorded_and_sweep_goes_on(tmp_path, monkeypatch) -> None:
+    """A run that raises becomes a row with status error and its message; others finish."""
+    real = ctrsim.sim.simulate
+
+    def flaky(scenario, *args, **kwargs):
+        if scenario.sim.t_max == 40.0 and scenario.sim.memory == "static":
+            raise RuntimeError("planted failure")
+        return real(scenario, *args, **kwargs)
+
+    monkeypatch.setattr(ctrsim.sim, "simulate", flaky)
+    run_sweep(load_sweep(_write(tmp_path, SMALL)), tmp_path / "out", workers=1, progress=None)
+    rows = read_rows(tmp_path / "out")[1]
+    failed = [r for r in rows if r["status"] == "error"]
+    assert len(rows) == 8 and len(failed) == 2
+    assert all("planted failure" in r["error"] for r in failed)
+    assert all(r["status"] == "ok" and r["steps"] > 0 for r in rows if r not in failed)
+
+
+def test_different_sweep_in_same_folder_is_refused(tmp_path) -> None:
+    """Resuming into a folder of another sweep is an error, not a silent mix."""
+    run_sweep(load_sweep(_write(tmp_path, SMALL)), tmp_path / "out", workers=1, progress=None)
+    other = load_sweep(_write(tmp_path, SMALL.replace("seed = 5", "seed = 6"), "other.toml"))
+    with pytest.raises(SweepError, match="different sweep"):
+        run_sweep(other, tmp_path / "out", workers=1, progress=None)
+
+
+def test_cli_sweep_report_and_csv(tmp_path, capsys) -> None:
+    """ctrsim sweep prints a summary; sweep-report writes report.md, PNGs and runs.csv."""
+    path = _write(tmp_path, SMALL)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1",
+                 "--keep-trajectories"]) == 0  # fmt: skip
+    printed = capsys.readouterr().out
+    assert "8 runs now" in printed and "| sim.memory |" in printed
+    assert len(list((out / "runs").iterdir())) == 8
+    assert main(["sweep-report", str(out), "--csv"]) == 0
+    report = (out / "report.md").read_text()
+    assert "## Against `sim.memory`" in report and "by-sim-memory.png" in report
+    assert (out / "by-sim-memory.png").stat().st_size > 0
+    assert len((out / "runs.csv").read_text().splitlines()) == 9
+
+
+def test_builtin_deadlock_study_is_valid() -> None:
+    """The built-in sweep loads: memory x deadlock x density, 10 runs per point."""
+    assert "deadlock-study" in builtin_sweeps()
+    sweep = load_sweep("deadlock-study")
+    assert sweep.total == 120
+    assert sweep.keys == ["sim.memory", "sim.deadlock", "generator.obstacle_density"]
