@@ -67,8 +67,25 @@ def test_grid_points_and_seeds() -> None:
     assert sweep.points[1] == {"sim.memory": "none", "sim.t_max": 40.0}
     a = np.random.default_rng(run_seed(sweep, 2, 1)).random()
     b = np.random.default_rng(run_seed(sweep, 2, 1)).random()
-    c = np.random.default_rng(run_seed(sweep, 1, 2)).random()
+    c = np.random.default_rng(run_seed(sweep, 2, 0)).random()
     assert a == b != c
+    # no generator keys: every point shares the draws of each repetition (paired runs)
+    assert run_seed(sweep, 0, 1).spawn_key == run_seed(sweep, 3, 1).spawn_key == (0, 1)
+
+
+def test_points_differing_outside_generator_share_scenarios() -> None:
+    """Generated sweeps: same density and repetition -> same scenario, whatever sim.* says."""
+    sweep = load_sweep(_write_tmp(GENERATED))
+
+    # points: (0.05, detect), (0.05, resolve), (0.15, detect), (0.15, resolve)
+    def draw(p: int, rep: int):
+        return build_scenario(
+            sweep, sweep.points[p], np.random.default_rng(run_seed(sweep, p, rep))
+        )
+
+    assert draw(0, 1).obstacles == draw(1, 1).obstacles
+    assert draw(0, 1).obstacles != draw(2, 1).obstacles
+    assert draw(0, 0).obstacles != draw(0, 1).obstacles
 
 
 def _write_tmp(text: str):

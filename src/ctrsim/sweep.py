@@ -1,10 +1,12 @@
 """Monte Carlo sweeps: a grid of scenario variations, many seeded runs per point.
 
 A sweep file names a scenario (or a [generator] table), a [grid] of dotted keys with lists
-of values, runs_per_point and a seed. Each run gets its own seed from the sweep seed and
-its (point, repetition) through numpy's SeedSequence, so results never depend on the order
-or the number of workers. Results go into DIR/results.sqlite, one row per run, committed
-as each run finishes; running the same command again skips finished runs.
+of values, runs_per_point and a seed. Each run gets its own seed from the sweep seed, the
+generator part of its grid point and its repetition through numpy's SeedSequence, so
+results never depend on the order or the number of workers, and points that differ only
+in scenario keys are compared on the same draws. Results go into DIR/results.sqlite, one
+row per run, committed as each run finishes; running the same command again skips
+finished runs.
 """
 
 from __future__ import annotations
@@ -157,9 +159,23 @@ def sweep_from_dict(data: dict[str, Any], source: str = "sweep") -> Sweep:
     return sweep
 
 
+def draw_index(sweep: Sweep, point: int) -> int:
+    """Index of a grid point's random draw: its place among the generator keys' values.
+
+    Points that differ only in keys outside [generator] share the draw, so they run on
+    the same scenarios (common random numbers: a paired comparison).
+    """
+    values = sweep.points[point]
+    index = 0
+    for key, options in sweep.grid:
+        if key.startswith("generator."):
+            index = index * len(options) + options.index(values[key])
+    return index
+
+
 def run_seed(sweep: Sweep, point: int, rep: int) -> np.random.SeedSequence:
-    """The seed of one run: spawned from the sweep seed by (point, repetition)."""
-    return np.random.SeedSequence(sweep.seed, spawn_key=(point, rep))
+    """The seed of one run: spawned from the sweep seed by (draw index, repetition)."""
+    return np.random.SeedSequence(sweep.seed, spawn_key=(draw_index(sweep, point), rep))
 
 
 def _jitter_starts(s: Scenario, radius: float, rng: np.random.Generator) -> Scenario:
@@ -211,7 +227,7 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     from .sim import simulate
 
     point = spec.sweep.points[spec.point]
-    seed = f"{spec.sweep.seed}:{spec.point}:{spec.rep}"  # SeedSequence(seed, (point, rep))
+    seed = f"{spec.sweep.seed}:{draw_index(spec.sweep, spec.point)}:{spec.rep}"  # spawn key
     row: dict[str, Any] = {"run_id": spec.run_id, "point": spec.point, "rep": spec.rep,
                            "seed": seed, **point}  # fmt: skip
     try:
