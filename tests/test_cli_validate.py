@@ -10,39 +10,9 @@ import pytest
 
 import ctrsim
 from ctrsim.cli import main
+from texts import BASE_TOML
 
-VALID_TOML = """\
-name = "cli-base"
-description = "A small valid scenario for the CLI tests."
-
-[world]
-origin = [0.0, 0.0]
-size = [100.0, 100.0]
-resolution = 1.0
-
-[[obstacles]]
-corner = [40.0, 40.0]
-size = [10.0, 10.0]
-
-[target]
-position = [80.0, 80.0]
-
-[formation]
-radius = 5.0
-eps_g = 0.5
-eps_a = 1.0
-
-[agents]
-speed = 1.0
-detection_radius = 10.0
-rho = 2.0
-eps_w = 0.3
-starts = [[5.0, 5.0], [10.0, 5.0], [5.0, 10.0]]
-
-[sim]
-dt = 0.1
-t_max = 50.0
-"""
+VALID_TOML = BASE_TOML.replace('name = "base"', 'name = "cli-base"')
 
 # Three independent problems: eps_w <= speed*dt, a start outside the area, target in the obstacle.
 INVALID_TOML = (
@@ -138,7 +108,11 @@ def test_validate_invalid_file_prints_no_traceback(invalid_file, capsys):
             id="typo",
         ),
         pytest.param(VALID_TOML.replace("radius = 5.0", "radius = nan"), "nan", id="nan"),
-        pytest.param(VALID_TOML + 'memory = "forever"\n', "'none', 'static'", id="bad-enum"),
+        pytest.param(
+            VALID_TOML.replace('memory = "none"', 'memory = "forever"'),
+            "'none', 'static'",
+            id="bad-enum",
+        ),
     ],
 )
 def test_validate_reports_schema_problems(tmp_path, capsys, text, needle):

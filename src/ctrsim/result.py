@@ -32,7 +32,10 @@ class Event:
 
 @dataclass
 class Result:
-    """A run: t (T,), positions (T, n, 2), phase (T, n), rank (n,) (0: never entered), events."""
+    """A run: t (T,), positions (T, n, 2), phase (T, n), rank (n,) (0: never entered), events.
+
+    timings (not saved) splits the wall time of a fresh run into sensing, planning and laws.
+    """
 
     scenario: Scenario
     t: np.ndarray
@@ -41,6 +44,7 @@ class Result:
     rank: np.ndarray
     events: list[Event]
     wall_time: float = 0.0
+    timings: dict[str, float] = field(default_factory=dict, compare=False)  # s per stage
 
     @property
     def completed(self) -> bool:

@@ -414,30 +414,49 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
     return scenario
 
 
+def packaged_names(folder: str) -> list[str]:
+    """Names of the .toml files shipped in one of ctrsim's data folders."""
+    entries = (resources.files("ctrsim") / folder).iterdir()
+    return sorted(p.name[:-5] for p in entries if p.name.endswith(".toml"))
+
+
+def read_toml_source(path_or_name: str | Path, folder: str) -> tuple[bytes, str] | None:
+    """(bytes, source) of a .toml path or of a name shipped in folder; None if neither.
+
+    A path that looks like a file (ends in .toml, or exists) but is not one raises
+    FileNotFoundError.
+    """
+    text_path = str(path_or_name)
+    path = Path(text_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise FileNotFoundError(text_path)
+        return path.read_bytes(), text_path
+    if text_path in packaged_names(folder):
+        data = (resources.files("ctrsim") / folder / f"{text_path}.toml").read_bytes()
+        return data, f"built-in {text_path}"
+    return None
+
+
 def builtin_names() -> list[str]:
     """Names of the scenarios shipped with ctrsim."""
-    folder = resources.files("ctrsim") / "scenarios"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return packaged_names("scenarios")
 
 
 def load_scenario(path_or_name: str | Path) -> Scenario:
     """Load a scenario from a .toml path or a built-in name (see builtin_names())."""
     text_path = str(path_or_name)
-    path = Path(text_path)
-    if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise ScenarioError([f"{text_path}: no such scenario file"], text_path)
-        raw = path.read_bytes()
-        source = text_path
-    elif text_path in builtin_names():
-        raw = (resources.files("ctrsim") / "scenarios" / f"{text_path}.toml").read_bytes()
-        source = f"built-in {text_path}"
-    else:
+    try:
+        found = read_toml_source(text_path, "scenarios")
+    except FileNotFoundError:
+        raise ScenarioError([f"{text_path}: no such scenario file"], text_path) from None
+    if found is None:
         names = ", ".join(builtin_names())
         raise ScenarioError(
             [f"{text_path!r} is neither a .toml file nor a built-in scenario ({names})"],
             text_path,
         )
+    raw, source = found
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:

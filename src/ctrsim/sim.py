@@ -47,8 +47,13 @@ class _Agent:
 class _Run:
     """One simulation in progress; simulate() drives it step by step."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, engine: str) -> None:
         s = scenario
+        map_class, planner_class = AgentMap, Planner
+        if engine == "reference":
+            from . import reference
+
+            map_class, planner_class = reference.ReferenceMap, reference.ReferencePlanner
         self.s = s
         self.n = s.n_agents
         self.origin = np.asarray(s.world.origin, np.float64)
@@ -58,7 +63,7 @@ class _Run:
         self.D = s.switch_radius
         truth = obstacle_grid(s)
         world = [*self.origin, self.res, *self.target, self.D]
-        self.planner = Planner(
+        self.planner = planner_class(
             self.shape, world, cell_of(self.target, self.origin, self.res, self.shape)
         )
         starts = np.asarray(s.agents.starts, np.float64)
@@ -67,7 +72,7 @@ class _Run:
             to_target = self.target - starts[i]
             norm = math.hypot(*to_target)
             heading = to_target / norm if norm > GUARD else np.array([1.0, 0.0])
-            self.agents.append(_Agent(i, AgentMap(truth, s), heading,
+            self.agents.append(_Agent(i, map_class(truth, s), heading,
                                       remember=s.sim.memory == "static"))  # fmt: skip
         self.r_d2 = s.agents.detection_radius**2
         self.not_self = ~np.eye(self.n, dtype=bool)
@@ -76,6 +81,7 @@ class _Run:
         self.rank = np.zeros(self.n, np.int64)
         self.by_rank = np.arange(self.n)  # agents by rank; those without one last
         self.events: list[Event] = []
+        self.timings = {"sensing": 0.0, "planning": 0.0, "laws": 0.0}  # seconds
         self.deadlocks = None
         if s.sim.deadlock != "off":
             window = max(1, round(s.sim.deadlock_window / s.sim.dt))
@@ -106,12 +112,17 @@ class _Run:
         detected &= self.not_self
         cells = np.floor((p[:, :2] - self.origin) / self.res).astype(np.int64)
         cells = np.minimum(np.maximum(cells, 0), self.last_cell)
+        clock = time.perf_counter
         for i in transit:
             a = self.agents[i]
+            began = clock()
             a.map.sense(p[i], self._agent_cells(cells, detected[i]), a.remember)
             cell = (int(cells[i, 0]), int(cells[i, 1]))
+            sensed = clock()
             if self._needs_plan(a, cell):
                 self._replan(a, t, cell)
+            self.timings["sensing"] += sensed - began
+            self.timings["planning"] += clock() - sensed
 
     def _agent_cells(self, cells: np.ndarray, seen: np.ndarray) -> np.ndarray:
         """Cells occupied by the detected agents (R1), each grown by its R8 enlargement."""
@@ -223,8 +234,19 @@ class _Run:
         return v3
 
 
-def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = None) -> Result:
+ENGINES = ("compiled", "reference")
+
+
+def simulate(
+    scenario: Scenario,
+    progress: Callable[[int, int], None] | None = None,
+    engine: str = "compiled",
+) -> Result:
     """Run a scenario from its starts to t_max (SPEC R15) and return the Result.
+
+    engine "compiled" (the default) uses the numba kernels and incremental maps;
+    "reference" the plain-Python A* and whole-map recolouring of ctrsim.reference, for
+    tests and benchmarks: both give the same trajectory bit for bit.
 
     progress, if given, is called as progress(step, steps) every 100 steps. A failure
     inside the loop, or Ctrl-C, is recorded as an `error` event and the steps so far are
@@ -232,7 +254,9 @@ def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = N
     """
     scenario.validate(warn=False)  # loading warned already
     began = time.perf_counter()
-    run = _Run(scenario)
+    if engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r} must be one of {', '.join(ENGINES)}")
+    run = _Run(scenario, engine)
     steps = scenario.steps
     dt = scenario.sim.dt
     t = np.arange(steps + 1) * dt
@@ -248,7 +272,9 @@ def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = N
             phase[k] = run.phase
             run.check_deadlocks(k, now, p)
             run.sense_and_plan(now, p)
+            began_laws = time.perf_counter()
             positions[k + 1] = p + dt * run.velocities(p)
+            run.timings["laws"] += time.perf_counter() - began_laws
             if progress is not None and k % 100 == 0:
                 progress(k, steps)
         except (Exception, KeyboardInterrupt) as exc:  # never lose what was computed so far
@@ -267,4 +293,5 @@ def simulate(scenario: Scenario, progress: Callable[[int, int], None] | None = N
         rank=run.rank.copy(),
         events=run.events,
         wall_time=time.perf_counter() - began,
+        timings=run.timings,
     )

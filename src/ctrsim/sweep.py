@@ -21,14 +21,13 @@ import time
 import tomllib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import CtrsimError, ScenarioError
-from .scenario import Scenario, load_scenario, with_overrides
+from .scenario import Scenario, load_scenario, packaged_names, read_toml_source, with_overrides
 
 METRIC_COLUMNS = (
     "formation_reached", "time_to_formation", "final_radius_error_max", "final_side_error_max",
@@ -83,23 +82,23 @@ class Sweep:
 
 def builtin_sweeps() -> list[str]:
     """Names of the sweeps shipped with ctrsim."""
-    folder = resources.files("ctrsim") / "sweeps"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return packaged_names("sweeps")
 
 
 def load_sweep(path_or_name: str | Path) -> Sweep:
     """Read and check a sweep file (a .toml path or a built-in sweep name)."""
     text_path = str(path_or_name)
-    path = Path(text_path)
-    if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise SweepError(f"{text_path}: no such sweep file")
-        raw = path.read_text(encoding="utf-8")
-    elif text_path in builtin_sweeps():
-        raw = (resources.files("ctrsim") / "sweeps" / f"{text_path}.toml").read_text("utf-8")
-    else:
+    try:
+        found = read_toml_source(text_path, "sweeps")
+    except FileNotFoundError:
+        raise SweepError(f"{text_path}: no such sweep file") from None
+    if found is None:
         raise SweepError(f"{text_path!r} is neither a .toml file nor a built-in sweep "
                          f"({', '.join(builtin_sweeps())})")  # fmt: skip
+    try:
+        raw = found[0].decode("utf-8")
+    except UnicodeDecodeError:
+        raise SweepError(f"{text_path}: not UTF-8 text") from None
     try:
         data = tomllib.loads(raw)
     except tomllib.TOMLDecodeError as exc:

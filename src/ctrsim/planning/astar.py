@@ -69,13 +69,8 @@ def _before(f1, h1, n1, f2, h2, n2):
 
 
 @njit(cache=True, inline="always")
-def _push(heap, size, f, h, node):
-    """Insert (f, h, node) into the 4-ary heap of the given size; return the new size.
-
-    heap rows are (f, h, node) packed as float64 (cell indices are exact below 2**53), so
-    the four children of an entry sit side by side in memory.
-    """
-    k = size
+def _sift_up(heap, k, f, h, node):
+    """Place (f, h, node) at hole k of the 4-ary heap, moving it up past larger parents."""
     while k > 0:
         parent = (k - 1) >> 2
         if not _before(f, h, node, heap[parent, 0], heap[parent, 1], heap[parent, 2]):
@@ -87,6 +82,16 @@ def _push(heap, size, f, h, node):
     heap[k, 0] = f
     heap[k, 1] = h
     heap[k, 2] = node
+
+
+@njit(cache=True, inline="always")
+def _push(heap, size, f, h, node):
+    """Insert (f, h, node) into the 4-ary heap of the given size; return the new size.
+
+    heap rows are (f, h, node) packed as float64 (cell indices are exact below 2**53), so
+    the four children of an entry sit side by side in memory.
+    """
+    _sift_up(heap, size, f, h, node)
     return size + 1
 
 
@@ -115,18 +120,7 @@ def _pop(heap, size):
         heap[k, 1] = heap[best, 1]
         heap[k, 2] = heap[best, 2]
         k = best
-    f, h, node = heap[size, 0], heap[size, 1], heap[size, 2]
-    while k > 0:
-        parent = (k - 1) >> 2
-        if not _before(f, h, node, heap[parent, 0], heap[parent, 1], heap[parent, 2]):
-            break
-        heap[k, 0] = heap[parent, 0]
-        heap[k, 1] = heap[parent, 1]
-        heap[k, 2] = heap[parent, 2]
-        k = parent
-    heap[k, 0] = f
-    heap[k, 1] = h
-    heap[k, 2] = node
+    _sift_up(heap, k, heap[size, 0], heap[size, 1], heap[size, 2])
     return size
 
 

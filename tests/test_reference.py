@@ -1,0 +1,42 @@
+"""The compiled engine against the plain-Python reference: the same runs, bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ctrsim
+from ctrsim.scenario import with_overrides
+
+pytestmark = pytest.mark.slow
+
+# built-in, override: windows that cover every agent's planning, kept short because the
+# reference recolours whole maps and runs a Python A* (it is the slow path)
+CASES = [
+    ("paper-fig1", {"sim.t_max": 120.0}),
+    ("paper-fig2", {"sim.t_max": 100.0, "sim.replan": "on-conflict"}),
+    ("pocket", {"sim.t_max": 130.0, "sim.deadlock": "resolve"}),
+    ("pocket", {"sim.t_max": 110.0, "sim.memory": "static"}),
+    ("paper-fig3", {"sim.t_max": 60.0}),
+]
+
+
+@pytest.mark.parametrize(("name", "overrides"), CASES, ids=[f"{n}-{i}" for i, (n, _) in
+                                                             enumerate(CASES)])  # fmt: skip
+def test_compiled_equals_reference(name: str, overrides: dict) -> None:
+    """Same positions (bit for bit), phases, ranks and events from both engines."""
+    s = with_overrides(ctrsim.load_scenario(name), overrides)
+    fast = ctrsim.simulate(s)
+    slow = ctrsim.simulate(s, engine="reference")
+    assert fast.completed and slow.completed
+    assert fast.positions.tobytes() == slow.positions.tobytes()
+    np.testing.assert_array_equal(fast.phase, slow.phase)
+    np.testing.assert_array_equal(fast.rank, slow.rank)
+    assert fast.events == slow.events
+    assert len(fast.events_of("replan")) > 3
+
+
+def test_unknown_engine_is_an_error() -> None:
+    """engine must be compiled or reference."""
+    with pytest.raises(ValueError, match="engine = 'fast' must be one of compiled, reference"):
+        ctrsim.simulate(ctrsim.load_scenario("pocket"), engine="fast")
