@@ -91,7 +91,7 @@ def bench_swarm() -> None:
     print(f"bench-swarm 20 agents  {r['wall']:7.2f} s (target < 60 s)  "
           f"{agent_steps / r['wall']:9.0f} agent-steps/s  {r['replans']} replans  "
           f"[{shares(r['timings'], r['wall'])}]  peak RSS {r['maxrss_mib']:.0f} MiB "
-          "(target < 1024)")  # fmt: skip
+          f"(target < 1024); formation reached: {r['formation']}")  # fmt: skip
 
 
 def bench_compile() -> None:

@@ -353,9 +353,13 @@ def _process_pool(specs: list[RunSpec], workers: int) -> Iterator[dict[str, Any]
 
 def _dask(specs: list[RunSpec], workers: int, address: str) -> Iterator[dict[str, Any]]:
     try:
+        import dask.config
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
         raise CtrsimError('--dask needs the dask extra: pip install "ctrsim[dask]"') from None
+    # the workers' statistical profiler samples every 10 ms and takes the GIL from the
+    # (GIL-holding) simulation: about 20 % of throughput on 2 cores
+    dask.config.set({"distributed.worker.profile.enabled": False})
     cluster = None
     if address == "local":
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
