@@ -26,7 +26,7 @@ def supercover(i0: int, j0: int, i1: int, j1: int, out: np.ndarray) -> int:
     corner, both side cells are included, matching R4's no-corner-cutting rule. out needs
     2 * (|i1 - i0| + |j1 - j0|) + 1 rows. Returns the number of cells written.
     """
-    n = _push(out, 0, i0, j0)
+    n = _push(out, np.int64(0), i0, j0)  # int64, as in the later calls: one specialisation
     dx = i1 - i0
     dy = j1 - j0
     xstep = 1 if dx >= 0 else -1

@@ -31,19 +31,22 @@ def _make_plan(colour, si, sj, gi, gj, world, gs, gd, parent, opened, closed, fb
     Returns (len(S), escape prefix length, number of waypoints); len(S) = 0 when there is
     no path, -1 on a heap overflow (a bug).
     """
+    # every argument of the two search calls is an int64 variable, not a literal, so that
+    # numba compiles search once (literals would each make a specialisation)
     ny = colour.shape[1]
-    n_cells = 0
+    n_cells = np.int64(0)
     if colour[si, sj] != WHITE:  # SPEC R4b: escape through non-black cells first
-        n = search(colour, GRAY, si, sj, GOAL_WHITE, 0, 0, world,
-                   gs, gd, parent, opened, closed, fbest, heap, lin, generation)  # fmt: skip
+        n = search(colour, np.int64(GRAY), si, sj, np.int64(GOAL_WHITE), np.int64(0),
+                   np.int64(0), world, gs, gd, parent, opened, closed, fbest, heap, lin,
+                   generation)  # fmt: skip
         if n <= 0:
             return n, 0, 0
-        n_cells = _copy_path(lin, n - 1, ny, cells, 0)
+        n_cells = _copy_path(lin, n - 1, ny, cells, n_cells)
         si, sj = lin[n - 1] // ny, lin[n - 1] % ny
     n_escape = n_cells
     # SPEC R4: the target's cell, or any white cell inside B(p_g, D) when it is not white
-    mode = GOAL_CELL if colour[gi, gj] == WHITE else GOAL_BALL
-    n = search(colour, WHITE, si, sj, mode, gi, gj, world,
+    mode = np.int64(GOAL_CELL if colour[gi, gj] == WHITE else GOAL_BALL)
+    n = search(colour, np.int64(WHITE), si, sj, mode, gi, gj, world,
                gs, gd, parent, opened, closed, fbest, heap, lin, generation)  # fmt: skip
     if n <= 0:
         return n, 0, 0
