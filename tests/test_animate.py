@@ -160,3 +160,16 @@ def test_report_command_and_run_flag(short_run, tmp_path, capsys) -> None:
     out = tmp_path / "r"
     assert main(["run", "pocket", "--out", str(out), "--set", "sim.t_max=10", "--report"]) == 0
     assert (out / "report.html").stat().st_size > 10_000
+
+
+def test_remaining_waypoints_replays_the_leg_rule() -> None:
+    """The plan drawn is the rest of law (9)'s route: no waypoint skipped before reached."""
+    from ctrsim.viz.animate import remaining_waypoints
+
+    w = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
+    on_the_way = np.array([[0.0, 0.0], [4.0, 0.0], [8.0, 0.0]])
+    np.testing.assert_array_equal(
+        remaining_waypoints(w, on_the_way, 0.5), [[8, 0], [10, 0], [10, 10]]
+    )
+    past_corner = np.array([[0.0, 0.0], [10.0, 0.2], [10.0, 3.0]])
+    np.testing.assert_array_equal(remaining_waypoints(w, past_corner, 0.5), [[10, 3], [10, 10]])

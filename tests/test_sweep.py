@@ -228,3 +228,68 @@ def test_builtin_deadlock_study_is_valid() -> None:
     sweep = load_sweep("deadlock-study")
     assert sweep.total == 120
     assert sweep.keys == ["sim.memory", "sim.deadlock", "generator.obstacle_density"]
+
+
+def test_ctrl_c_stops_the_sweep_and_resume_completes(tmp_path, monkeypatch) -> None:
+    """Ctrl-C in a run stops the sweep (nothing stored for that run); re-running finishes."""
+    real = ctrsim.sim.simulate
+    calls = []
+
+    def interrupted(scenario, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+
+            def stop(step: int, steps: int) -> None:
+                if step == 100:
+                    raise KeyboardInterrupt
+
+            return real(scenario, progress=stop)
+        return real(scenario, *args, **kwargs)
+
+    monkeypatch.setattr(ctrsim.sim, "simulate", interrupted)
+    path = _write(tmp_path, SMALL)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(load_sweep(path), tmp_path / "out", workers=1, progress=None)
+    assert [r["run_id"] for r in read_rows(tmp_path / "out")[1]] == [0, 1]
+    monkeypatch.setattr(ctrsim.sim, "simulate", real)
+    run_sweep(load_sweep(path), tmp_path / "out", workers=1, progress=None)
+    rows = read_rows(tmp_path / "out")[1]
+    assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
+
+
+def test_summary_follows_grid_order(tmp_path) -> None:
+    """Tables list grid values in the sweep file's order, not as sorted text."""
+    text = SMALL.replace('"sim.t_max" = [30.0, 40.0]', '"sim.t_max" = [5.0, 10.0, 20.5]')
+    text = text.replace("runs_per_point = 2", "runs_per_point = 1")
+    sweep = load_sweep(_write(tmp_path, text))
+    run_sweep(sweep, tmp_path / "out", workers=1, progress=None)
+    grid, rows = read_rows(tmp_path / "out")
+    from ctrsim.sweep import summarise
+
+    assert [r["sim.t_max"] for r in summarise(grid, rows, ["sim.t_max"])] == [5.0, 10.0, 20.5]
+
+
+def test_scenario_file_is_read_once_and_fingerprinted(tmp_path) -> None:
+    """A relative scenario path is found beside the sweep file; editing it blocks a resume."""
+    (tmp_path / "sub").mkdir()
+    scen = tmp_path / "sub" / "my.toml"
+    scen.write_text(ctrsim.load_scenario("pocket").to_toml())
+    text = SMALL.replace('scenario = "pocket"', 'scenario = "my.toml"')
+    path = _write(tmp_path / "sub", text)
+    run_sweep(load_sweep(path), tmp_path / "out", workers=1, progress=None)
+    scen.write_text(
+        ctrsim.load_scenario("pocket").to_toml().replace("t_max = 500.0", "t_max = 90.0")
+    )
+    with pytest.raises(SweepError, match="different sweep"):
+        run_sweep(load_sweep(path), tmp_path / "out", workers=1, progress=None)
+
+
+def test_repeated_grid_values_and_bad_workers_are_refused(tmp_path) -> None:
+    """A grid value given twice and --workers 0 are errors naming them."""
+    with pytest.raises(SweepError, match="repeats a value"):
+        load_sweep(_write(tmp_path, SMALL.replace("[30.0, 40.0]", "[30.0, 30.0]")))
+    with pytest.raises(SystemExit) as exit_info:
+        main(["sweep", str(_write(tmp_path, SMALL)), "--out", str(tmp_path / "o"),
+              "--workers", "0"])  # fmt: skip
+    assert exit_info.value.code == 2
+    assert not (tmp_path / "o").exists()

@@ -22,6 +22,17 @@ class RunFolderError(CtrsimError):
     """A path given as a run folder is not one."""
 
 
+def _positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
 def _parse_set(items: list[str]) -> dict[str, object]:
     """--set KEY=VALUE pairs; VALUE is read as TOML (numbers, strings, lists), else as text."""
     out: dict[str, object] = {}
@@ -158,10 +169,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     sweep = load_sweep(args.sweep)
     ran, skipped = run_sweep(sweep, args.out, workers=args.workers, dask=args.dask,
                              keep_trajectories=args.keep_trajectories)  # fmt: skip
-    keys, rows = read_rows(args.out)
+    grid, rows = read_rows(args.out)
     print(f"{sweep.name}: {ran} runs now, {skipped} already done, {len(rows)} of {sweep.total}")
-    print(format_table(summarise(keys, rows, keys)), end="")
-    return EXIT_OK
+    print(format_table(summarise(grid, rows, sweep.keys)), end="")
+    failed = sum(r["status"] != "ok" for r in rows)
+    if failed:
+        print(f"{failed} run(s) failed: their error text is in {args.out}/results.sqlite")
+    return EXIT_FAILED if rows and failed == len(rows) else EXIT_OK
 
 
 def cmd_sweep_report(args: argparse.Namespace) -> int:
@@ -278,7 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     swp.add_argument("sweep", metavar="SWEEP", help="a sweep .toml file or a built-in sweep")
     swp.add_argument("--out", metavar="DIR", required=True, help="the sweep folder")
-    swp.add_argument("--workers", type=int, metavar="N",
+    swp.add_argument("--workers", type=_positive_int, metavar="N",
                      help="worker processes (default: the CPU count)")  # fmt: skip
     swp.add_argument(
         "--dask",
@@ -322,6 +336,10 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, CtrsimError, ValueError) as exc:
         print(f"ctrsim: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("ctrsim: interrupted; what finished is stored (a sweep resumes when run again)",
+              file=sys.stderr)  # fmt: skip
+        return 130
 
 
 if __name__ == "__main__":

@@ -278,7 +278,8 @@ def simulate(
             if progress is not None and k % 100 == 0:
                 progress(k, steps)
         except (Exception, KeyboardInterrupt) as exc:  # never lose what was computed so far
-            run.events.append(Event(now, -1, "error", {"message": repr(exc)}))
+            detail = {"message": repr(exc), "interrupted": isinstance(exc, KeyboardInterrupt)}
+            run.events.append(Event(now, -1, "error", detail))
             phase[k] = run.phase
             last = k
             break

@@ -11,6 +11,7 @@ finished runs.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -27,7 +28,14 @@ from typing import Any
 import numpy as np
 
 from .errors import CtrsimError, ScenarioError
-from .scenario import Scenario, load_scenario, packaged_names, read_toml_source, with_overrides
+from .scenario import (
+    Scenario,
+    load_scenario,
+    loads_scenario,
+    packaged_names,
+    read_toml_source,
+    with_overrides,
+)
 
 METRIC_COLUMNS = (
     "formation_reached", "time_to_formation", "final_radius_error_max", "final_side_error_max",
@@ -51,7 +59,7 @@ class Sweep:
     runs_per_point: int
     seed: int
     grid: tuple[tuple[str, tuple[Any, ...]], ...]
-    scenario: str | None = None
+    scenario: str | None = None  # the scenario's TOML text (read once, when loading)
     generator: dict[str, Any] = field(default_factory=dict)
     perturb: dict[str, float] = field(default_factory=dict)
     name: str = "sweep"
@@ -62,7 +70,7 @@ class Sweep:
         """The grid's dotted keys, in file order."""
         return [k for k, _ in self.grid]
 
-    @property
+    @functools.cached_property
     def points(self) -> list[dict[str, Any]]:
         """Every grid point (the cartesian product), as {dotted key: value}."""
         values = [v for _, v in self.grid]
@@ -103,6 +111,9 @@ def load_sweep(path_or_name: str | Path) -> Sweep:
         data = tomllib.loads(raw)
     except tomllib.TOMLDecodeError as exc:
         raise SweepError(f"{text_path}: not valid TOML: {exc}") from None
+    scenario = data.get("scenario")
+    if isinstance(scenario, str) and scenario.endswith(".toml") and Path(text_path).is_file():
+        data["scenario"] = str(Path(text_path).resolve().parent / scenario)  # beside the sweep
     return sweep_from_dict(data, text_path)
 
 
@@ -146,15 +157,32 @@ def sweep_from_dict(data: dict[str, Any], source: str = "sweep") -> Sweep:
             problems.append(f"perturb.{key} = {value!r} must be a radius >= 0")
     if perturb and scenario is None:
         problems.append("perturb applies to a fixed scenario; a generator draws anew each run")
+    for key, values in grid.items():
+        if isinstance(values, list) and len({json.dumps(v) for v in values}) < len(values):
+            problems.append(f'grid."{key}" = {values!r} repeats a value')
+    text = None
+    if isinstance(scenario, str):
+        try:
+            text = load_scenario(scenario).to_toml()
+        except ScenarioError as exc:
+            problems.append(f"scenario = {scenario!r}: {exc}")
     if problems:
         raise SweepError(f"invalid sweep {source}:\n" + "\n".join(f"  - {p}" for p in problems))
     sweep = Sweep(
-        runs_per_point=runs, seed=seed, scenario=scenario, generator=dict(generator or {}),
+        runs_per_point=runs, seed=seed, scenario=text, generator=dict(generator or {}),
         grid=tuple((k, tuple(v)) for k, v in grid.items()), perturb=dict(perturb),
         name=str(data.get("name", Path(source).stem)), description=str(data.get("description", "")),
     )  # fmt: skip
+    problems = []
     for point in sweep.points:  # every point must make a valid scenario: fail now, not later
-        build_scenario(sweep, point, np.random.default_rng(0))
+        try:
+            build_scenario(sweep, point, np.random.default_rng(0))
+        except SweepError as exc:
+            problems.append(str(exc))
+    if problems:
+        shown = "\n".join(f"  - {p}" for p in problems[:20])
+        more = f"\n  ... and {len(problems) - 20} more" if len(problems) > 20 else ""
+        raise SweepError(f"invalid sweep {source}:\n{shown}{more}")
     return sweep
 
 
@@ -196,7 +224,7 @@ def build_scenario(sweep: Sweep, point: dict[str, Any], rng: np.random.Generator
     overrides = {k: v for k, v in point.items() if not k.startswith("generator.")}
     try:
         if sweep.scenario is not None:
-            s = load_scenario(sweep.scenario)
+            s = loads_scenario(sweep.scenario, "the sweep's scenario")
         else:
             from .generate import random_scenario
 
@@ -226,12 +254,14 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     from .sim import simulate
 
     point = spec.sweep.points[spec.point]
-    seed = f"{spec.sweep.seed}:{draw_index(spec.sweep, spec.point)}:{spec.rep}"  # spawn key
+    seq = run_seed(spec.sweep, spec.point, spec.rep)
     row: dict[str, Any] = {"run_id": spec.run_id, "point": spec.point, "rep": spec.rep,
-                           "seed": seed, **point}  # fmt: skip
+                           "seed": f"{seq.entropy}:{':'.join(map(str, seq.spawn_key))}",
+                           **point}  # fmt: skip
     try:
-        rng = np.random.default_rng(run_seed(spec.sweep, spec.point, spec.rep))
-        result = simulate(build_scenario(spec.sweep, point, rng))
+        result = simulate(build_scenario(spec.sweep, point, np.random.default_rng(seq)))
+        if any(e.detail.get("interrupted") for e in result.events_of("error")):
+            raise KeyboardInterrupt  # Ctrl-C stops the sweep; the run is not stored
         if spec.keep_dir is not None:
             result.save(Path(spec.keep_dir) / f"{spec.run_id:06d}")
         row.update(result.metrics())
@@ -255,7 +285,13 @@ class Store:
 
     def __init__(self, directory: Path, sweep: Sweep) -> None:
         directory.mkdir(parents=True, exist_ok=True)
-        self.db = sqlite3.connect(directory / "results.sqlite")
+        try:
+            self.db = sqlite3.connect(directory / "results.sqlite")
+            self._open(sweep, directory)
+        except sqlite3.Error as exc:
+            raise SweepError(f"{directory}: results.sqlite is not a ctrsim sweep ({exc})") from None
+
+    def _open(self, sweep: Sweep, directory: Path) -> None:
         self.keys = sweep.keys
         cols = ["run_id INTEGER PRIMARY KEY", "point INTEGER", "rep INTEGER", "seed TEXT",
                 *(f"{_quote(k)}" for k in self.keys), "status TEXT", "error TEXT",
@@ -307,8 +343,8 @@ def _sweep_json(sweep: Sweep) -> dict[str, Any]:
             "grid": [[k, list(v)] for k, v in sweep.grid], "perturb": sweep.perturb}  # fmt: skip
 
 
-def read_rows(directory: str | Path) -> tuple[list[str], list[dict[str, Any]]]:
-    """The grid keys and every stored row of a sweep folder (JSON columns decoded)."""
+def read_rows(directory: str | Path) -> tuple[list[tuple[str, list[Any]]], list[dict[str, Any]]]:
+    """The grid ((key, values) pairs) and every stored row of a sweep folder."""
     path = Path(directory) / "results.sqlite"
     if not path.is_file():
         raise SweepError(f"{directory}: no results.sqlite (run ctrsim sweep first)")
@@ -318,6 +354,8 @@ def read_rows(directory: str | Path) -> tuple[list[str], list[dict[str, Any]]]:
         cur = db.execute("SELECT * FROM runs ORDER BY run_id")
         names = [d[0] for d in cur.description]
         rows = [dict(zip(names, r, strict=True)) for r in cur.fetchall()]
+    except (sqlite3.Error, TypeError) as exc:
+        raise SweepError(f"{directory}: not a ctrsim sweep folder ({exc})") from None
     finally:
         db.close()
     for row in rows:
@@ -326,7 +364,7 @@ def read_rows(directory: str | Path) -> tuple[list[str], list[dict[str, Any]]]:
                 row[key] = json.loads(row[key])
         if row.get("formation_reached") is not None:
             row["formation_reached"] = bool(row["formation_reached"])
-    return [k for k, _ in meta["grid"]], rows
+    return [(k, v) for k, v in meta["grid"]], rows
 
 
 # ---------------------------------------------------------------- running
@@ -343,23 +381,42 @@ def _specs(sweep: Sweep, done: set[int], keep_dir: str | None) -> list[RunSpec]:
 
 
 def _process_pool(specs: list[RunSpec], workers: int) -> Iterator[dict[str, Any]]:
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    """Results as runs finish, with at most 2 runs per worker in flight (flat memory).
 
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_one, s) for s in specs]
-        for f in as_completed(futures):
-            yield f.result()
+    On Ctrl-C (or any exit of the consumer) the runs not started are cancelled.
+    """
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    pool = ProcessPoolExecutor(max_workers=workers)
+    pending = iter(specs)
+    running = {pool.submit(run_one, s) for s in itertools.islice(pending, 2 * workers)}
+    try:
+        while running:
+            done, running = wait(running, return_when=FIRST_COMPLETED)
+            for f in done:
+                yield f.result()
+                nxt = next(pending, None)
+                if nxt is not None:
+                    running.add(pool.submit(run_one, nxt))
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _dask(specs: list[RunSpec], workers: int, address: str) -> Iterator[dict[str, Any]]:
+def _dask_modules():
+    """dask.config and the distributed names used here, or the install hint."""
     try:
         import dask.config
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
         raise CtrsimError('--dask needs the dask extra: pip install "ctrsim[dask]"') from None
+    return dask.config, Client, LocalCluster, as_completed
+
+
+def _dask(specs: list[RunSpec], workers: int, address: str) -> Iterator[dict[str, Any]]:
+    dask_config, Client, LocalCluster, as_completed = _dask_modules()
     # the workers' statistical profiler samples every 10 ms and takes the GIL from the
     # (GIL-holding) simulation: about 20 % of throughput on 2 cores
-    dask.config.set({"distributed.worker.profile.enabled": False})
+    dask_config.set({"distributed.worker.profile.enabled": False})
     cluster = None
     if address == "local":
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
@@ -402,12 +459,16 @@ def run_sweep(
     """Run every pending run of sweep into out; return (runs done now, runs skipped)."""
     import os
 
+    if workers is not None and workers < 1:
+        raise SweepError(f"workers = {workers} must be >= 1")
+    if dask is not None:
+        _dask_modules()  # the install hint before anything is written
     directory = Path(out)
     store = Store(directory, sweep)
-    workers = workers or os.cpu_count() or 1
+    workers = workers or len(os.sched_getaffinity(0)) or 1
     try:
         done = store.done()
-        keep = str(directory / "runs") if keep_trajectories else None
+        keep = str(directory.resolve() / "runs") if keep_trajectories else None
         specs = _specs(sweep, done, keep)
         rows: Iterable[dict[str, Any]]
         if dask is not None:
@@ -431,20 +492,32 @@ def run_sweep(
 # ---------------------------------------------------------------- summaries
 
 
-def summarise(keys: list[str], rows: list[dict[str, Any]], by: list[str]) -> list[dict[str, Any]]:
-    """Per value combination of the keys in `by`: runs, success, deadlock and error rates."""
+def summarise(
+    grid: list[tuple[str, list[Any]]], rows: list[dict[str, Any]], by: list[str]
+) -> list[dict[str, Any]]:
+    """Per value combination of the keys in `by` (in grid order): runs, errors, rates.
+
+    success_rate counts every run (a run that failed did not form); deadlock_rate and the
+    mean time to formation are over the runs that completed.
+    """
+    order = {key: [json.dumps(v) for v in values] for key, values in grid}
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for row in rows:
         groups.setdefault(tuple(row.get(k) for k in by), []).append(row)
+
+    def rank(item: tuple) -> list[int]:
+        return [order[k].index(json.dumps(v)) if json.dumps(v) in order[k] else -1
+                for k, v in zip(by, item[0], strict=True)]  # fmt: skip
+
     out = []
-    for values, group in sorted(groups.items(), key=lambda kv: [str(v) for v in kv[0]]):
+    for values, group in sorted(groups.items(), key=rank):
         ok = [r for r in group if r["status"] == "ok"]
         times = [r["time_to_formation"] for r in ok if r["time_to_formation"] is not None]
         out.append({
             **dict(zip(by, values, strict=True)),
             "runs": len(group),
             "errors": len(group) - len(ok),
-            "success_rate": sum(bool(r["formation_reached"]) for r in ok) / len(ok) if ok else None,
+            "success_rate": sum(bool(r["formation_reached"]) for r in ok) / len(group),
             "deadlock_rate": sum((r["deadlocks"] or 0) > 0 for r in ok) / len(ok) if ok else None,
             "time_to_formation_mean": float(np.mean(times)) if times else None,
         })  # fmt: skip

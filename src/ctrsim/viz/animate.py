@@ -31,9 +31,11 @@ def frame_times(result: Result, fps: float, speed: float | None) -> np.ndarray:
     The default speed plays the whole run in 20 s. There are floor(T / speed * fps) + 1
     frames, the first at t = 0.
     """
-    if fps <= 0:
-        raise ValueError(f"fps = {fps} must be > 0")
+    if not 0 < fps <= 50:
+        raise ValueError(f"fps = {fps} must lie in (0, 50] (GIF delays are whole 1/100 s)")
     total = float(result.t[-1] - result.t[0])
+    if total <= 0:
+        raise ValueError("the run has no duration to animate (it stopped at its first step)")
     speed = total / 20.0 if speed is None else speed
     if not speed > 0:
         raise ValueError(f"speed = {speed} must be > 0 (simulated seconds per second)")
@@ -126,7 +128,9 @@ class _Frames:
             times, plans = self.plans[i]
             j = int(np.searchsorted(times, r.t[k], side="right")) - 1
             if phase1 and j >= 0:
-                ahead = _remaining(plans[j], p[:2])
+                since = round((times[j] - r.t[0]) / dt)
+                ahead = remaining_waypoints(plans[j], r.positions[since : k + 1, i, :2],
+                                            r.scenario.agents.eps_w)  # fmt: skip
                 art["plan"].set_data(ahead[:, 0], ahead[:, 1])
             else:
                 art["plan"].set_data([], [])
@@ -147,13 +151,21 @@ def _rgb(colour: str) -> np.ndarray:
     return np.array(to_rgb(colour))
 
 
-def _remaining(waypoints: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """The agent's position followed by the waypoints it has not yet passed (nearest on)."""
-    if len(waypoints) == 0:
-        return p[None]
-    nearest = int(np.argmin(np.hypot(*(waypoints - p).T)))
-    nxt = min(nearest + 1, len(waypoints) - 1)
-    return np.vstack([p, waypoints[nxt:]])
+def remaining_waypoints(waypoints: np.ndarray, path: np.ndarray, eps_w: float) -> np.ndarray:
+    """The agent's position and the waypoints still ahead of it.
+
+    path holds the agent's positions from the plan's time to now; the waypoint rule of law
+    (9) is replayed along it: the agent flies to W_2 first and moves on to the next
+    waypoint once within eps_w of the current one.
+    """
+    leg, cursor = 1, 0
+    while leg < len(waypoints):
+        near = np.flatnonzero(np.hypot(*(path[cursor:] - waypoints[leg]).T) <= eps_w)
+        if len(near) == 0:
+            break
+        cursor += int(near[0])
+        leg += 1
+    return np.vstack([path[-1], waypoints[leg:]])
 
 
 def _palette() -> bytes:

@@ -15,32 +15,35 @@ def _dimension_figure(key: str, table: list[dict]):
     """Three panels: success rate, deadlock rate and mean time to formation against key."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(10.0, 3.2), dpi=100)
+    fig = Figure(figsize=(10.0, 3.2), dpi=100, layout="constrained")
     axes = fig.subplots(1, 3)
     labels = [str(r[key]) for r in table]
     for ax, (metric, title) in zip(axes, RATES, strict=True):
-        values = [r[metric] if r[metric] is not None else 0.0 for r in table]
+        values = [r[metric] if r[metric] is not None else float("nan") for r in table]
         ax.bar(labels, values, color="tab:blue" if metric != "deadlock_rate" else "tab:red")
+        for x, v in enumerate(values):
+            if v != v:  # nothing to show (no run formed): say so rather than draw a 0
+                ax.text(x, 0.02, "n/a", ha="center", fontsize=8, transform=ax.get_xaxis_transform())
         ax.set_title(title, fontsize=9)
         ax.set_xlabel(key)
         if metric != "time_to_formation_mean":
             ax.set_ylim(0.0, 1.0)
-    fig.tight_layout()
     return fig
 
 
 def write_sweep_report(directory: str | Path, csv_out: bool = False) -> Path:
     """Write report.md and one PNG per grid dimension into directory; optionally runs.csv."""
     folder = Path(directory)
-    keys, rows = read_rows(folder)
+    grid, rows = read_rows(folder)
+    keys = [k for k, _ in grid]
     lines = [f"# Sweep report: {folder.name}", "",
              f"{len(rows)} runs, {sum(r['status'] != 'ok' for r in rows)} errors.", ""]  # fmt: skip
     for key in keys:
-        table = summarise(keys, rows, [key])
+        table = summarise(grid, rows, [key])
         png = folder / f"by-{key.replace('.', '-')}.png"
         _dimension_figure(key, table).savefig(png)
         lines += [f"## Against `{key}`", "", format_table(table), f"![{key}]({png.name})", ""]
-    lines += ["## Every grid point", "", format_table(summarise(keys, rows, keys))]
+    lines += ["## Every grid point", "", format_table(summarise(grid, rows, keys))]
     report = folder / "report.md"
     report.write_text("\n".join(lines), encoding="utf-8")
     if csv_out:
