@@ -26,7 +26,7 @@ def _dimension_figure(key: str, table: list[dict]):
                 ax.text(x, 0.02, "n/a", ha="center", fontsize=8, transform=ax.get_xaxis_transform())
         ax.set_title(title, fontsize=9)
         ax.set_xlabel(key)
-        if metric != "time_to_formation_mean":
+        if metric != "time_to_formation_mean" or all(v != v for v in values):
             ax.set_ylim(0.0, 1.0)
     return fig
 
