@@ -5,6 +5,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import numpy as np
+
 from ..sweep import format_table, read_rows, summarise
 
 RATES = (("success_rate", "formation reached"), ("deadlock_rate", "runs with a deadlock"),
@@ -19,15 +21,17 @@ def _dimension_figure(key: str, table: list[dict]):
     axes = fig.subplots(1, 3)
     labels = [str(r[key]) for r in table]
     for ax, (metric, title) in zip(axes, RATES, strict=True):
-        values = [r[metric] if r[metric] is not None else float("nan") for r in table]
-        ax.bar(labels, values, color="tab:blue" if metric != "deadlock_rate" else "tab:red")
-        for x, v in enumerate(values):
-            if v != v:  # nothing to show (no run formed): say so rather than draw a 0
-                ax.text(x, 0.02, "n/a", ha="center", fontsize=8, transform=ax.get_xaxis_transform())
+        missing = [r[metric] is None for r in table]
+        values = [0.0 if gap else r[metric] for r, gap in zip(table, missing, strict=True)]
+        x = np.arange(len(table))
+        ax.bar(x, values, color="tab:blue" if metric != "deadlock_rate" else "tab:red")
+        ax.set_xticks(x, labels)
+        top = 1.0 if metric != "time_to_formation_mean" else max(max(values), 1.0) * 1.1
+        ax.set_ylim(0.0, top)
+        for k in np.flatnonzero(missing):  # nothing to show (no run formed): say so, not 0
+            ax.text(k, 0.05 * top, "n/a", ha="center", fontsize=8)
         ax.set_title(title, fontsize=9)
         ax.set_xlabel(key)
-        if metric != "time_to_formation_mean" or all(v != v for v in values):
-            ax.set_ylim(0.0, 1.0)
     return fig
 
 
