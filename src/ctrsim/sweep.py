@@ -17,7 +17,6 @@ import itertools
 import json
 import math
 import sqlite3
-import sys
 import time
 import tomllib
 from collections.abc import Callable, Iterable, Iterator
@@ -28,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from .errors import CtrsimError, ScenarioError
+from .progress import show_progress
 from .scenario import (
     Scenario,
     load_scenario,
@@ -439,13 +439,8 @@ def _progress_bar(done: int, total: int, started: float) -> None:
     elapsed = time.perf_counter() - started
     rate = done / elapsed if elapsed > 0 else 0.0
     eta = (total - done) / rate if rate > 0 else math.inf
-    width = 24
-    filled = width * done // max(total, 1)
     eta_text = f"{eta:6.0f} s" if math.isfinite(eta) else "     ? s"
-    end = "\n" if done == total else ""
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} runs, "
-                     f"{rate:5.2f} runs/s, ETA {eta_text}{end}")  # fmt: skip
-    sys.stderr.flush()
+    show_progress(done, total, suffix=f" runs, {rate:5.2f} runs/s, ETA {eta_text}", width=24)
 
 
 def run_sweep(

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import struct
-import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -17,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import CtrsimError
+from ..progress import show_progress
 from .plot import _agent_style
 
 if TYPE_CHECKING:
@@ -234,13 +234,8 @@ class Mp4Writer:
 
 def _bar(done: int, total: int) -> None:
     """A one-line progress bar on stderr, redrawn at each whole percent."""
-    if done != total and 100 * done // total == 100 * (done - 1) // total:
-        return
-    width = 30
-    filled = width * done // max(total, 1)
-    end = "\n" if done == total else ""
-    sys.stderr.write(f"\rrendering [{'#' * filled}{'.' * (width - filled)}] {done}/{total}{end}")
-    sys.stderr.flush()
+    if done == total or 100 * done // total != 100 * (done - 1) // total:
+        show_progress(done, total, label="rendering ", suffix=" frames")
 
 
 def render_frames(result: Result, times: np.ndarray, dpi: int = 100) -> Iterator[np.ndarray]:
