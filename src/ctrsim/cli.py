@@ -1,4 +1,4 @@
-"""Command line: a thin shell over the Python API (run, validate, list)."""
+"""Command line: a thin shell over the Python API."""
 
 from __future__ import annotations
 
@@ -218,6 +218,18 @@ def cmd_list(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _command(sub, func, name: str, **texts: str) -> argparse.ArgumentParser:
+    """A subcommand parser that runs func."""
+    parser = sub.add_parser(name, **texts)
+    parser.set_defaults(func=func)
+    return parser
+
+
+def _run_dir(parser: argparse.ArgumentParser) -> None:
+    """The RUN_DIR argument of the commands that read a run folder."""
+    parser.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by ctrsim run")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ctrsim command."""
     parser = argparse.ArgumentParser(
@@ -227,7 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"ctrsim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    run = sub.add_parser(
+    run = _command(
+        sub, cmd_run,
         "run", help="simulate a scenario and write its run folder",
         description="Simulate SCENARIO and write scenario.toml, trajectory.npz, events.jsonl, "
         "metrics.json and trajectory.png into DIR. Exit 0 when the run completed (formation "
@@ -245,14 +258,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--report", action="store_true",
                      help="also write report.html into DIR (see ctrsim report)")  # fmt: skip
-    run.set_defaults(func=cmd_run)
-    anim = sub.add_parser(
+    anim = _command(
+        sub, cmd_animate,
         "animate", help="animate a run folder (GIF, or MP4 with the video extra)",
         description="Render a run folder as an animation: obstacles, margins, each agent with "
         "its heading, sensing disk, fading trail, current waypoints, rank and phase. GIF by "
         'default; an .mp4 --out needs pip install "ctrsim[video]".',
     )  # fmt: skip
-    anim.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by ctrsim run")
+    _run_dir(anim)
     anim.add_argument(
         "--out", metavar="FILE", help="output .gif or .mp4 (default RUN_DIR/animation.gif)"
     )
@@ -263,27 +276,27 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="X",
         help="simulated seconds per second of animation (default: the run in 20 s)",
     )
-    anim.set_defaults(func=cmd_animate)
-    plot = sub.add_parser(
+    plot = _command(
+        sub, cmd_plot,
         "plot", help="time-series plots of a run folder",
         description="Plot a run's time series as PNG: errors (each agent's radius error and "
         "the side errors), distances (pairwise, against l_a - eps_a) or phases (phase and "
         "rank timeline with the replans).",
     )  # fmt: skip
-    plot.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by ctrsim run")
+    _run_dir(plot)
     plot.add_argument("--kind", choices=KINDS, required=True, help="which time series")
     plot.add_argument("--out", metavar="FILE", help="output PNG (default RUN_DIR/KIND.png)")
-    plot.set_defaults(func=cmd_plot)
-    rep = sub.add_parser(
+    rep = _command(
+        sub, cmd_report,
         "report", help="write a self-contained HTML report of a run folder",
         description="Write one HTML file that opens offline: a replay of the run (play, "
         "pause, time slider, speed, layers for sensing disks, plans and trails), its time "
         "series, metrics and scenario.",
     )  # fmt: skip
-    rep.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by ctrsim run")
+    _run_dir(rep)
     rep.add_argument("--out", metavar="FILE", help="output file (default RUN_DIR/report.html)")
-    rep.set_defaults(func=cmd_report)
-    swp = sub.add_parser(
+    swp = _command(
+        sub, cmd_sweep,
         "sweep", help="run a Monte Carlo sweep (resumable)",
         description="Run every run of SWEEP (a sweep .toml or a built-in sweep name) into "
         "DIR/results.sqlite, one row per run committed as it finishes. Running the same "
@@ -301,27 +314,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     swp.add_argument("--keep-trajectories", action="store_true",
                      help="also write each run's folder under DIR/runs/")  # fmt: skip
-    swp.set_defaults(func=cmd_sweep)
-    srep = sub.add_parser(
+    srep = _command(
+        sub, cmd_sweep_report,
         "sweep-report", help="plots and tables of a sweep folder",
         description="Success rate, deadlock rate and time to formation against each grid "
         "dimension: DIR/report.md with one PNG per dimension; --csv adds DIR/runs.csv.",
     )  # fmt: skip
     srep.add_argument("dir", metavar="DIR", help="a folder written by ctrsim sweep")
     srep.add_argument("--csv", action="store_true", help="also export every run to runs.csv")
-    srep.set_defaults(func=cmd_sweep_report)
-    val = sub.add_parser(
+    val = _command(
+        sub, cmd_validate,
         "validate", help="check a scenario file",
         description="Load and validate a scenario; list every problem. Exit 0 if valid, 2 if not.",
     )  # fmt: skip
     val.add_argument("file", metavar="FILE", help="built-in name or path to a .toml file")
-    val.set_defaults(func=cmd_validate)
-    lst = sub.add_parser(
+    _command(
+        sub,
+        cmd_list,
         "list",
         help="list the built-in scenarios",
         description="List the built-in scenarios with their descriptions.",
     )
-    lst.set_defaults(func=cmd_list)
     return parser
 
 
