@@ -74,3 +74,19 @@ def test_window_is_validated() -> None:
         with_overrides(s, {"sim.deadlock_window": 0.5})
     with pytest.raises(ctrsim.ScenarioError, match="'off', 'detect', 'resolve'"):
         with_overrides(s, {"sim.deadlock": "fix"})
+
+
+def test_grown_agent_occupies_a_block_of_cells() -> None:
+    """R8 resolution: others see a grown agent as a (2g+1)^2 block of cells, clipped to the grid."""
+    from ctrsim.sim import _Run
+
+    run = _Run(ctrsim.load_scenario("pocket"), "compiled")
+    cells = np.array([[5, 5], [0, 159], [80, 80]])
+    seen = np.array([True, True, False])
+    np.testing.assert_array_equal(run._agent_cells(cells, seen), [[5, 5], [0, 159]])
+    run.agents[0].growth = 2
+    run.agents[1].growth = 1
+    block = {tuple(c) for c in run._agent_cells(cells, seen).tolist()}
+    expected = {(5 + di, 5 + dj) for di in range(-2, 3) for dj in range(-2, 3)}
+    expected |= {(a, b) for a in (0, 1) for b in (158, 159)}  # the corner block, clipped
+    assert block == expected
