@@ -89,11 +89,14 @@ class _Run:
             self.deadlocks = DeadlockDetector(self.n, window, threshold)
 
     # -- (1) phase switches and ranks, SPEC R9
-    def switch_phases(self, t: float, p: np.ndarray) -> None:
+    def target_distance(self, p: np.ndarray) -> np.ndarray:
+        """Horizontal distance of every agent to p_g (in 3D: to the cylinder's axis)."""
+        offset = p[:, :2] - self.target
+        return np.hypot(offset[:, 0], offset[:, 1])
+
+    def switch_phases(self, t: float, d: np.ndarray) -> None:
         if self.rank.all():
             return
-        offset = p[:, :2] - self.target
-        d = np.hypot(offset[:, 0], offset[:, 1])  # in 3D: a vertical cylinder (Section VI)
         for i in range(self.n):  # ties in one step go to the lower index (R9)
             if self.phase[i] == PHASE_TRANSIT and d[i] <= self.D:
                 self.phase[i] = PHASE_FORMATION
@@ -139,11 +142,9 @@ class _Run:
         return np.concatenate(blocks) if blocks else cells[:0]
 
     # -- SPEC R8: cyclic behaviour, and the Remark-3 heuristic when resolving
-    def check_deadlocks(self, k: int, t: float, p: np.ndarray) -> None:
+    def check_deadlocks(self, k: int, t: float, d: np.ndarray) -> None:
         if self.deadlocks is None:
             return
-        offset = p[:, :2] - self.target
-        d = np.hypot(offset[:, 0], offset[:, 1])
         for i in self.deadlocks.update(k, d, self.phase == PHASE_TRANSIT):
             a = self.agents[i]
             self.events.append(Event(t, i, "deadlock", {
@@ -268,9 +269,10 @@ def simulate(
         p = positions[k]
         now = float(t[k])
         try:
-            run.switch_phases(now, p)
+            d = run.target_distance(p)  # one computation for phases and deadlocks
+            run.switch_phases(now, d)
             phase[k] = run.phase
-            run.check_deadlocks(k, now, p)
+            run.check_deadlocks(k, now, d)
             run.sense_and_plan(now, p)
             began_laws = time.perf_counter()
             positions[k + 1] = p + dt * run.velocities(p)
@@ -284,7 +286,7 @@ def simulate(
             last = k
             break
     else:
-        run.switch_phases(float(t[steps]), positions[steps])
+        run.switch_phases(float(t[steps]), run.target_distance(positions[steps]))
         phase[steps] = run.phase
     return Result(
         scenario=scenario,
