@@ -125,15 +125,22 @@ def supercover_cells(start: tuple[int, int], end: tuple[int, int]) -> list[tuple
     return [(int(a), int(b)) for a, b in buf[:n]]
 
 
-def cell_of(point: np.ndarray, origin: np.ndarray, resolution: float, shape: tuple[int, int]):
+def cells_of(
+    points: np.ndarray, origin: np.ndarray, resolution: float, shape: tuple[int, int]
+) -> np.ndarray:
+    """Indices (k, 2) of the grid cells containing the (k, >= 2) points, clipped to the grid."""
+    cells = np.floor((np.asarray(points)[:, :2] - origin) / resolution).astype(np.int64)
+    return np.minimum(np.maximum(cells, 0), np.array(shape) - 1)
+
+
+def cell_of(
+    point: np.ndarray, origin: np.ndarray, resolution: float, shape: tuple[int, int]
+) -> tuple[int, int]:
     """Index (i, j) of the grid cell containing point (clipped to the grid)."""
-    i = int(np.floor((point[0] - origin[0]) / resolution))
-    j = int(np.floor((point[1] - origin[1]) / resolution))
-    return (min(max(i, 0), shape[0] - 1), min(max(j, 0), shape[1] - 1))
+    i, j = cells_of(np.asarray(point)[None], origin, resolution, shape)[0]
+    return int(i), int(j)
 
 
-def cell_centre(cell: tuple[int, int], origin: np.ndarray, resolution: float) -> np.ndarray:
-    """World coordinates of the centre of cell (i, j)."""
-    return np.array(
-        [origin[0] + (cell[0] + 0.5) * resolution, origin[1] + (cell[1] + 0.5) * resolution]
-    )
+def cell_centre(cells: np.ndarray, origin: np.ndarray, resolution: float) -> np.ndarray:
+    """World coordinates of the centre of a cell (i, j), or of each row of a (k, 2) array."""
+    return np.asarray(origin, np.float64) + (np.asarray(cells) + 0.5) * resolution

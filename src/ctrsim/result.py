@@ -11,8 +11,6 @@ import numpy as np
 
 from .scenario import Scenario, loads_scenario
 
-EVENT_KINDS = ("phase_switch", "replan", "no_path", "deadlock", "deadlock_resolution", "error")
-
 
 @dataclass(frozen=True)
 class Event:

@@ -18,7 +18,7 @@ from .control import (
 )
 from .control.formation import GUARD
 from .deadlock import MAX_GROWTH, DeadlockDetector
-from .geometry import cell_of
+from .geometry import cell_centre, cell_of, cells_of
 from .gridmap import AgentMap, obstacle_grid
 from .planning import Plan, Planner
 from .result import Event, Result
@@ -113,8 +113,7 @@ class _Run:
         diff = p[:, None, :] - p[None, :, :]
         detected = (diff * diff).sum(axis=-1) <= self.r_d2  # R1: within r_d (in space in 3D)
         detected &= self.not_self
-        cells = np.floor((p[:, :2] - self.origin) / self.res).astype(np.int64)
-        cells = np.minimum(np.maximum(cells, 0), self.last_cell)
+        cells = cells_of(p, self.origin, self.res, self.shape)
         clock = time.perf_counter
         for i in transit:
             a = self.agents[i]
@@ -184,7 +183,7 @@ class _Run:
             return
         a.failed_at = None
         a.plan = plan
-        a.targets = self.origin + (plan.waypoints + 0.5) * self.res  # cell centres
+        a.targets = cell_centre(plan.waypoints, self.origin, self.res)
         a.leg = 1 if len(plan.waypoints) > 1 else 0
         self.events.append(Event(t, a.index, "replan", {
             "reason": reason,
