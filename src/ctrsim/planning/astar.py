@@ -21,9 +21,12 @@ GOAL_CELL = 0  # reach one cell; octile heuristic
 GOAL_BALL = 1  # reach any white cell whose centre lies in a ball; distance-to-ball heuristic
 GOAL_WHITE = 2  # reach the nearest white cell (R4b escape); no heuristic
 
-_LAST_GENERATION = np.iinfo(np.int32).max - 1
+_LAST_GENERATION = (np.iinfo(np.int32).max - 1) // 2 - 1
+# neighbours: four straight moves, then four diagonals; _NEED holds the bits (1: i + 1,
+# 2: i - 1, 4: j + 1, 8: j - 1) of the straight cells a move needs free (R4: no corner cutting)
 _DI = np.array([1, -1, 0, 0, 1, 1, -1, -1], np.int64)
 _DJ = np.array([0, 0, 1, -1, 1, -1, 1, -1], np.int64)
+_NEED = np.array([1, 2, 4, 8, 5, 9, 6, 10], np.int64)
 
 
 class Workspace:
@@ -34,12 +37,9 @@ class Workspace:
         cap = n + 16  # heap capacity; compacted to the open nodes (< n) when full
         self.shape = shape
         self.arrays = (
-            np.zeros(n, np.int32),  # straight moves of g
-            np.zeros(n, np.int32),  # diagonal moves of g
+            np.zeros((n, 2), np.int32),  # g as (straight, diagonal) move counts, side by side
             np.zeros(n, np.int64),  # parent
-            np.zeros(n, np.int32),  # generation in which the node was opened
-            np.zeros(n, np.int32),  # generation in which the node was closed
-            np.zeros(n, np.float64),  # f of the node's latest heap entry
+            np.zeros(n, np.int32),  # stamp: 2 gen once opened in query gen, 2 gen + 1 closed
             np.zeros((cap, 3), np.float64),  # heap rows (f, h, node)
             np.zeros(n, np.int64),  # path output
         )
@@ -124,42 +124,26 @@ def _pop(heap, size):
     return size
 
 
-@njit(cache=True)
-def _compact(heap, size, closed, gen, fbest):
-    """Keep one entry per open node (its latest, smallest f) and re-heapify.
-
-    Lazy deletion leaves entries of closed nodes and stale entries behind; afterwards
-    the heap holds at most one entry per open node, so fewer than the grid's cells.
-    """
-    keep = 0
-    for k in range(size):
-        node = np.int64(heap[k, 2])
-        if closed[node] != gen and heap[k, 0] == fbest[node]:
-            heap[keep, 0] = heap[k, 0]
-            heap[keep, 1] = heap[k, 1]
-            heap[keep, 2] = heap[k, 2]
-            keep += 1
-    size = 0
-    for k in range(keep):
-        size = _push(heap, size, heap[k, 0], heap[k, 1], heap[k, 2])
-    return size
-
-
 @njit(cache=True, inline="always")
-def _heuristic(i, j, mode, gi, gj, world):
-    """Return (h, straight part, diagonal part) of the admissible, consistent heuristic."""
+def _key(i, j, ns, nd, mode, gi, gj, world):
+    """Heap key (f, h) of cell (i, j) reached with g = ns + nd sqrt(2).
+
+    The heuristic is admissible and consistent. Towards one cell (octile distance) f is
+    summed from integer move counts, so equal paths give equal floats in any order.
+    """
     if mode == GOAL_CELL:
         dx = abs(i - gi)
         dy = abs(j - gj)
         lo = min(dx, dy)
         hs = max(dx, dy) - lo
-        return hs + lo * SQRT2, hs, lo
+        return (ns + hs) + (nd + lo) * SQRT2, hs + lo * SQRT2
+    h = 0.0
     if mode == GOAL_BALL:
         x0, y0, res, gx, gy, radius = world[0], world[1], world[2], world[3], world[4], world[5]
         cx = x0 + (i + 0.5) * res - gx
         cy = y0 + (j + 0.5) * res - gy
-        return max(0.0, math.sqrt(cx * cx + cy * cy) - radius) / res, 0, 0
-    return 0.0, 0, 0
+        h = max(0.0, math.sqrt(cx * cx + cy * cy) - radius) / res
+    return (ns + nd * SQRT2) + h, h
 
 
 @njit(cache=True, inline="always")
@@ -176,73 +160,105 @@ def _is_goal(i, j, mode, gi, gj, colour, world):
 
 
 @njit(cache=True)
-def search(colour, max_pass, si, sj, mode, gi, gj, world,
-           gs, gd, parent, opened, closed, fbest, heap, path, generation):  # fmt: skip
+def _compact(heap, size, g, stamp, closed, ny, mode, gi, gj, world):
+    """Keep one entry per open node (the one matching its current g) and re-heapify.
+
+    Lazy deletion leaves entries of closed nodes and stale entries behind; afterwards
+    the heap holds at most one entry per open node, so fewer than the grid's cells.
+    """
+    keep = 0
+    for k in range(size):
+        node = np.int64(heap[k, 2])
+        if stamp[node] == closed:
+            continue
+        a = node // ny
+        f, _ = _key(a, node - a * ny, g[node, 0], g[node, 1], mode, gi, gj, world)
+        if heap[k, 0] == f:
+            heap[keep, 0] = heap[k, 0]
+            heap[keep, 1] = heap[k, 1]
+            heap[keep, 2] = heap[k, 2]
+            keep += 1
+    size = 0
+    for k in range(keep):
+        size = _push(heap, size, heap[k, 0], heap[k, 1], heap[k, 2])
+    return size
+
+
+@njit(cache=True)
+def search(colour, max_pass, si, sj, mode, gi, gj, world, g, parent, stamp, heap, path,
+           generation):  # fmt: skip
     """Best-first search from (si, sj); write the path as linear indices; return its length.
 
     A cell may be entered when colour <= max_pass (WHITE for R4, GRAY for the R4b escape);
     a diagonal move also needs both cells it would cut past to be enterable (no corner
     cutting). Returns 0 when no goal is reachable (-1: heap overflow, a bug). The heap
     uses lazy deletion: an entry whose node is already closed is skipped, which pops
-    nodes in exactly the order of (f, h, index) that a decrease-key heap would.
+    nodes in exactly the order of (f, h, index) that a decrease-key heap would, so the
+    order in which an expansion visits its neighbours does not matter.
     """
     nx, ny = colour.shape
     cells = colour.reshape(-1)
     if generation[0] >= _LAST_GENERATION:  # the stamps would wrap: start afresh
-        opened[:] = 0
-        closed[:] = 0
+        stamp[:] = 0
         generation[0] = 0
     generation[0] += 1
-    gen = generation[0]
+    opened = 2 * np.int64(generation[0])
+    closed = opened + 1
     start = si * ny + sj
-    gs[start] = 0
-    gd[start] = 0
+    g[start, 0] = 0
+    g[start, 1] = 0
     parent[start] = -1
-    opened[start] = gen
-    h, hs, hd = _heuristic(si, sj, mode, gi, gj, world)
-    fbest[start] = h
-    size = _push(heap, 0, h, h, start)
+    stamp[start] = opened
+    f, h = _key(si, sj, 0, 0, mode, gi, gj, world)
+    size = _push(heap, 0, f, h, start)
     goal = -1
     while size > 0:
         node = np.int64(heap[0, 2])
         size = _pop(heap, size)
-        if closed[node] == gen:
+        if stamp[node] == closed:
             continue
-        closed[node] = gen
+        stamp[node] = closed
         i = node // ny
         j = node - i * ny
         if _is_goal(i, j, mode, gi, gj, colour, world):
             goal = node
             break
-        g_s = gs[node]
-        g_d = gd[node]
+        g_s = g[node, 0]
+        g_d = g[node, 1]
+        # which straight neighbours may be entered: a diagonal needs both it passes by
+        free = 0
+        if i + 1 < nx and cells[node + ny] <= max_pass:
+            free |= 1
+        if i > 0 and cells[node - ny] <= max_pass:
+            free |= 2
+        if j + 1 < ny and cells[node + 1] <= max_pass:
+            free |= 4
+        if j > 0 and cells[node - 1] <= max_pass:
+            free |= 8
         for d in range(8):
+            need = _NEED[d]
+            if free & need != need:
+                continue
             di = _DI[d]
             dj = _DJ[d]
-            a = i + di
-            b = j + dj
-            if a < 0 or a >= nx or b < 0 or b >= ny:
-                continue
             nb = node + di * ny + dj
-            if cells[nb] > max_pass or closed[nb] == gen:
-                continue
             diagonal = d >= 4
-            if diagonal and (cells[node + di * ny] > max_pass or cells[node + dj] > max_pass):
+            if diagonal and cells[nb] > max_pass:
+                continue
+            st = stamp[nb]
+            if st == closed:
                 continue
             ns = g_s + (0 if diagonal else 1)
             nd = g_d + (1 if diagonal else 0)
-            g_new = ns + nd * SQRT2
-            if opened[nb] == gen and g_new >= gs[nb] + gd[nb] * SQRT2:
+            if st == opened and ns + nd * SQRT2 >= g[nb, 0] + g[nb, 1] * SQRT2:
                 continue
-            opened[nb] = gen
-            gs[nb] = ns
-            gd[nb] = nd
+            stamp[nb] = opened
+            g[nb, 0] = ns
+            g[nb, 1] = nd
             parent[nb] = node
-            h, hs, hd = _heuristic(a, b, mode, gi, gj, world)
-            f = (ns + hs) + (nd + hd) * SQRT2 if mode == GOAL_CELL else g_new + h
-            fbest[nb] = f
+            f, h = _key(i + di, j + dj, ns, nd, mode, gi, gj, world)
             if size == heap.shape[0]:
-                size = _compact(heap, size, closed, gen, fbest)
+                size = _compact(heap, size, g, stamp, closed, ny, mode, gi, gj, world)
                 if size == heap.shape[0]:  # cannot happen with Workspace's capacity
                     return -1
             size = _push(heap, size, f, h, nb)
@@ -254,7 +270,8 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world,
         path[n] = node
         n += 1
         node = parent[node]
-    path[:n] = path[:n][::-1].copy()
+    for k in range(n // 2):  # reverse in place: start first
+        path[k], path[n - 1 - k] = path[n - 1 - k], path[k]
     return n
 
 
