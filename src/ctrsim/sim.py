@@ -9,23 +9,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .control import (
-    altitude_velocity,
-    follower_velocity,
-    leader_velocity,
-    slot_position,
-    transit_velocity,
-)
+from .control import team
 from .control.formation import GUARD
+from .control.team import PHASE_FORMATION, PHASE_TRANSIT, team_velocities
 from .deadlock import MAX_GROWTH, DeadlockDetector
 from .geometry import cell_centre, cell_of, cells_of
 from .gridmap import AgentMap, obstacle_grid
 from .planning import Plan, Planner
 from .result import Event, Result
 from .scenario import Scenario
-
-PHASE_TRANSIT = 1  # phase 1: motion towards the target (Section III-A)
-PHASE_FORMATION = 2  # phase 2: reconnaissance near the target (Section III-B)
 
 
 @dataclass
@@ -34,10 +26,7 @@ class _Agent:
 
     index: int
     map: AgentMap
-    heading: np.ndarray
     plan: Plan | None = None
-    targets: np.ndarray | None = None  # world positions of the plan's waypoints
-    leg: int = 0  # index of the waypoint being flown to
     attempted: bool = False
     failed_at: tuple[int, int] | None = None  # cell of the last attempt, if it found no path
     remember: bool = False  # keeps the static obstacles it has seen (R2 "static", or R8)
@@ -67,13 +56,23 @@ class _Run:
             self.shape, world, cell_of(self.target, self.origin, self.res, self.shape)
         )
         starts = np.asarray(s.agents.starts, np.float64)
-        self.agents = []
+        self.heading = np.zeros((self.n, 2))  # unit headings, for the R14 guards
         for i in range(self.n):
             to_target = self.target - starts[i]
             norm = math.hypot(*to_target)
-            heading = to_target / norm if norm > GUARD else np.array([1.0, 0.0])
-            self.agents.append(_Agent(i, map_class(truth, s), heading,
-                                      remember=s.sim.memory == "static"))  # fmt: skip
+            self.heading[i] = to_target / norm if norm > GUARD else (1.0, 0.0)
+        self.agents = [_Agent(i, map_class(truth, s), remember=s.sim.memory == "static")
+                       for i in range(self.n)]  # fmt: skip
+        self.wps = np.zeros((self.n, 16, 2))  # each plan's waypoints, world coordinates
+        self.n_wps = np.zeros(self.n, np.int64)  # 0: no plan yet
+        self.leg = np.zeros(self.n, np.int64)  # index of the waypoint being flown to
+        f, a = s.formation, s.agents
+        params = np.zeros(9)
+        params[[team.SPEED, team.EPS_W, team.RADIUS, team.EPS_G, team.L_A, team.EPS_A]] = (
+            a.speed, a.eps_w, f.radius, f.eps_g, s.l_a, f.eps_a)  # fmt: skip
+        if s.dim == 3:
+            params[[team.ALTITUDE, team.EPS_Z, team.CLIMB]] = (f.altitude, f.eps_z, a.climb_speed)
+        self.params = params
         self.r_d2 = s.agents.detection_radius**2
         self.not_self = ~np.eye(self.n, dtype=bool)
         self.last_cell = np.array(self.shape) - 1
@@ -167,7 +166,7 @@ class _Run:
             return a.map.changed or cell != a.failed_at
         if self.s.sim.replan == "on-change":
             return a.map.changed
-        return not self.planner.clear_from(a.plan, a.leg, a.map.colour, cell)
+        return not self.planner.clear_from(a.plan, int(self.leg[a.index]), a.map.colour, cell)
 
     def _replan(self, a: _Agent, t: float, cell: tuple[int, int]) -> None:
         reason = "initial" if not a.attempted else "map-change"
@@ -183,55 +182,27 @@ class _Run:
             return
         a.failed_at = None
         a.plan = plan
-        a.targets = cell_centre(plan.waypoints, self.origin, self.res)
-        a.leg = 1 if len(plan.waypoints) > 1 else 0
+        targets = cell_centre(plan.waypoints, self.origin, self.res)
+        m = len(targets)
+        if m > self.wps.shape[1]:
+            grown = np.zeros((self.n, 2 * m, 2))
+            grown[:, : self.wps.shape[1]] = self.wps
+            self.wps = grown
+        self.wps[a.index, :m] = targets
+        self.n_wps[a.index] = m
+        self.leg[a.index] = 1 if m > 1 else 0
         self.events.append(Event(t, a.index, "replan", {
             "reason": reason,
-            "waypoints": a.targets.tolist(),
+            "waypoints": targets.tolist(),
         }))  # fmt: skip
 
     # -- (3) velocities from each agent's law
-    def transit_velocity(self, a: _Agent, p: np.ndarray) -> np.ndarray:
-        """Law (9) along the plan's waypoints; straight at the target with no plan (R7)."""
-        aim = self.target
-        if a.targets is not None:
-            eps_w = self.s.agents.eps_w
-            while a.leg < len(a.targets) and math.dist(a.targets[a.leg], p) <= eps_w:
-                a.leg += 1
-            if a.leg < len(a.targets):
-                aim = a.targets[a.leg]
-        if math.dist(aim, p) <= GUARD:
-            return self.s.agents.speed * a.heading
-        return transit_velocity(p, aim, self.s.agents.speed)
-
-    def velocities(self, p3: np.ndarray) -> np.ndarray:
-        """Every agent's velocity; in 3D phase 2 adds the altitude law (SPEC section 5)."""
-        s = self.s
-        p = p3[:, :2]
+    def velocities(self, p: np.ndarray) -> np.ndarray:
+        """Every agent's velocity (SPEC R15 (3)); in 3D phase 2 adds the altitude law."""
         v = np.empty_like(p)
-        by_rank = self.by_rank
-        leader = p[by_rank[0]]
-        for i, a in enumerate(self.agents):
-            k = int(self.rank[i])
-            if self.phase[i] == PHASE_TRANSIT:
-                v[i] = self.transit_velocity(a, p[i])
-            elif k == 1:
-                v[i] = leader_velocity(p[i], self.target, s.formation.radius,
-                                       s.formation.eps_g, s.agents.speed, a.heading)  # fmt: skip
-            else:
-                slot = slot_position(leader, self.target, s.formation.radius, self.n, k)
-                v[i] = follower_velocity(p[i], slot, p[by_rank[: k - 1]], s.l_a,
-                                         s.formation.eps_a, s.agents.speed, a.heading)  # fmt: skip
-            a.heading = v[i] / s.agents.speed
-        if s.dim == 2:
-            return v
-        f = s.formation
-        v3 = np.zeros_like(p3)
-        v3[:, :2] = v
-        for i in np.flatnonzero(self.phase == PHASE_FORMATION):
-            v3[i] = altitude_velocity(v[i], p3[i], self.target, f.altitude, f.eps_z,
-                                      s.agents.speed, s.agents.climb_speed)  # fmt: skip
-        return v3
+        team_velocities(p, self.phase, self.rank, self.by_rank, self.heading, self.wps,
+                        self.n_wps, self.leg, self.target, self.params, v)  # fmt: skip
+        return v
 
 
 ENGINES = ("compiled", "reference")

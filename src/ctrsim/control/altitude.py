@@ -5,8 +5,34 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from .formation import GUARD
+
+
+@njit(cache=True)
+def altitude_kernel(vx, vy, px, py, pz, gx, gy, altitude, eps_z, speed, climb_speed):
+    """The altitude law on floats; returns (vx, vy, vz)."""
+    gap = altitude - pz
+    sigma_z = min(1.0, abs(gap) / eps_z)
+    if sigma_z == 0.0:
+        return vx, vy, 0.0
+    px_, py_ = vx / speed, vy / speed  # v_p
+    ox = gx - px
+    oy = gy - py
+    d = math.hypot(ox, oy)
+    hx, hy = px_, py_  # SPEC R14: above the target exactly
+    if d > GUARD:
+        rx, ry = ox / d, oy / d  # (45)
+        tx, ty = ry, -rx  # (44)
+        ux = sigma_z * tx + (1.0 - sigma_z) * px_
+        uy = sigma_z * ty + (1.0 - sigma_z) * py_
+        norm = math.hypot(ux, uy)
+        if norm > GUARD:  # SPEC R14 guard
+            hx, hy = ux / norm, uy / norm
+    v_z = speed * (climb_speed / speed) * sigma_z * math.copysign(1.0, gap)
+    horizontal = math.sqrt(max(speed * speed - v_z * v_z, 0.0))
+    return horizontal * hx, horizontal * hy, v_z
 
 
 def altitude_velocity(
@@ -25,21 +51,8 @@ def altitude_velocity(
     vertical speed is vbar alpha_z sigma_z sign(z_d - z) with alpha_z = vbar_z / vbar (46),
     and the horizontal speed sqrt(vbar^2 - v_z^2), so ||v|| = vbar exactly.
     """
-    gap = altitude - float(position[2])
-    sigma_z = min(1.0, abs(gap) / eps_z)
-    v_p = np.asarray(planar, np.float64) / speed
-    if sigma_z == 0.0:
-        return np.array([planar[0], planar[1], 0.0])
-    offset = np.asarray(target, np.float64)[:2] - np.asarray(position, np.float64)[:2]
-    d = math.hypot(offset[0], offset[1])
-    if d > GUARD:
-        v_r = offset / d  # (45)
-        v_t = np.array([v_r[1], -v_r[0]])  # (44)
-        h = sigma_z * v_t + (1.0 - sigma_z) * v_p
-        norm = math.hypot(h[0], h[1])
-        h = v_p if norm <= GUARD else h / norm  # SPEC R14 guard
-    else:
-        h = v_p  # SPEC R14: above the target exactly
-    v_z = speed * (climb_speed / speed) * sigma_z * math.copysign(1.0, gap)
-    horizontal = math.sqrt(max(speed * speed - v_z * v_z, 0.0))
-    return np.array([horizontal * h[0], horizontal * h[1], v_z])
+    v = altitude_kernel(float(planar[0]), float(planar[1]), float(position[0]),
+                        float(position[1]), float(position[2]), float(target[0]),
+                        float(target[1]), float(altitude), float(eps_z), float(speed),
+                        float(climb_speed))  # fmt: skip
+    return np.array(v)

@@ -1,7 +1,9 @@
 """Phase-2 laws (10)-(22): the leader circles the target, followers take their slots.
 
-All functions are pure. `heading` is the agent's previous unit heading, used by the
-numerical guards of SPEC R14 when a direction is undefined.
+The public functions are pure: positions and parameters in, velocity out. Each wraps a
+compiled scalar kernel, which the step loop calls directly (ctrsim.control.team), so a
+law and the simulator compute the same floats. `heading` is the agent's previous unit
+heading, used by the numerical guards of SPEC R14 when a direction is undefined.
 """
 
 from __future__ import annotations
@@ -9,14 +11,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 GUARD = 1e-9  # below this a norm counts as zero (SPEC R14)
 
 
-def _unit(x: float, y: float) -> tuple[float, float] | None:
-    """(x, y) / ||(x, y)||, or None when the norm is <= GUARD."""
-    norm = math.hypot(x, y)
-    return None if norm <= GUARD else (x / norm, y / norm)
+@njit(cache=True)
+def saturation_kernel(d, l_a, eps_a):
+    """s(d) of (17)-(21) on floats."""
+    return min(1.0, max(0.0, (d - l_a - eps_a) / (-2.0 * eps_a)))
 
 
 def saturation(d: float, l_a: float, eps_a: float) -> float:
@@ -24,7 +27,27 @@ def saturation(d: float, l_a: float, eps_a: float) -> float:
 
     The paper's (17)-(21), with the alpha typo of R10 fixed.
     """
-    return min(1.0, max(0.0, (d - l_a - eps_a) / (-2.0 * eps_a)))
+    return saturation_kernel(float(d), float(l_a), float(eps_a))
+
+
+@njit(cache=True)
+def leader_kernel(px, py, gx, gy, radius, eps_g, speed, hx, hy):
+    """Leader law (10)-(14) on floats; returns (vx, vy)."""
+    ox = gx - px
+    oy = gy - py
+    d_g = math.hypot(ox, oy)
+    if d_g <= GUARD:  # SPEC R14: at the target exactly
+        return speed * hx, speed * hy
+    rx, ry = ox / d_g, oy / d_g  # (13)
+    tx, ty = ry, -rx  # (14): [[0, 1], [-1, 0]] v_r, counter-clockwise
+    sigma = min(1.0, max(-1.0, (d_g - radius) / eps_g))  # (12)
+    rest = 1.0 - abs(sigma)
+    ux = sigma * rx + rest * tx  # (11)
+    uy = sigma * ry + rest * ty
+    norm = math.hypot(ux, uy)
+    if norm <= GUARD:
+        return speed * hx, speed * hy
+    return speed * (ux / norm), speed * (uy / norm)  # (10)
 
 
 def leader_velocity(
@@ -36,33 +59,65 @@ def leader_velocity(
     heading: np.ndarray,
 ) -> np.ndarray:
     """Leader law (10)-(14): radial blend sigma_1 towards C(p_g, L_g), tangential CCW."""
-    ox = float(target[0]) - float(position[0])
-    oy = float(target[1]) - float(position[1])
-    d_g = math.hypot(ox, oy)
-    if d_g <= GUARD:  # SPEC R14: at the target exactly
-        return speed * np.asarray(heading, np.float64)
-    rx, ry = ox / d_g, oy / d_g  # (13)
-    tx, ty = ry, -rx  # (14): [[0, 1], [-1, 0]] v_r, counter-clockwise
-    sigma = min(1.0, max(-1.0, (d_g - radius) / eps_g))  # (12)
-    rest = 1.0 - abs(sigma)
-    unit = _unit(sigma * rx + rest * tx, sigma * ry + rest * ty)  # (11)
-    if unit is None:
-        return speed * np.asarray(heading, np.float64)
-    return np.array([speed * unit[0], speed * unit[1]])  # (10)
+    v = leader_kernel(float(position[0]), float(position[1]), float(target[0]),
+                      float(target[1]), float(radius), float(eps_g), float(speed),
+                      float(heading[0]), float(heading[1]))  # fmt: skip
+    return np.array(v)
 
 
-def slot_position(leader: np.ndarray, target: np.ndarray, radius: float, n: int, k: int):
+@njit(cache=True)
+def slot_kernel(lx, ly, gx, gy, radius, n, k):
+    """Slot of rank k of n from the leader at (lx, ly) on floats; returns (x, y)."""
+    theta = math.atan2(ly - gy, lx - gx)
+    angle = theta - 2.0 * math.pi * (k - 1) / n
+    return gx + radius * math.cos(angle), gy + radius * math.sin(angle)
+
+
+def slot_position(
+    leader: np.ndarray, target: np.ndarray, radius: float, n: int, k: int
+) -> np.ndarray:
     """Slot p_gk of rank k (1-based) of n (SPEC R11): the leader's projection on
     C(p_g, L_g) rotated clockwise by 2 pi (k-1) / n."""
-    gx, gy = float(target[0]), float(target[1])
-    theta = math.atan2(float(leader[1]) - gy, float(leader[0]) - gx)
-    angle = theta - 2.0 * math.pi * (k - 1) / n
-    return np.array([gx + radius * math.cos(angle), gy + radius * math.sin(angle)])
+    return np.array(slot_kernel(float(leader[0]), float(leader[1]), float(target[0]),
+                                float(target[1]), float(radius), int(n), int(k)))  # fmt: skip
 
 
 def slot_positions(leader: np.ndarray, target: np.ndarray, radius: float, n: int) -> np.ndarray:
     """All n slots, row k-1 for rank k (see slot_position)."""
     return np.array([slot_position(leader, target, radius, n, k) for k in range(1, n + 1)])
+
+
+@njit(cache=True)
+def follower_kernel(px, py, sx, sy, points, lower, l_a, eps_a, speed, hx, hy):
+    """Follower laws (15)-(22) and R12 on floats; the lower-ranked agents are the rows
+    `lower` of points (rank 1 first). Returns (vx, vy)."""
+    m = lower.shape[0]
+    ax = ay = 0.0
+    d_min = math.inf
+    for r in range(m):
+        qx = points[lower[r], 0]
+        qy = points[lower[r], 1]
+        d = math.hypot(px - qx, py - qy)
+        if d <= GUARD:  # SPEC R14: on top of another agent, no direction away
+            return speed * hx, speed * hy
+        w = 1.0 if m == 1 else saturation_kernel(d, l_a, eps_a)  # (19) vs (20)-(21)
+        ax += w * (px - qx) / d
+        ay += w * (py - qy) / d
+        d_min = min(d_min, d)
+    sigma = saturation_kernel(d_min, l_a, eps_a)  # (17), (18)
+    ox = sx - px
+    oy = sy - py
+    norm = math.hypot(ox, oy)
+    if norm <= GUARD:  # SPEC R14: on the slot exactly
+        tx, ty = hx, hy
+    else:
+        tx, ty = ox / norm, oy / norm  # (22)
+    ux = sigma * ax + (1.0 - sigma) * tx
+    uy = sigma * ay + (1.0 - sigma) * ty
+    norm = math.hypot(ux, uy)
+    if norm <= GUARD:
+        return speed * hx, speed * hy
+    return speed * (ux / norm), speed * (uy / norm)  # (15), (16)
 
 
 def follower_velocity(
@@ -80,23 +135,8 @@ def follower_velocity(
     (the first follower A_2) the avoidance direction is the unit vector away from the
     leader (19); with more (A_3 and R12) it is the s-weighted sum of (20)-(21).
     """
-    px, py = float(position[0]), float(position[1])
-    others = np.asarray(lower, np.float64).reshape(-1, 2).tolist()
-    ax = ay = 0.0
-    d_min = math.inf
-    for qx, qy in others:
-        d = math.hypot(px - qx, py - qy)
-        if d <= GUARD:  # SPEC R14: on top of another agent, no direction away
-            return speed * np.asarray(heading, np.float64)
-        w = 1.0 if len(others) == 1 else saturation(d, l_a, eps_a)  # (19) vs (20)-(21)
-        ax += w * (px - qx) / d
-        ay += w * (py - qy) / d
-        d_min = min(d_min, d)
-    sigma = saturation(d_min, l_a, eps_a)  # (17), (18)
-    to_slot = _unit(float(slot[0]) - px, float(slot[1]) - py)  # (22)
-    if to_slot is None:  # SPEC R14: on the slot exactly
-        to_slot = (float(heading[0]), float(heading[1]))
-    unit = _unit(sigma * ax + (1.0 - sigma) * to_slot[0], sigma * ay + (1.0 - sigma) * to_slot[1])
-    if unit is None:
-        return speed * np.asarray(heading, np.float64)
-    return np.array([speed * unit[0], speed * unit[1]])  # (15), (16)
+    points = np.ascontiguousarray(np.asarray(lower, np.float64).reshape(-1, 2))
+    v = follower_kernel(float(position[0]), float(position[1]), float(slot[0]), float(slot[1]),
+                        points, np.arange(len(points)), float(l_a), float(eps_a), float(speed),
+                        float(heading[0]), float(heading[1]))  # fmt: skip
+    return np.array(v)

@@ -5,13 +5,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def transit_kernel(px, py, wx, wy, speed):
+    """Law (9) on floats for a nonzero offset; returns (vx, vy)."""
+    ox = wx - px
+    oy = wy - py
+    norm = math.hypot(ox, oy)
+    return speed * (ox / norm), speed * (oy / norm)
 
 
 def transit_velocity(position: np.ndarray, waypoint: np.ndarray, speed: float) -> np.ndarray:
     """v = vbar (W_j - p) / ||W_j - p|| (eq. 9); zero offset keeps no direction, so it raises."""
-    ox = float(waypoint[0]) - float(position[0])
-    oy = float(waypoint[1]) - float(position[1])
-    norm = math.hypot(ox, oy)
-    if norm == 0.0:
+    px, py = float(position[0]), float(position[1])
+    wx, wy = float(waypoint[0]), float(waypoint[1])
+    if wx == px and wy == py:
         raise ValueError("waypoint equals position: law (9) has no direction")
-    return np.array([speed * (ox / norm), speed * (oy / norm)])
+    return np.array(transit_kernel(px, py, wx, wy, float(speed)))
