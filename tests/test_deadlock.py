@@ -81,12 +81,16 @@ def test_grown_agent_occupies_a_block_of_cells() -> None:
     from ctrsim.sim import _Run
 
     run = _Run(ctrsim.load_scenario("pocket"), "compiled")
+    assert run.n == 3
     cells = np.array([[5, 5], [0, 159], [80, 80]])
-    seen = np.array([True, True, False])
-    np.testing.assert_array_equal(run._agent_cells(cells, seen), [[5, 5], [0, 159]])
-    run.agents[0].growth = 2
-    run.agents[1].growth = 1
-    block = {tuple(c) for c in run._agent_cells(cells, seen).tolist()}
+    p = np.zeros((3, 2))  # agent 2 detects both others
+    np.testing.assert_array_equal(run._agent_cells(p, cells, 2), [[5, 5], [0, 159]])
+    p[1] = (1e3, 0.0)  # now out of range
+    np.testing.assert_array_equal(run._agent_cells(p, cells, 2), [[5, 5]])
+    p[1] = 0.0
+    run.growth[0] = 2
+    run.growth[1] = 1
+    block = {tuple(c) for c in run._agent_cells(p, cells, 2).tolist()}
     expected = {(5 + di, 5 + dj) for di in range(-2, 3) for dj in range(-2, 3)}
     expected |= {(a, b) for a in (0, 1) for b in (158, 159)}  # the corner block, clipped
     assert block == expected

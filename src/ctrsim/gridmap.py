@@ -116,6 +116,17 @@ def _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dir
 
 
 @njit(cache=True)
+def _sense(
+    truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m, new_cells, old_cells,
+    black, near, colour, plan, dirty, dirty_list, state,
+):  # fmt: skip
+    """One step of sensing: static cells seen from (x, y), then the agent sources moved."""
+    _sense_static(truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m,
+                  black, near, colour, plan, dirty, dirty_list, state)  # fmt: skip
+    _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, state)
+
+
+@njit(cache=True)
 def _sync_plan(colour, plan, dirty, dirty_list, state):
     """Make the plan snapshot equal to the current colours, touching only dirty cells."""
     if state[_OVERFLOW] == 1:
@@ -162,14 +173,12 @@ class AgentMap:
         """Re-colour from what is detected at position (R1): static cells and agent cells."""
         x, y = float(position[0]), float(position[1])
         qx, qy = self._last if self._last is not None else (x, y)
-        _sense_static(self.truth, self._seen, x, y, qx, qy, self.r_d, remember,
-                      self.origin[0], self.origin[1], self.res, self.m,
-                      *self._buffers())  # fmt: skip
+        cells = np.array(agent_cells, dtype=np.int64).reshape(-1, 2)  # a copy: kept
+        x0, y0 = self.origin
+        _sense(self.truth, self._seen, x, y, qx, qy, self.r_d, remember, x0, y0, self.res,
+               self.m, cells, self._sources, *self._buffers())  # fmt: skip
         self._last = (x, y)
-        cells = np.ascontiguousarray(agent_cells, dtype=np.int64).reshape(-1, 2)
-        if not np.array_equal(cells, self._sources):
-            _move_sources(cells, self._sources, self.m, *self._buffers())
-            self._sources = cells
+        self._sources = cells
 
     @property
     def changed(self) -> bool:

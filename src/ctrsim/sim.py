@@ -8,16 +8,54 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .control import team
 from .control.formation import GUARD
 from .control.team import PHASE_FORMATION, PHASE_TRANSIT, team_velocities
 from .deadlock import MAX_GROWTH, DeadlockDetector
-from .geometry import cell_centre, cell_of, cells_of
+from .geometry import cell_centre, cell_of
 from .gridmap import AgentMap, obstacle_grid
 from .planning import Plan, Planner
 from .result import Event, Result
 from .scenario import Scenario
+
+
+@njit(cache=True)
+def _locate(p, x0, y0, res, last_cell, gx, gy, cells, d):
+    """Each agent's grid cell (clipped to the grid) into cells, its horizontal distance
+    to p_g (in 3D: to the cylinder's axis) into d."""
+    for i in range(p.shape[0]):
+        cells[i, 0] = min(max(math.floor((p[i, 0] - x0) / res), 0), last_cell[0])
+        cells[i, 1] = min(max(math.floor((p[i, 1] - y0) / res), 0), last_cell[1])
+        d[i] = math.hypot(p[i, 0] - gx, p[i, 1] - gy)
+
+
+@njit(cache=True)
+def _detected_cells(p, cells, i, r_d2, growth, last_cell, out):
+    """Write into out the cells of the agents within r_d of agent i (R1: in space in 3D),
+    each as the (2 g + 1)^2 block of its R8 growth g clipped to the grid; return the count."""
+    m = 0
+    for j in range(p.shape[0]):
+        if j == i:
+            continue
+        d2 = 0.0
+        for c in range(p.shape[1]):
+            d2 += (p[i, c] - p[j, c]) * (p[i, c] - p[j, c])
+        if d2 > r_d2:
+            continue
+        g = growth[j]
+        for di in range(-g, g + 1):
+            a = cells[j, 0] + di
+            if a < 0 or a > last_cell[0]:
+                continue
+            for dj in range(-g, g + 1):
+                b = cells[j, 1] + dj
+                if 0 <= b <= last_cell[1]:
+                    out[m, 0] = a
+                    out[m, 1] = b
+                    m += 1
+    return m
 
 
 @dataclass
@@ -30,7 +68,6 @@ class _Agent:
     attempted: bool = False
     failed_at: tuple[int, int] | None = None  # cell of the last attempt, if it found no path
     remember: bool = False  # keeps the static obstacles it has seen (R2 "static", or R8)
-    growth: int = 0  # cells by which others enlarge this agent when they see it (R8)
 
 
 class _Run:
@@ -74,10 +111,14 @@ class _Run:
             params[[team.ALTITUDE, team.EPS_Z, team.CLIMB]] = (f.altitude, f.eps_z, a.climb_speed)
         self.params = params
         self.r_d2 = s.agents.detection_radius**2
-        self.not_self = ~np.eye(self.n, dtype=bool)
-        self.last_cell = np.array(self.shape) - 1
+        self.last_cell = np.array(self.shape, np.int64) - 1
+        self.growth = np.zeros(self.n, np.int64)  # cells by which others enlarge an agent (R8)
+        self.detected = np.zeros((self.n * (2 * MAX_GROWTH + 1) ** 2, 2), np.int64)
         self.phase = np.full(self.n, PHASE_TRANSIT, np.int8)
         self.rank = np.zeros(self.n, np.int64)
+        self.ranked = 0  # agents with a rank
+        self.cells = np.zeros((self.n, 2), np.int64)  # each agent's cell at this step
+        self.distance = np.zeros(self.n)  # and its horizontal distance to p_g
         self.by_rank = np.arange(self.n)  # agents by rank; those without one last
         self.events: list[Event] = []
         self.timings = {"sensing": 0.0, "planning": 0.0, "laws": 0.0}  # seconds
@@ -88,18 +129,20 @@ class _Run:
             self.deadlocks = DeadlockDetector(self.n, window, threshold)
 
     # -- (1) phase switches and ranks, SPEC R9
-    def target_distance(self, p: np.ndarray) -> np.ndarray:
-        """Horizontal distance of every agent to p_g (in 3D: to the cylinder's axis)."""
-        offset = p[:, :2] - self.target
-        return np.hypot(offset[:, 0], offset[:, 1])
+    def locate(self, p: np.ndarray) -> np.ndarray:
+        """Update self.cells (each agent's cell) from p; return the distances to p_g."""
+        _locate(p, self.origin[0], self.origin[1], self.res, self.last_cell, self.target[0],
+                self.target[1], self.cells, self.distance)  # fmt: skip
+        return self.distance
 
     def switch_phases(self, t: float, d: np.ndarray) -> None:
-        if self.rank.all():
+        if self.ranked == self.n:
             return
         for i in range(self.n):  # ties in one step go to the lower index (R9)
             if self.phase[i] == PHASE_TRANSIT and d[i] <= self.D:
                 self.phase[i] = PHASE_FORMATION
-                self.rank[i] = int(self.rank.max()) + 1
+                self.ranked += 1
+                self.rank[i] = self.ranked
                 self.events.append(Event(t, i, "phase_switch", {"rank": int(self.rank[i])}))
                 self.by_rank = np.argsort(np.where(self.rank > 0, self.rank, self.n + 1),
                                           kind="stable")  # fmt: skip
@@ -109,15 +152,12 @@ class _Run:
         transit = np.flatnonzero(self.phase == PHASE_TRANSIT)
         if len(transit) == 0:
             return
-        diff = p[:, None, :] - p[None, :, :]
-        detected = (diff * diff).sum(axis=-1) <= self.r_d2  # R1: within r_d (in space in 3D)
-        detected &= self.not_self
-        cells = cells_of(p, self.origin, self.res, self.shape)
+        cells = self.cells
         clock = time.perf_counter
         for i in transit:
             a = self.agents[i]
             began = clock()
-            a.map.sense(p[i], self._agent_cells(cells, detected[i]), a.remember)
+            a.map.sense(p[i], self._agent_cells(p, cells, i), a.remember)
             cell = (int(cells[i, 0]), int(cells[i, 1]))
             sensed = clock()
             if self._needs_plan(a, cell):
@@ -125,19 +165,10 @@ class _Run:
             self.timings["sensing"] += sensed - began
             self.timings["planning"] += clock() - sensed
 
-    def _agent_cells(self, cells: np.ndarray, seen: np.ndarray) -> np.ndarray:
-        """Cells occupied by the detected agents (R1), each grown by its R8 enlargement."""
-        blocks = []
-        for j in np.flatnonzero(seen):
-            g = self.agents[j].growth
-            if g == 0:
-                blocks.append(cells[j : j + 1])
-                continue
-            di, dj = np.mgrid[-g : g + 1, -g : g + 1]
-            block = cells[j] + np.stack([di.ravel(), dj.ravel()], axis=1)
-            inside = ((block >= 0) & (block <= self.last_cell)).all(axis=1)
-            blocks.append(block[inside])
-        return np.concatenate(blocks) if blocks else cells[:0]
+    def _agent_cells(self, p: np.ndarray, cells: np.ndarray, i: int) -> np.ndarray:
+        """Cells occupied by the agents agent i detects (R1), each grown by its R8 growth."""
+        m = _detected_cells(p, cells, i, self.r_d2, self.growth, self.last_cell, self.detected)
+        return self.detected[:m]
 
     # -- SPEC R8: cyclic behaviour, and the Remark-3 heuristic when resolving
     def check_deadlocks(self, k: int, t: float, d: np.ndarray) -> None:
@@ -150,10 +181,10 @@ class _Run:
                 "window": self.s.sim.deadlock_window,
             }))  # fmt: skip
             if self.s.sim.deadlock == "resolve":
-                a.growth = min(a.growth + 1, MAX_GROWTH)
+                self.growth[i] = min(self.growth[i] + 1, MAX_GROWTH)
                 a.remember = True
                 self.events.append(Event(t, i, "deadlock_resolution", {
-                    "growth_cells": a.growth, "memory": "static",
+                    "growth_cells": int(self.growth[i]), "memory": "static",
                 }))  # fmt: skip
 
     def _needs_plan(self, a: _Agent, cell: tuple[int, int]) -> bool:
@@ -239,7 +270,7 @@ def simulate(
         p = positions[k]
         now = float(t[k])
         try:
-            d = run.target_distance(p)  # one computation for phases and deadlocks
+            d = run.locate(p)  # cells and distances: one computation per step
             run.switch_phases(now, d)
             phase[k] = run.phase
             run.check_deadlocks(k, now, d)
@@ -256,7 +287,7 @@ def simulate(
             last = k
             break
     else:
-        run.switch_phases(float(t[steps]), run.target_distance(positions[steps]))
+        run.switch_phases(float(t[steps]), run.locate(positions[steps]))
         phase[steps] = run.phase
     return Result(
         scenario=scenario,
