@@ -129,9 +129,11 @@ def _sense(
 @njit(cache=True)
 def _sync_plan(colour, plan, dirty, dirty_list, state):
     """Make the plan snapshot equal to the current colours, touching only dirty cells."""
-    if state[_OVERFLOW] == 1:
-        plan[:, :] = colour
-        dirty[:, :] = 0
+    if state[_OVERFLOW] == 1:  # element by element: an array assignment would compile
+        for a in range(colour.shape[0]):  # numba's shape-mismatch error text, seconds of it
+            for b in range(colour.shape[1]):
+                plan[a, b] = colour[a, b]
+                dirty[a, b] = 0
     else:
         ny = colour.shape[1]
         for k in range(state[_N_DIRTY]):
