@@ -38,7 +38,7 @@ class Workspace:
         self.shape = shape
         self.arrays = (
             np.zeros((n, 2), np.int32),  # g as (straight, diagonal) move counts, side by side
-            np.zeros(n, np.int64),  # parent
+            np.zeros(n, np.int32),  # parent
             np.zeros(n, np.int32),  # stamp: 2 gen once opened in query gen, 2 gen + 1 closed
             np.zeros((cap, 3), np.float64),  # heap rows (f, h, node)
             np.zeros(n, np.int64),  # path output
@@ -70,9 +70,9 @@ def _before(f1, h1, n1, f2, h2, n2):
 
 @njit(cache=True, inline="always")
 def _sift_up(heap, k, f, h, node):
-    """Place (f, h, node) at hole k of the 4-ary heap, moving it up past larger parents."""
+    """Place (f, h, node) at hole k of the binary heap, moving it up past larger parents."""
     while k > 0:
-        parent = (k - 1) >> 2
+        parent = (k - 1) >> 1
         if not _before(f, h, node, heap[parent, 0], heap[parent, 1], heap[parent, 2]):
             break
         heap[k, 0] = heap[parent, 0]
@@ -86,10 +86,11 @@ def _sift_up(heap, k, f, h, node):
 
 @njit(cache=True, inline="always")
 def _push(heap, size, f, h, node):
-    """Insert (f, h, node) into the 4-ary heap of the given size; return the new size.
+    """Insert (f, h, node) into the binary heap of the given size; return the new size.
 
     heap rows are (f, h, node) packed as float64 (cell indices are exact below 2**53), so
-    the four children of an entry sit side by side in memory.
+    the two children of an entry sit side by side in memory (a binary heap measured
+    faster than a 4-ary one on 1000 x 1000 grids).
     """
     _sift_up(heap, size, f, h, node)
     return size + 1
@@ -108,11 +109,11 @@ def _pop(heap, size):
         return 0
     k = 0
     while True:
-        first = 4 * k + 1
+        first = 2 * k + 1
         if first >= size:
             break
         best = first
-        for c in range(first + 1, min(first + 4, size)):
+        for c in range(first + 1, min(first + 2, size)):
             if _before(heap[c, 0], heap[c, 1], heap[c, 2],
                        heap[best, 0], heap[best, 1], heap[best, 2]):  # fmt: skip
                 best = c
