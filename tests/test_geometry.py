@@ -190,11 +190,9 @@ def test_symmetric_under_reversal() -> None:
 
 
 def _segment_clear(colour: np.ndarray, s: Cell, e: Cell, free: list[Cell]) -> bool:
-    """Call the compiled segment_clear with a scratch buffer of the documented size."""
-    rows = 2 * (abs(e[0] - s[0]) + abs(e[1] - s[1])) + 1
-    buf = np.empty((rows, 2), np.int64)
+    """Call the compiled segment_clear with the free cells as an (k, 2) array."""
     free_arr = np.asarray(free, np.int64).reshape(-1, 2)
-    return bool(segment_clear(colour, s[0], s[1], e[0], e[1], free_arr, buf))
+    return bool(segment_clear(colour, s[0], s[1], e[0], e[1], free_arr))
 
 
 @pytest.mark.parametrize("density", [0.0, 0.05, 0.2, 0.5])

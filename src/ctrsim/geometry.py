@@ -11,22 +11,31 @@ BLACK = 2
 
 
 @njit(cache=True)
-def _push(out: np.ndarray, n: int, i: int, j: int) -> int:
-    """Append cell (i, j) to out[n]; return the new count."""
-    out[n, 0] = i
-    out[n, 1] = j
-    return n + 1
+def _visit(out, n, i, j, colour, free, check):
+    """One cell of a traversal: append it to out, or (check) test that it is white or in
+    free. Returns the new count, or -1 for a cell that fails the test."""
+    if not check:
+        out[n, 0] = i
+        out[n, 1] = j
+        return n + 1
+    if colour[i, j] == WHITE:
+        return n + 1
+    for f in range(free.shape[0]):
+        if free[f, 0] == i and free[f, 1] == j:
+            return n + 1
+    return -1
 
 
 @njit(cache=True)
-def supercover(i0: int, j0: int, i1: int, j1: int, out: np.ndarray) -> int:
-    """Write into out (rows of (i, j)) every cell met by the segment between two cell centres.
+def _traverse(i0, j0, i1, j1, out, colour, free, check):
+    """Integer supercover traversal (Dedu) of the segment between two cell centres.
 
-    Integer supercover traversal (Dedu): where the segment passes exactly through a grid
-    corner, both side cells are included, matching R4's no-corner-cutting rule. out needs
-    2 * (|i1 - i0| + |j1 - j0|) + 1 rows. Returns the number of cells written.
+    Where the segment passes exactly through a grid corner both side cells are met,
+    matching R4's no-corner-cutting rule. Each cell goes to _visit: with check False
+    the cells are written to out; with check True the walk stops at the first cell that
+    is neither white nor in free, and returns -1. Otherwise returns the number of cells.
     """
-    n = _push(out, np.int64(0), i0, j0)  # int64, as in the later calls: one specialisation
+    n = _visit(out, np.int64(0), i0, j0, colour, free, check)
     dx = i1 - i0
     dy = j1 - j0
     xstep = 1 if dx >= 0 else -1
@@ -46,14 +55,14 @@ def supercover(i0: int, j0: int, i1: int, j1: int, out: np.ndarray) -> int:
             if error > ddx:
                 y += ystep
                 error -= ddx
-                if error + errorprev < ddx:
-                    n = _push(out, n, x, y - ystep)
-                elif error + errorprev > ddx:
-                    n = _push(out, n, x - xstep, y)
-                else:
-                    n = _push(out, n, x, y - ystep)
-                    n = _push(out, n, x - xstep, y)
-            n = _push(out, n, x, y)
+                if error + errorprev <= ddx and n >= 0:
+                    n = _visit(out, n, x, y - ystep, colour, free, check)
+                if error + errorprev >= ddx and n >= 0:
+                    n = _visit(out, n, x - xstep, y, colour, free, check)
+            if n >= 0:
+                n = _visit(out, n, x, y, colour, free, check)
+            if n < 0:
+                return -1
             errorprev = error
     else:
         error = dy
@@ -64,37 +73,36 @@ def supercover(i0: int, j0: int, i1: int, j1: int, out: np.ndarray) -> int:
             if error > ddy:
                 x += xstep
                 error -= ddy
-                if error + errorprev < ddy:
-                    n = _push(out, n, x - xstep, y)
-                elif error + errorprev > ddy:
-                    n = _push(out, n, x, y - ystep)
-                else:
-                    n = _push(out, n, x - xstep, y)
-                    n = _push(out, n, x, y - ystep)
-            n = _push(out, n, x, y)
+                if error + errorprev <= ddy and n >= 0:
+                    n = _visit(out, n, x - xstep, y, colour, free, check)
+                if error + errorprev >= ddy and n >= 0:
+                    n = _visit(out, n, x, y - ystep, colour, free, check)
+            if n >= 0:
+                n = _visit(out, n, x, y, colour, free, check)
+            if n < 0:
+                return -1
             errorprev = error
     return n
 
 
 @njit(cache=True)
-def segment_clear(
-    colour: np.ndarray, i0: int, j0: int, i1: int, j1: int, free: np.ndarray, buf: np.ndarray
-) -> bool:
-    """Is every supercover cell of the segment white, or one of the cells listed in free?"""
-    n = supercover(i0, j0, i1, j1, buf)
-    for k in range(n):
-        a = buf[k, 0]
-        b = buf[k, 1]
-        if colour[a, b] == WHITE:
-            continue
-        ok = False
-        for f in range(free.shape[0]):
-            if free[f, 0] == a and free[f, 1] == b:
-                ok = True
-                break
-        if not ok:
-            return False
-    return True
+def supercover(i0: int, j0: int, i1: int, j1: int, out: np.ndarray) -> int:
+    """Write into out (rows of (i, j)) every cell met by the segment between two cell centres.
+
+    Integer supercover traversal: where the segment passes exactly through a grid
+    corner, both side cells are included, matching R4's no-corner-cutting rule. out needs
+    2 * (|i1 - i0| + |j1 - j0|) + 1 rows. Returns the number of cells written.
+    """
+    return _traverse(i0, j0, i1, j1, out, np.zeros((1, 1), np.uint8), out[:0], False)
+
+
+@njit(cache=True)
+def segment_clear(colour: np.ndarray, i0: int, j0: int, i1: int, j1: int, free: np.ndarray) -> bool:
+    """Is every supercover cell of the segment white, or one of the cells listed in free?
+
+    Walks the segment once and stops at the first obstructed cell; stores nothing.
+    """
+    return _traverse(i0, j0, i1, j1, free[:0], colour, free, True) >= 0
 
 
 def colour_of_blocked(blocked: np.ndarray) -> np.ndarray:

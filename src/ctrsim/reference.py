@@ -134,7 +134,6 @@ class ReferencePlanner:
     def __init__(self, shape: tuple[int, int], world: np.ndarray, goal: tuple[int, int]) -> None:
         self.world = np.asarray(world, np.float64)
         self.goal = goal
-        self.buf = np.zeros((2 * (shape[0] + shape[1]) + 1, 2), np.int64)
 
     def plan(self, colour: np.ndarray, start: tuple[int, int]) -> Plan | None:
         """A fresh plan from start on colour, or None when no path exists."""
@@ -152,7 +151,7 @@ class ReferencePlanner:
             return None
         cells = np.array(prefix + rest, np.int64)
         out = np.empty(len(cells) + 1, np.int64)
-        n_wp = prune.py_func(cells, len(prefix), colour, self.buf, out)
+        n_wp = prune.py_func(cells, len(prefix), colour, out)
         return Plan(cells, len(prefix), cells[out[:n_wp]])
 
     def clear_from(self, plan: Plan, leg: int, colour: np.ndarray, cell: tuple[int, int]) -> bool:
@@ -160,5 +159,4 @@ class ReferencePlanner:
         from .planning import _plan_clear
 
         free = plan.cells[: plan.n_escape]
-        return bool(_plan_clear.py_func(colour, plan.waypoints, leg, cell[0], cell[1], free,
-                                        self.buf))  # fmt: skip
+        return bool(_plan_clear.py_func(colour, plan.waypoints, leg, cell[0], cell[1], free))

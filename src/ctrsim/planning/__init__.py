@@ -25,7 +25,7 @@ def _copy_path(lin, n, ny, out, at):
 
 @njit(cache=True)
 def _make_plan(colour, si, sj, gi, gj, world, g, parent, stamp, heap, lin, generation, cells,
-               wp, buf):  # fmt: skip
+               wp):  # fmt: skip
     """R4 + R4b + R5 in one call: write S into cells, waypoint indices into wp.
 
     Returns (len(S), escape prefix length, number of waypoints); len(S) = 0 when there is
@@ -50,17 +50,17 @@ def _make_plan(colour, si, sj, gi, gj, world, g, parent, stamp, heap, lin, gener
     if n <= 0:
         return n, 0, 0
     n_cells = _copy_path(lin, n, ny, cells, n_cells)
-    n_wp = prune(cells[:n_cells], n_escape, colour, buf, wp)
+    n_wp = prune(cells[:n_cells], n_escape, colour, wp)
     return n_cells, n_escape, n_wp
 
 
 @njit(cache=True)
-def _plan_clear(colour, w, leg, ci, cj, free, buf):
+def _plan_clear(colour, w, leg, ci, cj, free):
     """Are the agent's cell -> W_leg and every segment W_leg -> ... -> W_M unobstructed?"""
-    if leg < w.shape[0] and not segment_clear(colour, ci, cj, w[leg, 0], w[leg, 1], free, buf):
+    if leg < w.shape[0] and not segment_clear(colour, ci, cj, w[leg, 0], w[leg, 1], free):
         return False
     for k in range(leg, w.shape[0] - 1):
-        if not segment_clear(colour, w[k, 0], w[k, 1], w[k + 1, 0], w[k + 1, 1], free, buf):
+        if not segment_clear(colour, w[k, 0], w[k, 1], w[k + 1, 0], w[k + 1, 1], free):
             return False
     return True
 
@@ -82,7 +82,6 @@ class Planner:
         n = shape[0] * shape[1]
         self.cells = np.zeros((n, 2), np.int64)
         self.wp = np.zeros(n + 1, np.int64)
-        self.buf = np.zeros((2 * (shape[0] + shape[1]) + 1, 2), np.int64)
         self.world = np.asarray(world, np.float64)  # x0, y0, res, gx, gy, D
         self.goal = goal
 
@@ -90,7 +89,7 @@ class Planner:
         """A fresh plan from start on colour (R4, R4b, R5), or None when no path exists."""
         n, n_escape, n_wp = _make_plan(colour, start[0], start[1], self.goal[0], self.goal[1],
                                        self.world, *self.ws.arrays, self.ws.generation,
-                                       self.cells, self.wp, self.buf)  # fmt: skip
+                                       self.cells, self.wp)  # fmt: skip
         if n < 0:
             raise RuntimeError("A* heap overflow: the workspace is smaller than the grid")
         if n == 0:
@@ -104,4 +103,4 @@ class Planner:
         SPEC R6 "on-conflict"; cells of the plan's R4b escape prefix count as white.
         """
         free = plan.cells[: plan.n_escape]
-        return bool(_plan_clear(colour, plan.waypoints, leg, cell[0], cell[1], free, self.buf))
+        return bool(_plan_clear(colour, plan.waypoints, leg, cell[0], cell[1], free))

@@ -9,7 +9,7 @@ from ..geometry import as_cell, colour_of_blocked, segment_clear
 
 
 @njit(cache=True)
-def prune(path, n_escape, colour, buf, out):
+def prune(path, n_escape, colour, out):
     """Write into out the indices into path of its waypoints (SPEC R5); return their count.
 
     A segment is unobstructed when every supercover cell is white or one of the first
@@ -23,9 +23,8 @@ def prune(path, n_escape, colour, buf, out):
     i = 1
     while i < n:
         w = out[m - 1]
-        if i == w + 1 or segment_clear(
-            colour, path[w, 0], path[w, 1], path[i, 0], path[i, 1], free, buf
-        ):
+        a, b = path[w], path[i]
+        if i == w + 1 or segment_clear(colour, a[0], a[1], b[0], b[1], free):
             i += 1
         else:
             out[m] = i - 1
@@ -36,16 +35,10 @@ def prune(path, n_escape, colour, buf, out):
     return m
 
 
-def _buffer(path: np.ndarray) -> np.ndarray:
-    """Scratch rows for the longest supercover between two cells of path."""
-    span = np.ptp(path, axis=0).sum() if len(path) else 0
-    return np.empty((2 * int(span) + 1, 2), np.int64)
-
-
 def waypoint_indices(path: np.ndarray, colour: np.ndarray, n_escape: int = 0) -> np.ndarray:
     """Indices into the (k, 2) cell array path of the waypoints W (SPEC R5)."""
     out = np.empty(len(path) + 1, np.int64)
-    m = prune(path, n_escape, colour, _buffer(path), out)
+    m = prune(path, n_escape, colour, out)
     return out[:m]
 
 
