@@ -146,6 +146,21 @@ def test_same_results_with_1_and_2_workers_and_dask(tmp_path) -> None:
     assert _results(tmp_path / "dask") == one
 
 
+def test_dask_batches_shrink_and_cover_every_run_once() -> None:
+    """Guided self-scheduling: each batch is 1 / (4 slots) of the rest, at least one run."""
+    from ctrsim.sweep import batches
+
+    specs = list(range(200))
+    out = batches(specs, 2)  # type: ignore[arg-type]
+    assert [s for b in out for s in b] == specs  # in order, none lost or repeated
+    sizes = [len(b) for b in out]
+    assert sizes[0] == 25 and sizes[-1] == 1
+    assert sizes == sorted(sizes, reverse=True)
+    assert len(out) < 60  # far fewer tasks than runs
+    assert batches([], 2) == []
+    assert [len(b) for b in batches(list(range(3)), 4)] == [1, 1, 1]
+
+
 def test_resume_after_kill_minus_9(tmp_path) -> None:
     """kill -9 mid-sweep loses only the run in flight; resuming completes with no duplicate."""
     path = _write(tmp_path, SMALL)

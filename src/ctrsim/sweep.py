@@ -273,7 +273,25 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     return row
 
 
-# ---------------------------------------------------------------- storage
+def run_batch(specs: list[RunSpec]) -> list[dict[str, Any]]:
+    """run_one for each spec, in order: one dask task for several runs."""
+    return [run_one(spec) for spec in specs]
+
+
+def batches(specs: list[RunSpec], slots: int) -> list[list[RunSpec]]:
+    """Split specs into tasks of decreasing size (guided self-scheduling).
+
+    Each batch takes 1 / (4 slots) of the runs still unassigned, at least one: few tasks
+    while many runs remain (dask's per-task cost on the scheduler, which shares the
+    cores with the runs, stays small), single runs at the end (no worker waits long for
+    another's last batch).
+    """
+    out, start = [], 0
+    while start < len(specs):
+        size = max(1, (len(specs) - start) // (4 * slots))
+        out.append(specs[start : start + size])
+        start += size
+    return out
 
 
 def _quote(name: str) -> str:
@@ -412,22 +430,36 @@ def _dask_modules():
     return dask.config, Client, LocalCluster, as_completed
 
 
+# A local cluster runs a few long, GIL-holding, CPU-bound tasks on as many cores: dask's
+# own periodic work (statistical profiler every 10 ms, event-loop ticks every 20 ms,
+# memory and system monitors, work stealing) takes cycles and the GIL from the runs.
+# Measured on 2 cores: each run about 8 % slower with the defaults, 4 % with these.
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "2s",
+    "distributed.admin.system-monitor.interval": "10s",
+    "distributed.admin.system-monitor.disk": False,
+    "distributed.worker.memory.monitor-interval": "10s",
+    "distributed.scheduler.work-stealing": False,  # tasks are queued on the scheduler
+    "distributed.scheduler.active-memory-manager.start": False,  # results are not kept
+}
+
+
 def _dask(specs: list[RunSpec], workers: int, address: str) -> Iterator[dict[str, Any]]:
     dask_config, Client, LocalCluster, as_completed = _dask_modules()
-    # the workers' statistical profiler samples every 10 ms and takes the GIL from the
-    # (GIL-holding) simulation: about 20 % of throughput on 2 cores
-    dask_config.set({"distributed.worker.profile.enabled": False})
     cluster = None
     if address == "local":
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)  # fmt: skip
+        with dask_config.set(LOCAL_CLUSTER_CONFIG):  # read when the processes start
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)  # fmt: skip
         client = Client(cluster)
     else:
         client = Client(address)
     try:
-        futures = client.map(run_one, specs, pure=False)
+        slots = sum(client.nthreads().values()) if cluster is None else workers
+        futures = client.map(run_batch, batches(specs, max(1, slots)), pure=False)
         for f in as_completed(futures):
-            yield f.result()
+            yield from f.result()
     finally:
         client.close()
         if cluster is not None:
