@@ -210,12 +210,22 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, g, parent, stamp, heap
     g[start, 1] = 0
     parent[start] = -1
     stamp[start] = opened
-    f, h = _key(si, sj, 0, 0, mode, gi, gj, world)
-    size = _push(heap, 0, f, h, start)
+    # the smallest entry is often the one just generated (a straight run towards the
+    # goal keeps f): it waits in a one-entry stash, ahead of the heap, instead of being
+    # pushed and popped at once. The stash is never larger than any heap entry, so the
+    # pop order is the heap's own.
+    held_f, held_h = _key(si, sj, 0, 0, mode, gi, gj, world)
+    held_node = start
+    held = True
+    size = 0
     goal = -1
-    while size > 0:
-        node = np.int64(heap[0, 2])
-        size = _pop(heap, size)
+    while held or size > 0:
+        if held:
+            node = held_node
+            held = False
+        else:
+            node = np.int64(heap[0, 2])
+            size = _pop(heap, size)
         if stamp[node] == closed:
             continue
         stamp[node] = closed
@@ -258,11 +268,21 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, g, parent, stamp, heap
             g[nb, 1] = nd
             parent[nb] = node
             f, h = _key(i + di, j + dj, ns, nd, mode, gi, gj, world)
+            entry = nb
+            if held:
+                if _before(f, h, nb, held_f, held_h, held_node):  # the new one is smallest
+                    f, held_f = held_f, f
+                    h, held_h = held_h, h
+                    entry, held_node = held_node, nb
+            elif size == 0 or _before(f, h, nb, heap[0, 0], heap[0, 1], heap[0, 2]):
+                held_f, held_h, held_node = f, h, nb
+                held = True
+                continue
             if size == heap.shape[0]:
                 size = _compact(heap, size, g, stamp, closed, ny, mode, gi, gj, world)
                 if size == heap.shape[0]:  # cannot happen with Workspace's capacity
                     return -1
-            size = _push(heap, size, f, h, nb)
+            size = _push(heap, size, f, h, entry)
     if goal < 0:
         return 0
     n = 0
