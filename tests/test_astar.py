@@ -495,7 +495,7 @@ def test_heap_compaction_keeps_results() -> None:
     colour = grid.view(np.uint8)
     normal = Workspace(grid.shape)
     small = Workspace(grid.shape)
-    small.arrays = (*small.arrays[:3], np.zeros((600, 3)), small.arrays[4])
+    small.arrays = (small.arrays[0], np.zeros((600, 3)), small.arrays[2])
     for goal in [(1, 299), (0, 298), (2, 297)]:
         a = run_search(normal, colour, (1, 0), GOAL_CELL, goal)
         b = run_search(small, colour, (1, 0), GOAL_CELL, goal)

@@ -24,8 +24,7 @@ def _copy_path(lin, n, ny, out, at):
 
 
 @njit(cache=True)
-def _make_plan(colour, si, sj, gi, gj, world, g, parent, stamp, heap, lin, generation, cells,
-               wp):  # fmt: skip
+def _make_plan(colour, si, sj, gi, gj, world, info, heap, lin, generation, cells, wp):  # fmt: skip
     """R4 + R4b + R5 in one call: write S into cells, waypoint indices into wp.
 
     Returns (len(S), escape prefix length, number of waypoints); len(S) = 0 when there is
@@ -37,7 +36,7 @@ def _make_plan(colour, si, sj, gi, gj, world, g, parent, stamp, heap, lin, gener
     n_cells = np.int64(0)
     if colour[si, sj] != WHITE:  # SPEC R4b: escape through non-black cells first
         n = search(colour, np.int64(GRAY), si, sj, np.int64(GOAL_WHITE), np.int64(0),
-                   np.int64(0), world, g, parent, stamp, heap, lin, generation)  # fmt: skip
+                   np.int64(0), world, info, heap, lin, generation)  # fmt: skip
         if n <= 0:
             return n, 0, 0
         n_cells = _copy_path(lin, n - 1, ny, cells, n_cells)
@@ -46,7 +45,7 @@ def _make_plan(colour, si, sj, gi, gj, world, g, parent, stamp, heap, lin, gener
     # SPEC R4: the target's cell, or any white cell inside B(p_g, D) when it is not white
     mode = np.int64(GOAL_CELL if colour[gi, gj] == WHITE else GOAL_BALL)
     n = search(colour, np.int64(WHITE), si, sj, mode, gi, gj, world,
-               g, parent, stamp, heap, lin, generation)  # fmt: skip
+               info, heap, lin, generation)  # fmt: skip
     if n <= 0:
         return n, 0, 0
     n_cells = _copy_path(lin, n, ny, cells, n_cells)

@@ -27,6 +27,7 @@ _LAST_GENERATION = (np.iinfo(np.int32).max - 1) // 2 - 1
 _DI = np.array([1, -1, 0, 0, 1, 1, -1, -1], np.int64)
 _DJ = np.array([0, 0, 1, -1, 1, -1, 1, -1], np.int64)
 _NEED = np.array([1, 2, 4, 8, 5, 9, 6, 10], np.int64)
+_STAMP, _PARENT, _GS, _GD = 0, 1, 2, 3  # columns of the per-cell rows
 
 
 class Workspace:
@@ -37,9 +38,10 @@ class Workspace:
         cap = n + 16  # heap capacity; compacted to the open nodes (< n) when full
         self.shape = shape
         self.arrays = (
-            np.zeros((n, 2), np.int32),  # g as (straight, diagonal) move counts, side by side
-            np.zeros(n, np.int32),  # parent
-            np.zeros(n, np.int32),  # stamp: 2 gen once opened in query gen, 2 gen + 1 closed
+            # per cell, in one 16-byte row (one cache line holds all a visit touches):
+            # stamp (2 gen once opened in query gen, 2 gen + 1 closed), parent, and g as
+            # counts of straight and diagonal moves
+            np.zeros((n, 4), np.int32),
             np.zeros((cap, 3), np.float64),  # heap rows (f, h, node)
             np.zeros(n, np.int64),  # path output
         )
@@ -161,7 +163,7 @@ def _is_goal(i, j, mode, gi, gj, colour, world):
 
 
 @njit(cache=True)
-def _compact(heap, size, g, stamp, closed, ny, mode, gi, gj, world):
+def _compact(heap, size, info, closed, ny, mode, gi, gj, world):
     """Keep one entry per open node (the one matching its current g) and re-heapify.
 
     Lazy deletion leaves entries of closed nodes and stale entries behind; afterwards
@@ -170,10 +172,10 @@ def _compact(heap, size, g, stamp, closed, ny, mode, gi, gj, world):
     keep = 0
     for k in range(size):
         node = np.int64(heap[k, 2])
-        if stamp[node] == closed:
+        if info[node, _STAMP] == closed:
             continue
         a = node // ny
-        f, _ = _key(a, node - a * ny, g[node, 0], g[node, 1], mode, gi, gj, world)
+        f, _ = _key(a, node - a * ny, info[node, _GS], info[node, _GD], mode, gi, gj, world)
         if heap[k, 0] == f:
             heap[keep, 0] = heap[k, 0]
             heap[keep, 1] = heap[k, 1]
@@ -186,8 +188,7 @@ def _compact(heap, size, g, stamp, closed, ny, mode, gi, gj, world):
 
 
 @njit(cache=True)
-def search(colour, max_pass, si, sj, mode, gi, gj, world, g, parent, stamp, heap, path,
-           generation):  # fmt: skip
+def search(colour, max_pass, si, sj, mode, gi, gj, world, info, heap, path, generation):
     """Best-first search from (si, sj); write the path as linear indices; return its length.
 
     A cell may be entered when colour <= max_pass (WHITE for R4, GRAY for the R4b escape);
@@ -200,16 +201,17 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, g, parent, stamp, heap
     nx, ny = colour.shape
     cells = colour.reshape(-1)
     if generation[0] >= _LAST_GENERATION:  # the stamps would wrap: start afresh
-        stamp[:] = 0
+        for k in range(info.shape[0]):
+            info[k, _STAMP] = 0
         generation[0] = 0
     generation[0] += 1
     opened = 2 * np.int64(generation[0])
     closed = opened + 1
     start = si * ny + sj
-    g[start, 0] = 0
-    g[start, 1] = 0
-    parent[start] = -1
-    stamp[start] = opened
+    info[start, _GS] = 0
+    info[start, _GD] = 0
+    info[start, _PARENT] = -1
+    info[start, _STAMP] = opened
     # the smallest entry is often the one just generated (a straight run towards the
     # goal keeps f): it waits in a one-entry stash, ahead of the heap, instead of being
     # pushed and popped at once. The stash is never larger than any heap entry, so the
@@ -226,16 +228,16 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, g, parent, stamp, heap
         else:
             node = np.int64(heap[0, 2])
             size = _pop(heap, size)
-        if stamp[node] == closed:
+        if info[node, _STAMP] == closed:
             continue
-        stamp[node] = closed
+        info[node, _STAMP] = closed
         i = node // ny
         j = node - i * ny
         if _is_goal(i, j, mode, gi, gj, colour, world):
             goal = node
             break
-        g_s = g[node, 0]
-        g_d = g[node, 1]
+        g_s = info[node, _GS]
+        g_d = info[node, _GD]
         # which straight neighbours may be entered: a diagonal needs both it passes by
         free = 0
         if i + 1 < nx and cells[node + ny] <= max_pass:
@@ -256,17 +258,17 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, g, parent, stamp, heap
             diagonal = d >= 4
             if diagonal and cells[nb] > max_pass:
                 continue
-            st = stamp[nb]
+            st = info[nb, _STAMP]
             if st == closed:
                 continue
             ns = g_s + (0 if diagonal else 1)
             nd = g_d + (1 if diagonal else 0)
-            if st == opened and ns + nd * SQRT2 >= g[nb, 0] + g[nb, 1] * SQRT2:
+            if st == opened and ns + nd * SQRT2 >= info[nb, _GS] + info[nb, _GD] * SQRT2:
                 continue
-            stamp[nb] = opened
-            g[nb, 0] = ns
-            g[nb, 1] = nd
-            parent[nb] = node
+            info[nb, _STAMP] = opened
+            info[nb, _PARENT] = node
+            info[nb, _GS] = ns
+            info[nb, _GD] = nd
             f, h = _key(i + di, j + dj, ns, nd, mode, gi, gj, world)
             entry = nb
             if held:
@@ -279,7 +281,7 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, g, parent, stamp, heap
                 held = True
                 continue
             if size == heap.shape[0]:
-                size = _compact(heap, size, g, stamp, closed, ny, mode, gi, gj, world)
+                size = _compact(heap, size, info, closed, ny, mode, gi, gj, world)
                 if size == heap.shape[0]:  # cannot happen with Workspace's capacity
                     return -1
             size = _push(heap, size, f, h, entry)
@@ -290,7 +292,7 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, g, parent, stamp, heap
     while node >= 0:
         path[n] = node
         n += 1
-        node = parent[node]
+        node = info[node, _PARENT]
     for k in range(n // 2):  # reverse in place: start first
         path[k], path[n - 1 - k] = path[n - 1 - k], path[k]
     return n
