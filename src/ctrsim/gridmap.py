@@ -108,10 +108,10 @@ def _sense_static(
 def _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, state):
     """Replace the agent sources old_cells by new_cells (rows (i, j)); adds before removing."""
     for k in range(new_cells.shape[0]):
-        _add_black(new_cells[k, 0], new_cells[k, 1], 1, m,
+        _add_black(new_cells[k, 0], new_cells[k, 1], np.int64(1), m,
                    black, near, colour, plan, dirty, dirty_list, state)  # fmt: skip
     for k in range(old_cells.shape[0]):
-        _add_black(old_cells[k, 0], old_cells[k, 1], -1, m,
+        _add_black(old_cells[k, 0], old_cells[k, 1], np.int64(-1), m,
                    black, near, colour, plan, dirty, dirty_list, state)  # fmt: skip
 
 
