@@ -11,7 +11,19 @@ from .formation import GUARD
 
 
 @njit(cache=True)
-def altitude_kernel(vx, vy, px, py, pz, gx, gy, altitude, eps_z, speed, climb_speed):
+def altitude_kernel(
+    vx: float,
+    vy: float,
+    px: float,
+    py: float,
+    pz: float,
+    gx: float,
+    gy: float,
+    altitude: float,
+    eps_z: float,
+    speed: float,
+    climb_speed: float,
+) -> tuple[float, float, float]:
     """The altitude law on floats; returns (vx, vy, vz)."""
     gap = altitude - pz
     sigma_z = min(1.0, abs(gap) / eps_z)

@@ -17,7 +17,7 @@ GUARD = 1e-9  # below this a norm counts as zero (SPEC R14)
 
 
 @njit(cache=True)
-def saturation_kernel(d, l_a, eps_a):
+def saturation_kernel(d: float, l_a: float, eps_a: float) -> float:
     """s(d) of (17)-(21) on floats."""
     return min(1.0, max(0.0, (d - l_a - eps_a) / (-2.0 * eps_a)))
 
@@ -31,7 +31,17 @@ def saturation(d: float, l_a: float, eps_a: float) -> float:
 
 
 @njit(cache=True)
-def leader_kernel(px, py, gx, gy, radius, eps_g, speed, hx, hy):
+def leader_kernel(
+    px: float,
+    py: float,
+    gx: float,
+    gy: float,
+    radius: float,
+    eps_g: float,
+    speed: float,
+    hx: float,
+    hy: float,
+) -> tuple[float, float]:
     """Leader law (10)-(14) on floats; returns (vx, vy)."""
     ox = gx - px
     oy = gy - py
@@ -66,7 +76,9 @@ def leader_velocity(
 
 
 @njit(cache=True)
-def slot_kernel(lx, ly, gx, gy, radius, n, k):
+def slot_kernel(
+    lx: float, ly: float, gx: float, gy: float, radius: float, n: int, k: int
+) -> tuple[float, float]:
     """Slot of rank k of n from the leader at (lx, ly) on floats; returns (x, y)."""
     theta = math.atan2(ly - gy, lx - gx)
     angle = theta - 2.0 * math.pi * (k - 1) / n
@@ -88,7 +100,19 @@ def slot_positions(leader: np.ndarray, target: np.ndarray, radius: float, n: int
 
 
 @njit(cache=True)
-def follower_kernel(px, py, sx, sy, points, lower, l_a, eps_a, speed, hx, hy):
+def follower_kernel(
+    px: float,
+    py: float,
+    sx: float,
+    sy: float,
+    points: np.ndarray,
+    lower: np.ndarray,
+    l_a: float,
+    eps_a: float,
+    speed: float,
+    hx: float,
+    hy: float,
+) -> tuple[float, float]:
     """Follower laws (15)-(22) and R12 on floats; the lower-ranked agents are the rows
     `lower` of points (rank 1 first). Returns (vx, vy)."""
     m = lower.shape[0]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .altitude import altitude_kernel
@@ -23,7 +24,19 @@ SPEED, EPS_W, RADIUS, EPS_G, L_A, EPS_A, ALTITUDE, EPS_Z, CLIMB = range(9)
 
 
 @njit(cache=True)
-def team_velocities(p, phase, rank, by_rank, heading, wps, n_wps, leg, target, params, v):
+def team_velocities(
+    p: np.ndarray,
+    phase: np.ndarray,
+    rank: np.ndarray,
+    by_rank: np.ndarray,
+    heading: np.ndarray,
+    wps: np.ndarray,
+    n_wps: np.ndarray,
+    leg: np.ndarray,
+    target: np.ndarray,
+    params: np.ndarray,
+    v: np.ndarray,
+) -> None:
     """Write every agent's velocity into v (n, dim) and its unit heading into heading.
 
     Phase 1: law (9) towards W_leg, moving on to the next waypoint within eps_w; with

@@ -9,7 +9,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def transit_kernel(px, py, wx, wy, speed):
+def transit_kernel(px: float, py: float, wx: float, wy: float, speed: float) -> tuple[float, float]:
     """Law (9) on floats for a nonzero offset; returns (vx, vy)."""
     ox = wx - px
     oy = wy - py
