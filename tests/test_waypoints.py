@@ -103,6 +103,38 @@ def test_matches_reference_algorithm(seed: int) -> None:
     assert n_inner >= 5
 
 
+def random_walk(rng: np.random.Generator) -> tuple[np.ndarray, list[Cell]]:
+    """A random grid and a random 8-connected walk on it with long runs of one move,
+    crossing blocked cells and cutting blocked corners (not an A* path)."""
+    shape = (int(rng.integers(4, 16)), int(rng.integers(4, 16)))
+    blocked = rng.random(shape) < rng.uniform(0.0, 0.3)
+    path = [(int(rng.integers(shape[0])), int(rng.integers(shape[1])))]
+    move = (1, 1)
+    for _ in range(int(rng.integers(1, 40))):
+        if rng.random() < 0.3:
+            move = (int(rng.integers(-1, 2)), int(rng.integers(-1, 2)))
+        nxt = (path[-1][0] + move[0], path[-1][1] + move[1])
+        if move != (0, 0) and 0 <= nxt[0] < shape[0] and 0 <= nxt[1] < shape[1]:
+            path.append(nxt)
+    return blocked, path
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_matches_reference_on_any_walk(seed: int) -> None:
+    """Any neighbour path (runs of one move, blocked cells on it, cut corners) gives the
+    waypoints of the R5 loop: the shortcut along repeated moves checks what it skips."""
+    rng = np.random.default_rng(100 + seed)
+    n_long = 0
+    for _ in range(150):
+        blocked, path = random_walk(rng)
+        free = int(rng.integers(0, len(path) + 1)) if rng.random() < 0.3 else 0
+        got = waypoints(path, blocked, free)
+        expected = [path[k] for k in reference_indices(path, blocked, free)]
+        assert got == expected, (path, free, blocked.astype(int).tolist())
+        n_long += len(path) > 10
+    assert n_long > 50
+
+
 @pytest.mark.parametrize("seed", range(4, 8))
 def test_first_and_last_kept_and_subsequence(seed: int) -> None:
     """W_1 = S_1, W_M = S_N and the waypoints are a subsequence of the path in order."""

@@ -11,19 +11,25 @@ BLACK = 2
 
 
 @njit(cache=True)
+def cell_clear(colour: np.ndarray, i: int, j: int, free: np.ndarray) -> bool:
+    """Is cell (i, j) white, or one of the cells listed in free (rows (i, j))?"""
+    if colour[i, j] == WHITE:
+        return True
+    f = 0
+    while f < free.shape[0] and not (free[f, 0] == i and free[f, 1] == j):
+        f += 1
+    return f < free.shape[0]
+
+
+@njit(cache=True)
 def _visit(out, n, i, j, colour, free, check):
-    """One cell of a traversal: append it to out, or (check) test that it is white or in
-    free. Returns the new count, or -1 for a cell that fails the test."""
+    """One cell of a traversal: append it to out, or (check) test it with cell_clear.
+    Returns the new count, or -1 for a cell that fails the test."""
     if not check:
         out[n, 0] = i
         out[n, 1] = j
         return n + 1
-    if colour[i, j] == WHITE:
-        return n + 1
-    for f in range(free.shape[0]):
-        if free[f, 0] == i and free[f, 1] == j:
-            return n + 1
-    return -1
+    return n + 1 if cell_clear(colour, i, j, free) else -1
 
 
 @njit(cache=True)

@@ -5,7 +5,35 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..geometry import as_cell, colour_of_blocked, segment_clear
+from ..geometry import as_cell, cell_clear, colour_of_blocked, segment_clear
+
+
+@njit(cache=True)
+def _run_reach(path, w, colour, free):
+    """The last index r such that the segments from path[w] to path[w + 1 .. r] are known
+    unobstructed without walking them: at least w + 1 (a legal move), and further while
+    the path repeats its first move from w and the cells that segment meets stay white
+    or free. A segment along a straight run meets just the run's cells; along a diagonal
+    run it passes exactly through grid corners and also meets both cells beside each
+    corner (what R4's corner rule checks)."""
+    n = path.shape[0]
+    if w + 2 >= n or not cell_clear(colour, path[w, 0], path[w, 1], free):
+        return w + 1
+    di = path[w + 1, 0] - path[w, 0]
+    dj = path[w + 1, 1] - path[w, 1]
+    k = w
+    while k + 1 < n and path[k + 1, 0] - path[k, 0] == di and path[k + 1, 1] - path[k, 1] == dj:
+        a, b = path[k, 0], path[k, 1]
+        if not cell_clear(colour, a + di, b + dj, free):
+            break
+        if (
+            di != 0
+            and dj != 0
+            and not (cell_clear(colour, a + di, b, free) and cell_clear(colour, a, b + dj, free))
+        ):
+            break
+        k += 1
+    return max(k, w + 1)
 
 
 @njit(cache=True)
@@ -14,21 +42,24 @@ def prune(path, n_escape, colour, out):
 
     A segment is unobstructed when every supercover cell is white or one of the first
     n_escape cells of path (an R4b escape prefix); consecutive cells of the path are a
-    legal A* move and always unobstructed.
+    legal A* move and always unobstructed. Segments along a repeated move are settled
+    by _run_reach without walking them (most of the work on long straight runs).
     """
     n = path.shape[0]
     free = path[:n_escape]
     out[0] = 0
     m = 1
     i = 1
+    reach = _run_reach(path, 0, colour, free)
     while i < n:
         w = out[m - 1]
         a, b = path[w], path[i]
-        if i == w + 1 or segment_clear(colour, a[0], a[1], b[0], b[1], free):
+        if i <= reach or segment_clear(colour, a[0], a[1], b[0], b[1], free):
             i += 1
         else:
             out[m] = i - 1
             m += 1
+            reach = _run_reach(path, i - 1, colour, free)
     if out[m - 1] != n - 1:
         out[m] = n - 1
         m += 1
