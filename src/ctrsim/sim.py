@@ -12,7 +12,7 @@ from numba import njit
 
 from .control import team
 from .control.formation import GUARD
-from .control.team import PHASE_FORMATION, PHASE_TRANSIT, team_velocities
+from .control.team import PHASE_FORMATION, PHASE_TRANSIT, team_step
 from .deadlock import MAX_GROWTH, DeadlockDetector
 from .geometry import cell_centre, cell_of
 from .gridmap import AgentMap, obstacle_grid
@@ -110,11 +110,14 @@ class _Run:
         if s.dim == 3:
             params[[team.ALTITUDE, team.EPS_Z, team.CLIMB]] = (f.altitude, f.eps_z, a.climb_speed)
         self.params = params
+        self.v = np.zeros((self.n, s.dim))  # velocities of the step, scratch
         self.r_d2 = s.agents.detection_radius**2
         self.last_cell = np.array(self.shape, np.int64) - 1
         self.growth = np.zeros(self.n, np.int64)  # cells by which others enlarge an agent (R8)
         self.detected = np.zeros((self.n * (2 * MAX_GROWTH + 1) ** 2, 2), np.int64)
         self.phase = np.full(self.n, PHASE_TRANSIT, np.int8)
+        self.in_transit = np.ones(self.n, bool)  # phase == PHASE_TRANSIT
+        self.transit = list(range(self.n))  # the same, as indices
         self.rank = np.zeros(self.n, np.int64)
         self.ranked = 0  # agents with a rank
         self.cells = np.zeros((self.n, 2), np.int64)  # each agent's cell at this step
@@ -141,6 +144,8 @@ class _Run:
         for i in range(self.n):  # ties in one step go to the lower index (R9)
             if self.phase[i] == PHASE_TRANSIT and d[i] <= self.D:
                 self.phase[i] = PHASE_FORMATION
+                self.in_transit[i] = False
+                self.transit.remove(i)
                 self.ranked += 1
                 self.rank[i] = self.ranked
                 self.events.append(Event(t, i, "phase_switch", {"rank": int(self.rank[i])}))
@@ -149,12 +154,9 @@ class _Run:
 
     # -- (2) sensing and replanning, SPEC R1, R2, R6, R7, R13
     def sense_and_plan(self, t: float, p: np.ndarray) -> None:
-        transit = np.flatnonzero(self.phase == PHASE_TRANSIT)
-        if len(transit) == 0:
-            return
         cells = self.cells
         clock = time.perf_counter
-        for i in transit:
+        for i in self.transit:
             a = self.agents[i]
             began = clock()
             a.map.sense(p[i], self._agent_cells(p, cells, i), a.remember)
@@ -174,7 +176,7 @@ class _Run:
     def check_deadlocks(self, k: int, t: float, d: np.ndarray) -> None:
         if self.deadlocks is None:
             return
-        for i in self.deadlocks.update(k, d, self.phase == PHASE_TRANSIT):
+        for i in self.deadlocks.update(k, d, self.in_transit):
             a = self.agents[i]
             self.events.append(Event(t, i, "deadlock", {
                 "best_distance": float(self.deadlocks.best[i]),
@@ -227,13 +229,12 @@ class _Run:
             "waypoints": targets.tolist(),
         }))  # fmt: skip
 
-    # -- (3) velocities from each agent's law
-    def velocities(self, p: np.ndarray) -> np.ndarray:
-        """Every agent's velocity (SPEC R15 (3)); in 3D phase 2 adds the altitude law."""
-        v = np.empty_like(p)
-        team_velocities(p, self.phase, self.rank, self.by_rank, self.heading, self.wps,
-                        self.n_wps, self.leg, self.target, self.params, v)  # fmt: skip
-        return v
+    # -- (3) velocities from each agent's law, (4) the Euler step
+    def step(self, p: np.ndarray, nxt: np.ndarray) -> None:
+        """Write p + dt v into nxt, v from every agent's law (SPEC R15 (3), (4)); in 3D
+        phase 2 adds the altitude law."""
+        team_step(p, self.phase, self.rank, self.by_rank, self.heading, self.wps, self.n_wps,
+                  self.leg, self.target, self.params, self.s.sim.dt, self.v, nxt)  # fmt: skip
 
 
 ENGINES = ("compiled", "reference")
@@ -276,7 +277,7 @@ def simulate(
             run.check_deadlocks(k, now, d)
             run.sense_and_plan(now, p)
             began_laws = time.perf_counter()
-            positions[k + 1] = p + dt * run.velocities(p)
+            run.step(p, positions[k + 1])
             run.timings["laws"] += time.perf_counter() - began_laws
             if progress is not None and k % 100 == 0:
                 progress(k, steps)

@@ -24,7 +24,7 @@ SPEED, EPS_W, RADIUS, EPS_G, L_A, EPS_A, ALTITUDE, EPS_Z, CLIMB = range(9)
 
 
 @njit(cache=True)
-def team_velocities(
+def team_step(
     p: np.ndarray,
     phase: np.ndarray,
     rank: np.ndarray,
@@ -35,9 +35,12 @@ def team_velocities(
     leg: np.ndarray,
     target: np.ndarray,
     params: np.ndarray,
+    dt: float,
     v: np.ndarray,
+    nxt: np.ndarray,
 ) -> None:
-    """Write every agent's velocity into v (n, dim) and its unit heading into heading.
+    """Write every agent's velocity into v (n, dim), its unit heading into heading, and
+    its next position p + dt v (the Euler step of SPEC R15) into nxt.
 
     Phase 1: law (9) towards W_leg, moving on to the next waypoint within eps_w; with
     no plan (R7) straight at the target. Phase 2: the leader's law (10)-(14) for rank
@@ -83,3 +86,6 @@ def team_velocities(
                 v[i, 0], v[i, 1], v[i, 2] = altitude_kernel(
                     vx, vy, px, py, p[i, 2], gx, gy, params[ALTITUDE], params[EPS_Z], speed,
                     params[CLIMB])  # fmt: skip
+    for i in range(n):
+        for c in range(p.shape[1]):
+            nxt[i, c] = p[i, c] + dt * v[i, c]
