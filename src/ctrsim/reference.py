@@ -13,7 +13,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from .geometry import BLACK, GRAY, WHITE
+from .geometry import BLACK, GRAY, WHITE, cell_centre
 from .planning import Plan
 from .planning.waypoints import prune
 from .scenario import Scenario
@@ -152,7 +152,8 @@ class ReferencePlanner:
         cells = np.array(prefix + rest, np.int64)
         out = np.empty(len(cells) + 1, np.int64)
         n_wp = prune.py_func(cells, len(prefix), colour, out)
-        return Plan(cells, len(prefix), cells[out[:n_wp]])
+        w = cells[out[:n_wp]]
+        return Plan(cells, len(prefix), w, cell_centre(w, self.world[:2], self.world[2]))
 
     def clear_from(self, plan: Plan, leg: int, colour: np.ndarray, cell: tuple[int, int]) -> bool:
         """Is the rest of plan, from the agent's cell through W_leg, unobstructed?"""

@@ -14,7 +14,7 @@ from .control import team
 from .control.formation import GUARD
 from .control.team import PHASE_FORMATION, PHASE_TRANSIT, team_step
 from .deadlock import MAX_GROWTH, DeadlockDetector
-from .geometry import cell_centre, cell_of
+from .geometry import cell_of
 from .gridmap import AgentMap, obstacle_grid
 from .planning import Plan, Planner
 from .result import Event, Result
@@ -215,7 +215,7 @@ class _Run:
             return
         a.failed_at = None
         a.plan = plan
-        targets = cell_centre(plan.waypoints, self.origin, self.res)
+        targets = plan.targets
         m = len(targets)
         if m > self.wps.shape[1]:
             grown = np.zeros((self.n, 2 * m, 2))

@@ -24,8 +24,9 @@ def _copy_path(lin, n, ny, out, at):
 
 
 @njit(cache=True)
-def _make_plan(colour, si, sj, gi, gj, world, info, heap, lin, generation, cells, wp):  # fmt: skip
-    """R4 + R4b + R5 in one call: write S into cells, waypoint indices into wp.
+def _make_plan(colour, si, sj, gi, gj, world, info, heap, lin, generation, cells, wp, xy):
+    """R4 + R4b + R5 in one call: write S into cells, waypoint indices into wp and the
+    waypoints' cell centres (world coordinates) into xy.
 
     Returns (len(S), escape prefix length, number of waypoints); len(S) = 0 when there is
     no path, -1 on a heap overflow (a bug).
@@ -50,6 +51,9 @@ def _make_plan(colour, si, sj, gi, gj, world, info, heap, lin, generation, cells
         return n, 0, 0
     n_cells = _copy_path(lin, n, ny, cells, n_cells)
     n_wp = prune(cells[:n_cells], n_escape, colour, wp)
+    for k in range(n_wp):  # as geometry.cell_centre: origin + (cell + 0.5) * resolution
+        xy[k, 0] = world[0] + (cells[wp[k], 0] + 0.5) * world[2]
+        xy[k, 1] = world[1] + (cells[wp[k], 1] + 0.5) * world[2]
     return n_cells, n_escape, n_wp
 
 
@@ -66,11 +70,13 @@ def _plan_clear(colour, w, leg, ci, cj, free):
 
 @dataclass(frozen=True)
 class Plan:
-    """A planned path S (cells), its R4b escape prefix length and its waypoints W (cells)."""
+    """A planned path S (cells), its R4b escape prefix length, its waypoints W (cells),
+    and W's cell centres in world coordinates (what law (9) flies to)."""
 
     cells: np.ndarray
     n_escape: int
     waypoints: np.ndarray
+    targets: np.ndarray
 
 
 class Planner:
@@ -81,6 +87,7 @@ class Planner:
         n = shape[0] * shape[1]
         self.cells = np.zeros((n, 2), np.int64)
         self.wp = np.zeros(n + 1, np.int64)
+        self.xy = np.zeros((n + 1, 2))
         self.world = np.asarray(world, np.float64)  # x0, y0, res, gx, gy, D
         self.goal = goal
 
@@ -88,13 +95,13 @@ class Planner:
         """A fresh plan from start on colour (R4, R4b, R5), or None when no path exists."""
         n, n_escape, n_wp = _make_plan(colour, start[0], start[1], self.goal[0], self.goal[1],
                                        self.world, *self.ws.arrays, self.ws.generation,
-                                       self.cells, self.wp)  # fmt: skip
+                                       self.cells, self.wp, self.xy)  # fmt: skip
         if n < 0:
             raise RuntimeError("A* heap overflow: the workspace is smaller than the grid")
         if n == 0:
             return None
         cells = self.cells[:n].copy()
-        return Plan(cells, n_escape, cells[self.wp[:n_wp]])
+        return Plan(cells, n_escape, cells[self.wp[:n_wp]], self.xy[:n_wp].copy())
 
     def clear_from(self, plan: Plan, leg: int, colour: np.ndarray, cell: tuple[int, int]) -> bool:
         """Is the rest of plan, from the agent's cell through W_leg to W_M, unobstructed?
