@@ -146,15 +146,27 @@ def test_same_results_with_1_and_2_workers_and_dask(tmp_path) -> None:
     assert _results(tmp_path / "dask") == one
 
 
+def test_existing_dask_cluster_by_address(tmp_path) -> None:
+    """--dask ADDRESS submits to a running scheduler; results equal the process pool's."""
+    distributed = pytest.importorskip("distributed", reason="the dask extra is not installed")
+    sweep = load_sweep(_write(tmp_path, SMALL))
+    run_sweep(sweep, tmp_path / "pool", workers=1, progress=None)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:  # fmt: skip
+        run_sweep(sweep, tmp_path / "remote", workers=1, dask=cluster.scheduler_address,
+                  progress=None)  # fmt: skip
+    assert _results(tmp_path / "remote") == _results(tmp_path / "pool")
+
+
 def test_dask_batches_shrink_and_cover_every_run_once() -> None:
-    """Guided self-scheduling: each batch is 1 / (4 slots) of the rest, at least one run."""
+    """Guided self-scheduling: each batch is 1 / (4 slots) of the rest, 1 to MAX_BATCH runs."""
     from ctrsim.sweep import batches
 
     specs = list(range(200))
     out = batches(specs, 2)  # type: ignore[arg-type]
     assert [s for b in out for s in b] == specs  # in order, none lost or repeated
     sizes = [len(b) for b in out]
-    assert sizes[0] == 25 and sizes[-1] == 1
+    assert sizes[0] == 8 and sizes[-1] == 1  # capped at MAX_BATCH, single runs at the end
     assert sizes == sorted(sizes, reverse=True)
     assert len(out) < 60  # far fewer tasks than runs
     assert batches([], 2) == []

@@ -250,7 +250,10 @@ class RunSpec:
 
 
 def run_one(spec: RunSpec) -> dict[str, Any]:
-    """Build and simulate one run; return its result row (never raises)."""
+    """Build and simulate one run; return its result row.
+
+    A failure is a row with status "error"; only Ctrl-C (KeyboardInterrupt) propagates.
+    """
     from .sim import simulate
 
     point = spec.sweep.points[spec.point]
@@ -278,17 +281,22 @@ def run_batch(specs: list[RunSpec]) -> list[dict[str, Any]]:
     return [run_one(spec) for spec in specs]
 
 
+DASK_WAIT = 120  # seconds to wait for the first worker of an existing dask cluster
+MAX_BATCH = 8  # runs per dask task at most: what a killed sweep can lose per worker
+
+
 def batches(specs: list[RunSpec], slots: int) -> list[list[RunSpec]]:
     """Split specs into tasks of decreasing size (guided self-scheduling).
 
-    Each batch takes 1 / (4 slots) of the runs still unassigned, at least one: few tasks
-    while many runs remain (dask's per-task cost on the scheduler, which shares the
-    cores with the runs, stays small), single runs at the end (no worker waits long for
-    another's last batch).
+    Each batch takes 1 / (4 slots) of the runs still unassigned, between one and
+    MAX_BATCH: few tasks while many runs remain (dask's per-task cost on the scheduler,
+    which shares the cores with the runs, stays small), single runs at the end (no
+    worker waits long for another's last batch), and never more than MAX_BATCH finished
+    runs lost per worker when the sweep is killed.
     """
     out, start = [], 0
     while start < len(specs):
-        size = max(1, (len(specs) - start) // (4 * slots))
+        size = min(MAX_BATCH, max(1, (len(specs) - start) // (4 * slots)))
         out.append(specs[start : start + size])
         start += size
     return out
@@ -456,7 +464,13 @@ def _dask(specs: list[RunSpec], workers: int, address: str) -> Iterator[dict[str
     else:
         client = Client(address)
     try:
-        slots = sum(client.nthreads().values()) if cluster is None else workers
+        if cluster is None:  # an existing cluster: wait for a worker, size batches by it
+            try:
+                client.wait_for_workers(1, timeout=DASK_WAIT)
+            except TimeoutError:
+                raise CtrsimError(f"--dask {address}: no worker joined within {DASK_WAIT} s "
+                                  "(start some with: dask worker ADDRESS)") from None  # fmt: skip
+        slots = max(workers, sum(client.nthreads().values()))
         futures = client.map(run_batch, batches(specs, max(1, slots)), pure=False)
         for f in as_completed(futures):
             yield from f.result()

@@ -9,6 +9,7 @@ heading, used by the numerical guards of SPEC R14 when a direction is undefined.
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 from numba import njit
@@ -91,7 +92,8 @@ def slot_position(
     """Slot p_gk of rank k (1-based) of n (SPEC R11): the leader's projection on
     C(p_g, L_g) rotated clockwise by 2 pi (k-1) / n."""
     return np.array(slot_kernel(float(leader[0]), float(leader[1]), float(target[0]),
-                                float(target[1]), float(radius), int(n), int(k)))  # fmt: skip
+                                float(target[1]), float(radius), operator.index(n),
+                                operator.index(k)))  # fmt: skip
 
 
 def slot_positions(leader: np.ndarray, target: np.ndarray, radius: float, n: int) -> np.ndarray:

@@ -28,6 +28,7 @@ _DI = np.array([1, -1, 0, 0, 1, 1, -1, -1], np.int64)
 _DJ = np.array([0, 0, 1, -1, 1, -1, 1, -1], np.int64)
 _NEED = np.array([1, 2, 4, 8, 5, 9, 6, 10], np.int64)
 _STAMP, _PARENT, _GS, _GD = 0, 1, 2, 3  # columns of the per-cell rows
+_MAX_CELLS = np.iinfo(np.int32).max - 1
 
 
 class Workspace:
@@ -35,6 +36,9 @@ class Workspace:
 
     def __init__(self, shape: tuple[int, int]) -> None:
         n = shape[0] * shape[1]
+        if n > _MAX_CELLS:
+            raise ValueError(f"a grid of shape {shape} has {n} cells; A* handles at most "
+                             f"{_MAX_CELLS} (cell indices are int32)")  # fmt: skip
         cap = n + 16  # heap capacity; compacted to the open nodes (< n) when full
         self.shape = shape
         self.arrays = (
