@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -41,6 +43,20 @@ def sweep_time(sweep, **kwargs) -> float:
         return time.perf_counter() - started
 
 
+def cli_time(runs: int, t_max: float, *args: str) -> float:
+    """Seconds for `ctrsim sweep` in a fresh process (both cold, as a user runs it)."""
+    text = (f"runs_per_point = {runs}\nseed = 1\n[generator]\nt_max = {t_max}\n"
+            "obstacle_density = 0.1\n")  # fmt: skip
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "sweep.toml"
+        path.write_text(text)
+        command = [sys.executable, "-m", "ctrsim", "sweep", str(path), "--out",
+                   str(Path(folder) / "out"), *args]  # fmt: skip
+        started = time.perf_counter()
+        subprocess.run(command, check=True, capture_output=True)
+        return time.perf_counter() - started
+
+
 def main() -> None:
     """Print the figures and the ratios against the targets."""
     parser = argparse.ArgumentParser(description=__doc__)
@@ -67,6 +83,10 @@ def main() -> None:
     dask = sweep_time(sweep, workers=2, dask="local")
     print(f"dask LocalCluster, 2      {dask:8.2f} s   {100 * (dask / two - 1):+5.1f} % against "
           "the process pool  (target within 15 %)")  # fmt: skip
+    pool_cli = cli_time(args.runs, args.t_max, "--workers", "2")
+    dask_cli = cli_time(args.runs, args.t_max, "--workers", "2", "--dask", "local")
+    print(f"ctrsim sweep from a shell {pool_cli:8.2f} s; --dask local {dask_cli:6.2f} s   "
+          f"{100 * (dask_cli / pool_cli - 1):+5.1f} %  (both start cold)")  # fmt: skip
 
 
 if __name__ == "__main__":

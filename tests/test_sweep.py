@@ -166,7 +166,7 @@ def test_dask_batches_shrink_and_cover_every_run_once() -> None:
     out = batches(specs, 2)  # type: ignore[arg-type]
     assert [s for b in out for s in b] == specs  # in order, none lost or repeated
     sizes = [len(b) for b in out]
-    assert sizes[0] == 8 and sizes[-1] == 1  # capped at MAX_BATCH, single runs at the end
+    assert sizes[0] == 16 and sizes[-1] == 1  # capped at MAX_BATCH, single runs at the end
     assert sizes == sorted(sizes, reverse=True)
     assert len(out) < 60  # far fewer tasks than runs
     assert batches([], 2) == []

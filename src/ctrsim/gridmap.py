@@ -154,6 +154,7 @@ class AgentMap:
         self.truth = truth
         self.m = scenario.margin_cells
         self.origin = scenario.world.origin
+        self.x0, self.y0 = (float(c) for c in self.origin)
         self.res = scenario.world.resolution
         self.r_d = scenario.agents.detection_radius
         self.colour = np.zeros(shape, np.uint8)
@@ -166,19 +167,18 @@ class AgentMap:
         self._state = np.zeros(3, np.int64)
         self._sources = np.zeros((0, 2), np.int64)
         self._last: tuple[float, float] | None = None
-
-    def _buffers(self):
-        return (self._black, self._near, self.colour, self._plan, self._dirty,
-                self._dirty_list, self._state)  # fmt: skip
+        self._buffers = (self._black, self._near, self.colour, self._plan, self._dirty,
+                         self._dirty_list, self._state)  # fmt: skip
 
     def sense(self, position: np.ndarray, agent_cells: np.ndarray, remember: bool) -> None:
         """Re-colour from what is detected at position (R1): static cells and agent cells."""
         x, y = float(position[0]), float(position[1])
         qx, qy = self._last if self._last is not None else (x, y)
-        cells = np.array(agent_cells, dtype=np.int64).reshape(-1, 2)  # a copy: kept
-        x0, y0 = self.origin
-        _sense(self.truth, self._seen, x, y, qx, qy, self.r_d, remember, x0, y0, self.res,
-               self.m, cells, self._sources, *self._buffers())  # fmt: skip
+        cells = np.array(agent_cells, dtype=np.int64)  # a copy: kept
+        if cells.ndim != 2:
+            cells = cells.reshape(-1, 2)
+        _sense(self.truth, self._seen, x, y, qx, qy, self.r_d, remember, self.x0, self.y0,
+               self.res, self.m, cells, self._sources, *self._buffers)  # fmt: skip
         self._last = (x, y)
         self._sources = cells
 

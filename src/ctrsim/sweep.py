@@ -282,7 +282,7 @@ def run_batch(specs: list[RunSpec]) -> list[dict[str, Any]]:
 
 
 DASK_WAIT = 120  # seconds to wait for the first worker of an existing dask cluster
-MAX_BATCH = 8  # runs per dask task at most: what a killed sweep can lose per worker
+MAX_BATCH = 16  # runs per dask task at most: what a killed sweep can lose per worker
 
 
 def batches(specs: list[RunSpec], slots: int) -> list[list[RunSpec]]:
@@ -449,6 +449,7 @@ LOCAL_CLUSTER_CONFIG = {
     "distributed.admin.system-monitor.disk": False,
     "distributed.worker.memory.monitor-interval": "10s",
     "distributed.scheduler.work-stealing": False,  # tasks are queued on the scheduler
+    "distributed.scheduler.worker-saturation": 2.0,  # the next task waits on the worker
     "distributed.scheduler.active-memory-manager.start": False,  # results are not kept
 }
 

@@ -90,12 +90,12 @@ class Planner:
         self.xy = np.zeros((n + 1, 2))
         self.world = np.asarray(world, np.float64)  # x0, y0, res, gx, gy, D
         self.goal = goal
+        self._args = (goal[0], goal[1], self.world, *self.ws.arrays, self.ws.generation,
+                      self.cells, self.wp, self.xy)  # fmt: skip
 
     def plan(self, colour: np.ndarray, start: tuple[int, int]) -> Plan | None:
         """A fresh plan from start on colour (R4, R4b, R5), or None when no path exists."""
-        n, n_escape, n_wp = _make_plan(colour, start[0], start[1], self.goal[0], self.goal[1],
-                                       self.world, *self.ws.arrays, self.ws.generation,
-                                       self.cells, self.wp, self.xy)  # fmt: skip
+        n, n_escape, n_wp = _make_plan(colour, start[0], start[1], *self._args)
         if n < 0:
             raise RuntimeError("A* heap overflow: the workspace is smaller than the grid")
         if n == 0:
