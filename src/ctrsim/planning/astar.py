@@ -119,10 +119,10 @@ def _pop(heap, size):
         if first >= size:
             break
         best = first
-        for c in range(first + 1, min(first + 2, size)):
-            if _before(heap[c, 0], heap[c, 1], heap[c, 2],
-                       heap[best, 0], heap[best, 1], heap[best, 2]):  # fmt: skip
-                best = c
+        c = first + 1
+        if c < size and _before(heap[c, 0], heap[c, 1], heap[c, 2],
+                                heap[first, 0], heap[first, 1], heap[first, 2]):  # fmt: skip
+            best = c
         heap[k, 0] = heap[best, 0]
         heap[k, 1] = heap[best, 1]
         heap[k, 2] = heap[best, 2]
