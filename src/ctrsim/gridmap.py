@@ -64,11 +64,13 @@ def _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, sta
     if (old == 0) == (black[i, j] == 0):
         return
     d = 1 if old == 0 else -1
+    edge = 1 if d == 1 else 0  # the near count at which a window cell's colour can change
     nx, ny = colour.shape
     for a in range(max(0, i - m), min(nx, i + m + 1)):
         for b in range(max(0, j - m), min(ny, j + m + 1)):
             near[a, b] += d
-            _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state)
+            if near[a, b] == edge or (a == i and b == j):  # else its colour stays
+                _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state)
 
 
 @njit(cache=True)
