@@ -50,4 +50,4 @@ class DeadlockDetector:
         distance = np.asarray(distance, np.float64)
         m = _update(k, distance, np.asarray(active, np.bool_), self.best, self.ring, self.since,
                     self.window, self.threshold, self._hits)  # fmt: skip
-        return self._hits[:m].tolist()
+        return self._hits[:m].tolist() if m else []

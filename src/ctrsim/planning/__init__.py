@@ -24,9 +24,9 @@ def _copy_path(lin, n, ny, out, at):
 
 
 @njit(cache=True)
-def _make_plan(colour, si, sj, gi, gj, world, info, heap, lin, generation, cells, wp, xy):
-    """R4 + R4b + R5 in one call: write S into cells, waypoint indices into wp and the
-    waypoints' cell centres (world coordinates) into xy.
+def _make_plan(colour, si, sj, gi, gj, world, info, heap, lin, generation, cells, wp, wc, xy):
+    """R4 + R4b + R5 in one call: write S into cells, the waypoints' indices into wp,
+    their cells into wc and their cell centres (world coordinates) into xy.
 
     Returns (len(S), escape prefix length, number of waypoints); len(S) = 0 when there is
     no path, -1 on a heap overflow (a bug).
@@ -51,9 +51,11 @@ def _make_plan(colour, si, sj, gi, gj, world, info, heap, lin, generation, cells
         return n, 0, 0
     n_cells = _copy_path(lin, n, ny, cells, n_cells)
     n_wp = prune(cells[:n_cells], n_escape, colour, wp)
-    for k in range(n_wp):  # as geometry.cell_centre: origin + (cell + 0.5) * resolution
-        xy[k, 0] = world[0] + (cells[wp[k], 0] + 0.5) * world[2]
-        xy[k, 1] = world[1] + (cells[wp[k], 1] + 0.5) * world[2]
+    for k in range(n_wp):  # xy as geometry.cell_centre: origin + (cell + 0.5) * resolution
+        wc[k, 0] = cells[wp[k], 0]
+        wc[k, 1] = cells[wp[k], 1]
+        xy[k, 0] = world[0] + (wc[k, 0] + 0.5) * world[2]
+        xy[k, 1] = world[1] + (wc[k, 1] + 0.5) * world[2]
     return n_cells, n_escape, n_wp
 
 
@@ -87,11 +89,12 @@ class Planner:
         n = shape[0] * shape[1]
         self.cells = np.zeros((n, 2), np.int64)
         self.wp = np.zeros(n + 1, np.int64)
+        self.wc = np.zeros((n + 1, 2), np.int64)
         self.xy = np.zeros((n + 1, 2))
         self.world = np.asarray(world, np.float64)  # x0, y0, res, gx, gy, D
         self.goal = goal
         self._args = (goal[0], goal[1], self.world, *self.ws.arrays, self.ws.generation,
-                      self.cells, self.wp, self.xy)  # fmt: skip
+                      self.cells, self.wp, self.wc, self.xy)  # fmt: skip
 
     def plan(self, colour: np.ndarray, start: tuple[int, int]) -> Plan | None:
         """A fresh plan from start on colour (R4, R4b, R5), or None when no path exists."""
@@ -101,7 +104,7 @@ class Planner:
         if n == 0:
             return None
         cells = self.cells[:n].copy()
-        return Plan(cells, n_escape, cells[self.wp[:n_wp]], self.xy[:n_wp].copy())
+        return Plan(cells, n_escape, self.wc[:n_wp].copy(), self.xy[:n_wp].copy())
 
     def clear_from(self, plan: Plan, leg: int, colour: np.ndarray, cell: tuple[int, int]) -> bool:
         """Is the rest of plan, from the agent's cell through W_leg to W_M, unobstructed?
