@@ -17,6 +17,7 @@ import itertools
 import json
 import math
 import sqlite3
+import sys
 import time
 import tomllib
 from collections.abc import Callable, Iterable, Iterator
@@ -438,10 +439,10 @@ def _dask_modules():
     return dask.config, Client, LocalCluster, as_completed
 
 
-# A local cluster runs a few long, GIL-holding, CPU-bound tasks on as many cores: dask's
-# own periodic work (statistical profiler every 10 ms, event-loop ticks every 20 ms,
-# memory and system monitors, work stealing) takes cycles and the GIL from the runs.
-# Measured on 2 cores: each run about 8 % slower with the defaults, 4 % with these.
+# A local cluster runs GIL-holding, CPU-bound tasks on as many cores: dask's own periodic
+# work (statistical profiler every 10 ms, event-loop ticks every 20 ms, memory and system
+# monitors, work stealing) takes cycles and the GIL from the runs. Measured on 2 cores:
+# an idle cluster uses 6.4 % of a core with the defaults, 0.6 % with these.
 LOCAL_CLUSTER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "2s",
@@ -452,6 +453,11 @@ LOCAL_CLUSTER_CONFIG = {
     "distributed.scheduler.worker-saturation": 2.0,  # the next task waits on the worker
     "distributed.scheduler.active-memory-manager.start": False,  # results are not kept
 }
+if sys.platform == "linux":
+    # workers forked, as the process pool's are, so they start with numba, ctrsim and
+    # the loaded kernels instead of a fresh interpreter each (~1 s per worker; spawn is
+    # dask's default because fork is unsafe on macOS)
+    LOCAL_CLUSTER_CONFIG["distributed.worker.multiprocessing-method"] = "fork"
 
 
 def _dask(specs: list[RunSpec], workers: int, address: str) -> Iterator[dict[str, Any]]:
