@@ -118,6 +118,14 @@ def load_sweep(path_or_name: str | Path) -> Sweep:
     return sweep_from_dict(data, text_path)
 
 
+def _integer_at_least(data: dict[str, Any], key: str, low: int, problems: list[str]) -> Any:
+    """data[key] (default low); a problem is recorded unless it is an integer >= low."""
+    value = data.get(key, low)
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        problems.append(f"{key} = {value!r} must be an integer >= {low}")
+    return value
+
+
 def sweep_from_dict(data: dict[str, Any], source: str = "sweep") -> Sweep:
     """Check sweep data; raise SweepError listing every problem."""
     problems = [f"{k}: unknown key (known: {', '.join(SWEEP_KEYS)})" for k in data
@@ -129,12 +137,8 @@ def sweep_from_dict(data: dict[str, Any], source: str = "sweep") -> Sweep:
         problems.append(f"scenario = {scenario!r} must be a built-in name or a path")
     if generator is not None and not isinstance(generator, dict):
         problems.append("generator must be a table of random_scenario parameters")
-    runs = data.get("runs_per_point", 1)
-    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
-        problems.append(f"runs_per_point = {runs!r} must be an integer >= 1")
-    seed = data.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        problems.append(f"seed = {seed!r} must be an integer >= 0")
+    runs = _integer_at_least(data, "runs_per_point", 1, problems)
+    seed = _integer_at_least(data, "seed", 0, problems)
     grid = data.get("grid", {})
     if not isinstance(grid, dict):
         problems.append('grid must be a table of "dotted.key" = [values]')
