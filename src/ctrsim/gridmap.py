@@ -155,8 +155,7 @@ class AgentMap:
         shape = truth.shape
         self.truth = truth
         self.m = scenario.margin_cells
-        self.origin = scenario.world.origin
-        self.x0, self.y0 = (float(c) for c in self.origin)
+        self.x0, self.y0 = (float(c) for c in scenario.world.origin)
         self.res = scenario.world.resolution
         self.r_d = scenario.agents.detection_radius
         self.colour = np.zeros(shape, np.uint8)
