@@ -249,6 +249,22 @@ def test_cli_sweep_report_and_csv(tmp_path, capsys) -> None:
     assert len((out / "runs.csv").read_text().splitlines()) == 9
 
 
+def test_progress_bar_shows_runs_rate_and_eta(tmp_path, capsys) -> None:
+    """The default progress bar reports runs done of the total, the rate and an ETA."""
+    run_sweep(load_sweep(_write(tmp_path, SMALL)), tmp_path / "out", workers=1)
+    err = capsys.readouterr().err
+    assert "1/8 runs" in err and "8/8 runs" in err
+    assert "runs/s" in err and "ETA" in err and err.endswith("\n")
+
+
+def test_dask_without_the_extra_gives_the_install_hint(tmp_path, monkeypatch) -> None:
+    """--dask with distributed missing fails before anything is written, naming the extra."""
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed fails
+    with pytest.raises(ctrsim.CtrsimError, match=r'pip install "ctrsim\[dask\]"'):
+        run_sweep(load_sweep(_write(tmp_path, SMALL)), tmp_path / "out", dask="local")
+    assert not (tmp_path / "out").exists()
+
+
 def test_builtin_deadlock_study_is_valid() -> None:
     """The built-in sweep loads: memory x deadlock x density, 10 runs per point."""
     assert "deadlock-study" in builtin_sweeps()
