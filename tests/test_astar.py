@@ -482,21 +482,23 @@ def test_planner_reuse_matches_fresh_planner() -> None:
                 assert np.array_equal(a.waypoints, p.waypoints)
 
 
-def test_heap_compaction_keeps_results() -> None:
-    """A heap smaller than the number of pushes (so compacted) finds the same paths.
+@pytest.mark.parametrize("seed", range(3))
+def test_paths_equal_reference_cell_for_cell(seed: int) -> None:
+    """The compiled search returns the reference engine's exact path, ties included.
 
-    Going (1, 0) -> (1, 299) opens about 790 cells, at most about 490 open at once.
+    On 60 x 60 grids of random rectangles many open cells are reached again by a shorter
+    way (their heap entry is lowered in place), and many cells tie on (f, h).
     """
-    from ctrsim.planning.astar import GOAL_CELL, Workspace, run_search
+    from ctrsim.reference import _search
 
-    rng = np.random.default_rng(11)
-    grid = rng.random((3, 300)) < 0.15
-    grid[1, :] = False  # a free middle lane: every goal is reachable
-    colour = grid.view(np.uint8)
-    normal = Workspace(grid.shape)
-    small = Workspace(grid.shape)
-    small.arrays = (small.arrays[0], np.zeros((600, 3)), small.arrays[2])
-    for goal in [(1, 299), (0, 298), (2, 297)]:
-        a = run_search(normal, colour, (1, 0), GOAL_CELL, goal)
-        b = run_search(small, colour, (1, 0), GOAL_CELL, goal)
-        assert a is not None and np.array_equal(a, b)
+    rng = np.random.default_rng(40 + seed)
+    for _ in range(8):
+        blocked = np.zeros((60, 60), bool)
+        for _ in range(25):
+            i, j = rng.integers(0, 58, 2)
+            w, h = rng.integers(1, 10, 2)
+            blocked[i : i + w, j : j + h] = True
+        cells = np.argwhere(~blocked)
+        start, goal = (tuple(int(v) for v in cells[k]) for k in rng.integers(len(cells), size=2))
+        expected = _search(blocked.view(np.uint8), WHITE, start, goal=goal)
+        assert astar(blocked, start, goal) == expected

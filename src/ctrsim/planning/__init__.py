@@ -24,12 +24,12 @@ def _copy_path(lin, n, ny, out, at):
 
 
 @njit(cache=True)
-def _make_plan(colour, si, sj, gi, gj, world, info, heap, lin, generation, cells, wp, wc, xy):
+def _make_plan(colour, si, sj, gi, gj, world, info, pos, heap, lin, generation, cells, wp, wc, xy):
     """R4 + R4b + R5 in one call: write S into cells, the waypoints' indices into wp,
     their cells into wc and their cell centres (world coordinates) into xy.
 
     Returns (len(S), escape prefix length, number of waypoints); len(S) = 0 when there is
-    no path, -1 on a heap overflow (a bug).
+    no path.
     """
     # every argument of the two search calls is an int64 variable, not a literal, so that
     # numba compiles search once (literals would each make a specialisation)
@@ -37,8 +37,8 @@ def _make_plan(colour, si, sj, gi, gj, world, info, heap, lin, generation, cells
     n_cells = np.int64(0)
     if colour[si, sj] != WHITE:  # SPEC R4b: escape through non-black cells first
         n = search(colour, np.int64(GRAY), si, sj, np.int64(GOAL_WHITE), np.int64(0),
-                   np.int64(0), world, info, heap, lin, generation)  # fmt: skip
-        if n <= 0:
+                   np.int64(0), world, info, pos, heap, lin, generation)  # fmt: skip
+        if n == 0:
             return n, 0, 0
         n_cells = _copy_path(lin, n - 1, ny, cells, n_cells)
         si, sj = lin[n - 1] // ny, lin[n - 1] % ny
@@ -46,8 +46,8 @@ def _make_plan(colour, si, sj, gi, gj, world, info, heap, lin, generation, cells
     # SPEC R4: the target's cell, or any white cell inside B(p_g, D) when it is not white
     mode = np.int64(GOAL_CELL if colour[gi, gj] == WHITE else GOAL_BALL)
     n = search(colour, np.int64(WHITE), si, sj, mode, gi, gj, world,
-               info, heap, lin, generation)  # fmt: skip
-    if n <= 0:
+               info, pos, heap, lin, generation)  # fmt: skip
+    if n == 0:
         return n, 0, 0
     n_cells = _copy_path(lin, n, ny, cells, n_cells)
     n_wp = prune(cells[:n_cells], n_escape, colour, wp)
@@ -99,8 +99,6 @@ class Planner:
     def plan(self, colour: np.ndarray, start: tuple[int, int]) -> Plan | None:
         """A fresh plan from start on colour (R4, R4b, R5), or None when no path exists."""
         n, n_escape, n_wp = _make_plan(colour, start[0], start[1], *self._args)
-        if n < 0:
-            raise RuntimeError("A* heap overflow: the workspace is smaller than the grid")
         if n == 0:
             return None
         cells = self.cells[:n].copy()

@@ -39,14 +39,14 @@ class Workspace:
         if n > _MAX_CELLS:
             raise ValueError(f"a grid of shape {shape} has {n} cells; A* handles at most "
                              f"{_MAX_CELLS} (cell indices are int32)")  # fmt: skip
-        cap = n + 16  # heap capacity; compacted to the open nodes (< n) when full
         self.shape = shape
         self.arrays = (
             # per cell, in one 16-byte row (one cache line holds all a visit touches):
             # stamp (2 gen once opened in query gen, 2 gen + 1 closed), parent, and g as
             # counts of straight and diagonal moves
             np.zeros((n, 4), np.int32),
-            np.zeros((cap, 3), np.float64),  # heap rows (f, h, node)
+            np.zeros(n, np.int32),  # per cell: its row in the heap while it is open
+            np.zeros((n, 3), np.float64),  # heap rows (f, h, node), one per open cell
             np.zeros(n, np.int64),  # path output
         )
         self.generation = np.zeros(1, np.int32)
@@ -75,8 +75,12 @@ def _before(f1, h1, n1, f2, h2, n2):
 
 
 @njit(cache=True, inline="always")
-def _sift_up(heap, k, f, h, node):
-    """Place (f, h, node) at hole k of the binary heap, moving it up past larger parents."""
+def _sift_up(heap, pos, k, f, h, node):
+    """Place (f, h, node) at hole k of the binary heap, moving it up past larger parents.
+
+    Inserting is sifting up from the end; lowering a node's key is sifting up from its
+    place, which pos (per cell: its row in the heap) records for every entry moved.
+    """
     while k > 0:
         parent = (k - 1) >> 1
         if not _before(f, h, node, heap[parent, 0], heap[parent, 1], heap[parent, 2]):
@@ -84,26 +88,16 @@ def _sift_up(heap, k, f, h, node):
         heap[k, 0] = heap[parent, 0]
         heap[k, 1] = heap[parent, 1]
         heap[k, 2] = heap[parent, 2]
+        pos[np.int64(heap[k, 2])] = k
         k = parent
     heap[k, 0] = f
     heap[k, 1] = h
     heap[k, 2] = node
+    pos[node] = k
 
 
 @njit(cache=True, inline="always")
-def _push(heap, size, f, h, node):
-    """Insert (f, h, node) into the binary heap of the given size; return the new size.
-
-    heap rows are (f, h, node) packed as float64 (cell indices are exact below 2**53), so
-    the two children of an entry sit side by side in memory (a binary heap measured
-    faster than a 4-ary one on 1000 x 1000 grids).
-    """
-    _sift_up(heap, size, f, h, node)
-    return size + 1
-
-
-@njit(cache=True, inline="always")
-def _pop(heap, size):
+def _pop(heap, pos, size):
     """Remove the first entry of the heap (read it before calling); return the new size.
 
     Bottom-up: the hole left at the root sinks to a leaf along the smallest children,
@@ -126,8 +120,9 @@ def _pop(heap, size):
         heap[k, 0] = heap[best, 0]
         heap[k, 1] = heap[best, 1]
         heap[k, 2] = heap[best, 2]
+        pos[np.int64(heap[k, 2])] = k
         k = best
-    _sift_up(heap, k, heap[size, 0], heap[size, 1], heap[size, 2])
+    _sift_up(heap, pos, k, heap[size, 0], heap[size, 1], np.int64(heap[size, 2]))
     return size
 
 
@@ -167,40 +162,15 @@ def _is_goal(i, j, mode, gi, gj, colour, world):
 
 
 @njit(cache=True)
-def _compact(heap, size, info, closed, ny, mode, gi, gj, world):
-    """Keep one entry per open node (the one matching its current g) and re-heapify.
-
-    Lazy deletion leaves entries of closed nodes and stale entries behind; afterwards
-    the heap holds at most one entry per open node, so fewer than the grid's cells.
-    """
-    keep = 0
-    for k in range(size):
-        node = np.int64(heap[k, 2])
-        if info[node, _STAMP] == closed:
-            continue
-        a = node // ny
-        f, _ = _key(a, node - a * ny, info[node, _GS], info[node, _GD], mode, gi, gj, world)
-        if heap[k, 0] == f:
-            heap[keep, 0] = heap[k, 0]
-            heap[keep, 1] = heap[k, 1]
-            heap[keep, 2] = heap[k, 2]
-            keep += 1
-    size = 0
-    for k in range(keep):
-        size = _push(heap, size, heap[k, 0], heap[k, 1], heap[k, 2])
-    return size
-
-
-@njit(cache=True)
-def search(colour, max_pass, si, sj, mode, gi, gj, world, info, heap, path, generation):
+def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path, generation):
     """Best-first search from (si, sj); write the path as linear indices; return its length.
 
     A cell may be entered when colour <= max_pass (WHITE for R4, GRAY for the R4b escape);
     a diagonal move also needs both cells it would cut past to be enterable (no corner
-    cutting). Returns 0 when no goal is reachable (-1: heap overflow, a bug). The heap
-    uses lazy deletion: an entry whose node is already closed is skipped, which pops
-    nodes in exactly the order of (f, h, index) that a decrease-key heap would, so the
-    order in which an expansion visits its neighbours does not matter.
+    cutting). Returns 0 when no goal is reachable. Each open cell has one heap entry,
+    lowered in place when a shorter way to it is found (decrease-key), so nodes are
+    expanded in the order of (f, h, index) whatever order an expansion visits its
+    neighbours in.
     """
     nx, ny = colour.shape
     cells = colour.reshape(-1)
@@ -216,24 +186,13 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, heap, path, gene
     info[start, _GD] = 0
     info[start, _PARENT] = -1
     info[start, _STAMP] = opened
-    # the smallest entry is often the one just generated (a straight run towards the
-    # goal keeps f): it waits in a one-entry stash, ahead of the heap, instead of being
-    # pushed and popped at once. The stash is never larger than any heap entry, so the
-    # pop order is the heap's own.
-    held_f, held_h = _key(si, sj, 0, 0, mode, gi, gj, world)
-    held_node = start
-    held = True
-    size = 0
+    f0, h0 = _key(si, sj, 0, 0, mode, gi, gj, world)
+    _sift_up(heap, pos, 0, f0, h0, start)
+    size = 1
     goal = -1
-    while held or size > 0:
-        if held:
-            node = held_node
-            held = False
-        else:
-            node = np.int64(heap[0, 2])
-            size = _pop(heap, size)
-        if info[node, _STAMP] == closed:
-            continue
+    while size > 0:
+        node = np.int64(heap[0, 2])
+        size = _pop(heap, pos, size)
         info[node, _STAMP] = closed
         i = node // ny
         j = node - i * ny
@@ -274,21 +233,11 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, heap, path, gene
             info[nb, _GS] = ns
             info[nb, _GD] = nd
             f, h = _key(i + di, j + dj, ns, nd, mode, gi, gj, world)
-            entry = nb
-            if held:
-                if _before(f, h, nb, held_f, held_h, held_node):  # the new one is smallest
-                    f, held_f = held_f, f
-                    h, held_h = held_h, h
-                    entry, held_node = held_node, nb
-            elif size == 0 or _before(f, h, nb, heap[0, 0], heap[0, 1], heap[0, 2]):
-                held_f, held_h, held_node = f, h, nb
-                held = True
-                continue
-            if size == heap.shape[0]:
-                size = _compact(heap, size, info, closed, ny, mode, gi, gj, world)
-                if size == heap.shape[0]:  # cannot happen with Workspace's capacity
-                    return -1
-            size = _push(heap, size, f, h, entry)
+            if st == opened:  # already in the heap: lower its key where it stands
+                _sift_up(heap, pos, np.int64(pos[nb]), f, h, nb)
+            else:
+                _sift_up(heap, pos, size, f, h, nb)
+                size += 1
     if goal < 0:
         return 0
     n = 0
@@ -316,8 +265,6 @@ def run_search(
         world = np.zeros(6)
     n = search(colour, max_pass, start[0], start[1], mode, goal[0], goal[1], world,
                *ws.arrays, ws.generation)  # fmt: skip
-    if n < 0:
-        raise RuntimeError("A* heap overflow: the workspace is smaller than the grid")
     if n == 0:
         return None
     ny = colour.shape[1]
