@@ -31,25 +31,28 @@ def _make_plan(colour, si, sj, gi, gj, world, info, pos, heap, lin, generation, 
     Returns (len(S), escape prefix length, number of waypoints); len(S) = 0 when there is
     no path.
     """
-    # every argument of the two search calls is an int64 variable, not a literal, so that
-    # numba compiles search once (literals would each make a specialisation)
+    # SPEC R4b: a start that is not white first escapes through non-black cells to the
+    # nearest white one; then SPEC R4: to the target's cell, or to any white cell inside
+    # B(p_g, D) when that cell is not white. One search call site for both (each call
+    # site of the big search kernel costs compile time), with int64 arguments only
+    # (literals would each make numba compile a specialisation).
     ny = colour.shape[1]
     n_cells = np.int64(0)
-    if colour[si, sj] != WHITE:  # SPEC R4b: escape through non-black cells first
-        n = search(colour, np.int64(GRAY), si, sj, np.int64(GOAL_WHITE), np.int64(0),
-                   np.int64(0), world, info, pos, heap, lin, generation)  # fmt: skip
+    n_escape = np.int64(0)
+    escape = colour[si, sj] != WHITE
+    goal_mode = np.int64(GOAL_CELL if colour[gi, gj] == WHITE else GOAL_BALL)
+    for leg in range(2 if escape else 1):
+        first = escape and leg == 0
+        max_pass = np.int64(GRAY if first else WHITE)
+        mode = np.int64(GOAL_WHITE) if first else goal_mode
+        n = search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, lin, generation)
         if n == 0:
-            return n, 0, 0
-        n_cells = _copy_path(lin, n - 1, ny, cells, n_cells)
-        si, sj = lin[n - 1] // ny, lin[n - 1] % ny
-    n_escape = n_cells
-    # SPEC R4: the target's cell, or any white cell inside B(p_g, D) when it is not white
-    mode = np.int64(GOAL_CELL if colour[gi, gj] == WHITE else GOAL_BALL)
-    n = search(colour, np.int64(WHITE), si, sj, mode, gi, gj, world,
-               info, pos, heap, lin, generation)  # fmt: skip
-    if n == 0:
-        return n, 0, 0
-    n_cells = _copy_path(lin, n, ny, cells, n_cells)
+            return n, n, n
+        # the escape's last cell starts the rest of the path, so it is copied once
+        n_cells = _copy_path(lin, n - 1 if first else n, ny, cells, n_cells)
+        if first:
+            n_escape = n_cells
+            si, sj = lin[n - 1] // ny, lin[n - 1] % ny
     n_wp = prune(cells[:n_cells], n_escape, colour, wp)
     for k in range(n_wp):  # xy as geometry.cell_centre: origin + (cell + 0.5) * resolution
         wc[k, 0] = cells[wp[k], 0]

@@ -186,8 +186,8 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
     info[start, _GD] = 0
     info[start, _PARENT] = -1
     info[start, _STAMP] = opened
-    f0, h0 = _key(si, sj, 0, 0, mode, gi, gj, world)
-    _sift_up(heap, pos, 0, f0, h0, start)
+    heap[0, 0], heap[0, 1] = _key(si, sj, 0, 0, mode, gi, gj, world)
+    heap[0, 2] = start
     size = 1
     goal = -1
     while size > 0:
@@ -233,11 +233,11 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
             info[nb, _GS] = ns
             info[nb, _GD] = nd
             f, h = _key(i + di, j + dj, ns, nd, mode, gi, gj, world)
-            if st == opened:  # already in the heap: lower its key where it stands
-                _sift_up(heap, pos, np.int64(pos[nb]), f, h, nb)
-            else:
-                _sift_up(heap, pos, size, f, h, nb)
-                size += 1
+            # a new cell enters the heap at its end; an open one has its key lowered
+            # where it stands (one call site: each inlined copy costs compile time)
+            k = np.int64(pos[nb]) if st == opened else size
+            size += st != opened
+            _sift_up(heap, pos, k, f, h, nb)
     if goal < 0:
         return 0
     n = 0

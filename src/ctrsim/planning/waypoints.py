@@ -50,7 +50,7 @@ def prune(path, n_escape, colour, out):
     out[0] = 0
     m = 1
     i = 1
-    reach = _run_reach(path, 0, colour, free)
+    reach = _run_reach(path, np.int64(0), colour, free)
     while i < n:
         w = out[m - 1]
         a, b = path[w], path[i]
