@@ -95,17 +95,21 @@ def bench_swarm() -> None:
 
 
 def bench_compile() -> None:
-    """First run with an empty numba cache, then a run with the cache filled."""
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        began = time.perf_counter()
-        child("pocket", "1.0", env=env)
-        cold = time.perf_counter() - began
-        began = time.perf_counter()
-        child("pocket", "1.0", env=env)
-        warm = time.perf_counter() - began
-    print(f"first run, empty numba cache {cold:6.2f} s (target < 10 s); cached {warm:6.2f} s "
-          "(both include starting Python and importing)")  # fmt: skip
+    """First run with an empty numba cache (parallel, then in one process), then cached."""
+    cold = {}
+    for parallel in ("1", "0"):
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "NUMBA_CACHE_DIR": cache, "CTRSIM_PARALLEL_COMPILE": parallel}
+            began = time.perf_counter()
+            child("pocket", "1.0", env=env)
+            cold[parallel] = time.perf_counter() - began
+            began = time.perf_counter()
+            child("pocket", "1.0", env=env)
+            warm = time.perf_counter() - began
+    print(
+        f"first run, empty numba cache {cold['1']:6.2f} s (target < 10 s; in one process "
+        f"{cold['0']:.2f} s); cached {warm:6.2f} s (all include starting Python and importing)"
+    )
 
 
 def main() -> None:

@@ -19,6 +19,7 @@ from .gridmap import AgentMap, obstacle_grid
 from .planning import Plan, Planner
 from .result import Event, Result
 from .scenario import Scenario
+from .warmup import ensure_compiled
 
 
 @njit(cache=True)
@@ -256,9 +257,11 @@ def simulate(
     kept: the Result then covers t_0 .. t_k.
     """
     scenario.validate(warn=False)  # loading warned already
-    began = time.perf_counter()
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} must be one of {', '.join(ENGINES)}")
+    if engine == "compiled":
+        ensure_compiled()  # an empty numba cache is filled by two processes at once
+    began = time.perf_counter()
     run = _Run(scenario, engine)
     steps = scenario.steps
     dt = scenario.sim.dt

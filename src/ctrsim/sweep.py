@@ -37,6 +37,7 @@ from .scenario import (
     read_toml_source,
     with_overrides,
 )
+from .warmup import ensure_compiled
 
 METRIC_COLUMNS = (
     "formation_reached", "time_to_formation", "final_radius_error_max", "final_side_error_max",
@@ -522,6 +523,8 @@ def run_sweep(
         done = store.done()
         keep = str(directory.resolve() / "runs") if keep_trajectories else None
         specs = _specs(sweep, done, keep)
+        if specs and dask in (None, "local"):
+            ensure_compiled()  # here once (in parallel), not in every worker process
         rows: Iterable[dict[str, Any]]
         if dask is not None:
             rows = _dask(specs, workers, dask)

@@ -1,0 +1,104 @@
+"""The parallel first-run compile (ctrsim.warmup): complete, cached under the key a call
+uses, and falling back to this process when no helper can run."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from numba.core.sigutils import normalize_signature
+
+from ctrsim import warmup
+
+# prints, as JSON, the top-level kernels this process compiled (not loaded from the cache)
+# while doing what argv[1] names
+CHILD = """
+import json, sys
+from numba.core import event
+import ctrsim
+from ctrsim import warmup
+from ctrsim.scenario import with_overrides
+depth, compiled = [0], []
+class Listener(event.Listener):
+    def on_start(self, ev):
+        depth[0] += 1
+    def on_end(self, ev):
+        depth[0] -= 1
+        if depth[0] == 0:
+            compiled.append(ev.data["dispatcher"].py_func.__qualname__)
+event.register("numba:compile", Listener())
+if sys.argv[1] == "ensure":
+    warmup.ensure_compiled()
+else:
+    for name in ctrsim.scenario.builtin_names():
+        s = ctrsim.load_scenario(name)
+        for policy in ("on-change", "on-conflict"):
+            s2 = with_overrides(s, {"sim.t_max": min(s.sim.t_max, 2.0), "sim.replan": policy})
+            ctrsim.simulate(s2)
+print(json.dumps(compiled))
+"""
+
+
+def child(what: str, cache: Path) -> list[str]:
+    """Run CHILD with its own numba cache folder; return the kernels it compiled."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    out = subprocess.run([sys.executable, "-c", CHILD, what], env=env, capture_output=True,
+                         text=True, timeout=600, check=True)  # fmt: skip
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_groups_name_compiled_kernels_with_valid_signatures() -> None:
+    """Every entry is a numba dispatcher, listed once, with a signature numba parses."""
+    seen = set()
+    for group in warmup.GROUPS:
+        for module, name, signature in group:
+            assert (module, name) not in seen
+            seen.add((module, name))
+            assert hasattr(warmup._kernel(module, name), "compile"), (module, name)
+            args, _ = normalize_signature(signature)
+            assert len(args) > 0
+
+
+def test_first_run_fills_the_cache_so_builtins_then_compile_nothing(tmp_path: Path) -> None:
+    """On an empty cache ensure_compiled() leaves every kernel the built-in scenarios use
+    (both replan policies) in the cache under the key a call looks up: a later process
+    running them compiles nothing. With two cores, the helper compiled the second group:
+    this process compiled only the first."""
+    compiled = child("ensure", tmp_path)
+    first = sorted(name for _, name, _ in warmup.GROUPS[0])
+    if (os.cpu_count() or 1) > 1:
+        assert sorted(compiled) == first
+    else:
+        assert len(compiled) == sum(len(g) for g in warmup.GROUPS)
+    assert child("run", tmp_path) == []
+
+
+def test_falls_back_to_this_process_when_no_helper_starts(monkeypatch: pytest.MonkeyPatch) -> None:
+    """If the helper cannot be started, every cold group is compiled here."""
+    done = []
+
+    def no_process(*args: object, **kwargs: object) -> None:
+        raise OSError("no processes here")
+
+    monkeypatch.setattr(warmup, "_checked", False)
+    monkeypatch.setattr(warmup, "_in_cache", lambda module, name: False)
+    monkeypatch.setattr(warmup.subprocess, "Popen", no_process)
+    monkeypatch.setattr(warmup, "compile_group", done.append)
+    monkeypatch.setattr(warmup.os, "cpu_count", lambda: 2)
+    warmup.ensure_compiled()
+    assert done == list(range(len(warmup.GROUPS)))
+    warmup.ensure_compiled()  # once per process
+    assert done == list(range(len(warmup.GROUPS)))
+
+
+def test_nothing_to_do_when_the_cache_has_every_kernel(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A warm cache starts no helper and compiles nothing ahead."""
+    monkeypatch.setattr(warmup, "_checked", False)
+    monkeypatch.setattr(warmup, "_in_cache", lambda module, name: True)
+    monkeypatch.setattr(warmup.subprocess, "Popen", lambda *a, **k: pytest.fail("helper"))
+    monkeypatch.setattr(warmup, "compile_group", lambda k: pytest.fail("compiled"))
+    warmup.ensure_compiled()
