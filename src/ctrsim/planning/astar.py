@@ -186,13 +186,23 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
     info[start, _GD] = 0
     info[start, _PARENT] = -1
     info[start, _STAMP] = opened
-    heap[0, 0], heap[0, 1] = _key(si, sj, 0, 0, mode, gi, gj, world)
-    heap[0, 2] = start
-    size = 1
+    # the next cell to expand is often the one just generated (a straight run towards
+    # the goal keeps f): the smallest new entry waits in a one-entry stash beside the
+    # heap instead of being pushed and popped at once; the smaller of the stash and the
+    # heap's first entry is expanded next, so the order is the heap's own
+    held_f, held_h = _key(si, sj, 0, 0, mode, gi, gj, world)
+    held_node = start
+    held = True
+    size = 0
     goal = -1
-    while size > 0:
-        node = np.int64(heap[0, 2])
-        size = _pop(heap, pos, size)
+    while held or size > 0:
+        if held and (size == 0 or _before(held_f, held_h, held_node,
+                                          heap[0, 0], heap[0, 1], heap[0, 2])):  # fmt: skip
+            node = held_node
+            held = False
+        else:
+            node = np.int64(heap[0, 2])
+            size = _pop(heap, pos, size)
         info[node, _STAMP] = closed
         i = node // ny
         j = node - i * ny
@@ -233,11 +243,25 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
             info[nb, _GS] = ns
             info[nb, _GD] = nd
             f, h = _key(i + di, j + dj, ns, nd, mode, gi, gj, world)
-            # a new cell enters the heap at its end; an open one has its key lowered
-            # where it stands (one call site: each inlined copy costs compile time)
-            k = np.int64(pos[nb]) if st == opened else size
-            size += st != opened
-            _sift_up(heap, pos, k, f, h, nb)
+            entry = nb
+            if st == opened:
+                if held and nb == held_node:  # the stash's cell: lower its key there
+                    held_f, held_h = f, h
+                    continue
+                k = np.int64(pos[nb])  # in the heap: lower its key where it stands
+            else:
+                if held:  # the smaller of the two stays in the stash, the other is pushed
+                    if _before(f, h, nb, held_f, held_h, held_node):
+                        f, held_f = held_f, f
+                        h, held_h = held_h, h
+                        entry, held_node = held_node, nb
+                elif size == 0 or _before(f, h, nb, heap[0, 0], heap[0, 1], heap[0, 2]):
+                    held_f, held_h, held_node = f, h, nb
+                    held = True
+                    continue
+                k = size  # a new entry goes in at the end
+                size += 1
+            _sift_up(heap, pos, k, f, h, entry)  # one call site: each copy costs compile time
     if goal < 0:
         return 0
     n = 0
