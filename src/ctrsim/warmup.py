@@ -96,7 +96,7 @@ def ensure_compiled() -> None:
         for k in cold[1:]:
             try:
                 helpers.append(subprocess.Popen(
-                    [sys.executable, "-m", "ctrsim.warmup", str(k)],
+                    [sys.executable, "-c", f"import ctrsim.warmup as w; w.compile_group({k})"],
                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                     stderr=subprocess.DEVNULL,
                 ))  # fmt: skip
@@ -111,7 +111,3 @@ def ensure_compiled() -> None:
             helper.wait()
     for k in cold[1:]:  # load what the helpers cached; compile what they did not
         compile_group(k)
-
-
-if __name__ == "__main__":
-    compile_group(int(sys.argv[1]))
