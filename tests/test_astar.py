@@ -502,3 +502,59 @@ def test_paths_equal_reference_cell_for_cell(seed: int) -> None:
         start, goal = (tuple(int(v) for v in cells[k]) for k in rng.integers(len(cells), size=2))
         expected = _search(blocked.view(np.uint8), WHITE, start, goal=goal)
         assert astar(blocked, start, goal) == expected
+
+
+def random_colours(rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
+    """A colour grid: gray and black rectangles on white, or scattered gray and black
+    cells (about 12 % black), where many open cells are reached again by a shorter way."""
+    if rng.random() < 0.5:
+        choice = np.array([WHITE, GRAY, BLACK], np.uint8)
+        return rng.choice(choice, size=shape, p=[0.68, 0.2, 0.12])
+    colour = np.full(shape, WHITE, np.uint8)
+    for _ in range(int(rng.integers(1, 2 * max(shape)))):
+        i, j = int(rng.integers(shape[0])), int(rng.integers(shape[1]))
+        w, h = (
+            int(rng.integers(1, max(2, shape[0] // 3))),
+            int(rng.integers(1, max(2, shape[1] // 3))),
+        )
+        colour[i : i + w, j : j + h] = GRAY if rng.random() < 0.5 else BLACK
+    return colour
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_every_mode_and_the_planner_equal_the_reference(seed: int) -> None:
+    """All three goal modes, through white or gray cells, and whole plans (escape, ball,
+    waypoints) equal the reference engine's, cell for cell: the order of expansion, in
+    which the stash, the heap's first entry and keys lowered in place all take part, is
+    the reference's (f, h, index) order exactly."""
+    from ctrsim.planning.astar import GOAL_BALL, GOAL_CELL, GOAL_WHITE, Workspace, run_search
+    from ctrsim.reference import ReferencePlanner, _search
+
+    def same(a: np.ndarray | list | None, b: list | None) -> bool:
+        return (a is None and b is None) or (
+            a is not None and b is not None and [tuple(map(int, c)) for c in a] == b
+        )
+
+    rng = np.random.default_rng(500 + seed)
+    for _ in range(40):
+        shape = (int(rng.integers(2, 40)), int(rng.integers(2, 40)))
+        colour = random_colours(rng, shape)
+        ws = Workspace(shape)
+        for _ in range(4):
+            start = (int(rng.integers(shape[0])), int(rng.integers(shape[1])))
+            goal = (int(rng.integers(shape[0])), int(rng.integers(shape[1])))
+            world = np.array([-1.0, 2.0, 0.5, rng.uniform(-1, shape[0] / 2 - 1),
+                              rng.uniform(2, shape[1] / 2 + 2), rng.uniform(0.2, 4.0)])  # fmt: skip
+            for max_pass in (WHITE, GRAY):
+                for mode, kwargs in ((GOAL_CELL, {"goal": goal}), (GOAL_BALL, {"ball": world}),
+                                     (GOAL_WHITE, {})):  # fmt: skip
+                    ours = run_search(ws, colour, start, mode, goal, world, max_pass)
+                    assert same(ours, _search(colour, max_pass, start, **kwargs))
+            plan = Planner(shape, world, goal).plan(colour, start)
+            ref = ReferencePlanner(shape, world, goal).plan(colour, start)
+            assert (plan is None) == (ref is None)
+            if plan is not None and ref is not None:
+                assert np.array_equal(plan.cells, ref.cells)
+                assert plan.n_escape == ref.n_escape
+                assert np.array_equal(plan.waypoints, ref.waypoints)
+                assert np.array_equal(plan.targets, ref.targets)

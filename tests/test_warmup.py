@@ -15,7 +15,7 @@ from numba.core.sigutils import normalize_signature
 from ctrsim import warmup
 
 # prints, as JSON, the top-level kernels this process compiled (not loaded from the cache)
-# while doing what argv[1] names
+# while doing what argv[1] names ("group K": every ctrsim kernel, nested ones included)
 CHILD = """
 import json, sys
 from numba.core import event
@@ -28,11 +28,14 @@ class Listener(event.Listener):
         depth[0] += 1
     def on_end(self, ev):
         depth[0] -= 1
-        if depth[0] == 0:
-            compiled.append(ev.data["dispatcher"].py_func.__qualname__)
+        f = ev.data["dispatcher"].py_func
+        if depth[0] == 0 or (sys.argv[1] == "group" and f.__module__.startswith("ctrsim")):
+            compiled.append(f.__module__ + "." + f.__qualname__)
 event.register("numba:compile", Listener())
 if sys.argv[1] == "ensure":
     warmup.ensure_compiled()
+elif sys.argv[1] == "group":
+    warmup.compile_group(int(sys.argv[2]))
 else:
     for name in ctrsim.scenario.builtin_names():
         s = ctrsim.load_scenario(name)
@@ -43,12 +46,18 @@ print(json.dumps(compiled))
 """
 
 
-def child(what: str, cache: Path) -> list[str]:
-    """Run CHILD with its own numba cache folder; return the kernels it compiled."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
-    out = subprocess.run([sys.executable, "-c", CHILD, what], env=env, capture_output=True,
-                         text=True, timeout=600, check=True)  # fmt: skip
-    return json.loads(out.stdout.strip().splitlines()[-1])
+def child(what: str, cache: Path, *args: str) -> subprocess.Popen:
+    """Start CHILD with its own numba cache folder and the helper allowed."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), "CTRSIM_PARALLEL_COMPILE": "1"}
+    return subprocess.Popen([sys.executable, "-c", CHILD, what, *args], env=env,
+                            stdout=subprocess.PIPE, text=True)  # fmt: skip
+
+
+def compiled_by(process: subprocess.Popen) -> list[str]:
+    """The kernels a CHILD compiled, once it has finished."""
+    out, _ = process.communicate(timeout=600)
+    assert process.returncode == 0
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def test_groups_name_compiled_kernels_with_valid_signatures() -> None:
@@ -68,13 +77,22 @@ def test_first_run_fills_the_cache_so_builtins_then_compile_nothing(tmp_path: Pa
     (both replan policies) in the cache under the key a call looks up: a later process
     running them compiles nothing. With two cores, the helper compiled the second group:
     this process compiled only the first."""
-    compiled = child("ensure", tmp_path)
-    first = sorted(name for _, name, _ in warmup.GROUPS[0])
-    if (os.cpu_count() or 1) > 1:
+    compiled = compiled_by(child("ensure", tmp_path))
+    first = sorted(f"{module}.{name}" for module, name, _ in warmup.GROUPS[0])
+    if warmup._cores() > 1:
         assert sorted(compiled) == first
     else:
         assert len(compiled) == sum(len(g) for g in warmup.GROUPS)
-    assert child("run", tmp_path) == []
+    assert compiled_by(child("run", tmp_path)) == []
+
+
+def test_no_kernel_is_compiled_by_both_groups(tmp_path: Path) -> None:
+    """The two groups, each compiled alone on an empty cache, share no ctrsim kernel (the
+    helper and this process would otherwise update one cache index at once)."""
+    procs = [child("group", tmp_path / str(k), str(k)) for k in range(len(warmup.GROUPS))]
+    names = [set(compiled_by(p)) for p in procs]
+    assert all(names)
+    assert set.intersection(*names) == set()
 
 
 def test_falls_back_to_this_process_when_no_helper_starts(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -88,7 +106,7 @@ def test_falls_back_to_this_process_when_no_helper_starts(monkeypatch: pytest.Mo
     monkeypatch.setattr(warmup, "_in_cache", lambda module, name: False)
     monkeypatch.setattr(warmup.subprocess, "Popen", no_process)
     monkeypatch.setattr(warmup, "compile_group", done.append)
-    monkeypatch.setattr(warmup.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(warmup, "_cores", lambda: 2)
     warmup.ensure_compiled()
     assert done == list(range(len(warmup.GROUPS)))
     warmup.ensure_compiled()  # once per process
@@ -102,3 +120,34 @@ def test_nothing_to_do_when_the_cache_has_every_kernel(monkeypatch: pytest.Monke
     monkeypatch.setattr(warmup.subprocess, "Popen", lambda *a, **k: pytest.fail("helper"))
     monkeypatch.setattr(warmup, "compile_group", lambda k: pytest.fail("compiled"))
     warmup.ensure_compiled()
+
+
+def test_helpers_are_stopped_when_this_process_is_interrupted(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Ctrl-C (or a compile error) while compiling here leaves no helper running."""
+
+    class Helper:
+        killed = waited = False
+
+        def poll(self) -> int | None:
+            return 0 if self.killed else None
+
+        def kill(self) -> None:
+            self.killed = True
+
+        def wait(self, timeout: float | None = None) -> int:
+            self.waited = True
+            return 0
+
+    def interrupted(k: int) -> None:
+        raise KeyboardInterrupt
+
+    helper = Helper()
+    monkeypatch.setattr(warmup, "_checked", False)
+    monkeypatch.setattr(warmup, "_in_cache", lambda module, name: False)
+    monkeypatch.setattr(warmup, "_start_helpers", lambda groups: [helper])
+    monkeypatch.setattr(warmup, "compile_group", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        warmup.ensure_compiled()
+    assert helper.killed and helper.waited

@@ -11,7 +11,10 @@ first call. CTRSIM_PARALLEL_COMPILE=0 turns the helper off.
 
 GROUPS names each top-level kernel with the exact signature the simulator calls it with
 (a test checks that, after ensure_compiled(), running the built-in scenarios compiles
-nothing); the kernels they call are compiled and cached along with them.
+nothing); the kernels they call are compiled and cached along with them. No cached
+kernel is called from both groups: numba updates a kernel's cache index without a lock,
+so two processes compiling the same kernel at once could lose one's entry (harmless,
+it would be compiled again) or, with different signatures, mix them up.
 """
 
 from __future__ import annotations
@@ -82,6 +85,32 @@ def _in_cache(module: str, name: str) -> bool:
     return not isinstance(path, str) or os.path.exists(path)
 
 
+def _cores() -> int:
+    """Cores this process may run on (its affinity mask where the platform has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def _start_helpers(groups: list[int]) -> list[subprocess.Popen]:
+    """A helper process per group, compiling it into numba's cache; none if that cannot be."""
+    if _cores() < 2 or os.environ.get("CTRSIM_PARALLEL_COMPILE", "1") == "0":
+        return []
+    if getattr(sys, "frozen", False):  # sys.executable is the frozen application itself
+        return []
+    helpers = []
+    for k in groups:
+        try:
+            helpers.append(subprocess.Popen(
+                [sys.executable, "-c", f"import ctrsim.warmup as w; w.compile_group({k})"],
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            ))  # fmt: skip
+        except OSError:
+            break
+    return helpers
+
+
 def ensure_compiled() -> None:
     """Once per process: if numba's cache lacks kernels, compile them now, in parallel."""
     global _checked
@@ -91,23 +120,15 @@ def ensure_compiled() -> None:
     cold = [k for k, group in enumerate(GROUPS) if not all(_in_cache(m, n) for m, n, _ in group)]
     if not cold:
         return  # each kernel loads from the cache on first call
-    helpers = []
-    if (os.cpu_count() or 1) > 1 and os.environ.get("CTRSIM_PARALLEL_COMPILE", "1") != "0":
-        for k in cold[1:]:
-            try:
-                helpers.append(subprocess.Popen(
-                    [sys.executable, "-c", f"import ctrsim.warmup as w; w.compile_group({k})"],
-                    stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                    stderr=subprocess.DEVNULL,
-                ))  # fmt: skip
-            except OSError:
-                break
-    compile_group(cold[0])
-    for helper in helpers:
-        try:
+    helpers = _start_helpers(cold[1:])
+    try:
+        compile_group(cold[0])
+        for helper in helpers:
             helper.wait(timeout=_HELPER_TIMEOUT)
-        except subprocess.TimeoutExpired:
-            helper.kill()
-            helper.wait()
+    finally:  # Ctrl-C, a compile error or a helper past its time: leave no process behind
+        for helper in helpers:
+            if helper.poll() is None:
+                helper.kill()
+                helper.wait()
     for k in cold[1:]:  # load what the helpers cached; compile what they did not
         compile_group(k)

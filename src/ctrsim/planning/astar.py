@@ -245,7 +245,9 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
             f, h = _key(i + di, j + dj, ns, nd, mode, gi, gj, world)
             entry = nb
             if st == opened:
-                if held and nb == held_node:  # the stash's cell: lower its key there
+                # the stash's cell, reached again by a shorter way (rare: a key lowered
+                # below the stash's let another cell be expanded first): lower it there
+                if held and nb == held_node:
                     held_f, held_h = f, h
                     continue
                 k = np.int64(pos[nb])  # in the heap: lower its key where it stands
