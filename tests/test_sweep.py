@@ -173,6 +173,22 @@ def test_dask_batches_shrink_and_cover_every_run_once() -> None:
     assert [len(b) for b in batches(list(range(3)), 4)] == [1, 1, 1]
 
 
+def _wait_for_rows(out, proc: subprocess.Popen, n: int) -> int:
+    """Wait (at most 120 s) until a sweep process has stored n runs or ended; the count."""
+    db = out / "results.sqlite"
+    deadline = time.monotonic() + 120
+    stored = 0
+    while time.monotonic() < deadline and proc.poll() is None and stored < n:
+        if db.exists():
+            try:
+                with sqlite3.connect(db, timeout=1) as con:
+                    stored = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+            except sqlite3.OperationalError:
+                stored = 0
+        time.sleep(0.05)
+    return stored
+
+
 def test_resume_after_kill_minus_9(tmp_path) -> None:
     """kill -9 mid-sweep loses only the run in flight; resuming completes with no duplicate."""
     path = _write(tmp_path, SMALL)
@@ -183,19 +199,7 @@ def test_resume_after_kill_minus_9(tmp_path) -> None:
         [sys.executable, "-m", "ctrsim", "sweep", str(path), "--out", str(out), "--workers", "1"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
-    db = out / "results.sqlite"
-    deadline = time.monotonic() + 120
-    stored = 0
-    while time.monotonic() < deadline and proc.poll() is None:
-        if db.exists():
-            try:
-                with sqlite3.connect(db, timeout=1) as con:
-                    stored = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
-            except sqlite3.OperationalError:
-                stored = 0
-        if stored >= 2:
-            break
-        time.sleep(0.05)
+    _wait_for_rows(out, proc, 2)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     partial = len(read_rows(out)[1])
@@ -336,3 +340,23 @@ def test_repeated_grid_values_and_bad_workers_are_refused(tmp_path) -> None:
               "--workers", "0"])  # fmt: skip
     assert exit_info.value.code == 2
     assert not (tmp_path / "o").exists()
+
+
+def test_ctrl_c_of_a_dask_sweep_is_quiet_and_keeps_what_finished(tmp_path) -> None:
+    """Ctrl-C in a terminal (SIGINT to the whole process group, workers included) stops a
+    --dask local sweep with exit status 130, the finished runs stored, and no worker
+    tracebacks (the workers ignore SIGINT; the client closes them)."""
+    pytest.importorskip("distributed", reason="the dask extra is not installed")
+    out = tmp_path / "dl"
+    cmd = [sys.executable, "-m", "ctrsim", "sweep", "deadlock-study", "--out", str(out),
+           "--dask", "local", "--workers", "2"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    stored = _wait_for_rows(out, proc, 1)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    total = load_sweep("deadlock-study").total
+    assert stored >= 1 and len(read_rows(out)[1]) < total, "interrupted part-way"
+    assert proc.returncode == 130
+    assert "Traceback" not in err
+    assert "interrupted; what finished is stored" in err

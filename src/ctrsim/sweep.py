@@ -465,6 +465,27 @@ if sys.platform == "linux":
     LOCAL_CLUSTER_CONFIG["distributed.worker.multiprocessing-method"] = "fork"
 
 
+def _ignore_interrupt_plugin() -> Any:
+    """A dask WorkerPlugin making a local cluster's workers ignore SIGINT.
+
+    The terminal's Ctrl-C reaches the workers too (one process group); each would print
+    its asyncio runner's tracebacks while the client, interrupted as well, closes them.
+    """
+    import signal
+    import threading
+
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class IgnoreInterrupt(WorkerPlugin):
+        name = "ctrsim-ignore-sigint"
+
+        def setup(self, worker: Any) -> None:
+            if threading.current_thread() is threading.main_thread():
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    return IgnoreInterrupt()
+
+
 def _dask(specs: list[RunSpec], workers: int, address: str) -> Iterator[dict[str, Any]]:
     dask_config, Client, LocalCluster, as_completed = _dask_modules()
     cluster = None
@@ -473,6 +494,7 @@ def _dask(specs: list[RunSpec], workers: int, address: str) -> Iterator[dict[str
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=None)  # fmt: skip
         client = Client(cluster)
+        client.register_plugin(_ignore_interrupt_plugin())
     else:
         client = Client(address)
     try:
