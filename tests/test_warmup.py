@@ -151,3 +151,25 @@ def test_helpers_are_stopped_when_this_process_is_interrupted(
     with pytest.raises(KeyboardInterrupt):
         warmup.ensure_compiled()
     assert helper.killed and helper.waited
+
+
+def test_a_cache_index_from_an_older_source_is_not_taken_for_warm(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A kernel counts as cached once compiled, and no longer when its source file has
+    changed since (as after reinstalling or upgrading over numba's old cache files)."""
+    import importlib
+
+    source = tmp_path / "ctrsim_warmup_probe.py"
+    source.write_text(
+        "from numba import njit\n\n@njit(cache=True)\ndef twice(x):\n    return 2 * x\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    probe = importlib.import_module("ctrsim_warmup_probe")
+    assert not warmup._in_cache("ctrsim_warmup_probe", "twice")
+    assert probe.twice(3) == 6  # compiled and written to the cache
+    assert warmup._in_cache("ctrsim_warmup_probe", "twice")
+    source.write_text(source.read_text() + "# edited\n")
+    importlib.reload(probe)
+    assert not warmup._in_cache("ctrsim_warmup_probe", "twice")
+    del sys.modules["ctrsim_warmup_probe"]

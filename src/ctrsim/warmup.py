@@ -79,10 +79,19 @@ def compile_group(k: int) -> None:
 
 
 def _in_cache(module: str, name: str) -> bool:
-    """Has numba's cache an index file for this kernel? True when that cannot be told."""
-    cache = getattr(_kernel(module, name), "_cache", None)
-    path = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-    return not isinstance(path, str) or os.path.exists(path)
+    """Does numba's cache hold entries for this kernel made from its current source?
+
+    An index left by an older source (a reinstall or an upgrade leaves numba's files in
+    __pycache__) does not count. True when that cannot be told (no cache, another numba).
+    """
+    cache_file = getattr(getattr(_kernel(module, name), "_cache", None), "_cache_file", None)
+    load_index = getattr(cache_file, "_load_index", None)
+    if load_index is None:
+        return True
+    try:
+        return bool(load_index())  # numba's own check: {} when missing or stale
+    except Exception:  # an unreadable index: compiling afresh rewrites it
+        return False
 
 
 def _cores() -> int:
