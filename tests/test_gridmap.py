@@ -321,3 +321,29 @@ def test_changed_tracking_survives_dirty_list_overflow() -> None:
     amap.sense(p, none, False)
     assert not amap.changed
     assert np.array_equal(amap.colour, reference_colour(truth.astype(bool), s.margin_cells))
+
+
+# ---------------------------------------------------------------- fingerprint
+
+
+@pytest.mark.parametrize("memory", ["none", "static"])
+def test_fingerprint_is_a_function_of_the_colours(memory: str) -> None:
+    """Along a random walk the incremental fingerprint always equals the XOR of every
+    cell's share computed from the colours afresh, so equal maps have equal values
+    whatever happened in between; different maps almost always differ."""
+    from ctrsim.gridmap import _cell_hash
+
+    s = make_scenario(1.2, 2.5, memory)
+    amap = AgentMap(obstacle_grid(s), s)
+    ny = amap.colour.shape[1]
+    assert amap.fingerprint == 0  # all white
+    by_value: dict[int, bytes] = {}
+    for p, cells in random_walk(s, np.random.default_rng(7), 200, jump=0.05):
+        amap.sense(p, cells, memory == "static")
+        fresh = 0
+        for a, b in zip(*np.nonzero(amap.colour != WHITE), strict=True):
+            fresh ^= int(_cell_hash(int(a) * ny + int(b), amap.colour[a, b]))
+        assert amap.fingerprint == fresh
+        seen = by_value.setdefault(amap.fingerprint, amap.colour.tobytes())
+        assert seen == amap.colour.tobytes()  # no two different maps shared a value
+    assert len(by_value) > 50

@@ -17,7 +17,7 @@ from .geometry import BLACK, GRAY, WHITE
 from .scenario import Scenario
 
 DIRTY_CAPACITY = 1 << 16
-_N_DIRTY, _N_DIFF, _OVERFLOW = 0, 1, 2
+_N_DIRTY, _N_DIFF, _OVERFLOW, _FINGERPRINT = 0, 1, 2, 3
 
 
 def obstacle_grid(scenario: Scenario) -> np.ndarray:
@@ -34,6 +34,17 @@ def obstacle_grid(scenario: Scenario) -> np.ndarray:
 
 
 @njit(cache=True)
+def _cell_hash(cell, c):
+    """A cell's share of the map fingerprint: 0 for white, else a mix of (cell, colour)."""
+    if c == WHITE:
+        return np.int64(0)
+    z = np.int64(cell) * 4 + c  # splitmix64's finaliser; int64 arithmetic wraps in numba
+    z = (z ^ ((z >> 30) & 0x3FFFFFFFF)) * np.int64(-4658895280553007687)
+    z = (z ^ ((z >> 27) & 0x1FFFFFFFFF)) * np.int64(-7723592293110705685)
+    return z ^ ((z >> 31) & 0x1FFFFFFFF)
+
+
+@njit(cache=True)
 def _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state):
     """Recompute the colour of cell (a, b) and keep the diff count and dirty list current."""
     if black[a, b] > 0:
@@ -46,11 +57,13 @@ def _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state):
     if c == old:
         return
     state[_N_DIFF] += (c != plan[a, b]) - (old != plan[a, b])
+    cell = a * colour.shape[1] + b  # the fingerprint: XOR of every non-white cell's share
+    state[_FINGERPRINT] ^= _cell_hash(cell, old) ^ _cell_hash(cell, c)
     colour[a, b] = c
     if dirty[a, b] == 0:
         dirty[a, b] = 1
         if state[_N_DIRTY] < dirty_list.shape[0]:
-            dirty_list[state[_N_DIRTY]] = a * colour.shape[1] + b
+            dirty_list[state[_N_DIRTY]] = cell
             state[_N_DIRTY] += 1
         else:
             state[_OVERFLOW] = 1
@@ -165,7 +178,7 @@ class AgentMap:
         self._plan = np.zeros(shape, np.uint8)
         self._dirty = np.zeros(shape, np.uint8)
         self._dirty_list = np.zeros(DIRTY_CAPACITY, np.int64)
-        self._state = np.zeros(3, np.int64)
+        self._state = np.zeros(4, np.int64)
         self._sources = np.zeros((0, 2), np.int64)
         self._last: tuple[float, float] | None = None
         self._buffers = (self._black, self._near, self.colour, self._plan, self._dirty,
@@ -182,6 +195,11 @@ class AgentMap:
                self.res, self.m, cells, self._sources, *self._buffers)  # fmt: skip
         self._last = (x, y)
         self._sources = cells
+
+    @property
+    def fingerprint(self) -> int:
+        """A 64-bit hash of the colours, kept as cells change: equal maps, equal values."""
+        return int(self._state[_FINGERPRINT])
 
     @property
     def changed(self) -> bool:

@@ -16,7 +16,7 @@ from .control.team import PHASE_FORMATION, PHASE_TRANSIT, team_step
 from .deadlock import MAX_GROWTH, DeadlockDetector
 from .geometry import cell_of
 from .gridmap import AgentMap, obstacle_grid
-from .planning import Plan, Planner
+from .planning import Plan, PlanMemo, Planner
 from .result import Event, Result
 from .scenario import Scenario
 from .warmup import ensure_compiled
@@ -93,6 +93,8 @@ class _Run:
         self.planner = planner_class(
             self.shape, world, cell_of(self.target, self.origin, self.res, self.shape)
         )
+        # the compiled engine reuses plans made from an equal map and cell (SPEC R6)
+        self.memo = PlanMemo(self.planner) if engine == "compiled" else None
         starts = np.asarray(s.agents.starts, np.float64)
         self.heading = np.zeros((self.n, 2))  # unit headings, for the R14 guards
         for i in range(self.n):
@@ -206,7 +208,10 @@ class _Run:
         reason = "initial" if not a.attempted else "map-change"
         if a.plan is not None and self.s.sim.replan == "on-conflict":
             reason = "conflict"
-        plan = self.planner.plan(a.map.colour, cell)
+        if self.memo is not None:
+            plan = self.memo.plan(a.map.colour, cell, a.map.fingerprint)
+        else:
+            plan = self.planner.plan(a.map.colour, cell)
         a.map.mark_planned()
         a.attempted = True
         if plan is None:  # SPEC R7: keep the previous plan, else fly straight at the target

@@ -11,7 +11,7 @@ from ..geometry import GRAY, WHITE, segment_clear
 from .astar import GOAL_BALL, GOAL_CELL, GOAL_WHITE, Workspace, astar, search
 from .waypoints import prune, waypoints
 
-__all__ = ["Plan", "Planner", "astar", "waypoints"]
+__all__ = ["Plan", "PlanMemo", "Planner", "astar", "waypoints"]
 
 
 @njit(cache=True)
@@ -114,3 +114,48 @@ class Planner:
         """
         free = plan.cells[: plan.n_escape]
         return bool(_plan_clear(colour, plan.waypoints, leg, cell[0], cell[1], free))
+
+
+class PlanMemo:
+    """Plans already made, reused when an agent replans from the same cell on the same map.
+
+    An agent that is stuck (a pocket, a deadlock loop) replans at nearly every step from
+    a few cells on a few maps that recur; a plan is a function of (map, cell) only (one
+    planner: one world and goal), so an earlier plan made from an equal map and cell is
+    the fresh plan (SPEC R6 allows the reuse). The map's fingerprint finds candidates;
+    a stored copy of the map, compared whole, decides. A copy is kept only for a
+    (fingerprint, cell) seen twice, so runs without repeats pay a dictionary lookup.
+    """
+
+    MAX_COPIES = 64  # then the memo starts afresh (memory: 64 maps)
+    MAX_KEYS = 1 << 16
+
+    def __init__(self, planner: Planner) -> None:
+        self.planner = planner
+        self.entries: dict[tuple[int, int, int], tuple[np.ndarray, Plan | None] | None] = {}
+        self.copies = 0
+        self.reused = 0
+
+    def plan(self, colour: np.ndarray, start: tuple[int, int], fingerprint: int) -> Plan | None:
+        """The plan Planner.plan(colour, start) gives, made now or reused."""
+        key = (fingerprint, start[0], start[1])
+        entry = self.entries.get(key, False)
+        if entry and np.array_equal(entry[0], colour):
+            self.reused += 1
+            return entry[1]
+        plan = self.planner.plan(colour, start)
+        if entry is False:  # first time: remember the key only
+            if len(self.entries) >= self.MAX_KEYS:
+                self._clear()
+            self.entries[key] = None
+        else:  # seen before (or a different map with the same fingerprint): keep a copy
+            if entry is None:
+                if self.copies >= self.MAX_COPIES:
+                    self._clear()
+                self.copies += 1
+            self.entries[key] = (colour.copy(), plan)
+        return plan
+
+    def _clear(self) -> None:
+        self.entries.clear()
+        self.copies = 0
