@@ -60,15 +60,40 @@ def test_no_path_is_remembered_as_such() -> None:
 
 
 def test_memory_is_bounded() -> None:
-    """At most MAX_COPIES maps are kept; beyond that the memo starts afresh."""
+    """The kept maps stay within MAX_BYTES, the keys within MAX_KEYS; beyond that the
+    memo starts afresh (and still answers right)."""
     memo = PlanMemo(planner())
-    memo.MAX_COPIES = 3
     colour = wall(3)
+    memo.MAX_BYTES = 3 * colour.nbytes
     for start in range(6):
         for _ in range(2):
             memo.plan(colour, (start, 1), start)
         assert memo.copies <= 3
     assert sum(e is not None for e in memo.entries.values()) <= 3
+    memo.MAX_KEYS = 4
+    for start in range(10):
+        memo.plan(colour, (start, 2), 1000 + start)
+        assert len(memo.entries) <= 4
+    plan = memo.plan(colour, (9, 2), 1009)
+    expected = planner().plan(colour, (9, 2))
+    assert plan is not None and expected is not None
+    assert np.array_equal(plan.cells, expected.cells)
+
+
+def test_a_map_changed_in_place_is_not_confused_with_its_stored_copy() -> None:
+    """The memo keeps a copy: the caller's array changing afterwards (as an agent's map
+    does) is a different map, even under the same fingerprint."""
+    memo = PlanMemo(planner())
+    colour = wall(3)
+    memo.plan(colour, (1, 1), 42)
+    memo.plan(colour, (1, 1), 42)
+    colour[3, 10] = BLACK  # close the gap, open another one
+    colour[16, 10] = WHITE
+    plan = memo.plan(colour, (1, 1), 42)
+    expected = planner().plan(wall(16), (1, 1))
+    assert plan is not None and expected is not None
+    assert np.array_equal(plan.cells, expected.cells)
+    assert memo.reused == 0
 
 
 def test_a_stuck_agent_reuses_plans_and_the_run_equals_the_reference(monkeypatch) -> None:

@@ -35,13 +35,17 @@ def obstacle_grid(scenario: Scenario) -> np.ndarray:
 
 @njit(cache=True)
 def _cell_hash(cell, c):
-    """A cell's share of the map fingerprint: 0 for white, else a mix of (cell, colour)."""
+    """A cell's share of the map fingerprint: 0 for white, else a mix of (cell, colour).
+
+    splitmix64's finaliser, in uint64 arithmetic (defined wrap-around; every operand is
+    uint64, as numba makes float64 of uint64 mixed with int64), returned as int64 bits.
+    """
     if c == WHITE:
         return np.int64(0)
-    z = np.int64(cell) * 4 + c  # splitmix64's finaliser; int64 arithmetic wraps in numba
-    z = (z ^ ((z >> 30) & 0x3FFFFFFFF)) * np.int64(-4658895280553007687)
-    z = (z ^ ((z >> 27) & 0x1FFFFFFFFF)) * np.int64(-7723592293110705685)
-    return z ^ ((z >> 31) & 0x1FFFFFFFF)
+    z = np.uint64(cell) * np.uint64(4) + np.uint64(c)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return np.int64(z ^ (z >> np.uint64(31)))
 
 
 @njit(cache=True)

@@ -125,9 +125,10 @@ class PlanMemo:
     the fresh plan (SPEC R6 allows the reuse). The map's fingerprint finds candidates;
     a stored copy of the map, compared whole, decides. A copy is kept only for a
     (fingerprint, cell) seen twice, so runs without repeats pay a dictionary lookup.
+    When the copies would pass MAX_BYTES (or the keys MAX_KEYS) the memo starts afresh.
     """
 
-    MAX_COPIES = 64  # then the memo starts afresh (memory: 64 maps)
+    MAX_BYTES = 32 << 20  # copies of maps: 838 of 200 x 200 cells, 33 of 1000 x 1000
     MAX_KEYS = 1 << 16
 
     def __init__(self, planner: Planner) -> None:
@@ -150,7 +151,7 @@ class PlanMemo:
             self.entries[key] = None
         else:  # seen before (or a different map with the same fingerprint): keep a copy
             if entry is None:
-                if self.copies >= self.MAX_COPIES:
+                if (self.copies + 1) * colour.nbytes > self.MAX_BYTES and self.copies:
                     self._clear()
                 self.copies += 1
             self.entries[key] = (colour.copy(), plan)
