@@ -79,7 +79,7 @@ def test_first_run_fills_the_cache_so_builtins_then_compile_nothing(tmp_path: Pa
     this process compiled only the first."""
     compiled = compiled_by(child("ensure", tmp_path))
     first = sorted(f"{module}.{name}" for module, name, _ in warmup.GROUPS[0])
-    if warmup._cores() > 1:
+    if warmup.available_cores() > 1:
         assert sorted(compiled) == first
     else:
         assert len(compiled) == sum(len(g) for g in warmup.GROUPS)
@@ -106,7 +106,7 @@ def test_falls_back_to_this_process_when_no_helper_starts(monkeypatch: pytest.Mo
     monkeypatch.setattr(warmup, "_in_cache", lambda module, name: False)
     monkeypatch.setattr(warmup.subprocess, "Popen", no_process)
     monkeypatch.setattr(warmup, "compile_group", done.append)
-    monkeypatch.setattr(warmup, "_cores", lambda: 2)
+    monkeypatch.setattr(warmup, "available_cores", lambda: 2)
     warmup.ensure_compiled()
     assert done == list(range(len(warmup.GROUPS)))
     warmup.ensure_compiled()  # once per process

@@ -37,7 +37,7 @@ from .scenario import (
     read_toml_source,
     with_overrides,
 )
-from .warmup import ensure_compiled
+from .warmup import available_cores, ensure_compiled
 
 METRIC_COLUMNS = (
     "formation_reached", "time_to_formation", "final_radius_error_max", "final_side_error_max",
@@ -532,15 +532,13 @@ def run_sweep(
     progress: Callable[[int, int, float], None] | None = _progress_bar,
 ) -> tuple[int, int]:
     """Run every pending run of sweep into out; return (runs done now, runs skipped)."""
-    import os
-
     if workers is not None and workers < 1:
         raise SweepError(f"workers = {workers} must be >= 1")
     if dask is not None:
         _dask_modules()  # the install hint before anything is written
     directory = Path(out)
     store = Store(directory, sweep)
-    workers = workers or len(os.sched_getaffinity(0)) or 1
+    workers = workers or available_cores()
     try:
         done = store.done()
         keep = str(directory.resolve() / "runs") if keep_trajectories else None

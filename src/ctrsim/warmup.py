@@ -94,7 +94,7 @@ def _in_cache(module: str, name: str) -> bool:
         return False
 
 
-def _cores() -> int:
+def available_cores() -> int:
     """Cores this process may run on (its affinity mask where the platform has one)."""
     try:
         return len(os.sched_getaffinity(0))
@@ -104,7 +104,7 @@ def _cores() -> int:
 
 def _start_helpers(groups: list[int]) -> list[subprocess.Popen]:
     """A helper process per group, compiling it into numba's cache; none if that cannot be."""
-    if _cores() < 2 or os.environ.get("CTRSIM_PARALLEL_COMPILE", "1") == "0":
+    if available_cores() < 2 or os.environ.get("CTRSIM_PARALLEL_COMPILE", "1") == "0":
         return []
     if getattr(sys, "frozen", False):  # sys.executable is the frozen application itself
         return []
