@@ -122,28 +122,35 @@ def test_nothing_to_do_when_the_cache_has_every_kernel(monkeypatch: pytest.Monke
     warmup.ensure_compiled()
 
 
+class FakeHelper:
+    """A helper process that never finishes on its own (poll, kill and wait recorded)."""
+
+    def __init__(self, wait_raises: bool = False) -> None:
+        self.killed = self.waited = False
+        self.wait_raises = wait_raises
+
+    def poll(self) -> int | None:
+        return 0 if self.killed else None
+
+    def kill(self) -> None:
+        self.killed = True
+
+    def wait(self, timeout: float | None = None) -> int:
+        if timeout is not None and self.wait_raises:
+            raise subprocess.TimeoutExpired("helper", timeout)
+        self.waited = True
+        return 0
+
+
 def test_helpers_are_stopped_when_this_process_is_interrupted(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     """Ctrl-C (or a compile error) while compiling here leaves no helper running."""
 
-    class Helper:
-        killed = waited = False
-
-        def poll(self) -> int | None:
-            return 0 if self.killed else None
-
-        def kill(self) -> None:
-            self.killed = True
-
-        def wait(self, timeout: float | None = None) -> int:
-            self.waited = True
-            return 0
-
     def interrupted(k: int) -> None:
         raise KeyboardInterrupt
 
-    helper = Helper()
+    helper = FakeHelper()
     monkeypatch.setattr(warmup, "_checked", False)
     monkeypatch.setattr(warmup, "_in_cache", lambda module, name: False)
     monkeypatch.setattr(warmup, "_start_helpers", lambda groups: [helper])
@@ -151,6 +158,21 @@ def test_helpers_are_stopped_when_this_process_is_interrupted(
     with pytest.raises(KeyboardInterrupt):
         warmup.ensure_compiled()
     assert helper.killed and helper.waited
+
+
+def test_a_helper_past_its_time_is_killed_and_its_group_compiled_here(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A helper still running after _HELPER_TIMEOUT is killed; the run goes on."""
+    done: list[int] = []
+    helper = FakeHelper(wait_raises=True)
+    monkeypatch.setattr(warmup, "_checked", False)
+    monkeypatch.setattr(warmup, "_in_cache", lambda module, name: False)
+    monkeypatch.setattr(warmup, "_start_helpers", lambda groups: [helper])
+    monkeypatch.setattr(warmup, "compile_group", done.append)
+    warmup.ensure_compiled()
+    assert helper.killed and helper.waited
+    assert done == list(range(len(warmup.GROUPS)))
 
 
 def test_a_cache_index_from_an_older_source_is_not_taken_for_warm(

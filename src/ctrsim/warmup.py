@@ -19,6 +19,7 @@ it would be compiled again) or, with different signatures, mix them up.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import subprocess
@@ -133,7 +134,8 @@ def ensure_compiled() -> None:
     try:
         compile_group(cold[0])
         for helper in helpers:
-            helper.wait(timeout=_HELPER_TIMEOUT)
+            with contextlib.suppress(subprocess.TimeoutExpired):  # killed below; its
+                helper.wait(timeout=_HELPER_TIMEOUT)  # group is then compiled here
     finally:  # Ctrl-C, a compile error or a helper past its time: leave no process behind
         for helper in helpers:
             if helper.poll() is None:
