@@ -189,21 +189,33 @@ def _wait_for_rows(out, proc: subprocess.Popen, n: int) -> int:
     return stored
 
 
+# a sweep (one worker, so runs go in order) whose process kills itself with SIGKILL as
+# its fourth run starts: kill -9 mid-sweep at a known point, however fast runs are
+KILLED_AT_FOURTH_RUN = """
+import os, signal, sys
+import ctrsim.sim as sim, ctrsim.sweep as sweep
+real, calls = sim.simulate, []
+def simulate(*args, **kwargs):
+    calls.append(1)
+    if len(calls) == 4:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return real(*args, **kwargs)
+sim.simulate = simulate
+sweep.run_sweep(sweep.load_sweep(sys.argv[1]), sys.argv[2], workers=1, progress=None)
+"""
+
+
 def test_resume_after_kill_minus_9(tmp_path) -> None:
     """kill -9 mid-sweep loses only the run in flight; resuming completes with no duplicate."""
     path = _write(tmp_path, SMALL)
     reference = tmp_path / "reference"
     run_sweep(load_sweep(path), reference, workers=1, progress=None)
     out = tmp_path / "killed"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "ctrsim", "sweep", str(path), "--out", str(out), "--workers", "1"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
-    _wait_for_rows(out, proc, 2)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    command = [sys.executable, "-c", KILLED_AT_FOURTH_RUN, str(path), str(out)]
+    proc = subprocess.run(command, capture_output=True, timeout=300)
+    assert proc.returncode == -signal.SIGKILL
     partial = len(read_rows(out)[1])
-    assert 2 <= partial < 8, "the sweep should have been killed part-way"
+    assert partial == 3, "the three runs before the kill are stored"
     ran, skipped = run_sweep(load_sweep(path), out, workers=2, progress=None)
     assert skipped == partial and ran == 8 - partial
     rows = _results(out)
