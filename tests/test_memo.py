@@ -6,7 +6,7 @@ import numpy as np
 
 import ctrsim
 from ctrsim.geometry import BLACK, WHITE
-from ctrsim.planning import PlanMemo, Planner
+from ctrsim.planning import KEPT, N_COPIES, N_KEYS, PlanMemo, Planner
 from ctrsim.scenario import with_overrides
 
 
@@ -26,7 +26,7 @@ def wall(gap: int) -> np.ndarray:
 def test_reused_from_the_third_time_and_equal_to_a_fresh_plan() -> None:
     """A (map, cell) seen twice is stored; the third time its plan is reused, and every
     answer equals what the planner gives afresh."""
-    memo = PlanMemo(planner())
+    memo = PlanMemo(planner(), (20, 20))
     colour = wall(3)
     fresh = planner().plan(colour, (1, 1))
     assert fresh is not None
@@ -39,7 +39,7 @@ def test_reused_from_the_third_time_and_equal_to_a_fresh_plan() -> None:
 
 def test_a_different_map_with_the_same_fingerprint_is_planned_afresh() -> None:
     """The fingerprint only finds a candidate: the stored map must equal the current one."""
-    memo = PlanMemo(planner())
+    memo = PlanMemo(planner(), (20, 20))
     for _ in range(3):
         memo.plan(wall(3), (1, 1), 99)
     other = memo.plan(wall(16), (1, 1), 99)  # same fingerprint, other map
@@ -52,7 +52,7 @@ def test_a_different_map_with_the_same_fingerprint_is_planned_afresh() -> None:
 
 def test_no_path_is_remembered_as_such() -> None:
     """A map with no way through gives None, fresh or reused."""
-    memo = PlanMemo(planner())
+    memo = PlanMemo(planner(), (20, 20))
     closed = np.full((20, 20), WHITE, np.uint8)
     closed[:, 10] = BLACK
     assert [memo.plan(closed, (1, 1), 5) for _ in range(4)] == [None] * 4
@@ -60,30 +60,40 @@ def test_no_path_is_remembered_as_such() -> None:
 
 
 def test_memory_is_bounded() -> None:
-    """The kept maps stay within MAX_BYTES, the keys within MAX_KEYS; beyond that the
+    """The kept maps stay within max_bytes, the keys within max_keys; beyond that the
     memo starts afresh (and still answers right)."""
-    memo = PlanMemo(planner())
     colour = wall(3)
-    memo.MAX_BYTES = 3 * colour.nbytes
+    memo = PlanMemo(planner(), (20, 20), max_bytes=3 * colour.nbytes)
     for start in range(6):
-        for _ in range(2):
+        for _ in range(3):
             memo.plan(colour, (start, 1), start)
-        assert memo.copies <= 3
-    assert sum(e is not None for e in memo.entries.values()) <= 3
-    memo.MAX_KEYS = 4
+        assert memo.counts[N_COPIES] == start % 3 + 1  # it restarted at start 3
+        assert memo.reused == start + 1
+    assert int((memo.tags == KEPT).sum()) == 3
+    memo = PlanMemo(planner(), (20, 20), max_keys=4)
     for start in range(10):
         memo.plan(colour, (start, 2), 1000 + start)
-        assert len(memo.entries) <= 4
+        assert 1 <= memo.counts[N_KEYS] == int((memo.tags != 0).sum()) <= 4
     plan = memo.plan(colour, (9, 2), 1009)
     expected = planner().plan(colour, (9, 2))
     assert plan is not None and expected is not None
     assert np.array_equal(plan.cells, expected.cells)
 
 
+def test_long_plans_are_planned_afresh_not_kept() -> None:
+    """A plan with more waypoints than KEEP is not kept, and the answers stay right."""
+    memo = PlanMemo(planner(), (20, 20))
+    memo.KEEP = 1
+    colour = wall(3)
+    plans = [memo.plan(colour, (1, 1), 8) for _ in range(4)]
+    assert memo.reused == 0 and not (memo.tags == KEPT).any()
+    assert all(np.array_equal(p.cells, plans[0].cells) for p in plans)
+
+
 def test_a_map_changed_in_place_is_not_confused_with_its_stored_copy() -> None:
     """The memo keeps a copy: the caller's array changing afterwards (as an agent's map
     does) is a different map, even under the same fingerprint."""
-    memo = PlanMemo(planner())
+    memo = PlanMemo(planner(), (20, 20))
     colour = wall(3)
     memo.plan(colour, (1, 1), 42)
     memo.plan(colour, (1, 1), 42)

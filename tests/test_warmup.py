@@ -33,7 +33,11 @@ class Listener(event.Listener):
             compiled.append(f.__module__ + "." + f.__qualname__)
 event.register("numba:compile", Listener())
 if sys.argv[1] == "ensure":
+    warmup.ensure_compiled(loop=True)
+elif sys.argv[1] == "background":
     warmup.ensure_compiled()
+    if warmup._background is not None:
+        warmup._background.wait()
 elif sys.argv[1] == "group":
     warmup.compile_group(int(sys.argv[2]))
 else:
@@ -72,17 +76,29 @@ def test_groups_name_compiled_kernels_with_valid_signatures() -> None:
             assert len(args) > 0
 
 
+def _loop_name() -> str:
+    return ".".join(warmup.LOOP[:2])
+
+
 def test_first_run_fills_the_cache_so_builtins_then_compile_nothing(tmp_path: Path) -> None:
-    """On an empty cache ensure_compiled() leaves every kernel the built-in scenarios use
-    (both replan policies) in the cache under the key a call looks up: a later process
-    running them compiles nothing. With two cores, the helper compiled the second group:
-    this process compiled only the first."""
+    """On an empty cache ensure_compiled(loop=True) leaves every kernel the built-in
+    scenarios use (both replan policies) in the cache under the key a call looks up: a
+    later process running them compiles nothing. With two cores, the helper compiled the
+    second group: this process compiled only the first, then the step loop."""
     compiled = compiled_by(child("ensure", tmp_path))
     first = sorted(f"{module}.{name}" for module, name, _ in warmup.GROUPS[0])
     if warmup.available_cores() > 1:
-        assert sorted(compiled) == first
+        assert sorted(compiled) == sorted([*first, _loop_name()])
     else:
-        assert len(compiled) == sum(len(g) for g in warmup.GROUPS)
+        assert len(compiled) == sum(len(g) for g in warmup.GROUPS) + 1
+    assert compiled_by(child("run", tmp_path)) == []
+
+
+def test_the_background_helper_caches_the_step_loop(tmp_path: Path) -> None:
+    """Plain ensure_compiled() does not compile the step loop kernel itself: its helper in
+    the background does, under the key a run looks up."""
+    compiled = compiled_by(child("background", tmp_path))
+    assert _loop_name() not in compiled
     assert compiled_by(child("run", tmp_path)) == []
 
 
@@ -104,6 +120,7 @@ def test_falls_back_to_this_process_when_no_helper_starts(monkeypatch: pytest.Mo
 
     monkeypatch.setattr(warmup, "_checked", False)
     monkeypatch.setattr(warmup, "_in_cache", lambda module, name: False)
+    monkeypatch.setattr(warmup, "loop_ready", lambda: True)
     monkeypatch.setattr(warmup.subprocess, "Popen", no_process)
     monkeypatch.setattr(warmup, "compile_group", done.append)
     monkeypatch.setattr(warmup, "available_cores", lambda: 2)
@@ -153,7 +170,8 @@ def test_helpers_are_stopped_when_this_process_is_interrupted(
     helper = FakeHelper()
     monkeypatch.setattr(warmup, "_checked", False)
     monkeypatch.setattr(warmup, "_in_cache", lambda module, name: False)
-    monkeypatch.setattr(warmup, "_start_helpers", lambda groups: [helper])
+    monkeypatch.setattr(warmup, "available_cores", lambda: 2)
+    monkeypatch.setattr(warmup, "_start_helper", lambda code, detached=False: helper)
     monkeypatch.setattr(warmup, "compile_group", interrupted)
     with pytest.raises(KeyboardInterrupt):
         warmup.ensure_compiled()
@@ -168,11 +186,65 @@ def test_a_helper_past_its_time_is_killed_and_its_group_compiled_here(
     helper = FakeHelper(wait_raises=True)
     monkeypatch.setattr(warmup, "_checked", False)
     monkeypatch.setattr(warmup, "_in_cache", lambda module, name: False)
-    monkeypatch.setattr(warmup, "_start_helpers", lambda groups: [helper])
+    monkeypatch.setattr(warmup, "available_cores", lambda: 2)
+    monkeypatch.setattr(warmup, "_start_helper", lambda code, detached=False: helper)
+    monkeypatch.setattr(warmup, "loop_ready", lambda: True)
     monkeypatch.setattr(warmup, "compile_group", done.append)
     warmup.ensure_compiled()
     assert helper.killed and helper.waited
     assert done == list(range(len(warmup.GROUPS)))
+
+
+def test_the_step_loop_is_left_to_a_background_helper_once(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """With the groups cached and the loop kernel not, plain ensure_compiled() starts one
+    detached helper for it (once per process) and compiles nothing here."""
+    started = []
+    monkeypatch.setattr(warmup, "_checked", True)
+    monkeypatch.setattr(warmup, "_background", None)
+    monkeypatch.setattr(warmup, "loop_ready", lambda: False)
+    monkeypatch.setattr(warmup, "compile_loop", lambda: pytest.fail("compiled here"))
+    monkeypatch.setenv("CTRSIM_PARALLEL_COMPILE", "1")
+
+    def start(code: str, detached: bool = False) -> FakeHelper:
+        started.append((code, detached))
+        return FakeHelper()
+
+    monkeypatch.setattr(warmup, "_start_helper", start)
+    warmup.ensure_compiled()
+    warmup.ensure_compiled()
+    assert started == [("w.compile_loop()", True)]
+
+
+@pytest.mark.parametrize("background", [False, True])
+def test_loop_true_compiles_the_step_loop_here(
+    monkeypatch: pytest.MonkeyPatch, background: bool
+) -> None:
+    """ensure_compiled(loop=True) (a sweep) compiles the loop kernel in this process,
+    after waiting for a background helper already compiling it."""
+    done = []
+    helper = FakeHelper()
+    monkeypatch.setattr(warmup, "_checked", True)
+    monkeypatch.setattr(warmup, "_background", helper if background else None)
+    monkeypatch.setattr(warmup, "loop_ready", lambda: False)
+    monkeypatch.setattr(warmup, "_start_helper", lambda *a, **k: pytest.fail("helper"))
+    monkeypatch.setattr(warmup, "compile_loop", lambda: done.append("loop"))
+    warmup.ensure_compiled(loop=True)
+    assert done == ["loop"] and helper.waited == background
+
+
+def test_helpers_off_compile_the_step_loop_here(monkeypatch: pytest.MonkeyPatch) -> None:
+    """CTRSIM_PARALLEL_COMPILE=0: no background helper, the loop kernel compiled here."""
+    done = []
+    monkeypatch.setattr(warmup, "_checked", True)
+    monkeypatch.setattr(warmup, "_background", None)
+    monkeypatch.setattr(warmup, "loop_ready", lambda: False)
+    monkeypatch.setattr(warmup, "_start_helper", lambda *a, **k: pytest.fail("helper"))
+    monkeypatch.setattr(warmup, "compile_loop", lambda: done.append("loop"))
+    monkeypatch.setenv("CTRSIM_PARALLEL_COMPILE", "0")
+    warmup.ensure_compiled()
+    assert done == ["loop"]
 
 
 def test_a_cache_index_from_an_older_source_is_not_taken_for_warm(

@@ -17,7 +17,7 @@ from .geometry import BLACK, GRAY, WHITE
 from .scenario import Scenario
 
 DIRTY_CAPACITY = 1 << 16
-_N_DIRTY, _N_DIFF, _OVERFLOW, _FINGERPRINT = 0, 1, 2, 3
+N_DIRTY, N_DIFF, OVERFLOW, FINGERPRINT = 0, 1, 2, 3
 
 
 def obstacle_grid(scenario: Scenario) -> np.ndarray:
@@ -33,7 +33,7 @@ def obstacle_grid(scenario: Scenario) -> np.ndarray:
     return grid
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _cell_hash(cell, c):
     """A cell's share of the map fingerprint: 0 for white, else a mix of (cell, colour).
 
@@ -48,7 +48,7 @@ def _cell_hash(cell, c):
     return np.int64(z ^ (z >> np.uint64(31)))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state):
     """Recompute the colour of cell (a, b) and keep the diff count and dirty list current."""
     if black[a, b] > 0:
@@ -60,20 +60,20 @@ def _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state):
     old = colour[a, b]
     if c == old:
         return
-    state[_N_DIFF] += (c != plan[a, b]) - (old != plan[a, b])
+    state[N_DIFF] += (c != plan[a, b]) - (old != plan[a, b])
     cell = a * colour.shape[1] + b  # the fingerprint: XOR of every non-white cell's share
-    state[_FINGERPRINT] ^= _cell_hash(cell, old) ^ _cell_hash(cell, c)
+    state[FINGERPRINT] ^= _cell_hash(cell, old) ^ _cell_hash(cell, c)
     colour[a, b] = c
     if dirty[a, b] == 0:
         dirty[a, b] = 1
-        if state[_N_DIRTY] < dirty_list.shape[0]:
-            dirty_list[state[_N_DIRTY]] = cell
-            state[_N_DIRTY] += 1
+        if state[N_DIRTY] < dirty_list.shape[0]:
+            dirty_list[state[N_DIRTY]] = cell
+            state[N_DIRTY] += 1
         else:
-            state[_OVERFLOW] = 1
+            state[OVERFLOW] = 1
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, state):
     """Add delta (+1 or -1) black sources at cell (i, j); update its margin window."""
     old = black[i, j]
@@ -90,7 +90,7 @@ def _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, sta
                 _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _sense_static(
     truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m,
     black, near, colour, plan, dirty, dirty_list, state,
@@ -123,7 +123,7 @@ def _sense_static(
                 _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, state)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, state):
     """Replace the agent sources old_cells by new_cells (rows (i, j)); adds before removing."""
     for k in range(new_cells.shape[0]):
@@ -134,7 +134,7 @@ def _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dir
                    black, near, colour, plan, dirty, dirty_list, state)  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _sense(
     truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m, new_cells, old_cells,
     black, near, colour, plan, dirty, dirty_list, state,
@@ -145,71 +145,121 @@ def _sense(
     _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, state)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _sync_plan(colour, plan, dirty, dirty_list, state):
     """Make the plan snapshot equal to the current colours, touching only dirty cells."""
-    if state[_OVERFLOW] == 1:  # element by element: an array assignment would compile
+    if state[OVERFLOW] == 1:  # element by element: an array assignment would compile
         for a in range(colour.shape[0]):  # numba's shape-mismatch error text, seconds of it
             for b in range(colour.shape[1]):
                 plan[a, b] = colour[a, b]
                 dirty[a, b] = 0
     else:
         ny = colour.shape[1]
-        for k in range(state[_N_DIRTY]):
+        for k in range(state[N_DIRTY]):
             a = dirty_list[k] // ny
             b = dirty_list[k] % ny
             plan[a, b] = colour[a, b]
             dirty[a, b] = 0
-    state[_N_DIRTY] = 0
-    state[_N_DIFF] = 0
-    state[_OVERFLOW] = 0
+    state[N_DIRTY] = 0
+    state[N_DIFF] = 0
+    state[OVERFLOW] = 0
 
 
-class AgentMap:
-    """One agent's map Psi_i: colours plus the bookkeeping that keeps updates local."""
+@njit(cache=True, no_cfunc_wrapper=True)
+def sense_agent(
+    i, x, y, new_cells, remember, truth, r_d, x0, y0, res, m,
+    seen, black, near, colour, plan, dirty, dirty_list, state, sources, n_sources, last, has_last,
+):  # fmt: skip
+    """Agent i of a TeamMaps senses from (x, y) (R1): its static cells, then its agent
+    sources replaced by new_cells; the position and the sources are kept for next time."""
+    qx, qy = (last[i, 0], last[i, 1]) if has_last[i] else (x, y)
+    k = n_sources[i]
+    _sense(truth, seen[i], x, y, qx, qy, r_d, remember, x0, y0, res, m, new_cells,
+           sources[i, :k], black[i], near[i], colour[i], plan[i], dirty[i], dirty_list[i],
+           state[i])  # fmt: skip
+    for r in range(new_cells.shape[0]):
+        sources[i, r, 0] = new_cells[r, 0]
+        sources[i, r, 1] = new_cells[r, 1]
+    n_sources[i] = new_cells.shape[0]
+    last[i, 0] = x
+    last[i, 1] = y
+    has_last[i] = True
 
-    def __init__(self, truth: np.ndarray, scenario: Scenario) -> None:
-        shape = truth.shape
+
+class TeamMaps:
+    """Every agent's map Psi_i, stacked: row i of each array is agent i's.
+
+    The compiled step loop works on these arrays whole; AgentMap is one agent's view.
+    sources holds each agent's current agent sources (rows (i, j), n_sources of them) and
+    grows when more are sensed at once than it holds.
+    """
+
+    def __init__(self, truth: np.ndarray, scenario: Scenario, n: int, n_sources: int) -> None:
+        shape = (n, *truth.shape)
         self.truth = truth
         self.m = scenario.margin_cells
         self.x0, self.y0 = (float(c) for c in scenario.world.origin)
         self.res = scenario.world.resolution
         self.r_d = scenario.agents.detection_radius
+        self.seen = np.zeros(shape, np.uint8)
+        self.black = np.zeros(shape, np.uint16)
+        self.near = np.zeros(shape, np.uint16)
         self.colour = np.zeros(shape, np.uint8)
-        self._black = np.zeros(shape, np.uint16)
-        self._near = np.zeros(shape, np.uint16)
-        self._seen = np.zeros(shape, np.uint8)
-        self._plan = np.zeros(shape, np.uint8)
-        self._dirty = np.zeros(shape, np.uint8)
-        self._dirty_list = np.zeros(DIRTY_CAPACITY, np.int64)
-        self._state = np.zeros(4, np.int64)
-        self._sources = np.zeros((0, 2), np.int64)
-        self._last: tuple[float, float] | None = None
-        self._buffers = (self._black, self._near, self.colour, self._plan, self._dirty,
-                         self._dirty_list, self._state)  # fmt: skip
+        self.plan = np.zeros(shape, np.uint8)  # the colours at each agent's last plan
+        self.dirty = np.zeros(shape, np.uint8)
+        self.dirty_list = np.zeros((n, DIRTY_CAPACITY), np.int64)
+        self.state = np.zeros((n, 4), np.int64)
+        self.sources = np.zeros((n, max(n_sources, 1), 2), np.int64)
+        self.n_sources = np.zeros(n, np.int64)
+        self.last = np.zeros((n, 2))  # each agent's position when it last sensed
+        self.has_last = np.zeros(n, np.bool_)
+
+    def constants(self) -> tuple:
+        """truth, r_d, x0, y0, res, m: the arguments of sense_agent before the arrays."""
+        return self.truth, self.r_d, self.x0, self.y0, self.res, self.m
+
+    def arrays(self) -> tuple:
+        """The arrays of sense_agent, in its order."""
+        return (self.seen, self.black, self.near, self.colour, self.plan, self.dirty,
+                self.dirty_list, self.state, self.sources, self.n_sources, self.last,
+                self.has_last)  # fmt: skip
+
+
+class AgentMap:
+    """One agent's map Psi_i: colours plus the bookkeeping that keeps updates local."""
+
+    def __init__(self, truth: np.ndarray, scenario: Scenario, team: TeamMaps | None = None,
+                 index: int = 0) -> None:  # fmt: skip
+        self.team = team if team is not None else TeamMaps(truth, scenario, 1, 1)
+        self.index = index
+
+    @property
+    def colour(self) -> np.ndarray:
+        """The colours (uint8 grid of BLACK, GRAY, WHITE), a view of the live map."""
+        return self.team.colour[self.index]
 
     def sense(self, position: np.ndarray, agent_cells: np.ndarray, remember: bool) -> None:
         """Re-colour from what is detected at position (R1): static cells and agent cells."""
-        x, y = float(position[0]), float(position[1])
-        qx, qy = self._last if self._last is not None else (x, y)
-        cells = np.array(agent_cells, dtype=np.int64)  # a copy: kept
-        if cells.ndim != 2:
-            cells = cells.reshape(-1, 2)
-        _sense(self.truth, self._seen, x, y, qx, qy, self.r_d, remember, self.x0, self.y0,
-               self.res, self.m, cells, self._sources, *self._buffers)  # fmt: skip
-        self._last = (x, y)
-        self._sources = cells
+        team = self.team
+        cells = np.ascontiguousarray(agent_cells, dtype=np.int64).reshape(-1, 2)
+        if len(cells) > team.sources.shape[1]:
+            grown = np.zeros((team.sources.shape[0], len(cells), 2), np.int64)
+            grown[:, : team.sources.shape[1]] = team.sources
+            team.sources = grown
+        sense_agent(self.index, float(position[0]), float(position[1]), cells, remember,
+                    *team.constants(), *team.arrays())  # fmt: skip
 
     @property
     def fingerprint(self) -> int:
         """A 64-bit hash of the colours, kept as cells change: equal maps, equal values."""
-        return int(self._state[_FINGERPRINT])
+        return int(self.team.state[self.index, FINGERPRINT])
 
     @property
     def changed(self) -> bool:
         """Does the map differ from the one of the last planning attempt? (SPEC R6)"""
-        return bool(self._state[_N_DIFF] > 0)
+        return bool(self.team.state[self.index, N_DIFF] > 0)
 
     def mark_planned(self) -> None:
         """Record the current colours as the map the plan was made on."""
-        _sync_plan(self.colour, self._plan, self._dirty, self._dirty_list, self._state)
+        t, i = self.team, self.index
+        _sync_plan(t.colour[i], t.plan[i], t.dirty[i], t.dirty_list[i], t.state[i])

@@ -1,88 +1,55 @@
-"""The step loop (SPEC R15): phase switches and ranks, sensing and replanning, laws, Euler."""
+"""The step loop (SPEC R15): phase switches and ranks, sensing and replanning, laws, Euler.
+
+Both engines share _Run's arrays. The compiled engine runs whole steps in one numba call
+(stepper.run_steps) and comes back to Python only for a fresh plan; until that kernel is
+compiled (see warmup) it calls the stages' kernels one by one from the Python loop
+below. The reference engine runs that loop with ReferenceMap and ReferencePlanner.
+"""
 
 from __future__ import annotations
 
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from . import stepper
 from .control import team
 from .control.formation import GUARD
 from .control.team import PHASE_FORMATION, PHASE_TRANSIT, team_step
 from .deadlock import MAX_GROWTH, DeadlockDetector
 from .geometry import cell_of
-from .gridmap import AgentMap, obstacle_grid
+from .gridmap import AgentMap, TeamMaps, obstacle_grid
 from .planning import Plan, PlanMemo, Planner
 from .result import Event, Result
 from .scenario import Scenario
-from .warmup import ensure_compiled
+from .stepper import _detected_cells, _locate
+from .warmup import ensure_compiled, loop_ready
 
-
-@njit(cache=True)
-def _locate(p, x0, y0, res, last_cell, gx, gy, cells, d):
-    """Each agent's grid cell (clipped to the grid) into cells, its horizontal distance
-    to p_g (in 3D: to the cylinder's axis) into d."""
-    for i in range(p.shape[0]):
-        cells[i, 0] = min(max(math.floor((p[i, 0] - x0) / res), 0), last_cell[0])
-        cells[i, 1] = min(max(math.floor((p[i, 1] - y0) / res), 0), last_cell[1])
-        d[i] = math.hypot(p[i, 0] - gx, p[i, 1] - gy)
-
-
-@njit(cache=True)
-def _detected_cells(p, cells, i, r_d2, growth, last_cell, out):
-    """Write into out the cells of the agents within r_d of agent i (R1: in space in 3D),
-    each as the (2 g + 1)^2 block of its R8 growth g clipped to the grid; return the count."""
-    m = 0
-    for j in range(p.shape[0]):
-        if j == i:
-            continue
-        d2 = 0.0
-        for c in range(p.shape[1]):
-            d2 += (p[i, c] - p[j, c]) * (p[i, c] - p[j, c])
-        if d2 > r_d2:
-            continue
-        g = growth[j]
-        for di in range(-g, g + 1):
-            a = cells[j, 0] + di
-            if a < 0 or a > last_cell[0]:
-                continue
-            for dj in range(-g, g + 1):
-                b = cells[j, 1] + dj
-                if 0 <= b <= last_cell[1]:
-                    out[m, 0] = a
-                    out[m, 1] = b
-                    m += 1
-    return m
-
-
-@dataclass
-class _Agent:
-    """Mutable per-agent state of the step loop."""
-
-    index: int
-    map: AgentMap
-    plan: Plan | None = None
-    attempted: bool = False
-    failed_at: tuple[int, int] | None = None  # cell of the last attempt, if it found no path
-    remember: bool = False  # keeps the static obstacles it has seen (R2 "static", or R8)
+CHUNK = 100  # steps per compiled call: progress is reported, and Ctrl-C seen, between them
 
 
 class _Run:
     """One simulation in progress; simulate() drives it step by step."""
 
-    def __init__(self, scenario: Scenario, engine: str) -> None:
+    def __init__(self, scenario: Scenario, engine: str, loop: bool = False) -> None:
         s = scenario
-        map_class, planner_class = AgentMap, Planner
-        if engine == "reference":
+        self.compiled = engine == "compiled"
+        self.loop = self.compiled and loop  # whole steps in stepper.run_steps
+        planner_class = Planner
+        if not self.compiled:
             from . import reference
 
-            map_class, planner_class = reference.ReferenceMap, reference.ReferencePlanner
+            planner_class = reference.ReferencePlanner
         self.s = s
-        self.n = s.n_agents
+        self.n = n = s.n_agents
+        self.steps = s.steps
+        self.t = np.arange(s.steps + 1) * s.sim.dt
+        self.positions = np.empty((s.steps + 1, n, s.dim))
+        self.positions[0] = s.start_positions
+        self.phase_log = np.empty((s.steps + 1, n), np.int8)
+        self.k = 0  # the step in progress
         self.origin = np.asarray(s.world.origin, np.float64)
         self.res = s.world.resolution
         self.shape = s.world.shape
@@ -93,19 +60,34 @@ class _Run:
         self.planner = planner_class(
             self.shape, world, cell_of(self.target, self.origin, self.res, self.shape)
         )
-        # the compiled engine reuses plans made from an equal map and cell (SPEC R6)
-        self.memo = PlanMemo(self.planner) if engine == "compiled" else None
+        self.sources = n * (2 * MAX_GROWTH + 1) ** 2  # the most agent cells one can detect
+        if self.compiled:  # which reuses plans made from an equal map and cell (SPEC R6)
+            self.team_maps = TeamMaps(truth, s, n, self.sources)
+            self.maps = [AgentMap(truth, s, self.team_maps, i) for i in range(n)]
+            self.memo = PlanMemo(self.planner, self.shape)
+        else:
+            self.maps = [reference.ReferenceMap(truth, s) for _ in range(n)]
+        self.heading = np.zeros((n, 2))  # unit headings, for the R14 guards
         starts = np.asarray(s.agents.starts, np.float64)
-        self.heading = np.zeros((self.n, 2))  # unit headings, for the R14 guards
-        for i in range(self.n):
+        for i in range(n):
             to_target = self.target - starts[i]
             norm = math.hypot(*to_target)
             self.heading[i] = to_target / norm if norm > GUARD else (1.0, 0.0)
-        self.agents = [_Agent(i, map_class(truth, s), remember=s.sim.memory == "static")
-                       for i in range(self.n)]  # fmt: skip
-        self.wps = np.zeros((self.n, 16, 2))  # each plan's waypoints, world coordinates
-        self.n_wps = np.zeros(self.n, np.int64)  # 0: no plan yet
-        self.leg = np.zeros(self.n, np.int64)  # index of the waypoint being flown to
+        # each agent's planning state: an attempt made, the last one failed (R7) and where
+        self.attempted = np.zeros(n, np.bool_)
+        self.failed = np.zeros(n, np.bool_)
+        self.failed_cell = np.zeros((n, 2), np.int64)
+        self.remember = np.full(n, s.sim.memory == "static")  # keeps the static cells seen
+        # each agent's plan: waypoints (world coordinates and cells), the one flown to, and
+        # the R4b escape prefix; n_wps 0: no plan yet
+        self.plans: list[Plan | None] = [None] * n
+        keep = PlanMemo.KEEP  # a plan the memo keeps always fits
+        self.wps = np.zeros((n, keep, 2))
+        self.wcell = np.zeros((n, keep, 2), np.int64)
+        self.n_wps = np.zeros(n, np.int64)
+        self.leg = np.zeros(n, np.int64)
+        self.escape = np.zeros((n, keep, 2), np.int64)
+        self.n_escape = np.zeros(n, np.int64)
         f, a = s.formation, s.agents
         params = np.zeros(9)
         params[[team.SPEED, team.EPS_W, team.RADIUS, team.EPS_G, team.L_A, team.EPS_A]] = (
@@ -113,28 +95,142 @@ class _Run:
         if s.dim == 3:
             params[[team.ALTITUDE, team.EPS_Z, team.CLIMB]] = (f.altitude, f.eps_z, a.climb_speed)
         self.params = params
-        self.v = np.zeros((self.n, s.dim))  # velocities of the step, scratch
+        self.v = np.zeros((n, s.dim))  # velocities of the step, scratch
         self.r_d2 = s.agents.detection_radius**2
         self.last_cell = np.array(self.shape, np.int64) - 1
-        self.growth = np.zeros(self.n, np.int64)  # cells by which others enlarge an agent (R8)
-        self.detected = np.zeros((self.n * (2 * MAX_GROWTH + 1) ** 2, 2), np.int64)
-        self.phase = np.full(self.n, PHASE_TRANSIT, np.int8)
-        self.in_transit = np.ones(self.n, bool)  # phase == PHASE_TRANSIT
-        self.transit = list(range(self.n))  # the same, as indices
-        self.rank = np.zeros(self.n, np.int64)
-        self.ranked = 0  # agents with a rank
-        self.cells = np.zeros((self.n, 2), np.int64)  # each agent's cell at this step
-        self.distance = np.zeros(self.n)  # and its horizontal distance to p_g
-        self.by_rank = np.arange(self.n)  # agents by rank; those without one last
+        self.growth = np.zeros(n, np.int64)  # cells by which others enlarge an agent (R8)
+        self.detected = np.zeros((self.sources, 2), np.int64)
+        self.phase = np.full(n, PHASE_TRANSIT, np.int8)
+        self.in_transit = np.ones(n, np.bool_)  # phase == PHASE_TRANSIT
+        self.rank = np.zeros(n, np.int64)
+        self.cells = np.zeros((n, 2), np.int64)  # each agent's cell at this step
+        self.distance = np.zeros(n)  # and its horizontal distance to p_g
+        self.by_rank = np.arange(n)  # agents by rank; those without one last
         self.events: list[Event] = []
-        self.timings = {"sensing": 0.0, "planning": 0.0, "laws": 0.0}  # seconds
+        stages = ("steps", "planning") if self.loop else ("sensing", "planning", "laws")
+        self.timings = dict.fromkeys(stages, 0.0)  # seconds
         self.deadlocks = None
+        window, threshold = 1, 0.0
         if s.sim.deadlock != "off":
             window = max(1, round(s.sim.deadlock_window / s.sim.dt))
             threshold = s.agents.speed * s.sim.deadlock_window / 10.0
-            self.deadlocks = DeadlockDetector(self.n, window, threshold)
+            self.deadlocks = DeadlockDetector(n, window, threshold)
+        self.world = (float(self.D), float(self.r_d2), int(window), float(threshold))
+        self.log = np.zeros((max(1024, 8 * stepper.ROWS_PER_AGENT * n), 5), np.int64)
+        self.log_x = np.zeros(len(self.log))
+        self.cursor = np.zeros(3, np.int64)
 
-    # -- (1) phase switches and ranks, SPEC R9
+    # -- the compiled engine
+    def advance(self, k_end: int) -> None:
+        """Run the compiled loop up to step k_end (exclusive), planning afresh here."""
+        first = 0
+        while True:
+            self.k = int(self.cursor[stepper.STEP])
+            began = time.perf_counter()
+            status = stepper.run_steps(self.k, first, k_end, *self._kernel_args())
+            self.timings["steps"] += time.perf_counter() - began
+            self._drain()
+            self.k = min(int(self.cursor[stepper.STEP]), k_end - 1)
+            if status == stepper.EXIT_DONE:
+                return
+            first = 0
+            if status == stepper.EXIT_REPLAN:
+                i = int(self.cursor[stepper.AGENT])
+                cell = (int(self.cells[i, 0]), int(self.cells[i, 1]))
+                began = time.perf_counter()
+                self._replan(i, float(self.t[self.k]), cell)
+                self.timings["planning"] += time.perf_counter() - began
+                first = i + 1
+
+    def _kernel_args(self) -> tuple:
+        """run_steps' arguments after k, first and k_end."""
+        s = self.s
+        detector = (np.zeros(1), np.zeros((2, 1)), np.zeros(1, np.int64), np.zeros(1, np.int64))
+        if self.deadlocks is not None:
+            d = self.deadlocks
+            detector = (d.best, d.ring, d.since, d._hits)
+        mode = ("off", "detect", "resolve").index(s.sim.deadlock)
+        tm = self.team_maps
+        return (
+            self.steps, s.sim.dt, s.sim.replan == "on-conflict", mode, self.world,
+            self.positions, self.phase_log, tm.constants(), tm.arrays(),
+            (self.attempted, self.failed, self.failed_cell, self.remember, self.growth),
+            (self.wps, self.wcell, self.n_wps, self.leg, self.escape, self.n_escape),
+            (self.phase, self.in_transit, self.rank, self.by_rank, self.heading, self.target,
+             self.params, self.v, self.cells, self.distance, self.detected, self.last_cell),
+            detector, self.memo.arrays(), self.log, self.log_x, self.cursor,
+        )  # fmt: skip
+
+    def _drain(self) -> None:
+        """Turn the rows the compiled loop logged into Events."""
+        s = self.s
+        used = int(self.cursor[stepper.N_LOG])
+        for k, i, kind, a, b, x in zip(*self.log[:used].T.tolist(), self.log_x[:used].tolist(),
+                                       strict=True):  # fmt: skip
+            t = float(self.t[k])
+            if kind == stepper.PHASE_SWITCH:
+                self.events.append(Event(t, i, "phase_switch", {"rank": a}))
+            elif kind == stepper.DEADLOCK:
+                self.events.append(Event(t, i, "deadlock", {
+                    "best_distance": x, "window": s.sim.deadlock_window}))  # fmt: skip
+            elif kind == stepper.RESOLUTION:
+                self.events.append(Event(t, i, "deadlock_resolution", {
+                    "growth_cells": a, "memory": "static"}))  # fmt: skip
+            elif kind == stepper.REPLAN:
+                plan = self.memo.plans[b]
+                self.plans[i] = plan
+                self.events.append(Event(t, i, "replan", {
+                    "reason": stepper.REASONS[a], "waypoints": plan.targets.tolist()}))  # fmt: skip
+            else:
+                fallback = "previous-plan" if a else "direct"
+                self.events.append(Event(t, i, "no_path", {"fallback": fallback}))
+        self.cursor[stepper.N_LOG] = 0
+
+    # -- planning, for both engines: SPEC R4-R7, R13
+    def _replan(self, i: int, t: float, cell: tuple[int, int]) -> None:
+        reason = "initial" if not self.attempted[i] else "map-change"
+        if self.plans[i] is not None and self.s.sim.replan == "on-conflict":
+            reason = "conflict"
+        amap = self.maps[i]
+        if self.compiled:
+            plan = self.memo.plan(amap.colour, cell, amap.fingerprint)
+        else:
+            plan = self.planner.plan(amap.colour, cell)
+        amap.mark_planned()
+        self.attempted[i] = True
+        if plan is None:  # SPEC R7: keep the previous plan, else fly straight at the target
+            self.failed[i] = True
+            self.failed_cell[i] = cell
+            fallback = "previous-plan" if self.plans[i] is not None else "direct"
+            self.events.append(Event(t, i, "no_path", {"fallback": fallback}))
+            return
+        self.failed[i] = False
+        self.plans[i] = plan
+        self._install(i, plan)
+        self.events.append(Event(t, i, "replan", {
+            "reason": reason,
+            "waypoints": plan.targets.tolist(),
+        }))  # fmt: skip
+
+    def _install(self, i: int, plan: Plan) -> None:
+        """Agent i flies plan from its first leg; the plan arrays grow to hold it."""
+        m, e = len(plan.targets), plan.n_escape
+        if max(m, e) > self.wps.shape[1]:
+            size = max(m, e, 2 * self.wps.shape[1])
+            for name in ("wps", "wcell", "escape"):
+                old = getattr(self, name)
+                grown = np.zeros((self.n, size, 2), old.dtype)
+                grown[:, : old.shape[1]] = old
+                setattr(self, name, grown)
+        self.wps[i, :m] = plan.targets
+        self.wcell[i, :m] = plan.waypoints
+        self.n_wps[i] = m
+        self.leg[i] = 1 if m > 1 else 0
+        self.escape[i, :e] = plan.cells[:e]
+        self.n_escape[i] = e
+
+    # -- the stages one by one, from Python (the reference engine; the compiled one until
+    # its loop kernel is ready)
     def locate(self, p: np.ndarray) -> np.ndarray:
         """Update self.cells (each agent's cell) from p; return the distances to p_g."""
         _locate(p, self.origin[0], self.origin[1], self.res, self.last_cell, self.target[0],
@@ -142,31 +238,47 @@ class _Run:
         return self.distance
 
     def switch_phases(self, t: float, d: np.ndarray) -> None:
-        if self.ranked == self.n:
+        """SPEC R9: ranks in order of entry; ties in one step go to the lower index."""
+        ranked = int(self.rank.max())
+        if ranked == self.n:
             return
-        for i in range(self.n):  # ties in one step go to the lower index (R9)
+        for i in range(self.n):
             if self.phase[i] == PHASE_TRANSIT and d[i] <= self.D:
                 self.phase[i] = PHASE_FORMATION
                 self.in_transit[i] = False
-                self.transit.remove(i)
-                self.ranked += 1
-                self.rank[i] = self.ranked
-                self.events.append(Event(t, i, "phase_switch", {"rank": int(self.rank[i])}))
+                ranked += 1
+                self.rank[i] = ranked
+                self.events.append(Event(t, i, "phase_switch", {"rank": ranked}))
                 self.by_rank = np.argsort(np.where(self.rank > 0, self.rank, self.n + 1),
                                           kind="stable")  # fmt: skip
 
-    # -- (2) sensing and replanning, SPEC R1, R2, R6, R7, R13
+    def check_deadlocks(self, k: int, t: float, d: np.ndarray) -> None:
+        """SPEC R8: cyclic behaviour, and the Remark-3 heuristic when resolving."""
+        if self.deadlocks is None:
+            return
+        for i in self.deadlocks.update(k, d, self.in_transit):
+            self.events.append(Event(t, i, "deadlock", {
+                "best_distance": float(self.deadlocks.best[i]),
+                "window": self.s.sim.deadlock_window,
+            }))  # fmt: skip
+            if self.s.sim.deadlock == "resolve":
+                self.growth[i] = min(self.growth[i] + 1, MAX_GROWTH)
+                self.remember[i] = True
+                self.events.append(Event(t, i, "deadlock_resolution", {
+                    "growth_cells": int(self.growth[i]), "memory": "static",
+                }))  # fmt: skip
+
     def sense_and_plan(self, t: float, p: np.ndarray) -> None:
+        """SPEC R1, R2, R6, R7, R13: each phase-1 agent senses, then replans when due."""
         cells = self.cells
         clock = time.perf_counter
-        for i in self.transit:
-            a = self.agents[i]
+        for i in np.flatnonzero(self.in_transit).tolist():
             began = clock()
-            a.map.sense(p[i], self._agent_cells(p, cells, i), a.remember)
+            self.maps[i].sense(p[i], self._agent_cells(p, cells, i), bool(self.remember[i]))
             cell = (int(cells[i, 0]), int(cells[i, 1]))
             sensed = clock()
-            if self._needs_plan(a, cell):
-                self._replan(a, t, cell)
+            if self._needs_plan(i, cell):
+                self._replan(i, t, cell)
             self.timings["sensing"] += sensed - began
             self.timings["planning"] += clock() - sensed
 
@@ -175,72 +287,39 @@ class _Run:
         m = _detected_cells(p, cells, i, self.r_d2, self.growth, self.last_cell, self.detected)
         return self.detected[:m]
 
-    # -- SPEC R8: cyclic behaviour, and the Remark-3 heuristic when resolving
-    def check_deadlocks(self, k: int, t: float, d: np.ndarray) -> None:
-        if self.deadlocks is None:
-            return
-        for i in self.deadlocks.update(k, d, self.in_transit):
-            a = self.agents[i]
-            self.events.append(Event(t, i, "deadlock", {
-                "best_distance": float(self.deadlocks.best[i]),
-                "window": self.s.sim.deadlock_window,
-            }))  # fmt: skip
-            if self.s.sim.deadlock == "resolve":
-                self.growth[i] = min(self.growth[i] + 1, MAX_GROWTH)
-                a.remember = True
-                self.events.append(Event(t, i, "deadlock_resolution", {
-                    "growth_cells": int(self.growth[i]), "memory": "static",
-                }))  # fmt: skip
-
-    def _needs_plan(self, a: _Agent, cell: tuple[int, int]) -> bool:
+    def _needs_plan(self, i: int, cell: tuple[int, int]) -> bool:
         """SPEC R6: is a fresh plan due? A failed attempt (R7) is retried once the map or
         the agent's cell has changed, since on the same map from the same cell it would
         fail again."""
-        if not a.attempted:
+        amap = self.maps[i]
+        if not self.attempted[i]:
             return True
-        if a.failed_at is not None:
-            return a.map.changed or cell != a.failed_at
+        if self.failed[i]:
+            return amap.changed or cell != tuple(self.failed_cell[i].tolist())
         if self.s.sim.replan == "on-change":
-            return a.map.changed
-        return not self.planner.clear_from(a.plan, int(self.leg[a.index]), a.map.colour, cell)
+            return amap.changed
+        return not self.planner.clear_from(self.plans[i], int(self.leg[i]), amap.colour, cell)
 
-    def _replan(self, a: _Agent, t: float, cell: tuple[int, int]) -> None:
-        reason = "initial" if not a.attempted else "map-change"
-        if a.plan is not None and self.s.sim.replan == "on-conflict":
-            reason = "conflict"
-        if self.memo is not None:
-            plan = self.memo.plan(a.map.colour, cell, a.map.fingerprint)
-        else:
-            plan = self.planner.plan(a.map.colour, cell)
-        a.map.mark_planned()
-        a.attempted = True
-        if plan is None:  # SPEC R7: keep the previous plan, else fly straight at the target
-            a.failed_at = cell
-            fallback = "previous-plan" if a.plan is not None else "direct"
-            self.events.append(Event(t, a.index, "no_path", {"fallback": fallback}))
-            return
-        a.failed_at = None
-        a.plan = plan
-        targets = plan.targets
-        m = len(targets)
-        if m > self.wps.shape[1]:
-            grown = np.zeros((self.n, 2 * m, 2))
-            grown[:, : self.wps.shape[1]] = self.wps
-            self.wps = grown
-        self.wps[a.index, :m] = targets
-        self.n_wps[a.index] = m
-        self.leg[a.index] = 1 if m > 1 else 0
-        self.events.append(Event(t, a.index, "replan", {
-            "reason": reason,
-            "waypoints": targets.tolist(),
-        }))  # fmt: skip
-
-    # -- (3) velocities from each agent's law, (4) the Euler step
     def step(self, p: np.ndarray, nxt: np.ndarray) -> None:
         """Write p + dt v into nxt, v from every agent's law (SPEC R15 (3), (4)); in 3D
         phase 2 adds the altitude law."""
         team_step(p, self.phase, self.rank, self.by_rank, self.heading, self.wps, self.n_wps,
                   self.leg, self.target, self.params, self.s.sim.dt, self.v, nxt)  # fmt: skip
+
+    def python_step(self, k: int) -> None:
+        """Step k, stage by stage from Python (SPEC R15)."""
+        p = self.positions[k]
+        now = float(self.t[k])
+        d = self.locate(p)  # cells and distances: one computation per step
+        self.switch_phases(now, d)
+        self.phase_log[k] = self.phase
+        if k == self.steps:
+            return
+        self.check_deadlocks(k, now, d)
+        self.sense_and_plan(now, p)
+        began = time.perf_counter()
+        self.step(p, self.positions[k + 1])
+        self.timings["laws"] += time.perf_counter() - began
 
 
 ENGINES = ("compiled", "reference")
@@ -253,9 +332,10 @@ def simulate(
 ) -> Result:
     """Run a scenario from its starts to t_max (SPEC R15) and return the Result.
 
-    engine "compiled" (the default) uses the numba kernels and incremental maps;
-    "reference" the plain-Python A* and whole-map recolouring of ctrsim.reference, for
-    tests and benchmarks: both give the same trajectory bit for bit.
+    engine "compiled" (the default) runs whole steps in numba, on incremental maps (on a
+    first run, while a helper compiles that kernel, stage by stage from Python);
+    "reference" the plain-Python A* and whole-map recolouring of ctrsim.reference, in a
+    Python loop, for tests and benchmarks: both give the same trajectory bit for bit.
 
     progress, if given, is called as progress(step, steps) every 100 steps. A failure
     inside the loop, or Ctrl-C, is recorded as an `error` event and the steps so far are
@@ -264,45 +344,36 @@ def simulate(
     scenario.validate(warn=False)  # loading warned already
     if engine not in ENGINES:
         raise ValueError(f"engine = {engine!r} must be one of {', '.join(ENGINES)}")
+    loop = False
     if engine == "compiled":
         ensure_compiled()  # an empty numba cache is filled by two processes at once
+        loop = loop_ready()
     began = time.perf_counter()
-    run = _Run(scenario, engine)
+    run = _Run(scenario, engine, loop)
     steps = scenario.steps
-    dt = scenario.sim.dt
-    t = np.arange(steps + 1) * dt
-    positions = np.empty((steps + 1, run.n, scenario.dim))
-    positions[0] = scenario.start_positions
-    phase = np.empty((steps + 1, run.n), np.int8)
     last = steps
-    for k in range(steps):
-        p = positions[k]
-        now = float(t[k])
-        try:
-            d = run.locate(p)  # cells and distances: one computation per step
-            run.switch_phases(now, d)
-            phase[k] = run.phase
-            run.check_deadlocks(k, now, d)
-            run.sense_and_plan(now, p)
-            began_laws = time.perf_counter()
-            run.step(p, positions[k + 1])
-            run.timings["laws"] += time.perf_counter() - began_laws
-            if progress is not None and k % 100 == 0:
-                progress(k, steps)
-        except (Exception, KeyboardInterrupt) as exc:  # never lose what was computed so far
-            detail = {"message": repr(exc), "interrupted": isinstance(exc, KeyboardInterrupt)}
-            run.events.append(Event(now, -1, "error", detail))
-            phase[k] = run.phase
-            last = k
-            break
-    else:
-        run.switch_phases(float(t[steps]), run.locate(positions[steps]))
-        phase[steps] = run.phase
+    try:
+        begin = 0
+        for end in [*range(1, steps + 1, CHUNK), steps + 1]:  # progress after 0, 100, ...
+            if run.loop:
+                run.advance(end)
+            else:
+                for run.k in range(begin, end):
+                    run.python_step(run.k)
+            run.k = begin = end
+            if progress is not None and end - 1 < steps:
+                run.k = end - 1
+                progress(end - 1, steps)
+    except (Exception, KeyboardInterrupt) as exc:  # never lose what was computed so far
+        detail = {"message": repr(exc), "interrupted": isinstance(exc, KeyboardInterrupt)}
+        last = run.k
+        run.events.append(Event(float(run.t[last]), -1, "error", detail))
+        run.phase_log[last] = run.phase
     return Result(
         scenario=scenario,
-        t=t[: last + 1],
-        positions=positions[: last + 1],
-        phase=phase[: last + 1],
+        t=run.t[: last + 1],
+        positions=run.positions[: last + 1],
+        phase=run.phase_log[: last + 1],
         rank=run.rank.copy(),
         events=run.events,
         wall_time=time.perf_counter() - began,

@@ -14,7 +14,7 @@ from .waypoints import prune, waypoints
 __all__ = ["Plan", "PlanMemo", "Planner", "astar", "waypoints"]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _copy_path(lin, n, ny, out, at):
     """Append n linear cell indices as (i, j) rows of out from row at; return the new end."""
     for k in range(n):
@@ -23,7 +23,7 @@ def _copy_path(lin, n, ny, out, at):
     return at + n
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _make_plan(colour, si, sj, gi, gj, world, info, pos, heap, lin, generation, cells, wp, wc, xy):
     """R4 + R4b + R5 in one call: write S into cells, the waypoints' indices into wp,
     their cells into wc and their cell centres (world coordinates) into xy.
@@ -62,7 +62,7 @@ def _make_plan(colour, si, sj, gi, gj, world, info, pos, heap, lin, generation, 
     return n_cells, n_escape, n_wp
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _plan_clear(colour, w, leg, ci, cj, free):
     """Are the agent's cell -> W_leg and every segment W_leg -> ... -> W_M unobstructed?"""
     if leg < w.shape[0] and not segment_clear(colour, ci, cj, w[leg, 0], w[leg, 1], free):
@@ -116,6 +116,54 @@ class Planner:
         return bool(_plan_clear(colour, plan.waypoints, leg, cell[0], cell[1], free))
 
 
+EMPTY, SEEN, KEPT = 0, 1, 2  # PlanMemo table entries: free; key seen once; copy kept
+N_KEYS, N_COPIES, REUSED = 0, 1, 2  # PlanMemo.counts
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def _memo_find(keys, tags, fingerprint, i, j):
+    """Index in the open-addressing table of key (fingerprint, i, j), or of the free entry
+    where it would go (the table is at most half full, so there is one)."""
+    mask = keys.shape[0] - 1
+    h = np.uint64(fingerprint) ^ (np.uint64(i) * np.uint64(0x9E3779B97F4A7C15))
+    h ^= np.uint64(j) * np.uint64(0xC2B2AE3D27D4EB4F)
+    t = np.int64((h ^ (h >> np.uint64(29))) & np.uint64(mask))
+    while tags[t] != EMPTY:
+        if keys[t, 0] == fingerprint and keys[t, 1] == i and keys[t, 2] == j:
+            return t
+        t = (t + 1) & mask
+    return t
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def _equal(a, b):
+    """Are two uint8 arrays of one shape equal? Blocks of branch-free compares (a boolean
+    OR vectorises; an integer one, widened by numba, hardly), stopping at the first block
+    that differs. Each block is a slice indexed from 0, so no index can be negative and
+    numba's wrap-around of negative indices (which blocks vectorising) never applies."""
+    x = a.reshape(a.size)
+    y = b.reshape(b.size)
+    for lo in range(0, x.size, 4096):
+        xs = x[lo : lo + 4096]
+        ys = y[lo : lo + 4096]
+        differ = False
+        for k in range(xs.size):
+            differ |= xs[k] != ys[k]
+        if differ:
+            return False
+    return True
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def memo_reuse(keys, tags, slots, copies, counts, fingerprint, i, j, colour):
+    """The slot of a kept plan made on a map equal to colour from cell (i, j), or -1."""
+    t = _memo_find(keys, tags, fingerprint, i, j)
+    if tags[t] != KEPT or not _equal(copies[slots[t]], colour):
+        return -1
+    counts[REUSED] += 1
+    return slots[t]
+
+
 class PlanMemo:
     """Plans already made, reused when an agent replans from the same cell on the same map.
 
@@ -124,39 +172,93 @@ class PlanMemo:
     planner: one world and goal), so an earlier plan made from an equal map and cell is
     the fresh plan (SPEC R6 allows the reuse). The map's fingerprint finds candidates;
     a stored copy of the map, compared whole, decides. A copy is kept only for a
-    (fingerprint, cell) seen twice, so runs without repeats pay a dictionary lookup.
-    When the copies would pass MAX_BYTES (or the keys MAX_KEYS) the memo starts afresh.
+    (fingerprint, cell) seen twice, so runs without repeats pay a table lookup. When the
+    copies would pass max_bytes (or the keys max_keys) the memo starts afresh.
+
+    Everything lives in arrays, so the compiled step loop reuses plans itself
+    (memo_reuse); slot s of the copies holds the map, plans[s] the Plan (None: no path),
+    and the kept_* arrays its waypoints, their centres and its escape prefix (n_wp 0: no
+    path). Plans with more than KEEP waypoints or escape cells are not kept.
     """
 
-    MAX_BYTES = 32 << 20  # copies of maps: 838 of 200 x 200 cells, 33 of 1000 x 1000
-    MAX_KEYS = 1 << 16
+    KEEP = 128
 
-    def __init__(self, planner: Planner) -> None:
+    def __init__(self, planner: Planner, shape: tuple[int, int], max_bytes: int = 32 << 20,
+                 max_keys: int = 1 << 16) -> None:  # fmt: skip
         self.planner = planner
-        self.entries: dict[tuple[int, int, int], tuple[np.ndarray, Plan | None] | None] = {}
-        self.copies = 0
-        self.reused = 0
+        self.max_keys = max_keys
+        size = 1 << (2 * max_keys - 1).bit_length()  # a power of two, at least 2 max_keys
+        self.keys = np.zeros((size, 3), np.int64)
+        self.tags = np.zeros(size, np.int8)
+        self.slots = np.zeros(size, np.int64)
+        n = max(1, max_bytes // (shape[0] * shape[1]))  # copies: 838 of 200 x 200 cells
+        self.copies = np.zeros((n, *shape), np.uint8)  # pages are taken as copies are made
+        self.kept_n_wp = np.zeros(n, np.int64)
+        self.kept_wp = np.zeros((n, self.KEEP, 2), np.int64)
+        self.kept_xy = np.zeros((n, self.KEEP, 2))
+        self.kept_n_escape = np.zeros(n, np.int64)
+        self.kept_escape = np.zeros((n, self.KEEP, 2), np.int64)
+        self.plans: list[Plan | None] = [None] * n
+        self.counts = np.zeros(3, np.int64)
+
+    @property
+    def reused(self) -> int:
+        """How many plans were reused."""
+        return int(self.counts[REUSED])
+
+    def arrays(self) -> tuple:
+        """The arrays of memo_reuse and of a kept plan, for the compiled step loop."""
+        return (self.keys, self.tags, self.slots, self.copies, self.counts, self.kept_n_wp,
+                self.kept_wp, self.kept_xy, self.kept_n_escape, self.kept_escape)  # fmt: skip
 
     def plan(self, colour: np.ndarray, start: tuple[int, int], fingerprint: int) -> Plan | None:
         """The plan Planner.plan(colour, start) gives, made now or reused."""
-        key = (fingerprint, start[0], start[1])
-        entry = self.entries.get(key, False)
-        if entry and np.array_equal(entry[0], colour):
-            self.reused += 1
-            return entry[1]
+        i, j = start
+        s = memo_reuse(self.keys, self.tags, self.slots, self.copies, self.counts,
+                       fingerprint, i, j, colour)  # fmt: skip
+        if s >= 0:
+            return self.plans[s]
         plan = self.planner.plan(colour, start)
-        if entry is False:  # first time: remember the key only
-            if len(self.entries) >= self.MAX_KEYS:
-                self._clear()
-            self.entries[key] = None
-        else:  # seen before (or a different map with the same fingerprint): keep a copy
-            if entry is None:
-                if (self.copies + 1) * colour.nbytes > self.MAX_BYTES and self.copies:
-                    self._clear()
-                self.copies += 1
-            self.entries[key] = (colour.copy(), plan)
+        t = _memo_find(self.keys, self.tags, fingerprint, i, j)
+        tag = self.tags[t]
+        if tag == EMPTY:  # first time: remember the key only
+            if self.counts[N_KEYS] >= self.max_keys:
+                t = self._clear(fingerprint, i, j)
+            self._add(t, fingerprint, i, j, SEEN)
+        elif self._fits(plan):  # seen before (or another map, same fingerprint): keep a copy
+            if tag == SEEN:
+                if self.counts[N_COPIES] == len(self.plans):
+                    t = self._clear(fingerprint, i, j)
+                    self._add(t, fingerprint, i, j, SEEN)
+                self.tags[t] = KEPT
+                self.slots[t] = self.counts[N_COPIES]
+                self.counts[N_COPIES] += 1
+            self._keep(int(self.slots[t]), colour, plan)
         return plan
 
-    def _clear(self) -> None:
-        self.entries.clear()
-        self.copies = 0
+    def _fits(self, plan: Plan | None) -> bool:
+        return plan is None or max(len(plan.waypoints), plan.n_escape) <= self.KEEP
+
+    def _add(self, t: int, fingerprint: int, i: int, j: int, tag: int) -> None:
+        self.keys[t] = (fingerprint, i, j)
+        self.tags[t] = tag
+        self.counts[N_KEYS] += 1
+
+    def _keep(self, s: int, colour: np.ndarray, plan: Plan | None) -> None:
+        self.copies[s] = colour
+        self.plans[s] = plan
+        m = 0 if plan is None else len(plan.waypoints)
+        self.kept_n_wp[s] = m
+        if plan is not None:
+            self.kept_wp[s, :m] = plan.waypoints
+            self.kept_xy[s, :m] = plan.targets
+            self.kept_n_escape[s] = plan.n_escape
+            self.kept_escape[s, : plan.n_escape] = plan.cells[: plan.n_escape]
+
+    def _clear(self, fingerprint: int, i: int, j: int) -> int:
+        """Forget every key and copy; return where key (fingerprint, i, j) now goes."""
+        self.tags[:] = EMPTY
+        self.counts[N_KEYS] = 0
+        self.counts[N_COPIES] = 0
+        self.plans = [None] * len(self.plans)
+        return int(_memo_find(self.keys, self.tags, fingerprint, i, j))
