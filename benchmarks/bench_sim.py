@@ -94,21 +94,34 @@ def bench_swarm() -> None:
           f"(target < 1024); formation reached: {r['formation']}")  # fmt: skip
 
 
+def _loop_cached(cache: str, timeout: float = 120.0) -> float:
+    """Seconds until numba's cache in folder cache holds the step loop kernel."""
+    began = time.perf_counter()
+    while not list(Path(cache).rglob("stepper.run_steps-*.nbi")):
+        if time.perf_counter() - began > timeout:
+            return float("nan")
+        time.sleep(0.05)
+    return time.perf_counter() - began
+
+
 def bench_compile() -> None:
     """First run with an empty numba cache (parallel, then in one process), then cached."""
-    cold = {}
+    cold, loop = {}, 0.0
     for parallel in ("1", "0"):
         with tempfile.TemporaryDirectory() as cache:
             env = {**os.environ, "NUMBA_CACHE_DIR": cache, "CTRSIM_PARALLEL_COMPILE": parallel}
             began = time.perf_counter()
             child("pocket", "1.0", env=env)
             cold[parallel] = time.perf_counter() - began
+            if parallel == "1":  # the step loop kernel, compiled by a helper meanwhile
+                loop = cold[parallel] + _loop_cached(cache)
             began = time.perf_counter()
             child("pocket", "1.0", env=env)
             warm = time.perf_counter() - began
     print(
-        f"first run, empty numba cache {cold['1']:6.2f} s (target < 10 s; in one process "
-        f"{cold['0']:.2f} s); cached {warm:6.2f} s (all include starting Python and importing)"
+        f"first run, empty numba cache {cold['1']:6.2f} s (target < 10 s; the step loop "
+        f"kernel cached {loop:.2f} s after the start; in one process {cold['0']:.2f} s); "
+        f"cached {warm:6.2f} s (all include starting Python and importing)"
     )
 
 

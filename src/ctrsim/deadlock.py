@@ -8,7 +8,7 @@ from numba import njit
 MAX_GROWTH = 4  # cells by which a deadlocked agent's avoidance region may grow (R8)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _update(k, distance, active, best, ring, since, window, threshold, hits):
     """One step of DeadlockDetector.update; writes the agents hit into hits, returns how many."""
     n = best.shape[0]

@@ -10,7 +10,7 @@ GRAY = 1
 BLACK = 2
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def cell_clear(colour: np.ndarray, i: int, j: int, free: np.ndarray) -> bool:
     """Is cell (i, j) white, or one of the cells listed in free (rows (i, j))?"""
     if colour[i, j] == WHITE:
@@ -21,7 +21,7 @@ def cell_clear(colour: np.ndarray, i: int, j: int, free: np.ndarray) -> bool:
     return f < free.shape[0]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _visit(out, n, i, j, colour, free, check):
     """One cell of a traversal: append it to out, or (check) test it with cell_clear.
     Returns the new count, or -1 for a cell that fails the test."""
@@ -32,7 +32,7 @@ def _visit(out, n, i, j, colour, free, check):
     return n + 1 if cell_clear(colour, i, j, free) else -1
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _traverse(i0, j0, i1, j1, out, colour, free, check):
     """Integer supercover traversal (Dedu) of the segment between two cell centres.
 
@@ -91,7 +91,7 @@ def _traverse(i0, j0, i1, j1, out, colour, free, check):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def supercover(i0: int, j0: int, i1: int, j1: int, out: np.ndarray) -> int:
     """Write into out (rows of (i, j)) every cell met by the segment between two cell centres.
 
@@ -102,7 +102,7 @@ def supercover(i0: int, j0: int, i1: int, j1: int, out: np.ndarray) -> int:
     return _traverse(i0, j0, i1, j1, out, np.zeros((1, 1), np.uint8), out[:0], False)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def segment_clear(colour: np.ndarray, i0: int, j0: int, i1: int, j1: int, free: np.ndarray) -> bool:
     """Is every supercover cell of the segment white, or one of the cells listed in free?
 

@@ -10,7 +10,7 @@ from numba import njit
 from .formation import GUARD
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def altitude_kernel(
     vx: float,
     vy: float,

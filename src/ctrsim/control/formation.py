@@ -17,7 +17,7 @@ from numba import njit
 GUARD = 1e-9  # below this a norm counts as zero (SPEC R14)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def saturation_kernel(d: float, l_a: float, eps_a: float) -> float:
     """s(d) of (17)-(21) on floats."""
     return min(1.0, max(0.0, (d - l_a - eps_a) / (-2.0 * eps_a)))
@@ -31,7 +31,7 @@ def saturation(d: float, l_a: float, eps_a: float) -> float:
     return saturation_kernel(float(d), float(l_a), float(eps_a))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def leader_kernel(
     px: float,
     py: float,
@@ -76,7 +76,7 @@ def leader_velocity(
     return np.array(v)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def slot_kernel(
     lx: float, ly: float, gx: float, gy: float, radius: float, n: int, k: int
 ) -> tuple[float, float]:
@@ -101,7 +101,7 @@ def slot_positions(leader: np.ndarray, target: np.ndarray, radius: float, n: int
     return np.array([slot_position(leader, target, radius, n, k) for k in range(1, n + 1)])
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def follower_kernel(
     px: float,
     py: float,

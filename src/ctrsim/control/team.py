@@ -23,7 +23,7 @@ PHASE_FORMATION = 2  # phase 2: reconnaissance near the target (Section III-B)
 SPEED, EPS_W, RADIUS, EPS_G, L_A, EPS_A, ALTITUDE, EPS_Z, CLIMB = range(9)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def team_step(
     p: np.ndarray,
     phase: np.ndarray,

@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def transit_kernel(px: float, py: float, wx: float, wy: float, speed: float) -> tuple[float, float]:
     """Law (9) on floats for a nonzero offset; returns (vx, vy)."""
     ox = wx - px

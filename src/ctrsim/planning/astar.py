@@ -64,7 +64,7 @@ def workspace_for(shape: tuple[int, int]) -> Workspace:
     return ws
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _before(f1, h1, n1, f2, h2, n2):
     """Heap order: smaller f, then smaller h (deeper), then smaller cell index."""
     if f1 != f2:
@@ -74,7 +74,7 @@ def _before(f1, h1, n1, f2, h2, n2):
     return n1 < n2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _sift_up(heap, pos, k, f, h, node):
     """Place (f, h, node) at hole k of the binary heap, moving it up past larger parents.
 
@@ -96,7 +96,7 @@ def _sift_up(heap, pos, k, f, h, node):
     pos[node] = k
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _pop(heap, pos, size):
     """Remove the first entry of the heap (read it before calling); return the new size.
 
@@ -126,7 +126,7 @@ def _pop(heap, pos, size):
     return size
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _key(i, j, ns, nd, mode, gi, gj, world):
     """Heap key (f, h) of cell (i, j) reached with g = ns + nd sqrt(2).
 
@@ -148,7 +148,7 @@ def _key(i, j, ns, nd, mode, gi, gj, world):
     return (ns + nd * SQRT2) + h, h
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _is_goal(i, j, mode, gi, gj, colour, world):
     if mode == GOAL_CELL:
         return i == gi and j == gj
@@ -161,7 +161,7 @@ def _is_goal(i, j, mode, gi, gj, colour, world):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path, generation):
     """Best-first search from (si, sj); write the path as linear indices; return its length.
 

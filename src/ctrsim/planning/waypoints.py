@@ -8,7 +8,7 @@ from numba import njit
 from ..geometry import as_cell, cell_clear, colour_of_blocked, segment_clear
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def _run_reach(path, w, colour, free):
     """The last index r such that the segments from path[w] to path[w + 1 .. r] are known
     unobstructed without walking them: at least w + 1 (a legal move), and further while
@@ -36,7 +36,7 @@ def _run_reach(path, w, colour, free):
     return max(k, w + 1)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True)
 def prune(path, n_escape, colour, out):
     """Write into out the indices into path of its waypoints (SPEC R5); return their count.
 
