@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .arrays import lazy_zeros
 from .geometry import BLACK, GRAY, WHITE
 from .scenario import Scenario
 
@@ -201,12 +202,12 @@ class TeamMaps:
         self.x0, self.y0 = (float(c) for c in scenario.world.origin)
         self.res = scenario.world.resolution
         self.r_d = scenario.agents.detection_radius
-        self.seen = np.zeros(shape, np.uint8)
-        self.black = np.zeros(shape, np.uint16)
-        self.near = np.zeros(shape, np.uint16)
-        self.colour = np.zeros(shape, np.uint8)
-        self.plan = np.zeros(shape, np.uint8)  # the colours at each agent's last plan
-        self.dirty = np.zeros(shape, np.uint8)
+        self.seen = lazy_zeros(shape, np.uint8)
+        self.black = lazy_zeros(shape, np.uint16)
+        self.near = lazy_zeros(shape, np.uint16)
+        self.colour = lazy_zeros(shape, np.uint8)
+        self.plan = lazy_zeros(shape, np.uint8)  # the colours at each agent's last plan
+        self.dirty = lazy_zeros(shape, np.uint8)
         self.dirty_list = np.zeros((n, DIRTY_CAPACITY), np.int64)
         self.state = np.zeros((n, 4), np.int64)
         self.sources = np.zeros((n, max(n_sources, 1), 2), np.int64)

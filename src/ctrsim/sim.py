@@ -60,9 +60,9 @@ class _Run:
         self.planner = planner_class(
             self.shape, world, cell_of(self.target, self.origin, self.res, self.shape)
         )
-        self.sources = n * (2 * MAX_GROWTH + 1) ** 2  # the most agent cells one can detect
+        most = n * (2 * MAX_GROWTH + 1) ** 2  # the most agent cells one agent can detect
         if self.compiled:  # which reuses plans made from an equal map and cell (SPEC R6)
-            self.team_maps = TeamMaps(truth, s, n, self.sources)
+            self.team_maps = TeamMaps(truth, s, n, most)
             self.maps = [AgentMap(truth, s, self.team_maps, i) for i in range(n)]
             self.memo = PlanMemo(self.planner, self.shape)
         else:
@@ -99,7 +99,7 @@ class _Run:
         self.r_d2 = s.agents.detection_radius**2
         self.last_cell = np.array(self.shape, np.int64) - 1
         self.growth = np.zeros(n, np.int64)  # cells by which others enlarge an agent (R8)
-        self.detected = np.zeros((self.sources, 2), np.int64)
+        self.detected = np.zeros((most, 2), np.int64)
         self.phase = np.full(n, PHASE_TRANSIT, np.int8)
         self.in_transit = np.ones(n, np.bool_)  # phase == PHASE_TRANSIT
         self.rank = np.zeros(n, np.int64)
@@ -115,7 +115,14 @@ class _Run:
             window = max(1, round(s.sim.deadlock_window / s.sim.dt))
             threshold = s.agents.speed * s.sim.deadlock_window / 10.0
             self.deadlocks = DeadlockDetector(n, window, threshold)
-        self.world = (float(self.D), float(self.r_d2), int(window), float(threshold))
+        # the compiled loop's scalars, and the detector's arrays (stand-ins when off)
+        self.scalars = (float(self.D), float(self.r_d2), int(window), float(threshold))
+        self.deadlock_mode = ("off", "detect", "resolve").index(s.sim.deadlock)
+        self.detector = (np.zeros(1), np.zeros((2, 1)), np.zeros(1, np.int64),
+                         np.zeros(1, np.int64))  # fmt: skip
+        if self.deadlocks is not None:
+            d = self.deadlocks
+            self.detector = (d.best, d.ring, d.since, d._hits)
         self.log = np.zeros((max(1024, 8 * stepper.ROWS_PER_AGENT * n), 5), np.int64)
         self.log_x = np.zeros(len(self.log))
         self.cursor = np.zeros(3, np.int64)
@@ -145,20 +152,15 @@ class _Run:
     def _kernel_args(self) -> tuple:
         """run_steps' arguments after k, first and k_end."""
         s = self.s
-        detector = (np.zeros(1), np.zeros((2, 1)), np.zeros(1, np.int64), np.zeros(1, np.int64))
-        if self.deadlocks is not None:
-            d = self.deadlocks
-            detector = (d.best, d.ring, d.since, d._hits)
-        mode = ("off", "detect", "resolve").index(s.sim.deadlock)
         tm = self.team_maps
         return (
-            self.steps, s.sim.dt, s.sim.replan == "on-conflict", mode, self.world,
+            self.steps, s.sim.dt, s.sim.replan == "on-conflict", self.deadlock_mode, self.scalars,
             self.positions, self.phase_log, tm.constants(), tm.arrays(),
             (self.attempted, self.failed, self.failed_cell, self.remember, self.growth),
             (self.wps, self.wcell, self.n_wps, self.leg, self.escape, self.n_escape),
             (self.phase, self.in_transit, self.rank, self.by_rank, self.heading, self.target,
              self.params, self.v, self.cells, self.distance, self.detected, self.last_cell),
-            detector, self.memo.arrays(), self.log, self.log_x, self.cursor,
+            self.detector, self.memo.arrays(), self.log, self.log_x, self.cursor,
         )  # fmt: skip
 
     def _drain(self) -> None:

@@ -183,13 +183,13 @@ def _install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, 
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def run_steps(k, first, k_end, steps, dt, on_conflict, deadlock, world, positions, phase_log,
+def run_steps(k, first, k_end, steps, dt, on_conflict, deadlock, scalars, positions, phase_log,
               map_constants, maps, agents, plans, team, detector, memo, log, log_x,
               cursor):  # fmt: skip
     """Run steps k .. k_end - 1 (step `steps` only switches phases), starting step k at
     phase-1 agent `first` (0: from the top); return EXIT_DONE, EXIT_REPLAN or EXIT_ROOM
     with the loop's place in cursor. The argument tuples are sim._Run's arrays."""
-    switch_radius, r_d2, window, threshold = world
+    switch_radius, r_d2, window, threshold = scalars
     truth, r_d, x0, y0, res, m_cells = map_constants
     seen, black, near, colour, plan, dirty, dirty_list, state = maps[:8]
     sources, n_sources, last, has_last = maps[8:]

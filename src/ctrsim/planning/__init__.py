@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from ..arrays import lazy_zeros
 from ..geometry import GRAY, WHITE, segment_clear
 from .astar import GOAL_BALL, GOAL_CELL, GOAL_WHITE, Workspace, astar, search
 from .waypoints import prune, waypoints
@@ -188,16 +189,16 @@ class PlanMemo:
         self.planner = planner
         self.max_keys = max_keys
         size = 1 << (2 * max_keys - 1).bit_length()  # a power of two, at least 2 max_keys
-        self.keys = np.zeros((size, 3), np.int64)
-        self.tags = np.zeros(size, np.int8)
-        self.slots = np.zeros(size, np.int64)
+        self.keys = lazy_zeros((size, 3), np.int64)
+        self.tags = lazy_zeros((size,), np.int8)
+        self.slots = lazy_zeros((size,), np.int64)
         n = max(1, max_bytes // (shape[0] * shape[1]))  # copies: 838 of 200 x 200 cells
-        self.copies = np.zeros((n, *shape), np.uint8)  # pages are taken as copies are made
-        self.kept_n_wp = np.zeros(n, np.int64)
-        self.kept_wp = np.zeros((n, self.KEEP, 2), np.int64)
-        self.kept_xy = np.zeros((n, self.KEEP, 2))
-        self.kept_n_escape = np.zeros(n, np.int64)
-        self.kept_escape = np.zeros((n, self.KEEP, 2), np.int64)
+        self.copies = lazy_zeros((n, *shape), np.uint8)
+        self.kept_n_wp = lazy_zeros((n,), np.int64)
+        self.kept_wp = lazy_zeros((n, self.KEEP, 2), np.int64)
+        self.kept_xy = lazy_zeros((n, self.KEEP, 2), np.float64)
+        self.kept_n_escape = lazy_zeros((n,), np.int64)
+        self.kept_escape = lazy_zeros((n, self.KEEP, 2), np.int64)
         self.plans: list[Plan | None] = [None] * n
         self.counts = np.zeros(3, np.int64)
 
