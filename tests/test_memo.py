@@ -63,7 +63,7 @@ def test_memory_is_bounded() -> None:
     """The kept maps stay within max_bytes, the keys within max_keys; beyond that the
     memo starts afresh (and still answers right)."""
     colour = wall(3)
-    memo = PlanMemo(planner(), (20, 20), max_bytes=3 * colour.nbytes)
+    memo = PlanMemo(planner(), (20, 20), max_bytes=3 * PlanMemo.copy_bytes((20, 20)))
     for start in range(6):
         for _ in range(3):
             memo.plan(colour, (start, 1), start)

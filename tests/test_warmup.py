@@ -214,7 +214,7 @@ def test_the_step_loop_is_left_to_a_background_helper_once(
     monkeypatch.setattr(warmup, "_start_helper", start)
     warmup.ensure_compiled()
     warmup.ensure_compiled()
-    assert started == [("w.compile_loop()", True)]
+    assert started == [("w.lower_priority(); w.compile_loop()", True)]
 
 
 @pytest.mark.parametrize("background", [False, True])
@@ -267,3 +267,25 @@ def test_a_cache_index_from_an_older_source_is_not_taken_for_warm(
     importlib.reload(probe)
     assert not warmup._in_cache("ctrsim_warmup_probe", "twice")
     del sys.modules["ctrsim_warmup_probe"]
+
+
+def test_an_index_entry_without_its_data_file_is_not_taken_for_warm(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """numba writes an entry's index line before its data file: until both are there (a
+    helper still writing), the kernel does not count as cached."""
+    import importlib
+
+    (tmp_path / "ctrsim_warmup_probe2.py").write_text(
+        "from numba import njit\n\n@njit(cache=True)\ndef thrice(x):\n    return 3 * x\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    probe = importlib.import_module("ctrsim_warmup_probe2")
+    assert probe.thrice(3) == 9
+    assert warmup._in_cache("ctrsim_warmup_probe2", "thrice")
+    data = list(tmp_path.rglob("*thrice*.nbc"))
+    assert data
+    for path in data:
+        path.unlink()
+    assert not warmup._in_cache("ctrsim_warmup_probe2", "thrice")
+    del sys.modules["ctrsim_warmup_probe2"]

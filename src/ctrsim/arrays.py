@@ -20,4 +20,6 @@ def lazy_zeros(shape: tuple[int, ...], dtype: type) -> np.ndarray:
     """
     count = int(np.prod(shape))
     size = max(count * np.dtype(dtype).itemsize, 1)
-    return np.frombuffer(mmap.mmap(-1, size), dtype, count).reshape(shape)
+    private = getattr(mmap, "MAP_PRIVATE", None)  # POSIX: not shared with a forked child
+    memory = mmap.mmap(-1, size) if private is None else mmap.mmap(-1, size, flags=private)
+    return np.frombuffer(memory, dtype, count).reshape(shape)

@@ -134,10 +134,12 @@ class _Run:
         while True:
             self.k = int(self.cursor[stepper.STEP])
             began = time.perf_counter()
-            status = stepper.run_steps(self.k, first, k_end, *self._kernel_args())
-            self.timings["steps"] += time.perf_counter() - began
-            self._drain()
-            self.k = min(int(self.cursor[stepper.STEP]), k_end - 1)
+            try:
+                status = stepper.run_steps(self.k, first, k_end, *self._kernel_args())
+            finally:  # Ctrl-C is raised as the call returns: keep what it computed
+                self.timings["steps"] += time.perf_counter() - began
+                self._drain()
+                self.k = min(int(self.cursor[stepper.STEP]), k_end - 1)
             if status == stepper.EXIT_DONE:
                 return
             first = 0

@@ -150,6 +150,12 @@ def compile_group(k: int) -> None:
     _compile(GROUPS[k])
 
 
+def lower_priority() -> None:
+    """Run this process at a lower scheduling priority, where the system has one."""
+    with contextlib.suppress(AttributeError, OSError):
+        os.nice(10)
+
+
 def compile_loop() -> None:
     """Compile (or load from numba's cache) the step loop kernel in this process."""
     _compile((LOOP,))
@@ -166,9 +172,14 @@ def _in_cache(module: str, name: str) -> bool:
     if load_index is None:
         return True
     try:
-        return bool(load_index())  # numba's own check: {} when missing or stale
+        entries = load_index()  # numba's own check: {} when missing or stale
     except Exception:  # an unreadable index: compiling afresh rewrites it
         return False
+    data_path = getattr(cache_file, "_data_path", None)
+    if data_path is None:
+        return bool(entries)
+    # numba writes an entry's index line before its data file: both must be there
+    return bool(entries) and all(os.path.exists(data_path(name)) for name in entries.values())
 
 
 def available_cores() -> int:
@@ -225,7 +236,11 @@ def _compile_groups() -> None:
 def loop_ready() -> bool:
     """Is the step loop kernel compiled in this process or in numba's cache?"""
     kernel = _kernel(LOOP[0], LOOP[1])
-    return bool(getattr(kernel, "signatures", True)) or _in_cache(LOOP[0], LOOP[1])
+    if bool(getattr(kernel, "signatures", True)):
+        return True
+    if _background is not None and _background.poll() is None:
+        return False  # its helper is still at work (and may be writing the cache)
+    return _in_cache(LOOP[0], LOOP[1])
 
 
 def ensure_compiled(loop: bool = False) -> None:
@@ -247,4 +262,5 @@ def ensure_compiled(loop: bool = False) -> None:
                 _background.wait(timeout=_HELPER_TIMEOUT)
         compile_loop()
     elif _background is None:
-        _background = _start_helper("w.compile_loop()", detached=True)
+        # at low priority: on one core it takes only what the run leaves
+        _background = _start_helper("w.lower_priority(); w.compile_loop()", detached=True)

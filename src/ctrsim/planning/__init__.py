@@ -174,7 +174,8 @@ class PlanMemo:
     the fresh plan (SPEC R6 allows the reuse). The map's fingerprint finds candidates;
     a stored copy of the map, compared whole, decides. A copy is kept only for a
     (fingerprint, cell) seen twice, so runs without repeats pay a table lookup. When the
-    copies would pass max_bytes (or the keys max_keys) the memo starts afresh.
+    copies and their kept plans would pass max_bytes (or the keys max_keys) the memo
+    starts afresh.
 
     Everything lives in arrays, so the compiled step loop reuses plans itself
     (memo_reuse); slot s of the copies holds the map, plans[s] the Plan (None: no path),
@@ -192,7 +193,7 @@ class PlanMemo:
         self.keys = lazy_zeros((size, 3), np.int64)
         self.tags = lazy_zeros((size,), np.int8)
         self.slots = lazy_zeros((size,), np.int64)
-        n = max(1, max_bytes // (shape[0] * shape[1]))  # copies: 838 of 200 x 200 cells
+        n = max(1, max_bytes // self.copy_bytes(shape))  # 727 of 200 x 200 cells, 33 of 1e6
         self.copies = lazy_zeros((n, *shape), np.uint8)
         self.kept_n_wp = lazy_zeros((n,), np.int64)
         self.kept_wp = lazy_zeros((n, self.KEEP, 2), np.int64)
@@ -201,6 +202,11 @@ class PlanMemo:
         self.kept_escape = lazy_zeros((n, self.KEEP, 2), np.int64)
         self.plans: list[Plan | None] = [None] * n
         self.counts = np.zeros(3, np.int64)
+
+    @classmethod
+    def copy_bytes(cls, shape: tuple[int, int]) -> int:
+        """Bytes a kept copy takes: the map, and its plan's waypoints and escape prefix."""
+        return shape[0] * shape[1] + 3 * 16 * cls.KEEP + 16
 
     @property
     def reused(self) -> int:
