@@ -53,11 +53,23 @@ def test_plans_are_reused_inside_the_loop_kernel(monkeypatch: pytest.MonkeyPatch
     assert same(fast, run(s, monkeypatch, loop=False))
 
 
-def test_a_full_event_log_and_growing_plan_arrays_change_nothing(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    """A log with room for one step (an EXIT_ROOM at nearly every step with events) and
-    plans longer than the memo keeps (the plan arrays grow) give the same run."""
+def count_exits(monkeypatch: pytest.MonkeyPatch) -> dict[int, int]:
+    """Count the statuses run_steps returns from now on."""
+    counts: dict[int, int] = {}
+    real = stepper.run_steps
+
+    def counted(*args: object) -> int:
+        status = real(*args)
+        counts[status] = counts.get(status, 0) + 1
+        return status
+
+    monkeypatch.setattr(stepper, "run_steps", counted)
+    return counts
+
+
+def test_a_full_event_log_changes_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A log with room for one step's events: the loop returns (EXIT_ROOM) to have it
+    emptied hundreds of times, and the run is the same."""
     s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 120.0,
                                                         "sim.deadlock": "resolve"})  # fmt: skip
     expected = run(s, monkeypatch, loop=True)
@@ -69,18 +81,65 @@ def test_a_full_event_log_and_growing_plan_arrays_change_nothing(
         self.log_x = np.zeros(len(self.log))
 
     monkeypatch.setattr(sim._Run, "__init__", small)
-    monkeypatch.setattr(PlanMemo, "KEEP", 2)
+    exits = count_exits(monkeypatch)
     assert same(run(s, monkeypatch, loop=True), expected)
+    assert exits.get(stepper.EXIT_ROOM, 0) > 100
+
+
+def test_plans_longer_than_the_memo_keeps_grow_the_plan_arrays(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """With plan arrays and kept plans of two waypoints, longer plans make the run's
+    arrays grow; plans that fit are still reused in the loop; the run is the same."""
+    s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 120.0})
+    expected = run(s, monkeypatch, loop=True)
+    grown = []
+    real_install = sim._Run._install
+
+    def install(self: sim._Run, i: int, plan: object) -> None:
+        before = self.wps.shape[1]
+        real_install(self, i, plan)
+        grown.append(self.wps.shape[1] > before)
+
+    monkeypatch.setattr(PlanMemo, "KEEP", 2)
+    monkeypatch.setattr(sim._Run, "_install", install)
+    assert same(run(s, monkeypatch, loop=True), expected)
+    assert any(grown)
 
 
 def test_kept_no_path_answers_agree_with_the_reference(monkeypatch: pytest.MonkeyPatch) -> None:
-    """With every search failing (R7), the loop kernel reuses kept 'no path' answers and
-    still agrees with the stages and with the reference engine."""
-    monkeypatch.setattr(Planner, "plan", lambda self, colour, start: None)
-    monkeypatch.setattr(ReferencePlanner, "plan", lambda self, colour, start: None)
-    s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 40.0})
+    """With every search from a third of the cells failing (R7), the loop kernel reuses
+    kept 'no path' answers (an agent keeping its previous plan) and agrees with the
+    stages and with the reference engine."""
+    memos: list[PlanMemo] = []
+    real_init, real_plan, real_ref = PlanMemo.__init__, Planner.plan, ReferencePlanner.plan
+
+    def keep(self: PlanMemo, *args: object, **kwargs: object) -> None:
+        real_init(self, *args, **kwargs)
+        memos.append(self)
+
+    def fails(real):  # the planner, failing from cells (i, j) with i + j divisible by 3
+        return lambda self, colour, start: None if sum(start) % 3 == 0 else real(
+            self, colour, start)  # fmt: skip
+
+    in_python = []  # the 'no path' answers given by PlanMemo.plan, from Python
+    real_memo = PlanMemo.plan
+
+    def memo_plan(self: PlanMemo, *args: object) -> object:
+        plan = real_memo(self, *args)
+        in_python.append(plan is None)
+        return plan
+
+    monkeypatch.setattr(PlanMemo, "__init__", keep)
+    monkeypatch.setattr(PlanMemo, "plan", memo_plan)
+    monkeypatch.setattr(Planner, "plan", fails(real_plan))
+    monkeypatch.setattr(ReferencePlanner, "plan", fails(real_ref))
+    s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 150.0})
     fast = run(s, monkeypatch, loop=True)
-    assert len(fast.events_of("no_path")) > 100 and not fast.events_of("replan")
+    no_path = fast.events_of("no_path")
+    assert len(no_path) > 100 and memos[-1].reused > 100
+    assert len(no_path) - sum(in_python) > 100  # kept answers reused in the loop kernel
+    assert any(e.detail["fallback"] == "previous-plan" for e in no_path)
     assert same(fast, run(s, monkeypatch, loop=False))
     assert same(fast, ctrsim.simulate(s, engine="reference"))
 

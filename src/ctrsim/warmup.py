@@ -178,8 +178,8 @@ def _in_cache(module: str, name: str) -> bool:
     data_path = getattr(cache_file, "_data_path", None)
     if data_path is None:
         return bool(entries)
-    # numba writes an entry's index line before its data file: both must be there
-    return bool(entries) and all(os.path.exists(data_path(name)) for name in entries.values())
+    # numba writes an entry's index line before its data file: an entry counts with both
+    return any(os.path.exists(data_path(name)) for name in entries.values())
 
 
 def available_cores() -> int:
@@ -260,6 +260,9 @@ def ensure_compiled(loop: bool = False) -> None:
         if _background is not None:
             with contextlib.suppress(subprocess.TimeoutExpired):
                 _background.wait(timeout=_HELPER_TIMEOUT)
+            if _background.poll() is None:  # past its time: not two compiles at once
+                _background.kill()
+                _background.wait()
         compile_loop()
     elif _background is None:
         # at low priority: on one core it takes only what the run leaves

@@ -193,7 +193,7 @@ class PlanMemo:
         self.keys = lazy_zeros((size, 3), np.int64)
         self.tags = lazy_zeros((size,), np.int8)
         self.slots = lazy_zeros((size,), np.int64)
-        n = max(1, max_bytes // self.copy_bytes(shape))  # 727 of 200 x 200 cells, 33 of 1e6
+        n = max(1, max_bytes // self.copy_bytes(shape))  # 726 of 200 x 200 cells, 33 of 1e6
         self.copies = lazy_zeros((n, *shape), np.uint8)
         self.kept_n_wp = lazy_zeros((n,), np.int64)
         self.kept_wp = lazy_zeros((n, self.KEEP, 2), np.int64)
