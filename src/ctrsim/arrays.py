@@ -1,4 +1,4 @@
-"""Zeroed arrays whose memory is taken page by page as it is written."""
+"""Array allocation: zeroed arrays taken page by page as written, arrays widened."""
 
 from __future__ import annotations
 
@@ -23,3 +23,10 @@ def lazy_zeros(shape: tuple[int, ...], dtype: type) -> np.ndarray:
     private = getattr(mmap, "MAP_PRIVATE", None)  # POSIX: not shared with a forked child
     memory = mmap.mmap(-1, size) if private is None else mmap.mmap(-1, size, flags=private)
     return np.frombuffer(memory, dtype, count).reshape(shape)
+
+
+def widened(a: np.ndarray, size: int) -> np.ndarray:
+    """A copy of a with axis 1 extended to size entries, the new ones zero."""
+    out = np.zeros((a.shape[0], size, *a.shape[2:]), a.dtype)
+    out[:, : a.shape[1]] = a
+    return out

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .arrays import lazy_zeros
+from .arrays import lazy_zeros, widened
 from .geometry import BLACK, GRAY, WHITE
 from .scenario import Scenario
 
@@ -244,9 +244,7 @@ class AgentMap:
         team = self.team
         cells = np.ascontiguousarray(agent_cells, dtype=np.int64).reshape(-1, 2)
         if len(cells) > team.sources.shape[1]:
-            grown = np.zeros((team.sources.shape[0], len(cells), 2), np.int64)
-            grown[:, : team.sources.shape[1]] = team.sources
-            team.sources = grown
+            team.sources = widened(team.sources, len(cells))
         sense_agent(self.index, float(position[0]), float(position[1]), cells, remember,
                     *team.constants(), *team.arrays())  # fmt: skip
 

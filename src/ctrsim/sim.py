@@ -15,6 +15,7 @@ from collections.abc import Callable
 import numpy as np
 
 from . import stepper
+from .arrays import widened
 from .control import team
 from .control.formation import GUARD
 from .control.team import PHASE_FORMATION, PHASE_TRANSIT, team_step
@@ -28,6 +29,27 @@ from .stepper import _detected_cells, _locate
 from .warmup import ensure_compiled, loop_ready
 
 CHUNK = 100  # steps per compiled call: progress is reported, and Ctrl-C seen, between them
+
+
+def _phase_switch(t: float, i: int, rank: int) -> Event:
+    return Event(t, i, "phase_switch", {"rank": rank})
+
+
+def _deadlock(t: float, i: int, best: float, window: float) -> Event:
+    return Event(t, i, "deadlock", {"best_distance": best, "window": window})
+
+
+def _resolution(t: float, i: int, growth: int) -> Event:
+    return Event(t, i, "deadlock_resolution", {"growth_cells": growth, "memory": "static"})
+
+
+def _replanned(t: float, i: int, reason: str, plan: Plan) -> Event:
+    return Event(t, i, "replan", {"reason": reason, "waypoints": plan.targets.tolist()})
+
+
+def _no_path(t: float, i: int, had_plan: bool) -> Event:
+    """SPEC R7: the agent keeps its previous plan, or flies straight at the target."""
+    return Event(t, i, "no_path", {"fallback": "previous-plan" if had_plan else "direct"})
 
 
 class _Run:
@@ -173,21 +195,16 @@ class _Run:
                                        strict=True):  # fmt: skip
             t = float(self.t[k])
             if kind == stepper.PHASE_SWITCH:
-                self.events.append(Event(t, i, "phase_switch", {"rank": a}))
+                self.events.append(_phase_switch(t, i, a))
             elif kind == stepper.DEADLOCK:
-                self.events.append(Event(t, i, "deadlock", {
-                    "best_distance": x, "window": s.sim.deadlock_window}))  # fmt: skip
+                self.events.append(_deadlock(t, i, x, s.sim.deadlock_window))
             elif kind == stepper.RESOLUTION:
-                self.events.append(Event(t, i, "deadlock_resolution", {
-                    "growth_cells": a, "memory": "static"}))  # fmt: skip
+                self.events.append(_resolution(t, i, a))
             elif kind == stepper.REPLAN:
-                plan = self.memo.plans[b]
-                self.plans[i] = plan
-                self.events.append(Event(t, i, "replan", {
-                    "reason": stepper.REASONS[a], "waypoints": plan.targets.tolist()}))  # fmt: skip
+                self.plans[i] = self.memo.plans[b]
+                self.events.append(_replanned(t, i, stepper.REASONS[a], self.plans[i]))
             else:
-                fallback = "previous-plan" if a else "direct"
-                self.events.append(Event(t, i, "no_path", {"fallback": fallback}))
+                self.events.append(_no_path(t, i, bool(a)))
         self.cursor[stepper.N_LOG] = 0
 
     # -- planning, for both engines: SPEC R4-R7, R13
@@ -202,30 +219,23 @@ class _Run:
             plan = self.planner.plan(amap.colour, cell)
         amap.mark_planned()
         self.attempted[i] = True
-        if plan is None:  # SPEC R7: keep the previous plan, else fly straight at the target
+        if plan is None:
             self.failed[i] = True
             self.failed_cell[i] = cell
-            fallback = "previous-plan" if self.plans[i] is not None else "direct"
-            self.events.append(Event(t, i, "no_path", {"fallback": fallback}))
+            self.events.append(_no_path(t, i, self.plans[i] is not None))
             return
         self.failed[i] = False
         self.plans[i] = plan
         self._install(i, plan)
-        self.events.append(Event(t, i, "replan", {
-            "reason": reason,
-            "waypoints": plan.targets.tolist(),
-        }))  # fmt: skip
+        self.events.append(_replanned(t, i, reason, plan))
 
     def _install(self, i: int, plan: Plan) -> None:
         """Agent i flies plan from its first leg; the plan arrays grow to hold it."""
         m, e = len(plan.targets), plan.n_escape
         if max(m, e) > self.wps.shape[1]:
             size = max(m, e, 2 * self.wps.shape[1])
-            for name in ("wps", "wcell", "escape"):
-                old = getattr(self, name)
-                grown = np.zeros((self.n, size, 2), old.dtype)
-                grown[:, : old.shape[1]] = old
-                setattr(self, name, grown)
+            self.wps, self.wcell, self.escape = (
+                widened(a, size) for a in (self.wps, self.wcell, self.escape))  # fmt: skip
         self.wps[i, :m] = plan.targets
         self.wcell[i, :m] = plan.waypoints
         self.n_wps[i] = m
@@ -252,7 +262,7 @@ class _Run:
                 self.in_transit[i] = False
                 ranked += 1
                 self.rank[i] = ranked
-                self.events.append(Event(t, i, "phase_switch", {"rank": ranked}))
+                self.events.append(_phase_switch(t, i, ranked))
                 self.by_rank = np.argsort(np.where(self.rank > 0, self.rank, self.n + 1),
                                           kind="stable")  # fmt: skip
 
@@ -261,16 +271,12 @@ class _Run:
         if self.deadlocks is None:
             return
         for i in self.deadlocks.update(k, d, self.in_transit):
-            self.events.append(Event(t, i, "deadlock", {
-                "best_distance": float(self.deadlocks.best[i]),
-                "window": self.s.sim.deadlock_window,
-            }))  # fmt: skip
+            best = float(self.deadlocks.best[i])
+            self.events.append(_deadlock(t, i, best, self.s.sim.deadlock_window))
             if self.s.sim.deadlock == "resolve":
                 self.growth[i] = min(self.growth[i] + 1, MAX_GROWTH)
                 self.remember[i] = True
-                self.events.append(Event(t, i, "deadlock_resolution", {
-                    "growth_cells": int(self.growth[i]), "memory": "static",
-                }))  # fmt: skip
+                self.events.append(_resolution(t, i, int(self.growth[i])))
 
     def sense_and_plan(self, t: float, p: np.ndarray) -> None:
         """SPEC R1, R2, R6, R7, R13: each phase-1 agent senses, then replans when due."""

@@ -210,6 +210,19 @@ def _start_helper(code: str, detached: bool = False) -> subprocess.Popen | None:
         return None
 
 
+def _wait(helper: subprocess.Popen) -> None:
+    """Wait for a helper to finish, at most _HELPER_TIMEOUT seconds."""
+    with contextlib.suppress(subprocess.TimeoutExpired):
+        helper.wait(timeout=_HELPER_TIMEOUT)
+
+
+def _stop(helper: subprocess.Popen) -> None:
+    """Kill a helper if it is still running, and reap it."""
+    if helper.poll() is None:
+        helper.kill()
+        helper.wait()
+
+
 def _compile_groups() -> None:
     """Compile the groups the cache lacks, the second ones in helpers while this process
     compiles the first."""
@@ -222,13 +235,10 @@ def _compile_groups() -> None:
     try:
         compile_group(cold[0])
         for helper in helpers:
-            with contextlib.suppress(subprocess.TimeoutExpired):  # killed below; its
-                helper.wait(timeout=_HELPER_TIMEOUT)  # group is then compiled here
+            _wait(helper)  # one past its time is killed below, its group compiled here
     finally:  # Ctrl-C, a compile error or a helper past its time: leave no process behind
         for helper in helpers:
-            if helper.poll() is None:
-                helper.kill()
-                helper.wait()
+            _stop(helper)
     for k in cold[1:]:  # load what the helpers cached; compile what they did not
         compile_group(k)
 
@@ -258,11 +268,10 @@ def ensure_compiled(loop: bool = False) -> None:
         return
     if loop or not _helpers_allowed():
         if _background is not None:
-            with contextlib.suppress(subprocess.TimeoutExpired):
-                _background.wait(timeout=_HELPER_TIMEOUT)
-            if _background.poll() is None:  # past its time: not two compiles at once
-                _background.kill()
-                _background.wait()
+            try:
+                _wait(_background)
+            finally:  # past its time, or Ctrl-C: not two compiles at once
+                _stop(_background)
         compile_loop()
     elif _background is None:
         # at low priority: on one core it takes only what the run leaves
