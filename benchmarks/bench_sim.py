@@ -1,9 +1,12 @@
 """Simulation benchmark: bench-fig1 (both replan policies) against the reference engine,
-bench-swarm (20 agents, 1000 x 1000 cells), and the numba compile cost.
+bench-swarm (20 agents, 1000 x 1000 cells), and the first run's numba compile cost.
 
 Run on demand: python benchmarks/bench_sim.py [--fig1 PATH] [--no-reference] [--no-swarm]
-The reference engine (plain-Python A*, whole-map recolouring) runs in the same process
-so the speed-up ratios compare like with like.
+[--baseline TREE]. Every compiled run is timed in a fresh process (median of --repeats
+runs after one untimed run); the reference engine (plain-Python A*, whole-map
+recolouring) runs in this process, so the speed-up ratios compare like with like. With
+--baseline TREE (a checkout of another version, e.g. `git worktree add ../old REV`) the
+same runs are timed on TREE/src too, in this same session, and the ratios printed.
 """
 
 from __future__ import annotations
@@ -11,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -24,121 +26,127 @@ from ctrsim.scenario import with_overrides
 HERE = Path(__file__).resolve().parent
 FIG1 = HERE.parent.parent / "shared" / "bench" / "bench-fig1.toml"
 
+# times argv[3] runs of scenario argv[1] with overrides argv[2] (JSON), after one untimed
 CHILD = """
-import json, resource, sys, time
+import json, resource, statistics, sys, time
 import ctrsim
-s = ctrsim.load_scenario(sys.argv[1])
-if len(sys.argv) > 2:
-    s = ctrsim.scenario.with_overrides(s, {"sim.t_max": float(sys.argv[2])})
-began = time.perf_counter()
-r = ctrsim.simulate(s)
-wall = time.perf_counter() - began
+from ctrsim.scenario import with_overrides
+s = with_overrides(ctrsim.load_scenario(sys.argv[1]), json.loads(sys.argv[2]))
+ctrsim.simulate(s)
+walls = []
+for _ in range(int(sys.argv[3])):
+    began = time.perf_counter()
+    r = ctrsim.simulate(s)
+    walls.append(time.perf_counter() - began)
 m = r.metrics()
-print(json.dumps({"wall": wall, "replans": m["replans"], "steps": m["steps"],
-                  "agents": s.n_agents, "timings": r.timings, "formation": m["formation_reached"],
+print(json.dumps({"wall": statistics.median(walls), "replans": m["replans"],
+                  "steps": m["steps"], "agents": s.n_agents, "timings": r.timings,
+                  "formation": m["formation_reached"],
                   "maxrss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
 
 def shares(timings: dict[str, float], wall: float) -> str:
-    """Percent of the wall time in sensing, planning and laws."""
+    """Percent of the wall time in each stage of the run's timings."""
     return ", ".join(f"{k} {100 * v / wall:4.1f} %" for k, v in timings.items())
 
 
-def timed_runs(scenario, repeats: int, engine: str = "compiled"):
-    """Median wall time and the last result of repeated runs."""
-    walls, result = [], None
-    for _ in range(repeats):
-        began = time.perf_counter()
-        result = ctrsim.simulate(scenario, engine=engine)
-        walls.append(time.perf_counter() - began)
-    return statistics.median(walls), result
-
-
-def child(scenario: str, *args: str, env: dict | None = None) -> dict:
-    """Run CHILD in a fresh process (for peak memory and compile time)."""
-    out = subprocess.run([sys.executable, "-c", CHILD, scenario, *args], capture_output=True,
-                         text=True, check=True, env=env)  # fmt: skip
+def child(scenario: str, overrides: dict, repeats: int, tree: Path | None = None) -> dict:
+    """Run CHILD in a fresh process, on this installation or on the source tree `tree`."""
+    env = dict(os.environ)
+    if tree is not None:
+        env["PYTHONPATH"] = str(tree / "src")
+    out = subprocess.run([sys.executable, "-c", CHILD, scenario, json.dumps(overrides),
+                          str(repeats)], capture_output=True, text=True, check=True,
+                         env=env)  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def bench_fig1(path: Path, reference: bool, repeats: int) -> None:
-    """bench-fig1 with both policies, compiled against reference."""
-    base = ctrsim.load_scenario(path)
+def versus(r: dict, base: dict | None) -> str:
+    """The baseline's figures and the ratio of the wall times, when there is a baseline."""
+    if base is None:
+        return ""
+    return (f"; baseline {base['wall']:.3f} s, {base['maxrss_mib']:.0f} MiB: "
+            f"{r['wall'] / base['wall']:.3f}x its time")  # fmt: skip
+
+
+def bench_fig1(path: Path, reference: bool, repeats: int, baseline: Path | None) -> None:
+    """bench-fig1 with both policies, compiled against reference (and the baseline)."""
     targets = {"on-change": 50, "on-conflict": 200}
     for policy, target in targets.items():
-        s = with_overrides(base, {"sim.replan": policy})
-        wall, r = timed_runs(s, repeats)
-        m = r.metrics()
-        agent_steps = m["steps"] * s.n_agents
+        overrides = {"sim.replan": policy}
+        r = child(str(path), overrides, repeats)
+        base = child(str(path), overrides, repeats, baseline) if baseline else None
+        agent_steps = r["steps"] * r["agents"]
         print(
-            f"bench-fig1 {policy:11s} compiled  {wall:7.2f} s  {agent_steps / wall:9.0f} "
-            f"agent-steps/s  {m['replans']:5d} replans  [{shares(r.timings, r.wall_time)}]"
+            f"bench-fig1 {policy:11s} compiled  {r['wall']:7.3f} s  "
+            f"{agent_steps / r['wall']:9.0f} agent-steps/s  {r['replans']:5d} replans  "
+            f"[{shares(r['timings'], r['wall'])}]{versus(r, base)}"
         )
         if reference:
-            ref_wall, ref = timed_runs(s, 1, engine="reference")
-            same = ref.positions.tobytes() == r.positions.tobytes()
+            s = with_overrides(ctrsim.load_scenario(path), overrides)
+            began = time.perf_counter()
+            ctrsim.simulate(s, engine="reference")
+            ref_wall = time.perf_counter() - began
             print(
                 f"bench-fig1 {policy:11s} reference {ref_wall:7.2f} s  speed-up "
-                f"{ref_wall / wall:6.1f}x (target >= {target}x); identical trajectory: {same}"
+                f"{ref_wall / r['wall']:6.1f}x (target >= {target}x)"
             )
 
 
-def bench_swarm() -> None:
+def bench_swarm(repeats: int, baseline: Path | None) -> None:
     """bench-swarm in a fresh process: wall, throughput, shares and peak memory."""
-    r = child(str(HERE / "bench-swarm.toml"))
+    path = str(HERE / "bench-swarm.toml")
+    r = child(path, {}, repeats)
+    base = child(path, {}, repeats, baseline) if baseline else None
     agent_steps = r["steps"] * r["agents"]
     print(f"bench-swarm 20 agents  {r['wall']:7.2f} s (target < 60 s)  "
           f"{agent_steps / r['wall']:9.0f} agent-steps/s  {r['replans']} replans  "
           f"[{shares(r['timings'], r['wall'])}]  peak RSS {r['maxrss_mib']:.0f} MiB "
-          f"(target < 1024); formation reached: {r['formation']}")  # fmt: skip
+          f"(target < 1024); formation reached: {r['formation']}{versus(r, base)}")  # fmt: skip
 
 
-def _loop_cached(cache: str, timeout: float = 120.0) -> float:
-    """Seconds until numba's cache in folder cache holds the step loop kernel."""
+def _ctrsim_run(env: dict, out: str) -> float:
+    """Seconds of `ctrsim run paper-fig1` in a fresh process, starting Python included."""
     began = time.perf_counter()
-    while not list(Path(cache).rglob("stepper.run_steps-*.nbi")):
-        if time.perf_counter() - began > timeout:
-            return float("nan")
-        time.sleep(0.05)
+    subprocess.run([sys.executable, "-m", "ctrsim", "run", "paper-fig1", "--out", out],
+                   env=env, check=True, capture_output=True)  # fmt: skip
     return time.perf_counter() - began
 
 
 def bench_compile() -> None:
-    """First run with an empty numba cache (parallel, then in one process), then cached."""
-    cold, loop = {}, 0.0
+    """`ctrsim run paper-fig1` with an empty numba cache (parallel, then in one process),
+    then cached."""
+    cold, warm = {}, 0.0
     for parallel in ("1", "0"):
         with tempfile.TemporaryDirectory() as cache:
             env = {**os.environ, "NUMBA_CACHE_DIR": cache, "CTRSIM_PARALLEL_COMPILE": parallel}
-            began = time.perf_counter()
-            child("pocket", "1.0", env=env)
-            cold[parallel] = time.perf_counter() - began
-            if parallel == "1":  # the step loop kernel, compiled by a helper meanwhile
-                loop = cold[parallel] + _loop_cached(cache)
-            began = time.perf_counter()
-            child("pocket", "1.0", env=env)
-            warm = time.perf_counter() - began
+            cold[parallel] = _ctrsim_run(env, str(Path(cache) / "run"))
+            warm = _ctrsim_run(env, str(Path(cache) / "run"))
     print(
-        f"first run, empty numba cache {cold['1']:6.2f} s (target < 10 s; the step loop "
-        f"kernel cached {loop:.2f} s after the start; in one process {cold['0']:.2f} s); "
-        f"cached {warm:6.2f} s (all include starting Python and importing)"
+        f"ctrsim run paper-fig1, empty numba cache {cold['1']:6.2f} s (target <= 12 s; in one "
+        f"process {cold['0']:.2f} s); cached {warm:6.2f} s (starting Python, the figure "
+        "and the run folder included)"
     )
 
 
 def main() -> None:
-    """Print every figure of the speed issue."""
+    """Print every figure of the speed targets."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--fig1", type=Path, default=FIG1, help="path to bench-fig1.toml")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-reference", action="store_true")
     parser.add_argument("--no-swarm", action="store_true")
+    parser.add_argument("--no-compile", action="store_true")
+    parser.add_argument("--baseline", type=Path, metavar="TREE",
+                        help="a source tree of another version to time alongside")  # fmt: skip
     args = parser.parse_args()
     print(f"{os.cpu_count()} CPUs, Python {sys.version.split()[0]}")
-    bench_compile()
-    ctrsim.simulate(with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 1.0}))
-    bench_fig1(args.fig1, not args.no_reference, args.repeats)
+    if not args.no_compile:
+        bench_compile()
+    bench_fig1(args.fig1, not args.no_reference, args.repeats, args.baseline)
     if not args.no_swarm:
-        bench_swarm()
+        bench_swarm(1, args.baseline)
 
 
 if __name__ == "__main__":

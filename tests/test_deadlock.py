@@ -6,8 +6,21 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim.deadlock import MAX_GROWTH, DeadlockDetector
+from ctrsim.deadlock import MAX_GROWTH, detect
 from ctrsim.scenario import with_overrides
+from ctrsim.state import new_detector
+
+
+class DeadlockDetector:
+    """The step's detector (deadlock.detect on a state.Detector), fed by hand."""
+
+    def __init__(self, n: int, window: int, threshold: float) -> None:
+        self.window, self.threshold = window, threshold
+        self.detector = new_detector(n, window)
+
+    def update(self, k: int, distance: np.ndarray, active: np.ndarray) -> list[int]:
+        m = detect(k, distance, active, self.detector, self.window, self.threshold)
+        return self.detector.hits[:m].tolist()
 
 
 def test_detector_fires_on_stall_and_not_on_progress() -> None:
@@ -78,19 +91,25 @@ def test_window_is_validated() -> None:
 
 def test_grown_agent_occupies_a_block_of_cells() -> None:
     """R8 resolution: others see a grown agent as a (2g+1)^2 block of cells, clipped to the grid."""
-    from ctrsim.sim import _Run
+    from ctrsim.sim import Run
+    from ctrsim.stepper import detected_cells
 
-    run = _Run(ctrsim.load_scenario("pocket"), "compiled")
-    assert run.n == 3
-    cells = np.array([[5, 5], [0, 159], [80, 80]])
+    st = Run(ctrsim.load_scenario("pocket")).state
+    growth, team = st.agents.growth, st.team
+    team.cells[:] = [[5, 5], [0, 159], [80, 80]]
+    r_d2 = st.params.r_d2
+
+    def sensed(p: np.ndarray) -> np.ndarray:
+        return team.detected[: detected_cells(p, 2, r_d2, growth, team)]
+
     p = np.zeros((3, 2))  # agent 2 detects both others
-    np.testing.assert_array_equal(run._agent_cells(p, cells, 2), [[5, 5], [0, 159]])
+    np.testing.assert_array_equal(sensed(p), [[5, 5], [0, 159]])
     p[1] = (1e3, 0.0)  # now out of range
-    np.testing.assert_array_equal(run._agent_cells(p, cells, 2), [[5, 5]])
+    np.testing.assert_array_equal(sensed(p), [[5, 5]])
     p[1] = 0.0
-    run.growth[0] = 2
-    run.growth[1] = 1
-    block = {tuple(c) for c in run._agent_cells(p, cells, 2).tolist()}
+    growth[0] = 2
+    growth[1] = 1
+    block = {tuple(c) for c in sensed(p).tolist()}
     expected = {(5 + di, 5 + dj) for di in range(-2, 3) for dj in range(-2, 3)}
     expected |= {(a, b) for a in (0, 1) for b in (158, 159)}  # the corner block, clipped
     assert block == expected

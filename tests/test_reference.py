@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import functools
 import json
 
 import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim import warmup
 from ctrsim.scenario import with_overrides
 
 pytestmark = pytest.mark.slow
@@ -25,27 +23,18 @@ CASES = [
 ]
 
 
-@functools.cache
 def reference_run(name: str, overrides: str) -> ctrsim.Result:
-    """The reference engine's run of a case, made once for both compiled paths."""
+    """The reference engine's run of a case."""
     s = with_overrides(ctrsim.load_scenario(name), json.loads(overrides))
     return ctrsim.simulate(s, engine="reference")
 
 
-@pytest.mark.parametrize("loop", [True, False], ids=["loop-kernel", "stage-kernels"])
 @pytest.mark.parametrize(("name", "overrides"), CASES, ids=[f"{n}-{i}" for i, (n, _) in
                                                              enumerate(CASES)])  # fmt: skip
-def test_compiled_equals_reference(
-    name: str, overrides: dict, loop: bool, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """Same positions (bit for bit), phases, ranks and events from both engines, the
-    compiled one with its step loop kernel and with its stages called from Python (as
-    on a first run, while that kernel is compiled)."""
+def test_compiled_equals_reference(name: str, overrides: dict) -> None:
+    """Same positions (bit for bit), phases, ranks and events from both engines."""
     s = with_overrides(ctrsim.load_scenario(name), overrides)
-    warmup.ensure_compiled(loop=True)
-    monkeypatch.setattr(ctrsim.sim, "loop_ready", lambda: loop)
     fast = ctrsim.simulate(s)
-    assert ("steps" in fast.timings) == loop  # the path asked for was taken
     slow = reference_run(name, json.dumps(overrides))
     assert fast.completed and slow.completed
     assert fast.positions.tobytes() == slow.positions.tobytes()

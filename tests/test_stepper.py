@@ -1,5 +1,5 @@
-"""The compiled step loop (ctrsim.stepper): its exits to Python and its reuse of plans
-give the same runs as the stages called from Python and the reference engine."""
+"""The compiled step (ctrsim.stepper): its exits to Python and its reuse of plans give
+the same runs as the reference engine."""
 
 from __future__ import annotations
 
@@ -7,20 +7,15 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim import sim, stepper, warmup
+from ctrsim import sim, stepper
 from ctrsim.planning import PlanMemo, Planner
 from ctrsim.reference import ReferencePlanner
 from ctrsim.scenario import with_overrides
+from ctrsim.state import ROWS_PER_AGENT, Log, new_plans
 
 
-@pytest.fixture(autouse=True)
-def _loop_kernel() -> None:
-    warmup.ensure_compiled(loop=True)
-
-
-def run(s: ctrsim.Scenario, monkeypatch: pytest.MonkeyPatch, loop: bool) -> ctrsim.Result:
-    """s simulated by the compiled engine, with its step loop kernel or without."""
-    monkeypatch.setattr(sim, "loop_ready", lambda: loop)
+def run(s: ctrsim.Scenario) -> ctrsim.Result:
+    """s simulated by the compiled engine."""
     return ctrsim.simulate(s)
 
 
@@ -46,11 +41,11 @@ def test_plans_are_reused_inside_the_loop_kernel(monkeypatch: pytest.MonkeyPatch
     monkeypatch.setattr(PlanMemo, "plan", lambda self, *a: python_calls.append(1) or
                         real_plan(self, *a))  # fmt: skip
     s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 150.0})
-    fast = run(s, monkeypatch, loop=True)
+    fast = run(s)
     replans = len(fast.events_of("replan")) + len(fast.events_of("no_path"))
     assert memos[-1].reused > replans // 2
     assert len(python_calls) == replans - memos[-1].reused
-    assert same(fast, run(s, monkeypatch, loop=False))
+    assert same(fast, ctrsim.simulate(s, engine="reference"))
 
 
 def count_exits(monkeypatch: pytest.MonkeyPatch) -> dict[int, int]:
@@ -72,17 +67,18 @@ def test_a_full_event_log_changes_nothing(monkeypatch: pytest.MonkeyPatch) -> No
     emptied hundreds of times, and the run is the same."""
     s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 120.0,
                                                         "sim.deadlock": "resolve"})  # fmt: skip
-    expected = run(s, monkeypatch, loop=True)
-    real_init = sim._Run.__init__
+    expected = run(s)
+    real_init = sim.Run.__init__
 
-    def small(self: sim._Run, *args: object) -> None:
+    def small(self: sim.Run, *args: object) -> None:
         real_init(self, *args)
-        self.log = np.zeros((stepper.ROWS_PER_AGENT * self.n, 5), np.int64)
-        self.log_x = np.zeros(len(self.log))
+        rows = ROWS_PER_AGENT * s.n_agents
+        log = Log(np.zeros((rows, 5), np.int64), np.zeros(rows), np.zeros(3, np.int64))
+        self.state = self.state._replace(log=log)
 
-    monkeypatch.setattr(sim._Run, "__init__", small)
+    monkeypatch.setattr(sim.Run, "__init__", small)
     exits = count_exits(monkeypatch)
-    assert same(run(s, monkeypatch, loop=True), expected)
+    assert same(run(s), expected)
     assert exits.get(stepper.EXIT_ROOM, 0) > 100
 
 
@@ -92,25 +88,32 @@ def test_plans_longer_than_the_memo_keeps_grow_the_plan_arrays(
     """With plan arrays and kept plans of two waypoints, longer plans make the run's
     arrays grow; plans that fit are still reused in the loop; the run is the same."""
     s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 120.0})
-    expected = run(s, monkeypatch, loop=True)
+    expected = run(s)
     grown = []
-    real_install = sim._Run._install
+    real_install = sim.Run._install
 
-    def install(self: sim._Run, i: int, plan: object) -> None:
-        before = self.wps.shape[1]
+    def install(self: sim.Run, i: int, plan: object) -> None:
+        before = self.state.plans.wps.shape[1]
         real_install(self, i, plan)
-        grown.append(self.wps.shape[1] > before)
+        grown.append(self.state.plans.wps.shape[1] > before)
+
+    real_init = sim.Run.__init__
+
+    def two(self: sim.Run, *args: object) -> None:  # room for two waypoints per agent
+        real_init(self, *args)
+        self.state = self.state._replace(plans=new_plans(s.n_agents, 2))
 
     monkeypatch.setattr(PlanMemo, "KEEP", 2)
-    monkeypatch.setattr(sim._Run, "_install", install)
-    assert same(run(s, monkeypatch, loop=True), expected)
+    monkeypatch.setattr(sim.Run, "__init__", two)
+    monkeypatch.setattr(sim.Run, "_install", install)
+    assert same(run(s), expected)
     assert any(grown)
 
 
 def test_kept_no_path_answers_agree_with_the_reference(monkeypatch: pytest.MonkeyPatch) -> None:
-    """With every search from a third of the cells failing (R7), the loop kernel reuses
+    """With every search from a third of the cells failing (R7), the compiled step reuses
     kept 'no path' answers (an agent keeping its previous plan) and agrees with the
-    stages and with the reference engine."""
+    reference engine."""
     memos: list[PlanMemo] = []
     real_init, real_plan, real_ref = PlanMemo.__init__, Planner.plan, ReferencePlanner.plan
 
@@ -135,12 +138,11 @@ def test_kept_no_path_answers_agree_with_the_reference(monkeypatch: pytest.Monke
     monkeypatch.setattr(Planner, "plan", fails(real_plan))
     monkeypatch.setattr(ReferencePlanner, "plan", fails(real_ref))
     s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 150.0})
-    fast = run(s, monkeypatch, loop=True)
+    fast = run(s)
     no_path = fast.events_of("no_path")
     assert len(no_path) > 100 and memos[-1].reused > 100
     assert len(no_path) - sum(in_python) > 100  # kept answers reused in the loop kernel
     assert any(e.detail["fallback"] == "previous-plan" for e in no_path)
-    assert same(fast, run(s, monkeypatch, loop=False))
     assert same(fast, ctrsim.simulate(s, engine="reference"))
 
 
@@ -151,18 +153,18 @@ def test_ctrl_c_as_a_loop_call_returns_keeps_its_steps_and_events(
     made are kept (here the first phase switch), and phases and ranks agree with the
     events."""
     s = ctrsim.load_scenario("paper-fig1")
-    full = run(s, monkeypatch, loop=True)
+    full = run(s)
     switch = round(full.events_of("phase_switch")[0].time / s.sim.dt)  # its step
     real = stepper.run_steps
 
-    def interrupted(k: int, first: int, k_end: int, *args: object) -> int:
-        status = real(k, first, k_end, *args)
+    def interrupted(state: object, k: int, first: int, k_end: int) -> int:
+        status = real(state, k, first, k_end)
         if k <= switch < k_end:  # the call that made the first switch
             raise KeyboardInterrupt
         return status
 
     monkeypatch.setattr(stepper, "run_steps", interrupted)
-    r = run(s, monkeypatch, loop=True)
+    r = run(s)
     error = r.events_of("error")[0]
     assert error.detail["interrupted"]
     last = len(r.t) - 1

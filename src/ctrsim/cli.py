@@ -6,6 +6,7 @@ import argparse
 import shutil
 import sys
 import textwrap
+import time
 import tomllib
 import warnings
 from pathlib import Path
@@ -218,6 +219,16 @@ def cmd_list(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_warmup(args: argparse.Namespace) -> int:
+    """ctrsim warmup: compile every numba kernel into numba's cache ahead of a first run."""
+    from .warmup import ensure_compiled
+
+    began = time.perf_counter()
+    ensure_compiled()
+    print(f"kernels compiled or loaded from numba's cache in {time.perf_counter() - began:.1f} s")
+    return EXIT_OK
+
+
 def _command(sub, func, name: str, **texts: str) -> argparse.ArgumentParser:
     """A subcommand parser that runs func."""
     parser = sub.add_parser(name, **texts)
@@ -328,6 +339,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Load and validate a scenario; list every problem. Exit 0 if valid, 2 if not.",
     )  # fmt: skip
     val.add_argument("file", metavar="FILE", help="built-in name or path to a .toml file")
+    _command(
+        sub, cmd_warmup,
+        "warmup", help="compile the numba kernels ahead of time (for images and cluster nodes)",
+        description="Compile every numba kernel a run uses into numba's cache, so that the "
+        "first run does not spend about 10 s compiling them.",
+    )  # fmt: skip
     _command(
         sub,
         cmd_list,

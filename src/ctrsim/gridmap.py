@@ -13,25 +13,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .arrays import lazy_zeros, widened
+from .arrays import widened
 from .geometry import BLACK, GRAY, WHITE
 from .scenario import Scenario
+from .state import FINGERPRINT, N_DIFF, N_DIRTY, OVERFLOW, Maps, new_maps
+from .world import obstacle_grid
 
-DIRTY_CAPACITY = 1 << 16
-N_DIRTY, N_DIFF, OVERFLOW, FINGERPRINT = 0, 1, 2, 3
-
-
-def obstacle_grid(scenario: Scenario) -> np.ndarray:
-    """True obstacle cells (obstacles and no-fly zones) as a uint8 grid indexed [i, j]."""
-    nx, ny = scenario.world.shape
-    grid = np.zeros((nx, ny), np.uint8)
-    res = scenario.world.resolution
-    x0, y0 = scenario.world.origin
-    for o in scenario.obstacles:
-        i0 = round((o.corner[0] - x0) / res)
-        j0 = round((o.corner[1] - y0) / res)
-        grid[i0 : i0 + round(o.size[0] / res), j0 : j0 + round(o.size[1] / res)] = 1
-    return grid
+__all__ = ["AgentMap", "mark_planned", "obstacle_grid", "sense_agent"]
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -50,7 +38,7 @@ def _cell_hash(cell, c):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state):
+def _refresh(a, b, black, near, colour, plan, dirty, dirty_list, status):
     """Recompute the colour of cell (a, b) and keep the diff count and dirty list current."""
     if black[a, b] > 0:
         c = BLACK
@@ -61,21 +49,21 @@ def _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state):
     old = colour[a, b]
     if c == old:
         return
-    state[N_DIFF] += (c != plan[a, b]) - (old != plan[a, b])
+    status[N_DIFF] += (c != plan[a, b]) - (old != plan[a, b])
     cell = a * colour.shape[1] + b  # the fingerprint: XOR of every non-white cell's share
-    state[FINGERPRINT] ^= _cell_hash(cell, old) ^ _cell_hash(cell, c)
+    status[FINGERPRINT] ^= _cell_hash(cell, old) ^ _cell_hash(cell, c)
     colour[a, b] = c
     if dirty[a, b] == 0:
         dirty[a, b] = 1
-        if state[N_DIRTY] < dirty_list.shape[0]:
-            dirty_list[state[N_DIRTY]] = cell
-            state[N_DIRTY] += 1
+        if status[N_DIRTY] < dirty_list.shape[0]:
+            dirty_list[status[N_DIRTY]] = cell
+            status[N_DIRTY] += 1
         else:
-            state[OVERFLOW] = 1
+            status[OVERFLOW] = 1
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, state):
+def _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, status):
     """Add delta (+1 or -1) black sources at cell (i, j); update its margin window."""
     old = black[i, j]
     black[i, j] = old + delta
@@ -88,13 +76,13 @@ def _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, sta
         for b in range(max(0, j - m), min(ny, j + m + 1)):
             near[a, b] += d
             if near[a, b] == edge or (a == i and b == j):  # else its colour stays
-                _refresh(a, b, black, near, colour, plan, dirty, dirty_list, state)
+                _refresh(a, b, black, near, colour, plan, dirty, dirty_list, status)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
 def _sense_static(
     truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m,
-    black, near, colour, plan, dirty, dirty_list, state,
+    black, near, colour, plan, dirty, dirty_list, status,
 ):  # fmt: skip
     """Update static obstacle cells seen from (x, y); (qx, qy) is the previous position.
 
@@ -121,144 +109,110 @@ def _sense_static(
             if want != (seen[i, j] == 1):
                 seen[i, j] = 1 if want else 0
                 delta = 1 if want else -1
-                _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, state)
+                _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, status)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, state):
+def _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, status):
     """Replace the agent sources old_cells by new_cells (rows (i, j)); adds before removing."""
     for k in range(new_cells.shape[0]):
         _add_black(new_cells[k, 0], new_cells[k, 1], np.int64(1), m,
-                   black, near, colour, plan, dirty, dirty_list, state)  # fmt: skip
+                   black, near, colour, plan, dirty, dirty_list, status)  # fmt: skip
     for k in range(old_cells.shape[0]):
         _add_black(old_cells[k, 0], old_cells[k, 1], np.int64(-1), m,
-                   black, near, colour, plan, dirty, dirty_list, state)  # fmt: skip
+                   black, near, colour, plan, dirty, dirty_list, status)  # fmt: skip
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
 def _sense(
     truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m, new_cells, old_cells,
-    black, near, colour, plan, dirty, dirty_list, state,
+    black, near, colour, plan, dirty, dirty_list, status,
 ):  # fmt: skip
     """One step of sensing: static cells seen from (x, y), then the agent sources moved."""
     _sense_static(truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m,
-                  black, near, colour, plan, dirty, dirty_list, state)  # fmt: skip
-    _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, state)
+                  black, near, colour, plan, dirty, dirty_list, status)  # fmt: skip
+    _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, status)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _sync_plan(colour, plan, dirty, dirty_list, state):
+def _sync_plan(colour, plan, dirty, dirty_list, status):
     """Make the plan snapshot equal to the current colours, touching only dirty cells."""
-    if state[OVERFLOW] == 1:  # element by element: an array assignment would compile
+    if status[OVERFLOW] == 1:  # element by element: an array assignment would compile
         for a in range(colour.shape[0]):  # numba's shape-mismatch error text, seconds of it
             for b in range(colour.shape[1]):
                 plan[a, b] = colour[a, b]
                 dirty[a, b] = 0
     else:
         ny = colour.shape[1]
-        for k in range(state[N_DIRTY]):
+        for k in range(status[N_DIRTY]):
             a = dirty_list[k] // ny
             b = dirty_list[k] % ny
             plan[a, b] = colour[a, b]
             dirty[a, b] = 0
-    state[N_DIRTY] = 0
-    state[N_DIFF] = 0
-    state[OVERFLOW] = 0
+    status[N_DIRTY] = 0
+    status[N_DIFF] = 0
+    status[OVERFLOW] = 0
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def sense_agent(
-    i, x, y, new_cells, remember, truth, r_d, x0, y0, res, m,
-    seen, black, near, colour, plan, dirty, dirty_list, state, sources, n_sources, last, has_last,
-):  # fmt: skip
-    """Agent i of a TeamMaps senses from (x, y) (R1): its static cells, then its agent
-    sources replaced by new_cells; the position and the sources are kept for next time."""
-    qx, qy = (last[i, 0], last[i, 1]) if has_last[i] else (x, y)
-    k = n_sources[i]
-    _sense(truth, seen[i], x, y, qx, qy, r_d, remember, x0, y0, res, m, new_cells,
-           sources[i, :k], black[i], near[i], colour[i], plan[i], dirty[i], dirty_list[i],
-           state[i])  # fmt: skip
+def sense_agent(i, x, y, new_cells, remember, maps):
+    """Agent i of maps (a status.Maps) senses from (x, y) (R1): its static cells, then its
+    agent sources replaced by new_cells (rows (i, j)); the position and the sources are
+    kept for next time."""
+    last = maps.last
+    qx, qy = (last[i, 0], last[i, 1]) if maps.has_last[i] else (x, y)
+    k = maps.n_sources[i]
+    _sense(maps.truth, maps.seen[i], x, y, qx, qy, maps.r_d, remember, maps.x0, maps.y0,
+           maps.res, maps.margin, new_cells, maps.sources[i, :k], maps.black[i], maps.near[i],
+           maps.colour[i], maps.plan[i], maps.dirty[i], maps.dirty_list[i],
+           maps.status[i])  # fmt: skip
     for r in range(new_cells.shape[0]):
-        sources[i, r, 0] = new_cells[r, 0]
-        sources[i, r, 1] = new_cells[r, 1]
-    n_sources[i] = new_cells.shape[0]
+        maps.sources[i, r, 0] = new_cells[r, 0]
+        maps.sources[i, r, 1] = new_cells[r, 1]
+    maps.n_sources[i] = new_cells.shape[0]
     last[i, 0] = x
     last[i, 1] = y
-    has_last[i] = True
+    maps.has_last[i] = True
 
 
-class TeamMaps:
-    """Every agent's map Psi_i, stacked: row i of each array is agent i's.
-
-    The compiled step loop works on these arrays whole; AgentMap is one agent's view.
-    sources holds each agent's current agent sources (rows (i, j), n_sources of them) and
-    grows when more are sensed at once than it holds.
-    """
-
-    def __init__(self, truth: np.ndarray, scenario: Scenario, n: int, n_sources: int) -> None:
-        shape = (n, *truth.shape)
-        self.truth = truth
-        self.m = scenario.margin_cells
-        self.x0, self.y0 = (float(c) for c in scenario.world.origin)
-        self.res = scenario.world.resolution
-        self.r_d = scenario.agents.detection_radius
-        self.seen = lazy_zeros(shape, np.uint8)
-        self.black = lazy_zeros(shape, np.uint16)
-        self.near = lazy_zeros(shape, np.uint16)
-        self.colour = lazy_zeros(shape, np.uint8)
-        self.plan = lazy_zeros(shape, np.uint8)  # the colours at each agent's last plan
-        self.dirty = lazy_zeros(shape, np.uint8)
-        self.dirty_list = np.zeros((n, DIRTY_CAPACITY), np.int64)
-        self.state = np.zeros((n, 4), np.int64)
-        self.sources = np.zeros((n, max(n_sources, 1), 2), np.int64)
-        self.n_sources = np.zeros(n, np.int64)
-        self.last = np.zeros((n, 2))  # each agent's position when it last sensed
-        self.has_last = np.zeros(n, np.bool_)
-
-    def constants(self) -> tuple:
-        """truth, r_d, x0, y0, res, m: the arguments of sense_agent before the arrays."""
-        return self.truth, self.r_d, self.x0, self.y0, self.res, self.m
-
-    def arrays(self) -> tuple:
-        """The arrays of sense_agent, in its order."""
-        return (self.seen, self.black, self.near, self.colour, self.plan, self.dirty,
-                self.dirty_list, self.state, self.sources, self.n_sources, self.last,
-                self.has_last)  # fmt: skip
+@njit(cache=True, no_cfunc_wrapper=True)
+def mark_planned(maps, i):
+    """Agent i's plan snapshot becomes its current colours (the map of a planning attempt)."""
+    _sync_plan(maps.colour[i], maps.plan[i], maps.dirty[i], maps.dirty_list[i], maps.status[i])
 
 
 class AgentMap:
-    """One agent's map Psi_i: colours plus the bookkeeping that keeps updates local."""
+    """One agent's map Psi_i, a view of row `index` of a status.Maps (its own by default)."""
 
-    def __init__(self, truth: np.ndarray, scenario: Scenario, team: TeamMaps | None = None,
+    def __init__(self, truth: np.ndarray, scenario: Scenario, maps: Maps | None = None,
                  index: int = 0) -> None:  # fmt: skip
-        self.team = team if team is not None else TeamMaps(truth, scenario, 1, 1)
+        self.maps = maps if maps is not None else new_maps(truth, scenario, 1, 1)
         self.index = index
 
     @property
     def colour(self) -> np.ndarray:
         """The colours (uint8 grid of BLACK, GRAY, WHITE), a view of the live map."""
-        return self.team.colour[self.index]
+        return self.maps.colour[self.index]
 
     def sense(self, position: np.ndarray, agent_cells: np.ndarray, remember: bool) -> None:
-        """Re-colour from what is detected at position (R1): static cells and agent cells."""
-        team = self.team
+        """Re-colour from what is detected at position (R1): static cells and agent cells
+        (rows (i, j))."""
         cells = np.ascontiguousarray(agent_cells, dtype=np.int64).reshape(-1, 2)
-        if len(cells) > team.sources.shape[1]:
-            team.sources = widened(team.sources, len(cells))
+        if len(cells) > self.maps.sources.shape[1]:
+            self.maps = self.maps._replace(sources=widened(self.maps.sources, len(cells)))
         sense_agent(self.index, float(position[0]), float(position[1]), cells, remember,
-                    *team.constants(), *team.arrays())  # fmt: skip
+                    self.maps)  # fmt: skip
 
     @property
     def fingerprint(self) -> int:
         """A 64-bit hash of the colours, kept as cells change: equal maps, equal values."""
-        return int(self.team.state[self.index, FINGERPRINT])
+        return int(self.maps.status[self.index, FINGERPRINT])
 
     @property
     def changed(self) -> bool:
         """Does the map differ from the one of the last planning attempt? (SPEC R6)"""
-        return bool(self.team.state[self.index, N_DIFF] > 0)
+        return bool(self.maps.status[self.index, N_DIFF] > 0)
 
     def mark_planned(self) -> None:
         """Record the current colours as the map the plan was made on."""
-        t, i = self.team, self.index
-        _sync_plan(t.colour[i], t.plan[i], t.dirty[i], t.dirty_list[i], t.state[i])
+        mark_planned(self.maps, self.index)

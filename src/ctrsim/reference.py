@@ -1,22 +1,40 @@
-"""The slow reference engine: plain-Python A* (heapq) and a map recoloured whole each step.
+"""The reference engine, the test oracle: SPEC R1-R15 in plain Python, slowly and plainly.
 
-`simulate(scenario, engine="reference")` runs with these in place of the compiled,
-incremental kernels. They follow SPEC R1-R6 directly and must give the same trajectories
-bit for bit (a test proves it); the benchmarks time them to measure the speed-up.
+`simulate(scenario, engine="reference")` runs simulate_reference: a Python loop over
+the steps of R15, a plain-Python A* (heapq), maps recoloured whole at every step with
+numpy, a fresh plan whenever R6 asks for one (no reuse), the R8 detector in lists. It
+shares no step rule with the compiled engine (ctrsim.stepper) and must give the same
+trajectories, phases, ranks and events bit for bit (the tests compare them); the
+benchmarks time it to measure the speed-up.
+
+Where bit-equality needs the compiled engine's floats it calls compiled float kernels:
+the laws' scalar kernels (ctrsim.control) and `_hypot` below, libm's hypot (Python's
+math.hypot rounds differently). Algorithm 1 and the supercover test run as the plain
+Python of their kernels (`.py_func`).
 """
 
 from __future__ import annotations
 
 import heapq
 import math
+import time
+from collections.abc import Callable
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
-from .geometry import BLACK, GRAY, WHITE, cell_centre
-from .planning import Plan
+from .control.altitude import altitude_kernel
+from .control.formation import GUARD, follower_kernel, leader_kernel, slot_kernel
+from .control.transit import transit_kernel
+from .deadlock import MAX_GROWTH
+from .events import deadlock, no_path, phase_switch, replanned, resolution
+from .geometry import BLACK, GRAY, WHITE, cell_centre, cell_of
+from .planning import Plan, plan_clear
 from .planning.waypoints import prune
+from .result import Event, Result
 from .scenario import Scenario
+from .world import obstacle_grid
 
 SQRT2 = math.sqrt(2.0)
 _MOVES = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
@@ -157,7 +175,211 @@ class ReferencePlanner:
 
     def clear_from(self, plan: Plan, leg: int, colour: np.ndarray, cell: tuple[int, int]) -> bool:
         """Is the rest of plan, from the agent's cell through W_leg, unobstructed?"""
-        from .planning import _plan_clear
-
         free = plan.cells[: plan.n_escape]
-        return bool(_plan_clear.py_func(colour, plan.waypoints, leg, cell[0], cell[1], free))
+        return bool(plan_clear.py_func(colour, plan.waypoints, leg, cell[0], cell[1], free))
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def _hypot(x: float, y: float) -> float:
+    """libm's hypot, as the compiled engine computes distances."""
+    return math.hypot(x, y)
+
+
+class _Agent:
+    """One agent's planning state and plan (SPEC R6-R8)."""
+
+    def __init__(self, remember: bool) -> None:
+        self.attempted = False
+        self.failed = False
+        self.failed_cell = (0, 0)
+        self.remember = remember
+        self.growth = 0
+        self.plan: Plan | None = None
+        self.leg = 0
+
+
+class _ReferenceRun:
+    """A run of simulate_reference: the steps of SPEC R15 one after another."""
+
+    def __init__(self, s: Scenario) -> None:
+        self.s = s
+        self.n, self.dim = s.n_agents, s.dim
+        self.res = s.world.resolution
+        self.origin = np.asarray(s.world.origin, np.float64)
+        self.target = np.asarray(s.target.position, np.float64)
+        self.D = s.switch_radius
+        world = np.array([*self.origin, self.res, *self.target, self.D])
+        goal = cell_of(self.target, self.origin, self.res, s.world.shape)
+        self.planner = ReferencePlanner(s.world.shape, world, goal)
+        truth = obstacle_grid(s)
+        self.maps = [ReferenceMap(truth, s) for _ in range(self.n)]
+        self.agents = [_Agent(s.sim.memory == "static") for _ in range(self.n)]
+        self.phase = [1] * self.n  # 1: transit, 2: formation
+        self.rank = [0] * self.n
+        self.heading = []  # each law's last unit direction (SPEC R14)
+        for start in s.agents.starts:
+            dx, dy = self.target[0] - start[0], self.target[1] - start[1]
+            norm = math.hypot(dx, dy)
+            self.heading.append((dx / norm, dy / norm) if norm > GUARD else (1.0, 0.0))
+        self.events: list[Event] = []
+        self.t = np.arange(s.steps + 1) * s.sim.dt
+        self.positions = np.empty((s.steps + 1, self.n, self.dim))
+        self.positions[0] = s.start_positions
+        self.phase_log = np.empty((s.steps + 1, self.n), np.int8)
+        self.window = max(1, round(s.sim.deadlock_window / s.sim.dt))
+        self.threshold = s.agents.speed * s.sim.deadlock_window / 10.0
+        self.best = [math.inf] * self.n  # R8: best distance so far, and its history
+        self.history: list[list[float]] = []
+        self.since = [0] * self.n
+
+    def step(self, k: int) -> None:
+        """Step k of SPEC R15; the last step only switches phases."""
+        p = self.positions[k]
+        t = float(self.t[k])
+        last = np.array(self.s.world.shape) - 1
+        cells = [(min(max(math.floor((p[i, 0] - self.origin[0]) / self.res), 0), last[0]),
+                  min(max(math.floor((p[i, 1] - self.origin[1]) / self.res), 0), last[1]))
+                 for i in range(self.n)]  # fmt: skip
+        d = [_hypot(p[i, 0] - self.target[0], p[i, 1] - self.target[1]) for i in range(self.n)]
+        self.switch_phases(t, d)
+        self.phase_log[k] = self.phase
+        if k == self.s.steps:
+            return
+        if self.s.sim.deadlock != "off":
+            self.check_deadlocks(k, t, d)
+        for i in range(self.n):
+            if self.phase[i] == 1:
+                self.sense_and_plan(i, t, p, cells)
+        v = np.array([self.velocity(i, p) for i in range(self.n)])
+        self.positions[k + 1] = p + self.s.sim.dt * v
+
+    def switch_phases(self, t: float, d: list[float]) -> None:
+        """SPEC R9: ranks in order of entry into B(p_g, D), ties to the lower index."""
+        for i in range(self.n):
+            if self.phase[i] == 1 and d[i] <= self.D:
+                self.phase[i] = 2
+                self.rank[i] = max(self.rank) + 1
+                self.events.append(phase_switch(t, i, self.rank[i]))
+
+    def check_deadlocks(self, k: int, t: float, d: list[float]) -> None:
+        """SPEC R8: a phase-1 agent whose best distance improved by less than vbar T_dl
+        / 10 over T_dl; resolving grows its block by a cell and makes it remember."""
+        self.best = [min(b, x) for b, x in zip(self.best, d, strict=True)]
+        self.history.append(list(self.best))
+        if k < self.window:
+            return
+        before = self.history[k - self.window]
+        for i in range(self.n):
+            stalled = before[i] - self.best[i] < self.threshold
+            if self.phase[i] == 1 and k - self.since[i] >= self.window and stalled:
+                self.since[i] = k
+                self.events.append(deadlock(t, i, self.best[i], self.s.sim.deadlock_window))
+                if self.s.sim.deadlock == "resolve":
+                    a = self.agents[i]
+                    a.growth = min(a.growth + 1, MAX_GROWTH)
+                    a.remember = True
+                    self.events.append(resolution(t, i, a.growth))
+
+    def agent_cells(self, i: int, p: np.ndarray, cells: list) -> list[tuple[int, int]]:
+        """R1 and R8: the cells of the agents within r_d of agent i, each grown."""
+        out = []
+        nx, ny = self.s.world.shape
+        for j in range(self.n):
+            d2 = 0.0
+            for c in range(self.dim):
+                d2 += (p[i, c] - p[j, c]) * (p[i, c] - p[j, c])
+            if j == i or d2 > self.s.agents.detection_radius**2:
+                continue
+            g = self.agents[j].growth
+            out += [(a, b) for a in range(cells[j][0] - g, cells[j][0] + g + 1)
+                    for b in range(cells[j][1] - g, cells[j][1] + g + 1)
+                    if 0 <= a < nx and 0 <= b < ny]  # fmt: skip
+        return out
+
+    def sense_and_plan(self, i: int, t: float, p: np.ndarray, cells: list) -> None:
+        """SPEC R1, R2, R6, R7, R13: agent i senses, then replans when a plan is due."""
+        a, amap = self.agents[i], self.maps[i]
+        amap.sense(p[i], np.array(self.agent_cells(i, p, cells), np.int64), a.remember)
+        cell = cells[i]
+        if not a.attempted:
+            due = True
+        elif a.failed:
+            due = amap.changed or cell != a.failed_cell
+        elif self.s.sim.replan == "on-change":
+            due = amap.changed
+        else:
+            due = not self.planner.clear_from(a.plan, a.leg, amap.colour, cell)
+        if not due:
+            return
+        reason = "initial" if not a.attempted else "map-change"
+        if a.plan is not None and self.s.sim.replan == "on-conflict":
+            reason = "conflict"
+        plan = self.planner.plan(amap.colour, cell)
+        amap.mark_planned()
+        a.attempted = True
+        a.failed = plan is None
+        if plan is None:
+            a.failed_cell = cell
+            self.events.append(no_path(t, i, a.plan is not None))
+            return
+        a.plan, a.leg = plan, (1 if len(plan.targets) > 1 else 0)
+        self.events.append(replanned(t, i, reason, plan.targets.tolist()))
+
+    def velocity(self, i: int, p: np.ndarray) -> tuple[float, ...]:
+        """Agent i's velocity: law (9) in phase 1, (10)-(22) in phase 2, (34)-(46) in 3D."""
+        speed = self.s.agents.speed
+        px, py = p[i, 0], p[i, 1]
+        hx, hy = self.heading[i]
+        gx, gy = self.target
+        f = self.s.formation
+        if self.phase[i] == 1:
+            vx, vy = self.transit(i, p, speed)
+        elif self.rank[i] == 1:
+            vx, vy = leader_kernel(px, py, gx, gy, f.radius, f.eps_g, speed, hx, hy)
+        else:
+            order = sorted(range(self.n), key=lambda j: (self.rank[j] == 0, self.rank[j], j))
+            lx, ly = p[order[0], 0], p[order[0], 1]
+            sx, sy = slot_kernel(lx, ly, gx, gy, f.radius, self.n, self.rank[i])
+            lower = np.array(order[: self.rank[i] - 1], np.int64)
+            vx, vy = follower_kernel(px, py, sx, sy, p, lower, self.s.l_a, f.eps_a, speed, hx,
+                                     hy)  # fmt: skip
+        self.heading[i] = (vx / speed, vy / speed)
+        if self.dim == 2:
+            return vx, vy
+        if self.phase[i] == 1:
+            return vx, vy, 0.0
+        climb = self.s.agents.climb_speed
+        return altitude_kernel(vx, vy, px, py, p[i, 2], gx, gy, f.altitude, f.eps_z, speed, climb)
+
+    def transit(self, i: int, p: np.ndarray, speed: float) -> tuple[float, float]:
+        """Law (9) towards the current waypoint (the next within eps_w), R7 and R14."""
+        a = self.agents[i]
+        px, py = p[i, 0], p[i, 1]
+        ax, ay = self.target
+        if a.plan is not None:
+            w, eps_w = a.plan.targets, self.s.agents.eps_w
+            while a.leg < len(w) and _hypot(w[a.leg, 0] - px, w[a.leg, 1] - py) <= eps_w:
+                a.leg += 1
+            if a.leg < len(w):
+                ax, ay = w[a.leg]
+        if _hypot(ax - px, ay - py) <= GUARD:
+            return speed * self.heading[i][0], speed * self.heading[i][1]
+        return transit_kernel(px, py, ax, ay, speed)
+
+
+def simulate_reference(
+    scenario: Scenario, progress: Callable[[int, int], None] | None = None
+) -> Result:
+    """Run scenario with the reference engine (see the module's docstring); progress, if
+    given, is called as progress(step, steps) every 100 steps."""
+    began = time.perf_counter()
+    run = _ReferenceRun(scenario)
+    for k in range(scenario.steps + 1):
+        if progress is not None and k % 100 == 0 and k < scenario.steps:
+            progress(k, scenario.steps)
+        run.step(k)
+    return Result(
+        scenario=scenario, t=run.t, positions=run.positions, phase=run.phase_log,
+        rank=np.array(run.rank, np.int64), events=run.events,
+        wall_time=time.perf_counter() - began,
+    )  # fmt: skip

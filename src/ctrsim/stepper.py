@@ -1,13 +1,14 @@
-"""The compiled step loop (SPEC R15): whole steps in one numba call, fresh plans aside.
+"""The compiled step (SPEC R15): the one implementation of the step rules, in numba.
 
-run_steps runs steps k .. k_end - 1 of the compiled engine on the arrays of a sim._Run:
-(1) cells, distances, phase switches and ranks (R9), the R8 deadlock check, (2) each
-phase-1 agent's sensing (R1-R3) and the R6 test of whether a fresh plan is due, (3) and
-(4) the laws and the Euler step. A due plan that the PlanMemo holds (an equal map, the
-same cell) is installed here; any other returns EXIT_REPLAN with the agent in cursor,
-and the caller plans in Python and resumes the same step from the next agent. Events go
-to an integer log (rows step, agent, kind, a, b, with one float each in log_x) that the
-caller turns into Event objects at every return; EXIT_ROOM asks it to empty the log.
+run_steps runs steps k .. k_end - 1 of a run on its state.RunState, as named stages:
+(1) each agent's cell and distance, phase switches and ranks (R9), the R8 deadlock
+check; (2) the controller: each phase-1 agent senses (R1-R3) and, when R6 says a plan is
+due, takes a plan the memo holds (an equal map, the same cell); (3) the laws (R19: the
+run's law) write each agent's desired velocity; (4) the plant, the run's vehicle model,
+moves the agents. A due plan the memo does not hold returns EXIT_REPLAN with the agent
+in the log's cursor: the caller plans in Python (ctrsim.sim) and resumes the same step
+from the next agent. Events go to the integer log (ctrsim.events) that the caller turns
+into Event objects at every return; EXIT_ROOM asks it to empty the log.
 """
 
 from __future__ import annotations
@@ -16,50 +17,35 @@ import math
 
 from numba import njit
 
-from .control.team import PHASE_FORMATION, PHASE_TRANSIT, team_step
-from .deadlock import MAX_GROWTH, _update
-from .gridmap import FINGERPRINT, N_DIFF, _sync_plan, sense_agent
-from .planning import _plan_clear, memo_reuse
+from .control.laws import team_commands
+from .control.phases import PHASE_FORMATION, PHASE_TRANSIT
+from .deadlock import MAX_GROWTH, detect
+from .events import DEADLOCK, NO_PATH, PHASE_SWITCH, REPLAN, RESOLUTION, log_event
+from .gridmap import mark_planned, sense_agent
+from .planning import memo_reuse, plan_clear
+from .state import AGENT, FINGERPRINT, N_DIFF, N_LOG, ROWS_PER_AGENT, STEP
+from .vehicles import move
 
 EXIT_DONE, EXIT_REPLAN, EXIT_ROOM = 0, 1, 2
-STEP, AGENT, N_LOG = 0, 1, 2  # the cursor array: where the loop stands, rows of log used
-# kinds of logged events; a and b of each row
-PHASE_SWITCH = 0  # a: the rank
-DEADLOCK = 1  # log_x: the best distance
-RESOLUTION = 2  # a: the growth in cells
-REPLAN = 3  # a: the reason (REASONS), b: the memo slot of the plan
-NO_PATH = 4  # a: 1 when a previous plan is kept, 0 when the agent flies at the target
-REASONS = ("initial", "map-change", "conflict")
-ROWS_PER_AGENT = 4  # at most one switch, two deadlock rows and one plan per agent and step
-
-
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _log(log, log_x, cursor, k, agent, kind, a, b, x):
-    """Append one event row."""
-    r = cursor[N_LOG]
-    log[r, 0] = k
-    log[r, 1] = agent
-    log[r, 2] = kind
-    log[r, 3] = a
-    log[r, 4] = b
-    log_x[r] = x
-    cursor[N_LOG] = r + 1
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _locate(p, x0, y0, res, last_cell, gx, gy, cells, d):
-    """Each agent's grid cell (clipped to the grid) into cells, its horizontal distance
-    to p_g (in 3D: to the cylinder's axis) into d."""
+def locate(p, maps, team):
+    """Each agent's grid cell (clipped to the grid) into team.cells, its horizontal
+    distance to p_g (in 3D: to the cylinder's axis) into team.distance."""
+    cells, last_cell, target = team.cells, team.last_cell, team.target
     for i in range(p.shape[0]):
-        cells[i, 0] = min(max(math.floor((p[i, 0] - x0) / res), 0), last_cell[0])
-        cells[i, 1] = min(max(math.floor((p[i, 1] - y0) / res), 0), last_cell[1])
-        d[i] = math.hypot(p[i, 0] - gx, p[i, 1] - gy)
+        cells[i, 0] = min(max(math.floor((p[i, 0] - maps.x0) / maps.res), 0), last_cell[0])
+        cells[i, 1] = min(max(math.floor((p[i, 1] - maps.y0) / maps.res), 0), last_cell[1])
+        team.distance[i] = math.hypot(p[i, 0] - target[0], p[i, 1] - target[1])
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _detected_cells(p, cells, i, r_d2, growth, last_cell, out):
-    """Write into out the cells of the agents within r_d of agent i (R1: in space in 3D),
-    each as the (2 g + 1)^2 block of its R8 growth g clipped to the grid; return the count."""
+def detected_cells(p, i, r_d2, growth, team):
+    """Write into team.detected the cells of the agents within r_d of agent i (R1: in
+    space in 3D), each as the (2 g + 1)^2 block of its R8 growth g clipped to the grid;
+    return the count."""
+    cells, last_cell, out = team.cells, team.last_cell, team.detected
     m = 0
     for j in range(p.shape[0]):
         if j == i:
@@ -100,145 +86,138 @@ def _order_by_rank(rank, by_rank):
             at += 1
 
 
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _switch_phases(k, d, radius, phase, in_transit, rank, by_rank, log, log_x, cursor):
+@njit(cache=True, no_cfunc_wrapper=True)
+def switch_phases(k, params, team, log):
     """SPEC R9: phase-1 agents within D of p_g switch to phase 2 and take the next rank;
     ties in one step go to the lower index."""
+    phase, rank = team.phase, team.rank
     ranked = 0
     for i in range(rank.shape[0]):  # not rank.max(): numba's takes a second to compile
         ranked = max(ranked, rank[i])
     switched = False
-    for i in range(d.shape[0]):
-        if phase[i] == PHASE_TRANSIT and d[i] <= radius:
+    for i in range(rank.shape[0]):
+        if phase[i] == PHASE_TRANSIT and team.distance[i] <= params.switch_radius:
             phase[i] = PHASE_FORMATION
-            in_transit[i] = False
+            team.in_transit[i] = False
             ranked += 1
             rank[i] = ranked
             switched = True
-            _log(log, log_x, cursor, k, i, PHASE_SWITCH, ranked, 0, 0.0)
+            log_event(log, k, i, PHASE_SWITCH, ranked, 0, 0.0)
     if switched:
-        _order_by_rank(rank, by_rank)
-
-
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _check_deadlocks(k, d, in_transit, detector, window, threshold, hits, resolve, growth,
-                     remember, log, log_x, cursor):  # fmt: skip
-    """SPEC R8: log the phase-1 agents in deadlock; when resolving, grow each one's
-    avoidance block (Remark 3) and make it keep the static obstacles it has seen."""
-    best, ring, since = detector
-    for h in range(_update(k, d, in_transit, best, ring, since, window, threshold, hits)):
-        i = hits[h]
-        _log(log, log_x, cursor, k, i, DEADLOCK, 0, 0, best[i])
-        if resolve:
-            growth[i] = min(growth[i] + 1, MAX_GROWTH)
-            remember[i] = True
-            _log(log, log_x, cursor, k, i, RESOLUTION, growth[i], 0, 0.0)
-
-
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, colour, state, plans):
-    """SPEC R6: is a fresh plan due? A failed attempt (R7) is retried once the map or the
-    agent's cell has changed, since on the same map from the same cell it would fail again."""
-    if not attempted[i]:
-        return True
-    changed = state[i, N_DIFF] > 0
-    if failed[i]:
-        return changed or ci != failed_cell[i, 0] or cj != failed_cell[i, 1]
-    if not on_conflict:
-        return changed
-    wcell, n_wps, leg, escape, n_escape = plans[1:]
-    free = escape[i, : n_escape[i]]
-    return not _plan_clear(colour[i], wcell[i, : n_wps[i]], leg[i], ci, cj, free)
-
-
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, plans, kept,
-                  log, log_x, cursor):  # fmt: skip
-    """Give agent i the plan of memo slot s (SPEC R6: it equals a fresh one) and log it;
-    a kept 'no path' is handled as R7."""
-    wps, wcell, n_wps, leg, escape, n_escape = plans
-    kept_n_wp, kept_wp, kept_xy, kept_n_escape, kept_escape = kept
-    reason = 0 if not attempted[i] else (2 if on_conflict and n_wps[i] > 0 else 1)
-    attempted[i] = True
-    m = kept_n_wp[s]
-    if m == 0:
-        failed[i] = True
-        failed_cell[i, 0] = ci
-        failed_cell[i, 1] = cj
-        _log(log, log_x, cursor, k, i, NO_PATH, 1 if n_wps[i] > 0 else 0, 0, 0.0)
-        return
-    failed[i] = False
-    for r in range(m):
-        for c in range(2):
-            wcell[i, r, c] = kept_wp[s, r, c]
-            wps[i, r, c] = kept_xy[s, r, c]
-    e = kept_n_escape[s]
-    for r in range(e):
-        for c in range(2):
-            escape[i, r, c] = kept_escape[s, r, c]
-    n_escape[i] = e
-    n_wps[i] = m
-    leg[i] = 1 if m > 1 else 0
-    _log(log, log_x, cursor, k, i, REPLAN, reason, s, 0.0)
+        _order_by_rank(rank, team.by_rank)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def run_steps(k, first, k_end, steps, dt, on_conflict, deadlock, scalars, positions, phase_log,
-              map_constants, maps, agents, plans, team, detector, memo, log, log_x,
-              cursor):  # fmt: skip
+def check_deadlocks(k, params, team, agents, detector, log):
+    """SPEC R8: log the phase-1 agents in deadlock; when resolving, grow each one's
+    avoidance block (Remark 3) and make it keep the static obstacles it has seen."""
+    found = detect(k, team.distance, team.in_transit, detector, params.window, params.threshold)
+    for h in range(found):
+        i = detector.hits[h]
+        log_event(log, k, i, DEADLOCK, 0, 0, detector.best[i])
+        if params.deadlock == 2:
+            agents.growth[i] = min(agents.growth[i] + 1, MAX_GROWTH)
+            agents.remember[i] = True
+            log_event(log, k, i, RESOLUTION, agents.growth[i], 0, 0.0)
+
+
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _needs_plan(i, ci, cj, on_conflict, agents, maps, plans):
+    """SPEC R6: is a fresh plan due? A failed attempt (R7) is retried once the map or the
+    agent's cell has changed, since on the same map from the same cell it would fail again."""
+    if not agents.attempted[i]:
+        return True
+    changed = maps.status[i, N_DIFF] > 0
+    if agents.failed[i]:
+        return changed or ci != agents.failed_cell[i, 0] or cj != agents.failed_cell[i, 1]
+    if not on_conflict:
+        return changed
+    free = plans.escape[i, : plans.n_escape[i]]
+    return not plan_clear(maps.colour[i], plans.wcell[i, : plans.n_wps[i]], plans.leg[i], ci,
+                          cj, free)  # fmt: skip
+
+
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _install_kept(i, s, k, ci, cj, on_conflict, agents, plans, memo, log):
+    """Give agent i the plan of memo slot s (SPEC R6: it equals a fresh one) and log it;
+    a kept 'no path' is handled as R7."""
+    reason = 0 if not agents.attempted[i] else (2 if on_conflict and plans.n_wps[i] > 0 else 1)
+    agents.attempted[i] = True
+    m = memo.kept_n_wp[s]
+    if m == 0:
+        agents.failed[i] = True
+        agents.failed_cell[i, 0] = ci
+        agents.failed_cell[i, 1] = cj
+        log_event(log, k, i, NO_PATH, 1 if plans.n_wps[i] > 0 else 0, 0, 0.0)
+        return
+    agents.failed[i] = False
+    for r in range(m):
+        for c in range(2):
+            plans.wcell[i, r, c] = memo.kept_wp[s, r, c]
+            plans.wps[i, r, c] = memo.kept_xy[s, r, c]
+    e = memo.kept_n_escape[s]
+    for r in range(e):
+        for c in range(2):
+            plans.escape[i, r, c] = memo.kept_escape[s, r, c]
+    plans.n_escape[i] = e
+    plans.n_wps[i] = m
+    plans.leg[i] = 1 if m > 1 else 0
+    log_event(log, k, i, REPLAN, reason, s, 0.0)
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def sense_and_plan(k, first, p, state):
+    """The controller's sensing and planning (SPEC R1, R2, R6, R7, R13) for the phase-1
+    agents from `first` on: each senses, and a due plan that the memo holds is installed.
+    Returns the first agent whose due plan must be made afresh, or -1."""
+    params, maps, agents, plans, team, memo = (state.params, state.maps, state.agents,
+                                               state.plans, state.team, state.memo)  # fmt: skip
+    for i in range(first, p.shape[0]):
+        if not team.in_transit[i]:
+            continue
+        g = detected_cells(p, i, params.r_d2, agents.growth, team)
+        sense_agent(i, p[i, 0], p[i, 1], team.detected[:g], agents.remember[i], maps)
+        ci, cj = team.cells[i, 0], team.cells[i, 1]
+        if not _needs_plan(i, ci, cj, params.on_conflict, agents, maps, plans):
+            continue
+        s = memo_reuse(memo, maps.status[i, FINGERPRINT], ci, cj, maps.colour[i])
+        if s < 0:
+            return i
+        mark_planned(maps, i)
+        _install_kept(i, s, k, ci, cj, params.on_conflict, agents, plans, memo, state.log)
+    return -1
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def run_steps(state, k, first, k_end):
     """Run steps k .. k_end - 1 (step `steps` only switches phases), starting step k at
     phase-1 agent `first` (0: from the top); return EXIT_DONE, EXIT_REPLAN or EXIT_ROOM
-    with the loop's place in cursor. The argument tuples are sim._Run's arrays."""
-    switch_radius, r_d2, window, threshold = scalars
-    truth, r_d, x0, y0, res, m_cells = map_constants
-    seen, black, near, colour, plan, dirty, dirty_list, state = maps[:8]
-    sources, n_sources, last, has_last = maps[8:]
-    attempted, failed, failed_cell, remember, growth = agents
-    wps, n_wps, leg = plans[0], plans[2], plans[3]
-    phase, in_transit, rank, by_rank, heading, target, params, v = team[:8]
-    cells, distance, detected, last_cell = team[8:]
-    keys, tags, slots, copies, counts = memo[:5]
+    with the loop's place in state.log.cursor."""
+    params, team, log = state.params, state.team, state.log
+    positions, phase_log = state.trajectory
     n = positions.shape[1]
     while k < k_end:
-        cursor[STEP] = k
+        log.cursor[STEP] = k
         p = positions[k]
         if first == 0:
-            if cursor[N_LOG] + ROWS_PER_AGENT * n > log.shape[0]:
+            if log.cursor[N_LOG] + ROWS_PER_AGENT * n > log.rows.shape[0]:
                 return EXIT_ROOM
-            _locate(p, x0, y0, res, last_cell, target[0], target[1], cells, distance)
-            _switch_phases(k, distance, switch_radius, phase, in_transit, rank, by_rank, log,
-                           log_x, cursor)  # fmt: skip
+            locate(p, state.maps, team)
+            switch_phases(k, params, team, log)
             for i in range(n):  # not phase_log[k] = phase: seconds of compiling
-                phase_log[k, i] = phase[i]
-            if k == steps:
+                phase_log[k, i] = team.phase[i]
+            if k == params.steps:
                 k += 1
                 break
-            if deadlock > 0:
-                _check_deadlocks(k, distance, in_transit, detector[:3], window, threshold,
-                                 detector[3], deadlock == 2, growth, remember, log, log_x,
-                                 cursor)  # fmt: skip
-        for i in range(first, n):
-            if not in_transit[i]:
-                continue
-            g = _detected_cells(p, cells, i, r_d2, growth, last_cell, detected)
-            sense_agent(i, p[i, 0], p[i, 1], detected[:g], remember[i], truth, r_d, x0, y0,
-                        res, m_cells, seen, black, near, colour, plan, dirty, dirty_list,
-                        state, sources, n_sources, last, has_last)  # fmt: skip
-            ci, cj = cells[i, 0], cells[i, 1]
-            if not _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, colour,
-                               state, plans):  # fmt: skip
-                continue
-            s = memo_reuse(keys, tags, slots, copies, counts, state[i, FINGERPRINT], ci, cj,
-                           colour[i])  # fmt: skip
-            if s < 0:
-                cursor[AGENT] = i
-                return EXIT_REPLAN
-            _sync_plan(colour[i], plan[i], dirty[i], dirty_list[i], state[i])
-            _install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, plans,
-                          memo[5:], log, log_x, cursor)  # fmt: skip
+            if params.deadlock > 0:
+                check_deadlocks(k, params, team, state.agents, state.detector, log)
+        waiting = sense_and_plan(k, first, p, state)
+        if waiting >= 0:
+            log.cursor[AGENT] = waiting
+            return EXIT_REPLAN
         first = 0
-        team_step(p, phase, rank, by_rank, heading, wps, n_wps, leg, target, params, dt, v,
-                  positions[k + 1])  # fmt: skip
+        team_commands(p, params, team, state.plans)
+        move(p, team.command, params, positions[k + 1])
         k += 1
-    cursor[STEP] = k
+    log.cursor[STEP] = k
     return EXIT_DONE

@@ -544,7 +544,7 @@ def run_sweep(
         keep = str(directory.resolve() / "runs") if keep_trajectories else None
         specs = _specs(sweep, done, keep)
         if specs and dask in (None, "local"):
-            ensure_compiled(loop=True)  # here once (in parallel), not in every worker
+            ensure_compiled()  # here once (in parallel), not in every worker
         rows: Iterable[dict[str, Any]]
         if dask is not None:
             rows = _dask(specs, workers, dask)

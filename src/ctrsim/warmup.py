@@ -1,185 +1,86 @@
-"""Compile the numba kernels before a first run: two processes at once, then the loop.
+"""Compile the numba kernels before a first run: the step here, the planner in a helper.
 
-With an empty numba cache a first run would spend about 20 s compiling: numba's front
-end runs in Python, one kernel at a time, whatever the number of cores. The kernels of
-the stages of a step fall in two groups of about equal compile time (planning; sensing,
-laws, plan reuse and the deadlock detector). When the cache lacks them,
-ensure_compiled() starts a helper process that compiles the second group while this
-process compiles the first; numba's cache carries the helper's work over (loading a
-kernel takes milliseconds). If the helper fails, or there is one core, this process
-compiles what is missing itself, as numba would on first call.
+With an empty numba cache a run would spend about 15 s compiling: numba's front end runs
+in Python, one kernel at a time, whatever the number of cores. The kernels fall in two
+halves of about equal compile time: the step (stepper.run_steps and every stage it
+calls: sensing, the R6 test, plan reuse, the laws, the vehicle model, the deadlock
+detector) and the planner (A* and Algorithm 1 in one call, planning.plan._make_plan).
+ensure_compiled() has a helper process compile the planner while this process compiles
+the step, waits for the helper, then loads what it cached (or compiles it here if the
+helper failed); with one core, or CTRSIM_PARALLEL_COMPILE=0, this process compiles both.
+Nothing outlives the call: the helper is waited for, and killed if it overruns or the
+call is interrupted.
 
-The step loop kernel (LOOP, stepper.run_steps: whole steps in one call) calls the
-second group's kernels and takes about 5 s more. ensure_compiled(loop=True) compiles it
-here (a sweep, whose runs all gain); plain ensure_compiled() leaves it to a helper in the
-background, which outlives this process if need be, and the run goes on with the stages
-called one by one from Python (loop_ready() tells which; the results are the same bit
-for bit). CTRSIM_PARALLEL_COMPILE=0 turns the helpers off: this process compiles all.
-
-GROUPS and LOOP name each top-level kernel with the exact signature the simulator calls
-it with (a test checks that, after ensure_compiled(loop=True), running the built-in
-scenarios compiles nothing); the kernels they call are compiled and cached along with
-them. No cached kernel is called from both groups: numba updates a kernel's cache index
-without a lock, so two processes compiling the same kernel at once could lose one's
-entry (harmless, it would be compiled again) or, with different signatures, mix them up.
+The types to compile for are those of a real run: a small probe scenario's state
+(ctrsim.state), through numba.typeof, and a plan made on its first map. The two halves
+share only the supercover kernels (ctrsim.geometry), with the same types in both, so
+the worst two processes can do is compile one of them twice (numba's cache index has no
+lock: two different signatures of one kernel compiled at once could be mixed up).
 """
 
 from __future__ import annotations
 
 import contextlib
-import importlib
 import os
 import subprocess
 import sys
-from typing import Any
+import threading
 
-from numba.core.sigutils import normalize_signature
+import numba
 
-_C1 = "[::1]"
-_C2 = "[:, ::1]"
-_C3 = "[:, :, ::1]"
+from . import stepper
+from .planning import PlanMemo, planner_for
+from .scenario import Scenario, loads_scenario
+from .state import RunState, build
 
-
-def _tuple(*items: str) -> str:
-    return f"Tuple(({', '.join(items)},))"
-
-
-# the argument tuples of LOOP, as sim._Run passes them
-_MAPS = _tuple(f"uint8{_C3}", f"uint16{_C3}", f"uint16{_C3}", f"uint8{_C3}", f"uint8{_C3}",
-               f"uint8{_C3}", f"int64{_C2}", f"int64{_C2}", f"int64{_C3}", f"int64{_C1}",
-               f"float64{_C2}", f"bool_{_C1}")  # fmt: skip
-_AGENTS = _tuple(f"bool_{_C1}", f"bool_{_C1}", f"int64{_C2}", f"bool_{_C1}", f"int64{_C1}")
-_PLANS = _tuple(f"float64{_C3}", f"int64{_C3}", f"int64{_C1}", f"int64{_C1}", f"int64{_C3}",
-                f"int64{_C1}")  # fmt: skip
-_TEAM = _tuple(f"int8{_C1}", f"bool_{_C1}", f"int64{_C1}", f"int64{_C1}", f"float64{_C2}",
-               f"float64{_C1}", f"float64{_C1}", f"float64{_C2}", f"int64{_C2}", f"float64{_C1}",
-               f"int64{_C2}", f"int64{_C1}")  # fmt: skip
-_DETECTOR = _tuple(f"float64{_C1}", f"float64{_C2}", f"int64{_C1}", f"int64{_C1}")
-_MEMO = _tuple(f"int64{_C2}", f"int8{_C1}", f"int64{_C1}", f"uint8{_C3}", f"int64{_C1}",
-               f"int64{_C1}", f"int64{_C3}", f"float64{_C3}", f"int64{_C1}",
-               f"int64{_C3}")  # fmt: skip
-GROUPS: tuple[tuple[tuple[str, str, str], ...], ...] = (
-    (  # planning: A*, Algorithm 1, the on-conflict check (about 7 s)
-        (
-            "ctrsim.planning",
-            "_make_plan",
-            f"(uint8{_C2}, int64, int64, int64, int64, float64{_C1}, int32{_C2}, int32{_C1}, "
-            f"float64{_C2}, int64{_C1}, int32{_C1}, int64{_C2}, int64{_C1}, int64{_C2}, "
-            f"float64{_C2})",
-        ),
-        (
-            "ctrsim.planning",
-            "_plan_clear",
-            f"(uint8{_C2}, int64{_C2}, int64, int64, int64, int64{_C2})",
-        ),
-    ),
-    (  # sensing and colouring, plan reuse, the laws, the deadlock detector (about 7 s)
-        (
-            "ctrsim.gridmap",
-            "sense_agent",
-            f"(int64, float64, float64, int64{_C2}, bool_, uint8{_C2}, float64, float64, "
-            f"float64, float64, int64, uint8{_C3}, uint16{_C3}, uint16{_C3}, uint8{_C3}, "
-            f"uint8{_C3}, uint8{_C3}, int64{_C2}, int64{_C2}, int64{_C3}, int64{_C1}, "
-            f"float64{_C2}, bool_{_C1})",
-        ),
-        (
-            "ctrsim.gridmap",
-            "_sync_plan",
-            f"(uint8{_C2}, uint8{_C2}, uint8{_C2}, int64{_C1}, int64{_C1})",
-        ),
-        (
-            "ctrsim.planning",
-            "memo_reuse",
-            f"(int64{_C2}, int8{_C1}, int64{_C1}, uint8{_C3}, int64{_C1}, int64, int64, int64, "
-            f"uint8{_C2})",
-        ),
-        ("ctrsim.planning", "_memo_find", f"(int64{_C2}, int8{_C1}, int64, int64, int64)"),
-        (
-            "ctrsim.stepper",
-            "_locate",
-            f"(float64{_C2}, float64, float64, float64, int64{_C1}, float64, float64, "
-            f"int64{_C2}, float64{_C1})",
-        ),
-        (
-            "ctrsim.stepper",
-            "_detected_cells",
-            f"(float64{_C2}, int64{_C2}, int64, float64, int64{_C1}, int64{_C1}, int64{_C2})",
-        ),
-        (
-            "ctrsim.control.team",
-            "team_step",
-            f"(float64{_C2}, int8{_C1}, int64{_C1}, int64{_C1}, float64{_C2}, float64{_C3}, "
-            f"int64{_C1}, int64{_C1}, float64{_C1}, float64{_C1}, float64, float64{_C2}, "
-            f"float64{_C2})",
-        ),
-        (
-            "ctrsim.deadlock",
-            "_update",
-            f"(int64, float64{_C1}, bool_{_C1}, float64{_C1}, float64{_C2}, int64{_C1}, int64, "
-            f"float64, int64{_C1})",
-        ),
-    ),
-)
-# the step loop: every stage of a step in one call; its tuples are sim._Run's arrays
-LOOP = ("ctrsim.stepper", "run_steps",
-        f"(int64, int64, int64, int64, float64, bool_, int64, "
-        f"{_tuple('float64', 'float64', 'int64', 'float64')}, float64{_C3}, int8{_C2}, "
-        f"{_tuple(f'uint8{_C2}', 'float64', 'float64', 'float64', 'float64', 'int64')}, "
-        f"{_MAPS}, {_AGENTS}, {_PLANS}, {_TEAM}, {_DETECTOR}, {_MEMO}, int64{_C2}, "
-        f"float64{_C1}, int64{_C1})")  # fmt: skip
-
+NOTICE_AFTER = 1.5  # s of compiling after which the first-run line is printed
 _HELPER_TIMEOUT = 300.0  # seconds; a helper still compiling then is killed
-_checked = False
-_background: subprocess.Popen | None = None  # the helper compiling LOOP, if one was started
+_done = False  # this process has compiled or loaded every kernel
+
+PROBE = """\
+name = "probe"
+description = "The types of a run, for compiling the kernels ahead of it."
+[world]
+origin = [0.0, 0.0]
+size = [30.0, 30.0]
+resolution = 1.0
+[[obstacles]]
+corner = [8.0, 6.0]
+size = [4.0, 8.0]
+[target]
+position = [25.0, 25.0]
+[formation]
+radius = 2.0
+eps_g = 0.5
+eps_a = 0.5
+[agents]
+speed = 1.0
+detection_radius = 6.0
+rho = 1.0
+eps_w = 0.3
+starts = [[2.0, 2.0], [2.0, 28.0]]
+[sim]
+dt = 0.1
+t_max = 1.0
+"""
 
 
-def _kernel(module: str, name: str) -> Any:
-    return getattr(importlib.import_module(module), name)
+def probe() -> tuple[Scenario, RunState]:
+    """The probe scenario and its state at t = 0."""
+    s = loads_scenario(PROBE, "warmup probe")
+    return s, build(s, PlanMemo(planner_for(s), s.world.shape).memo)
 
 
-def _compile(entries: tuple[tuple[str, str, str], ...]) -> None:
-    for module, name, signature in entries:
-        kernel = _kernel(module, name)
-        if hasattr(kernel, "compile"):  # not a plain function (NUMBA_DISABLE_JIT=1)
-            # as a tuple of types, as a call passes it: numba keys its cache on that form
-            kernel.compile(tuple(normalize_signature(signature)[0]))
+def compile_step() -> None:
+    """Compile (or load from numba's cache) the step kernel and every stage it calls."""
+    _, state = probe()
+    stepper.run_steps.compile(tuple(numba.typeof(a) for a in (state, 0, 0, 1)))
 
 
-def compile_group(k: int) -> None:
-    """Compile (or load from numba's cache) every kernel of GROUPS[k] in this process."""
-    _compile(GROUPS[k])
-
-
-def lower_priority() -> None:
-    """Run this process at a lower scheduling priority, where the system has one."""
-    with contextlib.suppress(AttributeError, OSError):
-        os.nice(10)
-
-
-def compile_loop() -> None:
-    """Compile (or load from numba's cache) the step loop kernel in this process."""
-    _compile((LOOP,))
-
-
-def _in_cache(module: str, name: str) -> bool:
-    """Does numba's cache hold entries for this kernel made from its current source?
-
-    An index left by an older source (a reinstall or an upgrade leaves numba's files in
-    __pycache__) does not count. True when that cannot be told (no cache, another numba).
-    """
-    cache_file = getattr(getattr(_kernel(module, name), "_cache", None), "_cache_file", None)
-    load_index = getattr(cache_file, "_load_index", None)
-    if load_index is None:
-        return True
-    try:
-        entries = load_index()  # numba's own check: {} when missing or stale
-    except Exception:  # an unreadable index: compiling afresh rewrites it
-        return False
-    data_path = getattr(cache_file, "_data_path", None)
-    if data_path is None:
-        return bool(entries)
-    # numba writes an entry's index line before its data file: an entry counts with both
-    return any(os.path.exists(data_path(name)) for name in entries.values())
+def compile_planner() -> None:
+    """Compile (or load) the planner by making a plan on the probe's world."""
+    s, state = probe()
+    planner_for(s).plan(state.maps.colour[0], (2, 2))
 
 
 def available_cores() -> int:
@@ -191,88 +92,65 @@ def available_cores() -> int:
 
 
 def _helpers_allowed() -> bool:
-    """May this process start helper processes? Not when turned off or frozen (there
+    """May this process start a helper process? Not when turned off or frozen (there
     sys.executable is the application itself, not Python)."""
     return os.environ.get("CTRSIM_PARALLEL_COMPILE", "1") != "0" and not getattr(
         sys, "frozen", False
     )
 
 
-def _start_helper(code: str, detached: bool = False) -> subprocess.Popen | None:
+def _start_helper(code: str) -> subprocess.Popen | None:
     """A helper process running code (after import ctrsim.warmup as w); None if it cannot."""
     try:
         return subprocess.Popen(
             [sys.executable, "-c", f"import ctrsim.warmup as w; {code}"],
             stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-            start_new_session=detached,
         )  # fmt: skip
     except OSError:
         return None
 
 
-def _wait(helper: subprocess.Popen) -> None:
-    """Wait for a helper to finish, at most _HELPER_TIMEOUT seconds."""
-    with contextlib.suppress(subprocess.TimeoutExpired):
-        helper.wait(timeout=_HELPER_TIMEOUT)
-
-
-def _stop(helper: subprocess.Popen) -> None:
-    """Kill a helper if it is still running, and reap it."""
-    if helper.poll() is None:
-        helper.kill()
-        helper.wait()
-
-
-def _compile_groups() -> None:
-    """Compile the groups the cache lacks, the second ones in helpers while this process
-    compiles the first."""
-    cold = [k for k, group in enumerate(GROUPS) if not all(_in_cache(m, n) for m, n, _ in group)]
-    if not cold:
-        return  # each kernel loads from the cache on first call
-    helpers = []
-    if available_cores() > 1 and _helpers_allowed():
-        helpers = [h for k in cold[1:] if (h := _start_helper(f"w.compile_group({k})"))]
+def _finish(helper: subprocess.Popen) -> None:
+    """Wait for a helper, at most _HELPER_TIMEOUT seconds; kill it if still running."""
     try:
-        compile_group(cold[0])
-        for helper in helpers:
-            _wait(helper)  # one past its time is killed below, its group compiled here
-    finally:  # Ctrl-C, a compile error or a helper past its time: leave no process behind
-        for helper in helpers:
-            _stop(helper)
-    for k in cold[1:]:  # load what the helpers cached; compile what they did not
-        compile_group(k)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            helper.wait(timeout=_HELPER_TIMEOUT)
+    finally:  # past its time, or Ctrl-C while waiting: leave no process behind
+        if helper.poll() is None:
+            helper.kill()
+            helper.wait()
 
 
-def loop_ready() -> bool:
-    """Is the step loop kernel compiled in this process or in numba's cache?"""
-    kernel = _kernel(LOOP[0], LOOP[1])
-    if bool(getattr(kernel, "signatures", True)):
-        return True
-    if _background is not None and _background.poll() is None:
-        return False  # its helper is still at work (and may be writing the cache)
-    return _in_cache(LOOP[0], LOOP[1])
+def _announce() -> None:
+    print(
+        "ctrsim: compiling the numba kernels once for this installation (about 10 s on 2 "
+        "cores, 20 s on one); later runs load them from numba's cache",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
-def ensure_compiled(loop: bool = False) -> None:
-    """Make sure numba's cache holds the kernels of a run, compiling what it lacks.
-
-    Once per process the two groups, in parallel. Then the step loop kernel: with loop
-    (or helpers turned off) here, after any helper compiling it has finished; else a
-    helper in the background compiles it, once per process, and this one goes on.
-    """
-    global _checked, _background
-    if not _checked:
-        _checked = True
-        _compile_groups()
-    if loop_ready():
+def ensure_compiled() -> None:
+    """Make sure this process has every kernel of a run, compiling what numba's cache
+    lacks (once per process; the planner in a helper process when there are cores for
+    it). After NOTICE_AFTER seconds of compiling one line on stderr says what is going on."""
+    global _done
+    if _done:
         return
-    if loop or not _helpers_allowed():
-        if _background is not None:
-            try:
-                _wait(_background)
-            finally:  # past its time, or Ctrl-C: not two compiles at once
-                _stop(_background)
-        compile_loop()
-    elif _background is None:
-        # at low priority: on one core it takes only what the run leaves
-        _background = _start_helper("w.lower_priority(); w.compile_loop()", detached=True)
+    notice = threading.Timer(NOTICE_AFTER, _announce)
+    notice.daemon = True
+    notice.start()
+    try:
+        helper = None
+        if available_cores() > 1 and _helpers_allowed():
+            helper = _start_helper("w.compile_planner()")
+        try:
+            compile_step()
+        finally:
+            if helper is not None:
+                _finish(helper)
+        compile_planner()  # what the helper cached loads in milliseconds
+    finally:
+        notice.cancel()
+        notice.join()
+    _done = True

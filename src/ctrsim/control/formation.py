@@ -1,7 +1,7 @@
 """Phase-2 laws (10)-(22): the leader circles the target, followers take their slots.
 
 The public functions are pure: positions and parameters in, velocity out. Each wraps a
-compiled scalar kernel, which the step loop calls directly (ctrsim.control.team), so a
+compiled scalar kernel, which the step calls directly (ctrsim.control.paper), so a
 law and the simulator compute the same floats. `heading` is the agent's previous unit
 heading, used by the numerical guards of SPEC R14 when a direction is undefined.
 """

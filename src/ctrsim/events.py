@@ -1,0 +1,81 @@
+"""The events of a run: one builder per kind, and the compiled step's integer log of them.
+
+The step logs an event as a row (step, agent, kind, a, b) with one float in Log.x;
+`drain` turns the rows into Event objects. The reference engine builds the same
+Events with the same builders.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .result import Event
+from .state import N_LOG, Log
+
+# kinds of logged events; what a and b (and x) of each row hold
+PHASE_SWITCH = 0  # a: the rank
+DEADLOCK = 1  # x: the best distance
+RESOLUTION = 2  # a: the growth in cells
+REPLAN = 3  # a: the reason (REASONS), b: the memo slot of the plan
+NO_PATH = 4  # a: 1 when a previous plan is kept, 0 when the agent flies at the target
+REASONS = ("initial", "map-change", "conflict")
+
+
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def log_event(log, k, agent, kind, a, b, x):
+    """Append one event row to log (a state.Log)."""
+    r = log.cursor[N_LOG]
+    log.rows[r, 0] = k
+    log.rows[r, 1] = agent
+    log.rows[r, 2] = kind
+    log.rows[r, 3] = a
+    log.rows[r, 4] = b
+    log.x[r] = x
+    log.cursor[N_LOG] = r + 1
+
+
+def phase_switch(t: float, i: int, rank: int) -> Event:
+    """Agent i entered B(p_g, D) at time t and took rank `rank` (SPEC R9)."""
+    return Event(t, i, "phase_switch", {"rank": rank})
+
+
+def deadlock(t: float, i: int, best: float, window: float) -> Event:
+    """Agent i's best distance to p_g (m) has not improved enough over window s (R8)."""
+    return Event(t, i, "deadlock", {"best_distance": best, "window": window})
+
+
+def resolution(t: float, i: int, growth: int) -> Event:
+    """Agent i's avoidance block grew to `growth` cells, and it remembers (R8)."""
+    return Event(t, i, "deadlock_resolution", {"growth_cells": growth, "memory": "static"})
+
+
+def replanned(t: float, i: int, reason: str, targets: list) -> Event:
+    """Agent i flies a new plan with waypoints `targets` ([[x, y], ...], m)."""
+    return Event(t, i, "replan", {"reason": reason, "waypoints": targets})
+
+
+def no_path(t: float, i: int, had_plan: bool) -> Event:
+    """SPEC R7: the agent keeps its previous plan, or flies straight at the target."""
+    return Event(t, i, "no_path", {"fallback": "previous-plan" if had_plan else "direct"})
+
+
+def drain(log: Log, times: list[float], window: float, kept: list) -> list[Event]:
+    """The Events of the rows logged in log (emptied); times[k] is step k's time (s),
+    window the deadlock window (s), kept[s] the Plan of memo slot s."""
+    used = int(log.cursor[N_LOG])
+    out = []
+    for k, i, kind, a, b, x in zip(*log.rows[:used].T.tolist(), log.x[:used].tolist(),
+                                   strict=True):  # fmt: skip
+        t = times[k]
+        if kind == PHASE_SWITCH:
+            out.append(phase_switch(t, i, a))
+        elif kind == DEADLOCK:
+            out.append(deadlock(t, i, x, window))
+        elif kind == RESOLUTION:
+            out.append(resolution(t, i, a))
+        elif kind == REPLAN:
+            out.append(replanned(t, i, REASONS[a], kept[b].targets.tolist()))
+        else:
+            out.append(no_path(t, i, bool(a)))
+    log.cursor[N_LOG] = 0
+    return out

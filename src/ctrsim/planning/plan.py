@@ -1,0 +1,116 @@
+"""A plan (SPEC R4, R4b, R5): A* on an agent's map, its escape prefix, Algorithm 1."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ..geometry import GRAY, WHITE, cell_of, segment_clear
+from ..scenario import Scenario
+from .astar import GOAL_BALL, GOAL_CELL, GOAL_WHITE, Workspace, search
+from .waypoints import prune
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def _copy_path(lin, n, ny, out, at):
+    """Append n linear cell indices as (i, j) rows of out from row at; return the new end."""
+    for k in range(n):
+        out[at + k, 0] = lin[k] // ny
+        out[at + k, 1] = lin[k] % ny
+    return at + n
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def _make_plan(colour, si, sj, gi, gj, world, info, pos, heap, lin, generation, cells, wp, wc, xy):
+    """R4 + R4b + R5 in one call: write S into cells, the waypoints' indices into wp,
+    their cells into wc and their cell centres (world coordinates) into xy.
+
+    Returns (len(S), escape prefix length, number of waypoints); len(S) = 0 when there is
+    no path.
+    """
+    # SPEC R4b: a start that is not white first escapes through non-black cells to the
+    # nearest white one; then SPEC R4: to the target's cell, or to any white cell inside
+    # B(p_g, D) when that cell is not white. One search call site for both (each call
+    # site of the big search kernel costs compile time), with int64 arguments only
+    # (literals would each make numba compile a specialisation).
+    ny = colour.shape[1]
+    n_cells = np.int64(0)
+    n_escape = np.int64(0)
+    escape = colour[si, sj] != WHITE
+    goal_mode = np.int64(GOAL_CELL if colour[gi, gj] == WHITE else GOAL_BALL)
+    for leg in range(2 if escape else 1):
+        first = escape and leg == 0
+        max_pass = np.int64(GRAY if first else WHITE)
+        mode = np.int64(GOAL_WHITE) if first else goal_mode
+        n = search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, lin, generation)
+        if n == 0:
+            return n, n, n
+        # the escape's last cell starts the rest of the path, so it is copied once
+        n_cells = _copy_path(lin, n - 1 if first else n, ny, cells, n_cells)
+        if first:
+            n_escape = n_cells
+            si, sj = lin[n - 1] // ny, lin[n - 1] % ny
+    n_wp = prune(cells[:n_cells], n_escape, colour, wp)
+    for k in range(n_wp):  # xy as geometry.cell_centre: origin + (cell + 0.5) * resolution
+        wc[k, 0] = cells[wp[k], 0]
+        wc[k, 1] = cells[wp[k], 1]
+        xy[k, 0] = world[0] + (wc[k, 0] + 0.5) * world[2]
+        xy[k, 1] = world[1] + (wc[k, 1] + 0.5) * world[2]
+    return n_cells, n_escape, n_wp
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def plan_clear(colour, w, leg, ci, cj, free):
+    """Are the agent's cell -> W_leg and every segment W_leg -> ... -> W_M unobstructed?"""
+    if leg < w.shape[0] and not segment_clear(colour, ci, cj, w[leg, 0], w[leg, 1], free):
+        return False
+    for k in range(leg, w.shape[0] - 1):
+        if not segment_clear(colour, w[k, 0], w[k, 1], w[k + 1, 0], w[k + 1, 1], free):
+            return False
+    return True
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned path S (cells), its R4b escape prefix length, its waypoints W (cells),
+    and W's cell centres in world coordinates (what law (9) flies to)."""
+
+    cells: np.ndarray
+    n_escape: int
+    waypoints: np.ndarray
+    targets: np.ndarray
+
+
+class Planner:
+    """Plans on any agent map of one world; owns the reusable work arrays."""
+
+    def __init__(self, shape: tuple[int, int], world: np.ndarray, goal: tuple[int, int]) -> None:
+        self.ws = Workspace(shape)
+        n = shape[0] * shape[1]
+        self.cells = np.zeros((n, 2), np.int64)
+        self.wp = np.zeros(n + 1, np.int64)
+        self.wc = np.zeros((n + 1, 2), np.int64)
+        self.xy = np.zeros((n + 1, 2))
+        self.world = np.asarray(world, np.float64)  # x0, y0, res, gx, gy, D
+        self.goal = goal
+        self._args = (goal[0], goal[1], self.world, *self.ws.arrays, self.ws.generation,
+                      self.cells, self.wp, self.wc, self.xy)  # fmt: skip
+
+    def plan(self, colour: np.ndarray, start: tuple[int, int]) -> Plan | None:
+        """A fresh plan from start on colour (R4, R4b, R5), or None when no path exists."""
+        n, n_escape, n_wp = _make_plan(colour, start[0], start[1], *self._args)
+        if n == 0:
+            return None
+        cells = self.cells[:n].copy()
+        return Plan(cells, n_escape, self.wc[:n_wp].copy(), self.xy[:n_wp].copy())
+
+
+def planner_for(s: Scenario) -> Planner:
+    """The planner of scenario s's world and target (every agent of a run shares it)."""
+    origin = np.asarray(s.world.origin, np.float64)
+    target = np.asarray(s.target.position, np.float64)
+    world = np.array([*origin, s.world.resolution, *target, s.switch_radius])
+    return Planner(s.world.shape, world, cell_of(target, origin, s.world.resolution,
+                                                 s.world.shape))  # fmt: skip

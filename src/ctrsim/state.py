@@ -1,0 +1,290 @@
+"""The state of a run, as named records of arrays, built in one place from a Scenario.
+
+The compiled step (ctrsim.stepper) reads these records by field name; numba types each
+NamedTuple from its fields, so what a compile needs is derived from a state
+(numba.typeof, see ctrsim.warmup). Every array is C-contiguous; positions are (n, dim)
+per step, cells (i, j) rows, grids indexed [agent, i, j].
+
+Records: Params (the scalars), Maps (every agent's map Psi_i, stacked), Agents (each
+agent's planning state), Plans (each agent's waypoints), Team (phases, ranks, the laws'
+memory and outputs), Detector (SPEC R8), Memo (plans kept for reuse), Log (events as
+integer rows), Trajectory (what the run records). RunState holds one of each.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .arrays import lazy_zeros
+from .control.laws import LAWS
+from .control.phases import PHASE_TRANSIT
+from .deadlock import MAX_GROWTH
+from .scenario import Scenario
+from .vehicles import MODELS
+from .world import obstacle_grid
+
+DIRTY_CAPACITY = 1 << 16  # cells an agent's map lists as changed since its last plan
+N_DIRTY, N_DIFF, OVERFLOW, FINGERPRINT = range(4)  # columns of Maps.status
+STEP, AGENT, N_LOG = range(3)  # Log.cursor: the step in progress, the agent, rows used
+KEEP = 128  # waypoints and escape cells of a plan the memo keeps (and the plan arrays hold)
+ROWS_PER_AGENT = 4  # event rows an agent may log in one step
+
+
+class Params(NamedTuple):
+    """The scalars of a run (SI units: m, s, m/s)."""
+
+    dt: float  # s
+    steps: int  # the run records steps + 1 positions
+    speed: float  # vbar
+    eps_w: float  # waypoint reached within this (law 9)
+    radius: float  # L_g
+    eps_g: float
+    l_a: float
+    eps_a: float
+    altitude: float  # z_d (3D)
+    eps_z: float
+    climb: float  # vbar_z
+    switch_radius: float  # D = 2 l + L_g
+    r_d2: float  # detection radius squared
+    on_conflict: bool  # SPEC R6 policy
+    deadlock: int  # 0 off, 1 detect, 2 resolve (SPEC R8)
+    window: int  # T_dl / dt steps
+    threshold: float  # vbar T_dl / 10
+    law: int  # index into control.laws.LAWS
+    model: int  # index into vehicles.MODELS
+
+
+class Maps(NamedTuple):
+    """Every agent's coloured map (SPEC R1-R3), row a for agent a (see ctrsim.gridmap)."""
+
+    truth: np.ndarray  # (nx, ny) uint8: the true obstacle cells
+    r_d: float  # m
+    x0: float
+    y0: float
+    res: float  # m per cell
+    margin: int  # ceil(rho / res) cells
+    seen: np.ndarray  # (n, nx, ny) uint8: static cells the agent sees (or remembers)
+    black: np.ndarray  # (n, nx, ny) uint16: black sources per cell
+    near: np.ndarray  # (n, nx, ny) uint16: black cells within the margin
+    colour: np.ndarray  # (n, nx, ny) uint8: WHITE, GRAY, BLACK
+    plan: np.ndarray  # (n, nx, ny) uint8: the colours at the last planning attempt
+    dirty: np.ndarray  # (n, nx, ny) uint8: changed since then
+    dirty_list: np.ndarray  # (n, DIRTY_CAPACITY) int64: those cells, linear
+    status: np.ndarray  # (n, 4) int64: N_DIRTY, N_DIFF, OVERFLOW, FINGERPRINT
+    sources: np.ndarray  # (n, most, 2) int64: the agent cells each agent sensed last
+    n_sources: np.ndarray  # (n,) int64
+    last: np.ndarray  # (n, 2) float64: where each agent sensed last
+    has_last: np.ndarray  # (n,) bool
+
+
+class Agents(NamedTuple):
+    """Each agent's planning state (SPEC R6-R8)."""
+
+    attempted: np.ndarray  # (n,) bool: a plan was tried
+    failed: np.ndarray  # (n,) bool: the last attempt found no path (R7)
+    failed_cell: np.ndarray  # (n, 2) int64: from where
+    remember: np.ndarray  # (n,) bool: keeps the static cells it saw (R2, R8)
+    growth: np.ndarray  # (n,) int64: cells by which others enlarge it (R8)
+
+
+class Plans(NamedTuple):
+    """Each agent's plan: rows a of each array, n_wps[a] waypoints (0: no plan yet)."""
+
+    wps: np.ndarray  # (n, m, 2) float64: the waypoints' cell centres, m
+    wcell: np.ndarray  # (n, m, 2) int64: their cells
+    n_wps: np.ndarray  # (n,) int64
+    leg: np.ndarray  # (n,) int64: the waypoint being flown to
+    escape: np.ndarray  # (n, m, 2) int64: the R4b escape prefix
+    n_escape: np.ndarray  # (n,) int64
+
+
+class Team(NamedTuple):
+    """Phases and ranks (SPEC R9), the laws' memory and their output."""
+
+    phase: np.ndarray  # (n,) int8: PHASE_TRANSIT or PHASE_FORMATION
+    in_transit: np.ndarray  # (n,) bool
+    rank: np.ndarray  # (n,) int64: 0 until it enters B(p_g, D)
+    by_rank: np.ndarray  # (n,) int64: agents by rank, the others last by index
+    heading: np.ndarray  # (n, 2) float64: each law's last unit direction (R14 guards)
+    target: np.ndarray  # (2,) float64: p_g
+    command: np.ndarray  # (n, dim) float64: the laws' desired velocity vbar u_d, m/s
+    cells: np.ndarray  # (n, 2) int64: each agent's cell this step
+    distance: np.ndarray  # (n,) float64: its horizontal distance to p_g, m
+    detected: np.ndarray  # (most, 2) int64: scratch for the agent cells one agent senses
+    last_cell: np.ndarray  # (2,) int64: nx - 1, ny - 1
+
+
+class Detector(NamedTuple):
+    """The cyclic-behaviour detector of SPEC R8 (see ctrsim.deadlock)."""
+
+    best: np.ndarray  # (n,) float64: best distance to p_g so far
+    ring: np.ndarray  # (window + 1, n) float64: best of the last window steps
+    since: np.ndarray  # (n,) int64: step from which each agent's window runs
+    hits: np.ndarray  # (n,) int64: scratch, the agents found in deadlock
+
+
+class Memo(NamedTuple):
+    """Plans kept for reuse (see ctrsim.planning.memo): a table and s slots of copies."""
+
+    keys: np.ndarray  # (size, 3) int64: fingerprint, i, j
+    tags: np.ndarray  # (size,) int8: EMPTY, SEEN, KEPT
+    slots: np.ndarray  # (size,) int64: the copy of a KEPT key
+    copies: np.ndarray  # (s, nx, ny) uint8: the maps
+    counts: np.ndarray  # (3,) int64: keys, copies, reuses
+    kept_n_wp: np.ndarray  # (s,) int64: 0 for a kept "no path"
+    kept_wp: np.ndarray  # (s, KEEP, 2) int64
+    kept_xy: np.ndarray  # (s, KEEP, 2) float64
+    kept_n_escape: np.ndarray  # (s,) int64
+    kept_escape: np.ndarray  # (s, KEEP, 2) int64
+
+
+class Log(NamedTuple):
+    """Events as rows (step, agent, kind, a, b) with one float each; see ctrsim.events."""
+
+    rows: np.ndarray  # (capacity, 5) int64
+    x: np.ndarray  # (capacity,) float64
+    cursor: np.ndarray  # (3,) int64: STEP, AGENT, N_LOG
+
+
+class Trajectory(NamedTuple):
+    """What a run records, step k in row k."""
+
+    positions: np.ndarray  # (steps + 1, n, dim) float64, m
+    phase: np.ndarray  # (steps + 1, n) int8
+
+
+class RunState(NamedTuple):
+    """Everything the compiled step reads and writes."""
+
+    params: Params
+    maps: Maps
+    agents: Agents
+    plans: Plans
+    team: Team
+    detector: Detector
+    memo: Memo
+    log: Log
+    trajectory: Trajectory
+
+
+def params_of(s: Scenario) -> Params:
+    """The scalars of scenario s."""
+    f, a, sim = s.formation, s.agents, s.sim
+    window, threshold = 1, 0.0
+    if sim.deadlock != "off":
+        window = max(1, round(sim.deadlock_window / sim.dt))
+        threshold = a.speed * sim.deadlock_window / 10.0
+    three = s.dim == 3
+    return Params(
+        dt=float(sim.dt), steps=int(s.steps), speed=float(a.speed), eps_w=float(a.eps_w),
+        radius=float(f.radius), eps_g=float(f.eps_g), l_a=float(s.l_a), eps_a=float(f.eps_a),
+        altitude=float(f.altitude) if three else 0.0, eps_z=float(f.eps_z) if three else 0.0,
+        climb=float(a.climb_speed) if three else 0.0, switch_radius=float(s.switch_radius),
+        r_d2=float(a.detection_radius**2), on_conflict=sim.replan == "on-conflict",
+        deadlock=("off", "detect", "resolve").index(sim.deadlock), window=int(window),
+        threshold=float(threshold), law=LAWS.index("paper"), model=MODELS.index("point"),
+    )  # fmt: skip
+
+
+def most_sources(n: int) -> int:
+    """The most agent cells one agent can sense at once: n blocks of the largest R8 growth."""
+    return n * (2 * MAX_GROWTH + 1) ** 2
+
+
+def new_maps(truth: np.ndarray, s: Scenario, n: int, n_sources: int) -> Maps:
+    """n empty maps of scenario s's world (nothing seen yet: every cell white)."""
+    shape = (n, *truth.shape)
+    x0, y0 = (float(c) for c in s.world.origin)
+    return Maps(
+        truth=truth, r_d=float(s.agents.detection_radius), x0=x0, y0=y0,
+        res=float(s.world.resolution), margin=int(s.margin_cells),
+        seen=lazy_zeros(shape, np.uint8), black=lazy_zeros(shape, np.uint16),
+        near=lazy_zeros(shape, np.uint16), colour=lazy_zeros(shape, np.uint8),
+        plan=lazy_zeros(shape, np.uint8), dirty=lazy_zeros(shape, np.uint8),
+        dirty_list=np.zeros((n, DIRTY_CAPACITY), np.int64), status=np.zeros((n, 4), np.int64),
+        sources=np.zeros((n, max(n_sources, 1), 2), np.int64),
+        n_sources=np.zeros(n, np.int64), last=np.zeros((n, 2)), has_last=np.zeros(n, np.bool_),
+    )  # fmt: skip
+
+
+def new_memo(shape: tuple[int, int], max_bytes: int, max_keys: int) -> Memo:
+    """An empty memo for maps of shape (nx, ny): a table for max_keys keys, and as many
+    copies as max_bytes holds (at least one)."""
+    size = 1 << (2 * max_keys - 1).bit_length()  # a power of two, at least 2 max_keys
+    n = max(1, max_bytes // copy_bytes(shape))  # 726 of 200 x 200 cells, 33 of 1e6
+    return Memo(
+        keys=lazy_zeros((size, 3), np.int64), tags=lazy_zeros((size,), np.int8),
+        slots=lazy_zeros((size,), np.int64), copies=lazy_zeros((n, *shape), np.uint8),
+        counts=np.zeros(3, np.int64), kept_n_wp=lazy_zeros((n,), np.int64),
+        kept_wp=lazy_zeros((n, KEEP, 2), np.int64), kept_xy=lazy_zeros((n, KEEP, 2), np.float64),
+        kept_n_escape=lazy_zeros((n,), np.int64), kept_escape=lazy_zeros((n, KEEP, 2), np.int64),
+    )  # fmt: skip
+
+
+def copy_bytes(shape: tuple[int, int]) -> int:
+    """Bytes a kept copy takes: the map, and its plan's waypoints and escape prefix."""
+    return shape[0] * shape[1] + 3 * 16 * KEEP + 16
+
+
+def new_plans(n: int, size: int = KEEP) -> Plans:
+    """No plan for any of n agents, room for size waypoints each."""
+    return Plans(
+        wps=np.zeros((n, size, 2)), wcell=np.zeros((n, size, 2), np.int64),
+        n_wps=np.zeros(n, np.int64), leg=np.zeros(n, np.int64),
+        escape=np.zeros((n, size, 2), np.int64), n_escape=np.zeros(n, np.int64),
+    )  # fmt: skip
+
+
+def new_team(s: Scenario) -> Team:
+    """Every agent in phase 1, unranked, heading for the target (R14's first heading)."""
+    n = s.n_agents
+    target = np.asarray(s.target.position, np.float64)
+    heading = np.zeros((n, 2))
+    for i, start in enumerate(np.asarray(s.agents.starts, np.float64)):
+        to_target = target - start
+        norm = math.hypot(*to_target)
+        heading[i] = to_target / norm if norm > 1e-9 else (1.0, 0.0)  # control GUARD
+    return Team(
+        phase=np.full(n, PHASE_TRANSIT, np.int8), in_transit=np.ones(n, np.bool_),
+        rank=np.zeros(n, np.int64), by_rank=np.arange(n, dtype=np.int64), heading=heading,
+        target=target, command=np.zeros((n, s.dim)), cells=np.zeros((n, 2), np.int64),
+        distance=np.zeros(n), detected=np.zeros((most_sources(n), 2), np.int64),
+        last_cell=np.array(s.world.shape, np.int64) - 1,
+    )  # fmt: skip
+
+
+def new_detector(n: int, window: int) -> Detector:
+    """A detector with no history, for windows of window steps."""
+    return Detector(
+        best=np.full(n, np.inf), ring=np.full((window + 1, n), np.inf),
+        since=np.zeros(n, np.int64), hits=np.zeros(n, np.int64),
+    )  # fmt: skip
+
+
+def build(s: Scenario, memo: Memo) -> RunState:
+    """The state of scenario s at t = 0 (starts recorded, nothing sensed), with memo."""
+    n = s.n_agents
+    params = params_of(s)
+    positions = np.empty((s.steps + 1, n, s.dim))
+    positions[0] = s.start_positions
+    log_rows = max(1024, 8 * ROWS_PER_AGENT * n)
+    return RunState(
+        params=params,
+        maps=new_maps(obstacle_grid(s), s, n, most_sources(n)),
+        agents=Agents(
+            attempted=np.zeros(n, np.bool_),
+            failed=np.zeros(n, np.bool_),
+            failed_cell=np.zeros((n, 2), np.int64),
+            remember=np.full(n, s.sim.memory == "static"),
+            growth=np.zeros(n, np.int64),
+        ),
+        plans=new_plans(n),
+        team=new_team(s),
+        detector=new_detector(n, params.window),
+        memo=memo,
+        log=Log(np.zeros((log_rows, 5), np.int64), np.zeros(log_rows), np.zeros(3, np.int64)),
+        trajectory=Trajectory(positions, np.empty((s.steps + 1, n), np.int8)),
+    )

@@ -1,0 +1,20 @@
+"""The true world on the grid: which cells obstacles and no-fly zones cover (numpy only)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .scenario import Scenario
+
+
+def obstacle_grid(scenario: Scenario) -> np.ndarray:
+    """True obstacle cells (obstacles and no-fly zones) as a uint8 grid indexed [i, j]."""
+    nx, ny = scenario.world.shape
+    grid = np.zeros((nx, ny), np.uint8)
+    res = scenario.world.resolution
+    x0, y0 = scenario.world.origin
+    for o in scenario.obstacles:
+        i0 = round((o.corner[0] - x0) / res)
+        j0 = round((o.corner[1] - y0) / res)
+        grid[i0 : i0 + round(o.size[0] / res), j0 : j0 + round(o.size[1] / res)] = 1
+    return grid
