@@ -1,0 +1,278 @@
+"""Scenario validation: every bound of SPEC section 6, and the warnings of SPEC R14."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import TYPE_CHECKING, Any
+
+from ..errors import ScenarioWarning
+
+if TYPE_CHECKING:
+    from .model import Scenario, Vec2
+
+MAX_CELLS = 25_000_000
+MAX_STEPS = 20_000_000
+MAX_BYTES = 8 * 2**30  # trajectory plus agent maps
+MAX_MARGIN_CELLS = 100
+MAX_AGENTS = 255
+
+
+def _on_grid(value: float, res: float) -> bool:
+    """Is value an integer multiple of res (to 1e-9 relative)?"""
+    q = value / res
+    return abs(q - round(q)) <= 1e-9 * max(1.0, abs(q))
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, tuple):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return f"{v:g}" if isinstance(v, float) else repr(v)
+
+
+def _check_bounds(s: Scenario) -> list[str]:
+    """Every semantic bound of SPEC section 6 (types are already checked)."""
+    p: list[str] = []
+    w, f, a, sim = s.world, s.formation, s.agents, s.sim
+    res = w.resolution
+    positive = [
+        ("world.resolution", res),
+        ("world.size[0]", w.size[0]),
+        ("world.size[1]", w.size[1]),
+        ("formation.radius", f.radius),
+        ("formation.eps_g", f.eps_g),
+        ("formation.eps_a", f.eps_a),
+        ("agents.speed", a.speed),
+        ("agents.detection_radius", a.detection_radius),
+        ("agents.rho", a.rho),
+        ("agents.eps_w", a.eps_w),
+        ("sim.dt", sim.dt),
+        ("sim.t_max", sim.t_max),
+        ("sim.formation_tol", sim.formation_tol),
+        ("sim.deadlock_window", sim.deadlock_window),
+    ]
+    if sim.hold_time is not None:
+        positive.append(("sim.hold_time", sim.hold_time))
+    bad = {key for key, v in positive if v <= 0}
+    p.extend(f"{key} = {_fmt(v)} must be > 0" for key, v in positive if key in bad)
+    grid_ok = not bad & {"world.resolution", "world.size[0]", "world.size[1]"}
+    if grid_ok:  # the grid checks divide by the resolution
+        _check_world(s, p)
+    if not bad & {"agents.speed", "sim.dt"}:
+        _check_motion(s, p, grid_ok)
+        _check_3d(s, p)
+    _check_agents(s, p)
+    if s.n_agents >= 2 and not bad & {"agents.rho", "formation.radius", "formation.eps_a"}:
+        _check_placement(s, p, grid_ok)
+    return p
+
+
+def _check_world(s: Scenario, p: list[str]) -> None:
+    w = s.world
+    res = w.resolution
+    for k, name in enumerate(("x0", "y0")):
+        if not _on_grid(w.origin[k], res):
+            p.append(
+                f"world.origin[{k}] = {_fmt(w.origin[k])} ({name}) must be a multiple of "
+                f"world.resolution = {_fmt(res)}"
+            )
+    for k, name in enumerate(("L", "W")):
+        if not _on_grid(w.size[k], res):
+            p.append(
+                f"world.size[{k}] = {_fmt(w.size[k])} ({name}) must be a multiple of "
+                f"world.resolution = {_fmt(res)}"
+            )
+    nx, ny = w.shape
+    if nx * ny > MAX_CELLS:
+        p.append(f"world: {nx} x {ny} = {nx * ny} cells exceeds the limit of {MAX_CELLS}")
+    x1, y1 = w.origin[0] + w.size[0], w.origin[1] + w.size[1]
+    for k, o in enumerate(s.obstacles):
+        key = f"obstacles[{k}]"
+        for axis in range(2):
+            if not _on_grid(o.corner[axis] - w.origin[axis], res):
+                p.append(
+                    f"{key}.corner[{axis}] = {_fmt(o.corner[axis])} is off the grid "
+                    f"(origin {_fmt(w.origin[axis])} + multiples of {_fmt(res)})"
+                )
+            if o.size[axis] <= 0:
+                p.append(f"{key}.size[{axis}] = {_fmt(o.size[axis])} must be > 0")
+            elif not _on_grid(o.size[axis], res):
+                p.append(
+                    f"{key}.size[{axis}] = {_fmt(o.size[axis])} must be a multiple of "
+                    f"world.resolution = {_fmt(res)}"
+                )
+        ox1, oy1 = o.corner[0] + o.size[0], o.corner[1] + o.size[1]
+        if o.corner[0] < w.origin[0] or o.corner[1] < w.origin[1] or ox1 > x1 or oy1 > y1:
+            p.append(
+                f"{key} = corner {_fmt(o.corner)} size {_fmt(o.size)} extends outside the "
+                f"area [{_fmt(w.origin[0])}, {_fmt(x1)}] x [{_fmt(w.origin[1])}, {_fmt(y1)}]"
+            )
+
+
+def _check_agents(s: Scenario, p: list[str]) -> None:
+    if s.n_agents < 2:
+        p.append(f"agents.starts has {s.n_agents} agent(s); at least 2 are needed")
+    if s.n_agents > MAX_AGENTS:
+        p.append(f"agents.starts has {s.n_agents} agents; at most {MAX_AGENTS} are supported")
+
+
+def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
+    f, a, sim = s.formation, s.agents, s.sim
+    step = a.speed * sim.dt
+    for key, v in (
+        ("agents.eps_w", a.eps_w),
+        ("formation.eps_g", f.eps_g),
+        ("formation.eps_a", f.eps_a),
+    ):
+        if v > 0 and not step < v:
+            p.append(
+                f"{key} = {_fmt(v)} must exceed agents.speed * sim.dt = {_fmt(step)} "
+                "(SPEC section 6)"
+            )
+    if 0 < sim.deadlock_window < 10 * sim.dt:
+        p.append(
+            f"sim.deadlock_window = {_fmt(sim.deadlock_window)} must be at least "
+            f"10 * sim.dt = {_fmt(10 * sim.dt)}"
+        )
+    if sim.t_max > 0 and sim.t_max < sim.dt:
+        p.append(f"sim.t_max = {_fmt(sim.t_max)} must be >= sim.dt = {_fmt(sim.dt)}")
+    if sim.t_max > 0 and s.steps > MAX_STEPS:
+        p.append(f"sim.t_max / sim.dt = {s.steps} steps exceeds the limit of {MAX_STEPS}")
+    elif grid_ok and sim.t_max > 0:
+        nx, ny = s.world.shape
+        need = (s.steps + 1) * s.n_agents * (s.dim * 8 + 1) + s.n_agents * nx * ny * 8
+        if need > MAX_BYTES:
+            p.append(
+                f"the run needs about {need / 2**30:.1f} GiB (trajectory of {s.steps} steps "
+                f"and {s.n_agents} maps of {nx} x {ny} cells); the limit is "
+                f"{MAX_BYTES / 2**30:.0f} GiB: shorten sim.t_max or coarsen world.resolution"
+            )
+    if sim.formation_tol >= 1:
+        p.append(
+            f"sim.formation_tol = {_fmt(sim.formation_tol)} must be < 1 (relative to L_g and l)"
+        )
+    if grid_ok and a.rho > 0 and s.margin_cells > MAX_MARGIN_CELLS:
+        p.append(
+            f"agents.rho = {_fmt(a.rho)} is {s.margin_cells} cells; at most "
+            f"{MAX_MARGIN_CELLS} cells of world.resolution = {_fmt(s.world.resolution)}"
+        )
+
+
+def _check_3d(s: Scenario, p: list[str]) -> None:
+    """Section VI keys: all of them with agents.altitudes, none without."""
+    a, f = s.agents, s.formation
+    keys = {"agents.climb_speed": a.climb_speed, "formation.altitude": f.altitude,
+            "formation.eps_z": f.eps_z}  # fmt: skip
+    if a.altitudes is None:
+        p.extend(f"{k} = {_fmt(v)} is only meaningful with agents.altitudes (a 3D run)"
+                 for k, v in keys.items() if v is not None)  # fmt: skip
+        return
+    p.extend(f"{k}: missing required key for a 3D run (agents.altitudes is set)"
+             for k, v in keys.items() if v is None)  # fmt: skip
+    if len(a.altitudes) != len(a.starts):
+        p.append(
+            f"agents.altitudes has {len(a.altitudes)} values; one per agent "
+            f"({len(a.starts)} starts) is needed"
+        )
+    if a.climb_speed is not None and not 0 < a.climb_speed < a.speed:
+        p.append(
+            f"agents.climb_speed = {_fmt(a.climb_speed)} must lie in (0, agents.speed = "
+            f"{_fmt(a.speed)}) (SPEC section 5)"
+        )
+    if f.eps_z is not None and f.eps_z <= 0:
+        p.append(f"formation.eps_z = {_fmt(f.eps_z)} must be > 0")
+    elif (
+        f.eps_z is not None and a.climb_speed is not None and not a.climb_speed * s.sim.dt < f.eps_z
+    ):
+        p.append(
+            f"formation.eps_z = {_fmt(f.eps_z)} must exceed agents.climb_speed * sim.dt = "
+            f"{_fmt(a.climb_speed * s.sim.dt)}"
+        )
+
+
+def _inside_area(s: Scenario, pt: Vec2) -> bool:
+    (x0, y0), (L, W) = s.world.origin, s.world.size
+    return x0 <= pt[0] < x0 + L and y0 <= pt[1] < y0 + W
+
+
+def _cell_rect(s: Scenario, pt: Vec2) -> tuple[float, float, float, float]:
+    """World rectangle of the grid cell containing pt."""
+    res = s.world.resolution
+    (x0, y0) = s.world.origin
+    i = math.floor((pt[0] - x0) / res)
+    j = math.floor((pt[1] - y0) / res)
+    return (x0 + i * res, y0 + j * res, x0 + (i + 1) * res, y0 + (j + 1) * res)
+
+
+def _rects_meet_open(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+    """Do the interiors of two (xmin, ymin, xmax, ymax) rectangles intersect?"""
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def _check_placement(s: Scenario, p: list[str], grid_ok: bool) -> None:
+    f = s.formation
+    if f.eps_a >= s.side / 2 and s.n_agents >= 2:
+        p.append(
+            f"formation.eps_a = {_fmt(f.eps_a)} must be < l/2 = {s.side / 2:g} "
+            f"(n = {s.n_agents}, l = {s.side:g}) so that l_a = l/2 - eps_a > 0"
+        )
+    (x0, y0), (L, W) = s.world.origin, s.world.size
+    area = f"[{_fmt(x0)}, {_fmt(x0 + L)}) x [{_fmt(y0)}, {_fmt(y0 + W)})"
+    tgt = s.target.position
+    if not _inside_area(s, tgt):
+        p.append(f"target.position = {_fmt(tgt)} lies outside the area {area}")
+    elif grid_ok:
+        cell = _cell_rect(s, tgt)
+        for k, o in enumerate(s.obstacles):
+            if _rects_meet_open(cell, o.inflated(0.0)):
+                p.append(
+                    f"target.position = {_fmt(tgt)} lies inside obstacles[{k}] "
+                    f"(corner {_fmt(o.corner)}, size {_fmt(o.size)})"
+                )
+    rho = s.agents.rho
+    for n, start in enumerate(s.agents.starts):
+        key = f"agents.starts[{n}]"
+        if not _inside_area(s, start):
+            p.append(f"{key} = {_fmt(start)} lies outside the area {area}")
+            continue
+        if not grid_ok:
+            continue
+        cell = _cell_rect(s, start)
+        for k, o in enumerate(s.obstacles):
+            box = o.inflated(rho)
+            if _rects_meet_open(cell, box):
+                p.append(
+                    f"{key} = {_fmt(start)} lies inside obstacles[{k}] inflated by "
+                    f"agents.rho = {_fmt(rho)} (x in [{box[0]:g}, {box[2]:g}], "
+                    f"y in [{box[1]:g}, {box[3]:g}]); its grid cell must be white"
+                )
+
+
+def _warn_obstacles_near_target(s: Scenario) -> None:
+    """SPEC R14: obstacles are not avoided inside B(p_g, D); warn when one is there.
+
+    Also warn when the formation circle (with the avoidance band) leaves the area: the
+    agents would fly outside Omega_E, where a map marks them on the nearest border cell.
+    """
+    gx, gy = s.target.position
+    (x0, y0), (L, W) = s.world.origin, s.world.size
+    reach = s.formation.radius + s.formation.eps_g + s.side / 2
+    if min(gx - x0, x0 + L - gx, gy - y0, y0 + W - gy) < reach:
+        warnings.warn(
+            f"{s.name}: the formation circle L_g + eps_g + l/2 = {reach:g} around the target "
+            "reaches outside the area; agents may leave it",
+            ScenarioWarning,
+            stacklevel=3,
+        )
+    D = s.switch_radius
+    for k, o in enumerate(s.obstacles):
+        xmin, ymin, xmax, ymax = o.inflated(s.agents.rho)
+        dx = max(xmin - gx, 0.0, gx - xmax)
+        dy = max(ymin - gy, 0.0, gy - ymax)
+        if math.hypot(dx, dy) <= D:
+            warnings.warn(
+                f"{s.name}: obstacles[{k}] inflated by rho meets B(p_g, D = {D:g}); "
+                "phase 2 does not avoid obstacles (SPEC R14)",
+                ScenarioWarning,
+                stacklevel=3,
+            )

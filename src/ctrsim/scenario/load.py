@@ -1,0 +1,109 @@
+"""Loading scenarios: from parsed TOML data, text, a file or a built-in name; overrides."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from ..errors import ScenarioError
+from .checks import _check_bounds, _warn_obstacles_near_target
+from .model import Agents, Formation, Obstacle, Scenario, Sim, Target, World
+from .reader import _Reader, packaged_names, read_toml_source
+
+_SECTIONS: dict[str, type] = {
+    "world": World,
+    "target": Target,
+    "formation": Formation,
+    "agents": Agents,
+    "sim": Sim,
+}
+
+
+def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scenario:
+    """Build and validate a Scenario from parsed TOML data; raise ScenarioError on any problem."""
+    reader = _Reader()
+    known = {"name", "description", "obstacles", *_SECTIONS}
+    for key in data:
+        if key not in known:
+            reader.problems.append(f"{key}: unknown top-level key (known: {', '.join(known)})")
+    name = data.get("name")
+    if name is None:
+        reader.problems.append("name: missing required key")
+    elif not isinstance(name, str) or not name:
+        reader.problems.append(f"name = {name!r} must be a non-empty string")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        reader.problems.append(f"description = {description!r} must be a string")
+    sections = {key: reader.table(cls, key, data.get(key)) for key, cls in _SECTIONS.items()}
+    raw_obstacles = data.get("obstacles", [])
+    if not isinstance(raw_obstacles, list):
+        reader.problems.append("obstacles must be an array of tables [[obstacles]]")
+        raw_obstacles = []
+    obstacles = tuple(
+        reader.table(Obstacle, f"obstacles[{k}]", o) for k, o in enumerate(raw_obstacles)
+    )
+    scenario = Scenario(name=name if isinstance(name, str) and name else "unnamed",
+                        description=description if isinstance(description, str) else "",
+                        obstacles=obstacles, **sections)  # fmt: skip
+    # bounds of everything that could be read; those involving an unreadable key are moot
+    problems = reader.problems + [
+        p for p in _check_bounds(scenario) if not any(key in p for key in reader.failed)
+    ]
+    if problems:
+        raise ScenarioError(problems, source)
+    _warn_obstacles_near_target(scenario)
+    return scenario
+
+
+def builtin_names() -> list[str]:
+    """Names of the scenarios shipped with ctrsim."""
+    return packaged_names("scenarios")
+
+
+def load_scenario(path_or_name: str | Path) -> Scenario:
+    """Load a scenario from a .toml path or a built-in name (see builtin_names())."""
+    text_path = str(path_or_name)
+    try:
+        found = read_toml_source(text_path, "scenarios")
+    except FileNotFoundError:
+        raise ScenarioError([f"{text_path}: no such scenario file"], text_path) from None
+    if found is None:
+        names = ", ".join(builtin_names())
+        raise ScenarioError(
+            [f"{text_path!r} is neither a .toml file nor a built-in scenario ({names})"],
+            text_path,
+        )
+    raw, source = found
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError([f"{text_path}: not UTF-8 text ({exc.reason} at byte {exc.start})"],
+                            text_path) from None  # fmt: skip
+    return loads_scenario(text, source)
+
+
+def loads_scenario(text: str, source: str | None = None) -> Scenario:
+    """Parse scenario TOML text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError([f"not valid TOML: {exc}"], source) from None
+    return scenario_from_dict(data, source)
+
+
+def with_overrides(scenario: Scenario, overrides: dict[str, Any]) -> Scenario:
+    """A copy of scenario with dotted keys (e.g. "sim.memory") set, validated again."""
+    data = scenario.to_dict()
+    problems = []
+    for dotted, value in overrides.items():
+        section, _, key = dotted.partition(".")
+        if not key:
+            data[section] = value
+        elif isinstance(data.get(section), dict):
+            data[section][key] = value
+        else:
+            problems.append(f"{dotted}: no such table [{section}] to set a key in")
+    if problems:
+        raise ScenarioError(problems, scenario.name)
+    return scenario_from_dict(data, f"{scenario.name} with overrides")

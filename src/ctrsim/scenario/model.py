@@ -1,0 +1,200 @@
+"""The scenario model: frozen dataclasses and their derived values (SPEC section 1)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import ScenarioError
+from .checks import _check_bounds, _warn_obstacles_near_target
+from .reader import dump_toml
+
+MEMORY_MODES = ("none", "static")  # SPEC R2
+REPLAN_POLICIES = ("on-change", "on-conflict")  # SPEC R6
+DEADLOCK_MODES = ("off", "detect", "resolve")  # SPEC R8
+OBSTACLE_KINDS = ("obstacle", "no-fly")
+
+Vec2 = tuple[float, float]
+
+
+def _kind(kind: str, **extra: Any) -> Any:
+    """Field metadata telling the generic TOML reader how to parse a key."""
+    return {"kind": kind, **extra}
+
+
+@dataclass(frozen=True)
+class World:
+    """Area of interest Omega_E = [x0, x0+L] x [y0, y0+W] on a grid of step delta_r (eq. 3)."""
+
+    origin: Vec2 = field(metadata=_kind("vec2"))
+    size: Vec2 = field(metadata=_kind("vec2"))
+    resolution: float = field(metadata=_kind("float"))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Number of grid cells along x and y."""
+        return (round(self.size[0] / self.resolution), round(self.size[1] / self.resolution))
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """An axis-aligned rectangle on the grid (eq. 4): an obstacle or a no-fly zone."""
+
+    corner: Vec2 = field(metadata=_kind("vec2"))
+    size: Vec2 = field(metadata=_kind("vec2"))
+    kind: str = field(default="obstacle", metadata=_kind("choice", choices=OBSTACLE_KINDS))
+
+    def inflated(self, rho: float) -> tuple[float, float, float, float]:
+        """The rectangle grown by rho on every side (eq. 6) as (xmin, ymin, xmax, ymax)."""
+        x, y = self.corner
+        return (x - rho, y - rho, x + self.size[0] + rho, y + self.size[1] + rho)
+
+
+@dataclass(frozen=True)
+class Target:
+    """The stationary target p_g, known to every agent."""
+
+    position: Vec2 = field(metadata=_kind("vec2"))
+
+
+@dataclass(frozen=True)
+class Formation:
+    """Circle radius L_g and the bands eps_g (eq. 12) and eps_a (eq. 17)."""
+
+    radius: float = field(metadata=_kind("float"))
+    eps_g: float = field(metadata=_kind("float"))
+    eps_a: float = field(metadata=_kind("float"))
+    altitude: float | None = field(default=None, metadata=_kind("float"))  # z_d, 3D only
+    eps_z: float | None = field(default=None, metadata=_kind("float"))  # 3D only
+
+
+@dataclass(frozen=True)
+class Agents:
+    """Constant speed vbar, detection radius r_d, inflation rho, waypoint ball eps_w, starts."""
+
+    speed: float = field(metadata=_kind("float"))
+    detection_radius: float = field(metadata=_kind("float"))
+    rho: float = field(metadata=_kind("float"))
+    eps_w: float = field(metadata=_kind("float"))
+    starts: tuple[Vec2, ...] = field(metadata=_kind("points"))
+    altitudes: tuple[float, ...] | None = field(default=None, metadata=_kind("floats"))  # 3D
+    climb_speed: float | None = field(default=None, metadata=_kind("float"))  # vbar_z, 3D
+
+
+@dataclass(frozen=True)
+class Sim:
+    """Step, horizon, memory mode (R2), replan policy (R6) and the formation criterion."""
+
+    dt: float = field(metadata=_kind("float"))
+    t_max: float = field(metadata=_kind("float"))
+    memory: str = field(default="none", metadata=_kind("choice", choices=MEMORY_MODES))
+    replan: str = field(default="on-change", metadata=_kind("choice", choices=REPLAN_POLICIES))
+    formation_tol: float = field(default=0.05, metadata=_kind("float"))
+    hold_time: float | None = field(default=None, metadata=_kind("float"))
+    deadlock: str = field(default="detect", metadata=_kind("choice", choices=DEADLOCK_MODES))
+    deadlock_window: float = field(default=60.0, metadata=_kind("float"))  # T_dl, SPEC R8
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole scenario as read from its TOML file; derived values are properties."""
+
+    name: str
+    world: World
+    target: Target
+    formation: Formation
+    agents: Agents
+    sim: Sim
+    obstacles: tuple[Obstacle, ...] = ()
+    description: str = ""
+
+    @property
+    def n_agents(self) -> int:
+        """Number of agents n."""
+        return len(self.agents.starts)
+
+    @property
+    def dim(self) -> int:
+        """2, or 3 when agents.altitudes is given (Section VI)."""
+        return 2 if self.agents.altitudes is None else 3
+
+    @property
+    def start_positions(self) -> tuple[tuple[float, ...], ...]:
+        """Starts as (x, y) or, in 3D, (x, y, z)."""
+        if self.agents.altitudes is None:
+            return self.agents.starts
+        return tuple(
+            (*p, z) for p, z in zip(self.agents.starts, self.agents.altitudes, strict=False)
+        )
+
+    @property
+    def side(self) -> float:
+        """Polygon side l = 2 L_g sin(pi/n) (sqrt(3) L_g for n = 3)."""
+        return 2.0 * self.formation.radius * math.sin(math.pi / self.n_agents)
+
+    @property
+    def l_a(self) -> float:
+        """Avoidance distance l_a = l/2 - eps_a (so that l_a + eps_a = l/2)."""
+        return self.side / 2.0 - self.formation.eps_a
+
+    @property
+    def switch_radius(self) -> float:
+        """Phase-switch radius D = 2 l + L_g."""
+        return 2.0 * self.side + self.formation.radius
+
+    @property
+    def hold_time(self) -> float:
+        """Time the formation must hold to count as reached (default one revolution)."""
+        if self.sim.hold_time is not None:
+            return self.sim.hold_time
+        return 2.0 * math.pi * self.formation.radius / self.agents.speed
+
+    @property
+    def steps(self) -> int:
+        """Number of Euler steps, round(t_max / dt)."""
+        return round(self.sim.t_max / self.sim.dt)
+
+    @property
+    def margin_cells(self) -> int:
+        """Gray margin width in cells, ceil(rho / delta_r) (SPEC R3)."""
+        q = self.agents.rho / self.world.resolution
+        return max(1, math.ceil(q - 1e-9 * max(1.0, q))) if q > 0 else 0
+
+    def validate(self, warn: bool = True) -> Scenario:
+        """Check every bound of SPEC section 6; raise ScenarioError listing all problems."""
+        problems = _check_bounds(self)
+        if problems:
+            raise ScenarioError(problems, self.name)
+        if warn:
+            _warn_obstacles_near_target(self)
+        return self
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as plain TOML-ready data (optional keys at their value omitted if None)."""
+        out: dict[str, Any] = {"name": self.name, "description": self.description}
+        for section in ("world", "target", "formation", "agents", "sim"):
+            out[section] = _table_to_dict(getattr(self, section))
+        if self.obstacles:
+            out["obstacles"] = [_table_to_dict(o) for o in self.obstacles]
+        return out
+
+    def to_toml(self) -> str:
+        """Serialise to TOML text that load_scenario reads back to an equal Scenario."""
+        return dump_toml(self.to_dict())
+
+
+def _table_to_dict(obj: Any) -> dict[str, Any]:
+    """Dataclass fields as lists/scalars, None values dropped."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if value is None:
+            continue
+        if f.metadata["kind"] == "points":
+            value = [list(p) for p in value]
+        elif f.metadata["kind"] in ("vec2", "floats"):
+            value = list(value)
+        out[f.name] = value
+    return out

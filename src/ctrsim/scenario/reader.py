@@ -1,0 +1,199 @@
+"""The strict TOML reader and writer shared by the scenario and the sweep loaders.
+
+`_Reader` converts raw TOML tables into dataclasses whose fields carry a `kind` in their
+metadata, collecting every problem instead of stopping at the first; `dump_toml` writes
+the plain data back; `packaged_names` and `read_toml_source` find a file by path or by
+the name of one shipped in a data folder of ctrsim (scenarios/, sweeps/).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from importlib import resources
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .model import Vec2
+
+
+_TOML_ESCAPES = {"\\": "\\\\", '"': '\\"', "\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f",
+                 "\r": "\\r"}  # fmt: skip
+
+
+def _toml_char(c: str) -> str:
+    """One character of a TOML basic string, escaped where TOML requires it."""
+    if c in _TOML_ESCAPES:
+        return _TOML_ESCAPES[c]
+    if ord(c) < 0x20 or ord(c) == 0x7F:
+        return f"\\u{ord(c):04x}"
+    return c
+
+
+def _toml_value(value: Any) -> str:
+    """One TOML value: strings, booleans, finite numbers and nested lists."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + "".join(_toml_char(c) for c in value) + '"'
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {type(value).__name__} to TOML")
+
+
+def dump_toml(data: dict[str, Any]) -> str:
+    """Write a dict of scalars, tables and arrays of tables as TOML (enough for ctrsim files)."""
+    lines: list[str] = []
+    tables: list[tuple[str, dict[str, Any]]] = []
+    arrays: list[tuple[str, list[dict[str, Any]]]] = []
+    for key, value in data.items():
+        if isinstance(value, dict):
+            tables.append((key, value))
+        elif isinstance(value, list) and value and all(isinstance(v, dict) for v in value):
+            arrays.append((key, value))
+        else:
+            lines.append(f"{key} = {_toml_value(value)}")
+    for key, table in tables:
+        lines.append(f"\n[{key}]")
+        lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
+    for key, items in arrays:
+        for item in items:
+            lines.append(f"\n[[{key}]]")
+            lines.extend(f"{k} = {_toml_value(v)}" for k, v in item.items())
+    return "\n".join(lines) + "\n"
+
+
+class _Reader:
+    """Collects every problem while converting raw TOML data into dataclasses."""
+
+    def __init__(self) -> None:
+        self.problems: list[str] = []
+        self.failed: list[str] = []  # key paths that could not be read
+
+    def number(self, path: str, value: Any) -> float | None:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            self.problems.append(f"{path} = {value!r} must be a number")
+            return None
+        try:
+            number = float(value)
+        except OverflowError:
+            number = math.inf
+        if not math.isfinite(number):
+            shown = (
+                value
+                if isinstance(value, float)
+                else f"{number} (an integer of {len(str(value))} digits)"
+            )
+            self.problems.append(f"{path} = {shown} must be finite")
+            return None
+        return number
+
+    def vec2(self, path: str, value: Any) -> Vec2 | None:
+        if not isinstance(value, list | tuple) or len(value) != 2:
+            self.problems.append(f"{path} = {value!r} must be a list of 2 numbers [x, y]")
+            return None
+        x, y = (self.number(f"{path}[{k}]", v) for k, v in enumerate(value))
+        return None if x is None or y is None else (x, y)
+
+    def points(self, path: str, value: Any) -> tuple[Vec2, ...] | None:
+        if not isinstance(value, list | tuple):
+            self.problems.append(f"{path} = {value!r} must be a list of [x, y] points")
+            return None
+        pts = [self.vec2(f"{path}[{k}]", v) for k, v in enumerate(value)]
+        if any(p is None for p in pts):
+            return None
+        return tuple(p for p in pts if p is not None)
+
+    def floats(self, path: str, value: Any) -> tuple[float, ...] | None:
+        if not isinstance(value, list | tuple):
+            self.problems.append(f"{path} = {value!r} must be a list of numbers")
+            return None
+        values = [self.number(f"{path}[{k}]", v) for k, v in enumerate(value)]
+        if any(v is None for v in values):
+            return None
+        return tuple(v for v in values if v is not None)
+
+    def convert(self, path: str, meta: dict[str, Any], value: Any) -> Any:
+        kind = meta["kind"]
+        if kind == "float":
+            return self.number(path, value)
+        if kind == "vec2":
+            return self.vec2(path, value)
+        if kind == "points":
+            return self.points(path, value)
+        if kind == "floats":
+            return self.floats(path, value)
+        if kind == "choice":
+            if value not in meta["choices"]:
+                allowed = ", ".join(repr(c) for c in meta["choices"])
+                self.problems.append(f"{path} = {value!r} must be one of {allowed}")
+                return None
+            return value
+        raise AssertionError(kind)
+
+    def table(self, cls: type, path: str, raw: Any) -> Any:
+        """Build dataclass cls from the TOML table raw.
+
+        A key that is missing or unreadable gets a stand-in value and its path goes into
+        self.failed, so the bounds of the other keys can still be checked (and problems
+        that involve a failed key are not reported twice).
+        """
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        if not isinstance(raw, dict):
+            if raw is None:
+                self.problems.append(f"[{path}]: missing required table")
+            else:
+                self.problems.append(f"{path} must be a table, got {raw!r}")
+            raw = {}
+        for key in raw:
+            if key not in fields:
+                known = ", ".join(fields)
+                self.problems.append(f"{path}.{key}: unknown key (known keys: {known})")
+        values: dict[str, Any] = {}
+        for name, f in fields.items():
+            value = None
+            if name in raw:
+                value = self.convert(f"{path}.{name}", f.metadata, raw[name])
+            elif f.default is dataclasses.MISSING:
+                self.problems.append(f"{path}.{name}: missing required key")
+            else:
+                continue
+            if value is None:
+                self.failed.append(f"{path}.{name}")
+                value = (
+                    _STAND_IN[f.metadata["kind"]] if f.default is dataclasses.MISSING else f.default
+                )
+            values[name] = value
+        return cls(**values)
+
+
+_STAND_IN = {"float": 1.0, "vec2": (0.0, 0.0), "points": ((0.0, 0.0), (1.0, 1.0)), "floats": None}
+
+
+def packaged_names(folder: str) -> list[str]:
+    """Names of the .toml files shipped in one of ctrsim's data folders."""
+    entries = (resources.files("ctrsim") / folder).iterdir()
+    return sorted(p.name[:-5] for p in entries if p.name.endswith(".toml"))
+
+
+def read_toml_source(path_or_name: str | Path, folder: str) -> tuple[bytes, str] | None:
+    """(bytes, source) of a .toml path or of a name shipped in folder; None if neither.
+
+    A path that looks like a file (ends in .toml, or exists) but is not one raises
+    FileNotFoundError.
+    """
+    text_path = str(path_or_name)
+    path = Path(text_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise FileNotFoundError(text_path)
+        return path.read_bytes(), text_path
+    if text_path in packaged_names(folder):
+        data = (resources.files("ctrsim") / folder / f"{text_path}.toml").read_bytes()
+        return data, f"built-in {text_path}"
+    return None
