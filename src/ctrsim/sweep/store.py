@@ -1,0 +1,108 @@
+"""DIR/results.sqlite: the rows of a sweep's runs, written as they finish and read back."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+from typing import Any
+
+from .spec import Sweep, SweepError
+
+METRIC_COLUMNS = (
+    "formation_reached", "time_to_formation", "final_radius_error_max", "final_side_error_max",
+    "min_interagent_distance", "min_obstacle_clearance", "steps_inside_obstacle", "replans",
+    "no_path_events", "deadlocks", "path_length", "ranks", "sim_time", "steps", "wall_time",
+    "final_altitude_error_max",
+)  # fmt: skip
+
+
+def _quote(name: str) -> str:
+    return '"' + name.replace('"', '""') + '"'
+
+
+class Store:
+    """DIR/results.sqlite: one row per run, committed as it arrives."""
+
+    def __init__(self, directory: Path, sweep: Sweep) -> None:
+        directory.mkdir(parents=True, exist_ok=True)
+        try:
+            self.db = sqlite3.connect(directory / "results.sqlite")
+            self._open(sweep, directory)
+        except sqlite3.Error as exc:
+            raise SweepError(f"{directory}: results.sqlite is not a ctrsim sweep ({exc})") from None
+
+    def _open(self, sweep: Sweep, directory: Path) -> None:
+        self.keys = sweep.keys
+        cols = ["run_id INTEGER PRIMARY KEY", "point INTEGER", "rep INTEGER", "seed TEXT",
+                *(f"{_quote(k)}" for k in self.keys), "status TEXT", "error TEXT",
+                *(_quote(m) for m in METRIC_COLUMNS)]  # fmt: skip
+        self.db.execute(f"CREATE TABLE IF NOT EXISTS runs ({', '.join(cols)})")
+        self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
+        found = self.db.execute("SELECT value FROM meta WHERE key = 'fingerprint'").fetchone()
+        if found is None:
+            self.db.execute("INSERT INTO meta VALUES ('fingerprint', ?)", (sweep.fingerprint(),))
+            self.db.execute(
+                "INSERT INTO meta VALUES ('sweep', ?)", (json.dumps(_sweep_json(sweep)),)
+            )
+            self.db.commit()
+        elif found[0] != sweep.fingerprint():
+            raise SweepError(f"{directory} holds the results of a different sweep; choose "
+                             "another --out or delete results.sqlite")  # fmt: skip
+
+    def done(self) -> set[int]:
+        """run_ids already stored."""
+        return {r[0] for r in self.db.execute("SELECT run_id FROM runs")}
+
+    def add(self, row: dict[str, Any]) -> None:
+        """Insert one run's row and commit."""
+        names = ["run_id", "point", "rep", "seed", *self.keys, "status", "error",
+                 *METRIC_COLUMNS]  # fmt: skip
+        values = [_sql_value(row.get(n)) for n in names]
+        marks = ", ".join("?" * len(names))
+        self.db.execute(f"INSERT OR REPLACE INTO runs ({', '.join(map(_quote, names))}) "
+                        f"VALUES ({marks})", values)  # fmt: skip
+        self.db.commit()
+
+    def close(self) -> None:
+        """Close the database."""
+        self.db.close()
+
+
+def _sql_value(v: Any) -> Any:
+    """Lists and dicts as JSON; booleans as 0/1; None stays NULL."""
+    if isinstance(v, list | dict | tuple):
+        return json.dumps(v)
+    if isinstance(v, bool):
+        return int(v)
+    return v
+
+
+def _sweep_json(sweep: Sweep) -> dict[str, Any]:
+    return {"name": sweep.name, "scenario": sweep.scenario, "generator": sweep.generator,
+            "runs_per_point": sweep.runs_per_point, "seed": sweep.seed,
+            "grid": [[k, list(v)] for k, v in sweep.grid], "perturb": sweep.perturb}  # fmt: skip
+
+
+def read_rows(directory: str | Path) -> tuple[list[tuple[str, list[Any]]], list[dict[str, Any]]]:
+    """The grid ((key, values) pairs) and every stored row of a sweep folder."""
+    path = Path(directory) / "results.sqlite"
+    if not path.is_file():
+        raise SweepError(f"{directory}: no results.sqlite (run ctrsim sweep first)")
+    db = sqlite3.connect(path)
+    try:
+        meta = json.loads(db.execute("SELECT value FROM meta WHERE key = 'sweep'").fetchone()[0])
+        cur = db.execute("SELECT * FROM runs ORDER BY run_id")
+        names = [d[0] for d in cur.description]
+        rows = [dict(zip(names, r, strict=True)) for r in cur.fetchall()]
+    except (sqlite3.Error, TypeError) as exc:
+        raise SweepError(f"{directory}: not a ctrsim sweep folder ({exc})") from None
+    finally:
+        db.close()
+    for row in rows:
+        for key in ("path_length", "ranks"):
+            if isinstance(row.get(key), str):
+                row[key] = json.loads(row[key])
+        if row.get("formation_reached") is not None:
+            row["formation_reached"] = bool(row["formation_reached"])
+    return [(k, v) for k, v in meta["grid"]], rows
