@@ -8,7 +8,8 @@ from scipy import ndimage
 
 from ctrsim import Scenario, loads_scenario
 from ctrsim.geometry import BLACK, GRAY, WHITE
-from ctrsim.gridmap import AgentMap, obstacle_grid
+from ctrsim.gridmap import AgentMap
+from ctrsim.world import obstacle_grid
 
 Rect = tuple[float, float, float, float]  # corner x, corner y, size x, size y
 

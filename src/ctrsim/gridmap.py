@@ -16,22 +16,10 @@ from numba import njit
 from .arrays import lazy_zeros, widened
 from .geometry import BLACK, GRAY, WHITE
 from .scenario import Scenario
+from .world import obstacle_grid as obstacle_grid
 
 DIRTY_CAPACITY = 1 << 16
 N_DIRTY, N_DIFF, OVERFLOW, FINGERPRINT = 0, 1, 2, 3
-
-
-def obstacle_grid(scenario: Scenario) -> np.ndarray:
-    """True obstacle cells (obstacles and no-fly zones) as a uint8 grid indexed [i, j]."""
-    nx, ny = scenario.world.shape
-    grid = np.zeros((nx, ny), np.uint8)
-    res = scenario.world.resolution
-    x0, y0 = scenario.world.origin
-    for o in scenario.obstacles:
-        i0 = round((o.corner[0] - x0) / res)
-        j0 = round((o.corner[1] - y0) / res)
-        grid[i0 : i0 + round(o.size[0] / res), j0 : j0 + round(o.size[1] / res)] = 1
-    return grid
 
 
 @njit(cache=True, no_cfunc_wrapper=True)

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .gridmap import obstacle_grid
+from .world import obstacle_grid
 
 if TYPE_CHECKING:
     from .result import Result

@@ -1,0 +1,23 @@
+"""The true world as arrays, without numba: what the engine senses and the metrics check."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+
+def obstacle_grid(scenario: Scenario) -> np.ndarray:
+    """True obstacle cells (obstacles and no-fly zones) as a uint8 grid indexed [i, j]."""
+    nx, ny = scenario.world.shape
+    grid = np.zeros((nx, ny), np.uint8)
+    res = scenario.world.resolution
+    x0, y0 = scenario.world.origin
+    for o in scenario.obstacles:
+        i0 = round((o.corner[0] - x0) / res)
+        j0 = round((o.corner[1] - y0) / res)
+        grid[i0 : i0 + round(o.size[0] / res), j0 : j0 + round(o.size[1] / res)] = 1
+    return grid

@@ -1,0 +1,57 @@
+"""The module layout: which modules stay free of numba."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "ctrsim"
+
+NUMBA_FREE = [
+    "ctrsim.metrics",
+    "ctrsim.world",
+    *sorted(f"ctrsim.viz.{p.stem}" for p in (SRC / "viz").glob("*.py") if p.stem != "__init__"),
+]
+
+# Imports one module as if ctrsim/__init__.py were empty, then reports whether numba and
+# which ctrsim modules got loaded.
+_PROBE = """
+import importlib, importlib.util, json, sys
+package = importlib.util.module_from_spec(importlib.util.find_spec("ctrsim"))
+sys.modules["ctrsim"] = package  # the package, its __init__ not run
+importlib.import_module(sys.argv[1])
+print(json.dumps({"numba": "numba" in sys.modules,
+                  "ctrsim": sorted(m for m in sys.modules if m.startswith("ctrsim."))}))
+"""
+
+
+def _imports(module: str) -> dict:
+    """What importing module in a fresh interpreter loads (ctrsim/__init__.py not run)."""
+    out = subprocess.run([sys.executable, "-c", _PROBE, module], capture_output=True,
+                         text=True, check=True)  # fmt: skip
+    return json.loads(out.stdout)
+
+
+@pytest.mark.parametrize("module", NUMBA_FREE)
+def test_module_does_not_import_numba(module: str) -> None:
+    """metrics, world and the viz modules load no numba, directly or through what they import.
+
+    `import ctrsim.X` runs ctrsim/__init__.py first, which imports ctrsim.sim (for
+    ctrsim.simulate) and so numba: checked that way, numba would always be loaded. The
+    probe therefore makes the ctrsim package without running its __init__ and imports the
+    module in a fresh interpreter: what is loaded then is the module's own import closure
+    at import time (imports inside functions, e.g. matplotlib or ctrsim.sim, run later).
+    A module-level import of gridmap, planning, control, stepper, sim, geometry, warmup or
+    the sweep runners, direct or indirect, fails this test.
+    """
+    found = _imports(module)
+    assert not found["numba"], f"{module} imports numba through: {found['ctrsim']}"
+
+
+def test_the_probe_sees_numba_where_it_is() -> None:
+    """The probe is not blind: gridmap compiles kernels with numba at import."""
+    assert _imports("ctrsim.gridmap")["numba"]
