@@ -1,7 +1,8 @@
-"""The module layout: which modules stay free of numba."""
+"""The module layout: which modules stay free of numba, what the viz modules share."""
 
 from __future__ import annotations
 
+import ast
 import json
 import subprocess
 import sys
@@ -55,3 +56,14 @@ def test_module_does_not_import_numba(module: str) -> None:
 def test_the_probe_sees_numba_where_it_is() -> None:
     """The probe is not blind: gridmap compiles kernels with numba at import."""
     assert _imports("ctrsim.gridmap")["numba"]
+
+
+@pytest.mark.parametrize("path", sorted((SRC / "viz").glob("*.py")), ids=lambda p: p.name)
+def test_viz_module_imports_no_private_name(path: Path) -> None:
+    """The viz modules share ctrsim.viz.style, not each other's (or anyone's) private names."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    private = [f"from {'.' * node.level}{node.module or ''} import {alias.name}"
+               for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
+               and node.module != "__future__"
+               for alias in node.names if alias.name.startswith("_")]  # fmt: skip
+    assert private == []

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import CtrsimError
 from ..progress import show_progress
-from .plot import _agent_style
+from .style import NO_FLY_STYLE, agent_colour
 
 if TYPE_CHECKING:
     from ..result import Result
@@ -72,8 +72,7 @@ class _Frames:
             xmin, ymin, xmax, ymax = o.inflated(s.agents.rho)
             ax.add_patch(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, color="0.8", lw=0))
         for o in s.obstacles:
-            style = ({"facecolor": "0.15", "hatch": "xx", "edgecolor": "tab:red"}
-                     if o.kind == "no-fly" else {"facecolor": "black"})  # fmt: skip
+            style = NO_FLY_STYLE if o.kind == "no-fly" else {"facecolor": "black"}
             ax.add_patch(Rectangle(o.corner, *o.size, **style))
         g = s.target.position
         ax.add_patch(Circle(g, s.formation.radius, fill=False, ls="--", ec="0.3"))
@@ -85,7 +84,7 @@ class _Frames:
         self.time = ax.set_title("")
         self.agents = []
         for i in range(s.n_agents):
-            colour = _agent_style(i)["color"]
+            colour = agent_colour(i)
             self.agents.append({
                 "disk": ax.add_patch(Circle((0, 0), s.agents.detection_radius, color=colour,
                                             alpha=0.08, lw=0)),

@@ -7,18 +7,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .style import NO_FLY_STYLE, agent_style
+
 if TYPE_CHECKING:
     from ..result import Result
-
-AGENT_COLOURS = ("tab:blue", "tab:green", "tab:red", "tab:purple", "tab:orange", "tab:brown",
-                 "tab:pink", "tab:olive", "tab:cyan", "tab:gray")  # fmt: skip
-LINE_STYLES = ("-", "--", ":", "-.")
-
-
-def _agent_style(i: int) -> dict:
-    """Colour and line style of agent i: unique for up to 40 agents."""
-    n = len(AGENT_COLOURS)
-    return {"color": AGENT_COLOURS[i % n], "linestyle": LINE_STYLES[(i // n) % len(LINE_STYLES)]}
 
 
 def _ordinal(k: int) -> str:
@@ -53,7 +45,7 @@ def trajectory_figure(result: Result):
         )
         labelled.add("margin")
         if o.kind == "no-fly":
-            style = {"facecolor": "0.15", "hatch": "xx", "edgecolor": "tab:red", "linewidth": 1.2}
+            style = {**NO_FLY_STYLE, "linewidth": 1.2}
         else:
             style = {"facecolor": "black", "edgecolor": "black"}
         label = "no-fly zone" if o.kind == "no-fly" else "obstacle"
@@ -65,7 +57,7 @@ def trajectory_figure(result: Result):
         labelled.add(label)
     pos = result.positions
     for i in range(s.n_agents):
-        style = _agent_style(i)
+        style = agent_style(i)
         colour = style["color"]
         k = int(result.rank[i])
         ax.plot(
@@ -159,7 +151,7 @@ def trajectory_figure_3d(result: Result):
     ax = fig.add_subplot(projection="3d")
     pos = result.positions
     for i in range(s.n_agents):
-        style = _agent_style(i)
+        style = agent_style(i)
         colour = style["color"]
         ax.plot(pos[:, i, 0], pos[:, i, 1], pos[:, i, 2], **style, linewidth=1.2,
                 label=f"agent {i}: {_ordinal(int(result.rank[i]))}")  # fmt: skip

@@ -20,8 +20,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..result import Result
-from .plot import AGENT_COLOURS
 from .series import KINDS, series_figure
+from .style import agent_colour
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -77,7 +77,7 @@ def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
     agents = []
     for i in range(s.n_agents):
         agents.append({
-            "colour": to_hex(AGENT_COLOURS[i % len(AGENT_COLOURS)]),
+            "colour": to_hex(agent_colour(i)),
             "x": _rounded(pos[:, i, 0]),
             "y": _rounded(pos[:, i, 1]),
             "z": _rounded(pos[:, i, 2]) if pos.shape[-1] == 3 else None,

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..metrics import radius_errors, side_errors
-from .plot import _agent_style
+from .style import agent_colour, agent_style
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -31,7 +31,7 @@ def _errors(ax_r, ax_s, result: Result) -> None:
     target = np.asarray(s.target.position)
     rad = radius_errors(result.positions[take], target, s.formation.radius)
     for i in range(s.n_agents):
-        ax_r.plot(t, rad[:, i], label=f"agent {i}", linewidth=1.0, **_agent_style(i))
+        ax_r.plot(t, rad[:, i], label=f"agent {i}", linewidth=1.0, **agent_style(i))
     tol = s.sim.formation_tol
     ax_r.axhline(tol * s.formation.radius, color="black", linestyle="--", linewidth=0.8,
                  label="tolerance")  # fmt: skip
@@ -73,7 +73,7 @@ def _phases(ax, result: Result) -> None:
     for i in range(s.n_agents):
         entered = np.flatnonzero(result.phase[:, i] == 2)
         end = t[-1]
-        colour = _agent_style(i)["color"]
+        colour = agent_colour(i)
         if len(entered):
             k = entered[0]
             ax.barh(i, t[k] - t[0], left=t[0], color=colour, alpha=0.35, height=0.6)
