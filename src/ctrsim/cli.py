@@ -230,15 +230,8 @@ def _run_dir(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by ctrsim run")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ctrsim command."""
-    parser = argparse.ArgumentParser(
-        prog="ctrsim",
-        description="Decentralized multi-UAV close target reconnaissance: plan with A* on "
-        "sensed grid maps, then circle the target in a regular polygon.",
-    )
-    parser.add_argument("--version", action="version", version=f"ctrsim {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+def _add_run(sub) -> None:
+    """ctrsim run SCENARIO: simulate and write a run folder."""
     run = _command(
         sub, cmd_run,
         "run", help="simulate a scenario and write its run folder",
@@ -258,6 +251,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--report", action="store_true",
                      help="also write report.html into DIR (see ctrsim report)")  # fmt: skip
+
+
+def _add_run_folder_commands(sub) -> None:
+    """ctrsim animate, plot and report: the commands that read a run folder."""
     anim = _command(
         sub, cmd_animate,
         "animate", help="animate a run folder (GIF, or MP4 with the video extra)",
@@ -295,6 +292,10 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     _run_dir(rep)
     rep.add_argument("--out", metavar="FILE", help="output file (default RUN_DIR/report.html)")
+
+
+def _add_sweep_commands(sub) -> None:
+    """ctrsim sweep and sweep-report."""
     swp = _command(
         sub, cmd_sweep,
         "sweep", help="run a Monte Carlo sweep (resumable)",
@@ -322,6 +323,10 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     srep.add_argument("dir", metavar="DIR", help="a folder written by ctrsim sweep")
     srep.add_argument("--csv", action="store_true", help="also export every run to runs.csv")
+
+
+def _add_scenario_commands(sub) -> None:
+    """ctrsim validate and list: scenario files and the built-in ones."""
     val = _command(
         sub, cmd_validate,
         "validate", help="check a scenario file",
@@ -335,6 +340,20 @@ def build_parser() -> argparse.ArgumentParser:
         help="list the built-in scenarios",
         description="List the built-in scenarios with their descriptions.",
     )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ctrsim command."""
+    parser = argparse.ArgumentParser(
+        prog="ctrsim",
+        description="Decentralized multi-UAV close target reconnaissance: plan with A* on "
+        "sensed grid maps, then circle the target in a regular polygon.",
+    )
+    parser.add_argument("--version", action="version", version=f"ctrsim {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    # one helper per group of commands, in the order that --help lists them
+    for add in (_add_run, _add_run_folder_commands, _add_sweep_commands, _add_scenario_commands):
+        add(sub)
     return parser
 
 

@@ -10,7 +10,10 @@ import numpy as np
 from .style import NO_FLY_STYLE, agent_style
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from ..result import Result
+    from ..scenario import Scenario
 
 
 def _ordinal(k: int) -> str:
@@ -18,16 +21,10 @@ def _ordinal(k: int) -> str:
     return {0: "never entered", 1: "leader A1"}.get(k, f"follower A{k}")
 
 
-def trajectory_figure(result: Result):
-    """Figure of the run: obstacles, margins, paths with ranks, starts, target, circle, polygon."""
-    from matplotlib.figure import Figure
-    from matplotlib.patches import Circle, Polygon, Rectangle
+def _draw_obstacles(ax, s: Scenario) -> None:
+    """Each obstacle's gray margin (inflated by rho), then the obstacle or no-fly zone."""
+    from matplotlib.patches import Rectangle
 
-    s = result.scenario
-    fig = Figure(figsize=(9.5, 7.0), dpi=110)
-    ax = fig.add_subplot()
-    (x0, y0), (L, W) = s.world.origin, s.world.size
-    ax.add_patch(Rectangle((x0, y0), L, W, fill=False, edgecolor="0.3", linewidth=1.0))
     rho = s.agents.rho
     labelled = set()
     for o in s.obstacles:
@@ -55,8 +52,12 @@ def trajectory_figure(result: Result):
             )
         )
         labelled.add(label)
+
+
+def _draw_paths(ax, result: Result) -> None:
+    """Each agent's path, labelled with its rank, and its start."""
     pos = result.positions
-    for i in range(s.n_agents):
+    for i in range(result.scenario.n_agents):
         style = agent_style(i)
         colour = style["color"]
         k = int(result.rank[i])
@@ -76,6 +77,12 @@ def trajectory_figure(result: Result):
             zorder=4,
             markeredgecolor="black",
         )
+
+
+def _draw_target(ax, s: Scenario) -> None:
+    """The target, the circle C(p_g, L_g) and the ball B(p_g, D)."""
+    from matplotlib.patches import Circle
+
     target = s.target.position
     ax.plot(
         *target,
@@ -108,8 +115,14 @@ def trajectory_figure(result: Result):
             label=f"B(p_g, D = {s.switch_radius:.3g})",
         )
     )
-    final = pos[-1, :, :2]
-    order = np.argsort(np.arctan2(*(final - np.asarray(target)).T[::-1]))
+
+
+def _draw_final_polygon(ax, result: Result) -> None:
+    """The polygon of the final positions, in angular order around the target."""
+    from matplotlib.patches import Polygon
+
+    final = result.positions[-1, :, :2]
+    order = np.argsort(np.arctan2(*(final - np.asarray(result.scenario.target.position)).T[::-1]))
     ax.add_patch(
         Polygon(
             final[order],
@@ -121,6 +134,22 @@ def trajectory_figure(result: Result):
             label="final formation",
         )
     )
+
+
+def trajectory_figure(result: Result) -> Figure:
+    """Figure of the run: obstacles, margins, paths with ranks, starts, target, circle, polygon."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
+
+    s = result.scenario
+    fig = Figure(figsize=(9.5, 7.0), dpi=110)
+    ax = fig.add_subplot()
+    (x0, y0), (L, W) = s.world.origin, s.world.size
+    ax.add_patch(Rectangle((x0, y0), L, W, fill=False, edgecolor="0.3", linewidth=1.0))
+    _draw_obstacles(ax, s)
+    _draw_paths(ax, result)
+    _draw_target(ax, s)
+    _draw_final_polygon(ax, result)
     ax.set_xlim(x0, x0 + L)
     ax.set_ylim(y0, y0 + W)
     ax.set_aspect("equal")
@@ -142,7 +171,7 @@ def save_trajectory_figure(result: Result, path: str | Path) -> Path:
     return Path(path)
 
 
-def trajectory_figure_3d(result: Result):
+def trajectory_figure_3d(result: Result) -> Figure:
     """3D view of a Section VI run: paths from their altitudes to the circle at z = z_d."""
     from matplotlib.figure import Figure
 
