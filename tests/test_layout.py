@@ -1,4 +1,4 @@
-"""The module layout: which modules stay free of numba, what the viz modules share."""
+"""The module layout: sizes of modules and functions, numba-free modules, viz imports."""
 
 from __future__ import annotations
 
@@ -11,6 +11,57 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "ctrsim"
+MAX_MODULE_LINES = 400
+MAX_FUNCTION_LINES = 60  # from the def line to the last line, docstring included
+
+# The engine redesign is still in progress in these files: the size checks skip them for
+# now. Empty this set as the redesign lands.
+ENGINE_IN_PROGRESS = {"sim.py", "stepper.py", "warmup.py", "planning/__init__.py"}
+
+# Functions allowed over MAX_FUNCTION_LINES, as "ctrsim/PATH:QUALNAME". The planning and
+# control entries are engine code outside ENGINE_IN_PROGRESS that the layout change did
+# not touch (A* search, the team's compiled step): they go when the redesign splits them.
+LONG_FUNCTIONS = {
+    "ctrsim/stepper.py:run_steps",
+    "ctrsim/planning/astar.py:search",
+    "ctrsim/control/team.py:team_step",
+}
+
+MODULES = sorted(p for p in SRC.rglob("*.py")
+                 if p.relative_to(SRC).as_posix() not in ENGINE_IN_PROGRESS)  # fmt: skip
+
+
+def _functions(tree: ast.AST, prefix: str = "") -> list[tuple[str, int]]:
+    """(qualified name, lines) of every function and method, nested ones included."""
+    out = []
+    for node in ast.iter_child_nodes(tree):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            name = prefix + node.name
+            if not isinstance(node, ast.ClassDef):
+                out.append((name, node.end_lineno - node.lineno + 1))
+            out += _functions(node, name + ".")
+        else:
+            out += _functions(node, prefix)
+    return out
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: p.relative_to(SRC).as_posix())
+def test_module_and_function_sizes(path: Path) -> None:
+    """No module over 400 lines; no function over 60 but those of LONG_FUNCTIONS."""
+    text = path.read_text(encoding="utf-8")
+    key = f"ctrsim/{path.relative_to(SRC).as_posix()}"
+    assert len(text.splitlines()) <= MAX_MODULE_LINES, f"{key}: {len(text.splitlines())} lines"
+    long = [f"{key}:{name} ({lines} lines)" for name, lines in _functions(ast.parse(text))
+            if lines > MAX_FUNCTION_LINES and f"{key}:{name}" not in LONG_FUNCTIONS]  # fmt: skip
+    assert long == []
+
+
+def test_the_size_checks_see_every_module() -> None:
+    """The exclusions name real files, and the walk finds the package's modules."""
+    assert all((SRC / name).is_file() for name in ENGINE_IN_PROGRESS)
+    assert all((SRC.parent / key.partition(":")[0]).is_file() for key in LONG_FUNCTIONS)
+    assert SRC / "scenario" / "model.py" in MODULES and SRC / "viz" / "plot.py" in MODULES
+
 
 NUMBA_FREE = [
     "ctrsim.metrics",
@@ -54,7 +105,7 @@ def test_module_does_not_import_numba(module: str) -> None:
 
 
 def test_the_probe_sees_numba_where_it_is() -> None:
-    """The probe is not blind: gridmap compiles kernels with numba at import."""
+    """The probe is not blind: gridmap imports numba (its kernels are njit functions)."""
     assert _imports("ctrsim.gridmap")["numba"]
 
 
