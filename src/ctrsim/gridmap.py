@@ -17,9 +17,8 @@ from .arrays import widened
 from .geometry import BLACK, GRAY, WHITE
 from .scenario import Scenario
 from .state import FINGERPRINT, N_DIFF, N_DIRTY, OVERFLOW, Maps, new_maps
-from .world import obstacle_grid
 
-__all__ = ["AgentMap", "mark_planned", "obstacle_grid", "sense_agent"]
+__all__ = ["AgentMap", "mark_planned", "sense_agent"]
 
 
 @njit(cache=True, no_cfunc_wrapper=True)

@@ -1,10 +1,13 @@
-"""The true world on the grid: which cells obstacles and no-fly zones cover (numpy only)."""
+"""The true world as arrays, without numba: what the engine senses and the metrics check."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from .scenario import Scenario
+if TYPE_CHECKING:
+    from .scenario import Scenario
 
 
 def obstacle_grid(scenario: Scenario) -> np.ndarray:

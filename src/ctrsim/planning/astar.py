@@ -161,6 +161,84 @@ def _is_goal(i, j, mode, gi, gj, colour, world):
     return True
 
 
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _begin(info, generation, start):
+    """Open the start cell of a new search; return the stamps (opened, closed) that mark
+    this search's cells in info (older stamps count as unseen)."""
+    if generation[0] >= _LAST_GENERATION:  # the stamps would wrap: start afresh
+        for k in range(info.shape[0]):
+            info[k, _STAMP] = 0
+        generation[0] = 0
+    generation[0] += 1
+    opened = 2 * np.int64(generation[0])
+    info[start, _GS] = 0
+    info[start, _GD] = 0
+    info[start, _PARENT] = -1
+    info[start, _STAMP] = opened
+    return opened, opened + 1
+
+
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _straight_free(cells, node, i, j, nx, ny, max_pass):
+    """Bits 1, 2, 4, 8: may the cell at +x, -x, +y, -y of node be entered?"""
+    free = 0
+    if i + 1 < nx and cells[node + ny] <= max_pass:
+        free |= 1
+    if i > 0 and cells[node - ny] <= max_pass:
+        free |= 2
+    if j + 1 < ny and cells[node + 1] <= max_pass:
+        free |= 4
+    if j > 0 and cells[node - 1] <= max_pass:
+        free |= 8
+    return free
+
+
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _open(nb, f, h, reopened, heap, pos, size, held, held_f, held_h, held_node):
+    """Put cell nb with key (f, h) into the open set: the one-entry stash or the heap
+    (lowered in place when reopened). Returns the new (size, held, held_f, held_h,
+    held_node).
+
+    The next cell to expand is often the one just generated (a straight run towards the
+    goal keeps f): the smallest new entry waits in a one-entry stash beside the heap
+    instead of being pushed and popped at once; the smaller of the stash and the heap's
+    first entry is expanded next, so the order is the heap's own.
+    """
+    entry = nb
+    if reopened:
+        # the stash's cell, reached again by a shorter way (rare: a key lowered below the
+        # stash's let another cell be expanded first): lower it there
+        if held and nb == held_node:
+            return size, held, f, h, held_node
+        k = np.int64(pos[nb])  # in the heap: lower its key where it stands
+    else:
+        if held:  # the smaller of the two stays in the stash, the other is pushed
+            if _before(f, h, nb, held_f, held_h, held_node):
+                f, held_f = held_f, f
+                h, held_h = held_h, h
+                entry, held_node = held_node, nb
+        elif size == 0 or _before(f, h, nb, heap[0, 0], heap[0, 1], heap[0, 2]):
+            return size, True, f, h, nb
+        k = size  # a new entry goes in at the end
+        size += 1
+    _sift_up(heap, pos, k, f, h, entry)  # one call site: each copy costs compile time
+    return size, held, held_f, held_h, held_node
+
+
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _trace(info, goal, path):
+    """Write the path from the start to goal into path (linear indices); return its length."""
+    n = 0
+    node = goal
+    while node >= 0:
+        path[n] = node
+        n += 1
+        node = info[node, _PARENT]
+    for k in range(n // 2):  # reverse in place: start first
+        path[k], path[n - 1 - k] = path[n - 1 - k], path[k]
+    return n
+
+
 @njit(cache=True, no_cfunc_wrapper=True)
 def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path, generation):
     """Best-first search from (si, sj); write the path as linear indices; return its length.
@@ -170,31 +248,16 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
     cutting). Returns 0 when no goal is reachable. Each open cell has one heap entry,
     lowered in place when a shorter way to it is found (decrease-key), so nodes are
     expanded in the order of (f, h, index) whatever order an expansion visits its
-    neighbours in.
+    neighbours in (the one-entry stash of _open keeps that order).
     """
     nx, ny = colour.shape
     cells = colour.reshape(-1)
-    if generation[0] >= _LAST_GENERATION:  # the stamps would wrap: start afresh
-        for k in range(info.shape[0]):
-            info[k, _STAMP] = 0
-        generation[0] = 0
-    generation[0] += 1
-    opened = 2 * np.int64(generation[0])
-    closed = opened + 1
     start = si * ny + sj
-    info[start, _GS] = 0
-    info[start, _GD] = 0
-    info[start, _PARENT] = -1
-    info[start, _STAMP] = opened
-    # the next cell to expand is often the one just generated (a straight run towards
-    # the goal keeps f): the smallest new entry waits in a one-entry stash beside the
-    # heap instead of being pushed and popped at once; the smaller of the stash and the
-    # heap's first entry is expanded next, so the order is the heap's own
+    opened, closed = _begin(info, generation, start)
     held_f, held_h = _key(si, sj, 0, 0, mode, gi, gj, world)
     held_node = start
     held = True
     size = 0
-    goal = -1
     while held or size > 0:
         if held and (size == 0 or _before(held_f, held_h, held_node,
                                           heap[0, 0], heap[0, 1], heap[0, 2])):  # fmt: skip
@@ -207,27 +270,15 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
         i = node // ny
         j = node - i * ny
         if _is_goal(i, j, mode, gi, gj, colour, world):
-            goal = node
-            break
+            return _trace(info, node, path)
         g_s = info[node, _GS]
         g_d = info[node, _GD]
-        # which straight neighbours may be entered: a diagonal needs both it passes by
-        free = 0
-        if i + 1 < nx and cells[node + ny] <= max_pass:
-            free |= 1
-        if i > 0 and cells[node - ny] <= max_pass:
-            free |= 2
-        if j + 1 < ny and cells[node + 1] <= max_pass:
-            free |= 4
-        if j > 0 and cells[node - 1] <= max_pass:
-            free |= 8
+        free = _straight_free(cells, node, i, j, nx, ny, max_pass)  # a diagonal needs both
         for d in range(8):
             need = _NEED[d]
             if free & need != need:
                 continue
-            di = _DI[d]
-            dj = _DJ[d]
-            nb = node + di * ny + dj
+            nb = node + _DI[d] * ny + _DJ[d]
             diagonal = d >= 4
             if diagonal and cells[nb] > max_pass:
                 continue
@@ -242,39 +293,12 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
             info[nb, _PARENT] = node
             info[nb, _GS] = ns
             info[nb, _GD] = nd
-            f, h = _key(i + di, j + dj, ns, nd, mode, gi, gj, world)
-            entry = nb
-            if st == opened:
-                # the stash's cell, reached again by a shorter way (rare: a key lowered
-                # below the stash's let another cell be expanded first): lower it there
-                if held and nb == held_node:
-                    held_f, held_h = f, h
-                    continue
-                k = np.int64(pos[nb])  # in the heap: lower its key where it stands
-            else:
-                if held:  # the smaller of the two stays in the stash, the other is pushed
-                    if _before(f, h, nb, held_f, held_h, held_node):
-                        f, held_f = held_f, f
-                        h, held_h = held_h, h
-                        entry, held_node = held_node, nb
-                elif size == 0 or _before(f, h, nb, heap[0, 0], heap[0, 1], heap[0, 2]):
-                    held_f, held_h, held_node = f, h, nb
-                    held = True
-                    continue
-                k = size  # a new entry goes in at the end
-                size += 1
-            _sift_up(heap, pos, k, f, h, entry)  # one call site: each copy costs compile time
-    if goal < 0:
-        return 0
-    n = 0
-    node = goal
-    while node >= 0:
-        path[n] = node
-        n += 1
-        node = info[node, _PARENT]
-    for k in range(n // 2):  # reverse in place: start first
-        path[k], path[n - 1 - k] = path[n - 1 - k], path[k]
-    return n
+            f, h = _key(i + _DI[d], j + _DJ[d], ns, nd, mode, gi, gj, world)
+            reopened = st == opened
+            size, held, held_f, held_h, held_node = _open(
+                nb, f, h, reopened, heap, pos, size, held, held_f, held_h, held_node
+            )
+    return 0
 
 
 def run_search(
