@@ -100,7 +100,9 @@ def test_grown_agent_occupies_a_block_of_cells() -> None:
     r_d2 = st.params.r_d2
 
     def sensed(p: np.ndarray) -> np.ndarray:
-        return team.detected[: detected_cells(p, 2, r_d2, growth, team)]
+        return team.detected[
+            : detected_cells(p, 2, r_d2, growth, team.cells, team.last_cell, team.detected)
+        ]
 
     p = np.zeros((3, 2))  # agent 2 detects both others
     np.testing.assert_array_equal(sensed(p), [[5, 5], [0, 159]])

@@ -7,7 +7,7 @@ from numba import njit
 MAX_GROWTH = 4  # cells by which a deadlocked agent's avoidance region may grow (R8)
 
 
-@njit(cache=True, no_cfunc_wrapper=True)
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def detect(k, distance, active, detector, window, threshold):
     """Feed step k's distances to p_g (n,) to detector (a state.Detector); write the
     active agents now in deadlock into detector.hits and return how many.

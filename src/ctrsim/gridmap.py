@@ -18,7 +18,7 @@ from .geometry import BLACK, GRAY, WHITE
 from .scenario import Scenario
 from .state import FINGERPRINT, N_DIFF, N_DIRTY, OVERFLOW, Maps, new_maps
 
-__all__ = ["AgentMap", "mark_planned", "sense_agent"]
+__all__ = ["AgentMap", "mark_planned", "sense_agent", "sync_plan"]
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -134,7 +134,7 @@ def _sense(
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _sync_plan(colour, plan, dirty, dirty_list, status):
+def sync_plan(colour, plan, dirty, dirty_list, status):
     """Make the plan snapshot equal to the current colours, touching only dirty cells."""
     if status[OVERFLOW] == 1:  # element by element: an array assignment would compile
         for a in range(colour.shape[0]):  # numba's shape-mismatch error text, seconds of it
@@ -154,30 +154,30 @@ def _sync_plan(colour, plan, dirty, dirty_list, status):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def sense_agent(i, x, y, new_cells, remember, maps):
-    """Agent i of maps (a status.Maps) senses from (x, y) (R1): its static cells, then its
-    agent sources replaced by new_cells (rows (i, j)); the position and the sources are
-    kept for next time."""
-    last = maps.last
-    qx, qy = (last[i, 0], last[i, 1]) if maps.has_last[i] else (x, y)
-    k = maps.n_sources[i]
-    _sense(maps.truth, maps.seen[i], x, y, qx, qy, maps.r_d, remember, maps.x0, maps.y0,
-           maps.res, maps.margin, new_cells, maps.sources[i, :k], maps.black[i], maps.near[i],
-           maps.colour[i], maps.plan[i], maps.dirty[i], maps.dirty_list[i],
-           maps.status[i])  # fmt: skip
+def sense_agent(
+    i, x, y, new_cells, remember, truth, r_d, x0, y0, res, m,
+    seen, black, near, colour, plan, dirty, dirty_list, status, sources, n_sources, last, has_last,
+):  # fmt: skip
+    """Agent i senses from (x, y) (R1): its static cells, then its agent sources replaced
+    by new_cells (rows (i, j)); the position and the sources are kept for next time. The
+    arrays are the fields of a state.Maps of that name (row i is agent i's)."""
+    qx, qy = (last[i, 0], last[i, 1]) if has_last[i] else (x, y)
+    k = n_sources[i]
+    _sense(truth, seen[i], x, y, qx, qy, r_d, remember, x0, y0, res, m, new_cells,
+           sources[i, :k], black[i], near[i], colour[i], plan[i], dirty[i], dirty_list[i],
+           status[i])  # fmt: skip
     for r in range(new_cells.shape[0]):
-        maps.sources[i, r, 0] = new_cells[r, 0]
-        maps.sources[i, r, 1] = new_cells[r, 1]
-    maps.n_sources[i] = new_cells.shape[0]
+        sources[i, r, 0] = new_cells[r, 0]
+        sources[i, r, 1] = new_cells[r, 1]
+    n_sources[i] = new_cells.shape[0]
     last[i, 0] = x
     last[i, 1] = y
-    maps.has_last[i] = True
+    has_last[i] = True
 
 
-@njit(cache=True, no_cfunc_wrapper=True)
-def mark_planned(maps, i):
+def mark_planned(maps: Maps, i: int) -> None:
     """Agent i's plan snapshot becomes its current colours (the map of a planning attempt)."""
-    _sync_plan(maps.colour[i], maps.plan[i], maps.dirty[i], maps.dirty_list[i], maps.status[i])
+    sync_plan(maps.colour[i], maps.plan[i], maps.dirty[i], maps.dirty_list[i], maps.status[i])
 
 
 class AgentMap:
@@ -199,8 +199,11 @@ class AgentMap:
         cells = np.ascontiguousarray(agent_cells, dtype=np.int64).reshape(-1, 2)
         if len(cells) > self.maps.sources.shape[1]:
             self.maps = self.maps._replace(sources=widened(self.maps.sources, len(cells)))
+        m = self.maps
         sense_agent(self.index, float(position[0]), float(position[1]), cells, remember,
-                    self.maps)  # fmt: skip
+                    m.truth, m.r_d, m.x0, m.y0, m.res, m.margin, m.seen, m.black, m.near,
+                    m.colour, m.plan, m.dirty, m.dirty_list, m.status, m.sources, m.n_sources,
+                    m.last, m.has_last)  # fmt: skip
 
     @property
     def fingerprint(self) -> int:

@@ -9,6 +9,12 @@ moves the agents. A due plan the memo does not hold returns EXIT_REPLAN with the
 in the log's cursor: the caller plans in Python (ctrsim.sim) and resumes the same step
 from the next agent. Events go to the integer log (ctrsim.events) that the caller turns
 into Event objects at every return; EXIT_ROOM asks it to empty the log.
+
+run_steps reads the records' fields by name once per call and hands the stages the
+arrays they work on. (numba copies a record whole wherever it is passed: a record in a
+stage called per agent or inlined per step costs a reference count per array it holds,
+each time, and seconds of compiling.) The stages called only when a plan is due take
+records.
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ from .control.laws import team_commands
 from .control.phases import PHASE_FORMATION, PHASE_TRANSIT
 from .deadlock import MAX_GROWTH, detect
 from .events import DEADLOCK, NO_PATH, PHASE_SWITCH, REPLAN, RESOLUTION, log_event
-from .gridmap import mark_planned, sense_agent
+from .gridmap import sense_agent, sync_plan
 from .planning import memo_reuse, plan_clear
 from .state import AGENT, FINGERPRINT, N_DIFF, N_LOG, ROWS_PER_AGENT, STEP
 from .vehicles import move
@@ -29,23 +35,21 @@ from .vehicles import move
 EXIT_DONE, EXIT_REPLAN, EXIT_ROOM = 0, 1, 2
 
 
-@njit(cache=True, no_cfunc_wrapper=True)
-def locate(p, maps, team):
-    """Each agent's grid cell (clipped to the grid) into team.cells, its horizontal
-    distance to p_g (in 3D: to the cylinder's axis) into team.distance."""
-    cells, last_cell, target = team.cells, team.last_cell, team.target
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _locate(p, x0, y0, res, last_cell, target, cells, distance):
+    """Each agent's grid cell (clipped to the grid) into cells, its horizontal distance to
+    p_g (in 3D: to the cylinder's axis) into distance."""
     for i in range(p.shape[0]):
-        cells[i, 0] = min(max(math.floor((p[i, 0] - maps.x0) / maps.res), 0), last_cell[0])
-        cells[i, 1] = min(max(math.floor((p[i, 1] - maps.y0) / maps.res), 0), last_cell[1])
-        team.distance[i] = math.hypot(p[i, 0] - target[0], p[i, 1] - target[1])
+        cells[i, 0] = min(max(math.floor((p[i, 0] - x0) / res), 0), last_cell[0])
+        cells[i, 1] = min(max(math.floor((p[i, 1] - y0) / res), 0), last_cell[1])
+        distance[i] = math.hypot(p[i, 0] - target[0], p[i, 1] - target[1])
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def detected_cells(p, i, r_d2, growth, team):
-    """Write into team.detected the cells of the agents within r_d of agent i (R1: in
-    space in 3D), each as the (2 g + 1)^2 block of its R8 growth g clipped to the grid;
-    return the count."""
-    cells, last_cell, out = team.cells, team.last_cell, team.detected
+def detected_cells(p, i, r_d2, growth, cells, last_cell, out):
+    """Write into out the cells of the agents within r_d of agent i (R1: in space in 3D),
+    each as the (2 g + 1)^2 block of its R8 growth g clipped to the grid (cells: each
+    agent's cell); return the count."""
     m = 0
     for j in range(p.shape[0]):
         if j == i:
@@ -86,106 +90,85 @@ def _order_by_rank(rank, by_rank):
             at += 1
 
 
-@njit(cache=True, no_cfunc_wrapper=True)
-def switch_phases(k, params, team, log):
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _switch_phases(k, distance, radius, phase, in_transit, rank, by_rank, log):
     """SPEC R9: phase-1 agents within D of p_g switch to phase 2 and take the next rank;
     ties in one step go to the lower index."""
-    phase, rank = team.phase, team.rank
     ranked = 0
     for i in range(rank.shape[0]):  # not rank.max(): numba's takes a second to compile
         ranked = max(ranked, rank[i])
     switched = False
     for i in range(rank.shape[0]):
-        if phase[i] == PHASE_TRANSIT and team.distance[i] <= params.switch_radius:
+        if phase[i] == PHASE_TRANSIT and distance[i] <= radius:
             phase[i] = PHASE_FORMATION
-            team.in_transit[i] = False
+            in_transit[i] = False
             ranked += 1
             rank[i] = ranked
             switched = True
             log_event(log, k, i, PHASE_SWITCH, ranked, 0, 0.0)
     if switched:
-        _order_by_rank(rank, team.by_rank)
+        _order_by_rank(rank, by_rank)
 
 
-@njit(cache=True, no_cfunc_wrapper=True)
-def check_deadlocks(k, params, team, agents, detector, log):
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _check_deadlocks(k, distance, in_transit, detector, params, growth, remember, log):
     """SPEC R8: log the phase-1 agents in deadlock; when resolving, grow each one's
     avoidance block (Remark 3) and make it keep the static obstacles it has seen."""
-    found = detect(k, team.distance, team.in_transit, detector, params.window, params.threshold)
+    found = detect(k, distance, in_transit, detector, params.window, params.threshold)
     for h in range(found):
         i = detector.hits[h]
         log_event(log, k, i, DEADLOCK, 0, 0, detector.best[i])
         if params.deadlock == 2:
-            agents.growth[i] = min(agents.growth[i] + 1, MAX_GROWTH)
-            agents.remember[i] = True
-            log_event(log, k, i, RESOLUTION, agents.growth[i], 0, 0.0)
+            growth[i] = min(growth[i] + 1, MAX_GROWTH)
+            remember[i] = True
+            log_event(log, k, i, RESOLUTION, growth[i], 0, 0.0)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _needs_plan(i, ci, cj, on_conflict, agents, maps, plans):
-    """SPEC R6: is a fresh plan due? A failed attempt (R7) is retried once the map or the
-    agent's cell has changed, since on the same map from the same cell it would fail again."""
-    if not agents.attempted[i]:
+def _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed, colour, wcell,
+                n_wps, leg, escape, n_escape):  # fmt: skip
+    """SPEC R6: is a fresh plan due (changed: the map differs from the last attempt's)?
+    A failed attempt (R7) is retried once the map or the agent's cell has changed, since
+    on the same map from the same cell it would fail again."""
+    if not attempted[i]:
         return True
-    changed = maps.status[i, N_DIFF] > 0
-    if agents.failed[i]:
-        return changed or ci != agents.failed_cell[i, 0] or cj != agents.failed_cell[i, 1]
+    if failed[i]:
+        return changed or ci != failed_cell[i, 0] or cj != failed_cell[i, 1]
     if not on_conflict:
         return changed
-    free = plans.escape[i, : plans.n_escape[i]]
-    return not plan_clear(maps.colour[i], plans.wcell[i, : plans.n_wps[i]], plans.leg[i], ci,
-                          cj, free)  # fmt: skip
-
-
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _install_kept(i, s, k, ci, cj, on_conflict, agents, plans, memo, log):
-    """Give agent i the plan of memo slot s (SPEC R6: it equals a fresh one) and log it;
-    a kept 'no path' is handled as R7."""
-    reason = 0 if not agents.attempted[i] else (2 if on_conflict and plans.n_wps[i] > 0 else 1)
-    agents.attempted[i] = True
-    m = memo.kept_n_wp[s]
-    if m == 0:
-        agents.failed[i] = True
-        agents.failed_cell[i, 0] = ci
-        agents.failed_cell[i, 1] = cj
-        log_event(log, k, i, NO_PATH, 1 if plans.n_wps[i] > 0 else 0, 0, 0.0)
-        return
-    agents.failed[i] = False
-    for r in range(m):
-        for c in range(2):
-            plans.wcell[i, r, c] = memo.kept_wp[s, r, c]
-            plans.wps[i, r, c] = memo.kept_xy[s, r, c]
-    e = memo.kept_n_escape[s]
-    for r in range(e):
-        for c in range(2):
-            plans.escape[i, r, c] = memo.kept_escape[s, r, c]
-    plans.n_escape[i] = e
-    plans.n_wps[i] = m
-    plans.leg[i] = 1 if m > 1 else 0
-    log_event(log, k, i, REPLAN, reason, s, 0.0)
+    free = escape[i, : n_escape[i]]
+    return not plan_clear(colour, wcell[i, : n_wps[i]], leg[i], ci, cj, free)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def sense_and_plan(k, first, p, state):
-    """The controller's sensing and planning (SPEC R1, R2, R6, R7, R13) for the phase-1
-    agents from `first` on: each senses, and a due plan that the memo holds is installed.
-    Returns the first agent whose due plan must be made afresh, or -1."""
-    params, maps, agents, plans, team, memo = (state.params, state.maps, state.agents,
-                                               state.plans, state.team, state.memo)  # fmt: skip
-    for i in range(first, p.shape[0]):
-        if not team.in_transit[i]:
-            continue
-        g = detected_cells(p, i, params.r_d2, agents.growth, team)
-        sense_agent(i, p[i, 0], p[i, 1], team.detected[:g], agents.remember[i], maps)
-        ci, cj = team.cells[i, 0], team.cells[i, 1]
-        if not _needs_plan(i, ci, cj, params.on_conflict, agents, maps, plans):
-            continue
-        s = memo_reuse(memo, maps.status[i, FINGERPRINT], ci, cj, maps.colour[i])
-        if s < 0:
-            return i
-        mark_planned(maps, i)
-        _install_kept(i, s, k, ci, cj, params.on_conflict, agents, plans, memo, state.log)
-    return -1
+def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, wps, wcell,
+                 n_wps, leg, escape, n_escape, kept_n_wp, kept_wp, kept_xy, kept_n_escape,
+                 kept_escape, log):  # fmt: skip
+    """Give agent i the plan of memo slot s (SPEC R6: it equals a fresh one) and log it;
+    a kept 'no path' is handled as R7. The arrays are the fields of that name of a
+    state.Agents, a state.Plans and a state.Memo."""
+    reason = 0 if not attempted[i] else (2 if on_conflict and n_wps[i] > 0 else 1)
+    attempted[i] = True
+    m = kept_n_wp[s]
+    if m == 0:
+        failed[i] = True
+        failed_cell[i, 0] = ci
+        failed_cell[i, 1] = cj
+        log_event(log, k, i, NO_PATH, 1 if n_wps[i] > 0 else 0, 0, 0.0)
+        return
+    failed[i] = False
+    for r in range(m):
+        for c in range(2):
+            wcell[i, r, c] = kept_wp[s, r, c]
+            wps[i, r, c] = kept_xy[s, r, c]
+    e = kept_n_escape[s]
+    for r in range(e):
+        for c in range(2):
+            escape[i, r, c] = kept_escape[s, r, c]
+    n_escape[i] = e
+    n_wps[i] = m
+    leg[i] = 1 if m > 1 else 0
+    log_event(log, k, i, REPLAN, reason, s, 0.0)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -193,31 +176,63 @@ def run_steps(state, k, first, k_end):
     """Run steps k .. k_end - 1 (step `steps` only switches phases), starting step k at
     phase-1 agent `first` (0: from the top); return EXIT_DONE, EXIT_REPLAN or EXIT_ROOM
     with the loop's place in state.log.cursor."""
-    params, team, log = state.params, state.team, state.log
-    positions, phase_log = state.trajectory
+    params, maps, agents, plans, team, detector, memo, log, trajectory = state
+    positions, phase_log = trajectory.positions, trajectory.phase
+    phase, in_transit, rank, by_rank = team.phase, team.in_transit, team.rank, team.by_rank
+    cells, distance, detected, last_cell = team.cells, team.distance, team.detected, team.last_cell
+    attempted, failed, failed_cell = agents.attempted, agents.failed, agents.failed_cell
+    remember, growth = agents.remember, agents.growth
+    wcell, n_wps, leg, escape, n_escape = (plans.wcell, plans.n_wps, plans.leg, plans.escape,
+                                           plans.n_escape)  # fmt: skip
+    truth, seen, black, near, colour = maps.truth, maps.seen, maps.black, maps.near, maps.colour
+    status, sources, n_sources, last, has_last = (maps.status, maps.sources, maps.n_sources,
+                                                  maps.last, maps.has_last)  # fmt: skip
     n = positions.shape[1]
     while k < k_end:
         log.cursor[STEP] = k
         p = positions[k]
-        if first == 0:
+        if first == 0:  # (1) cells and distances, phases and ranks, deadlocks
             if log.cursor[N_LOG] + ROWS_PER_AGENT * n > log.rows.shape[0]:
                 return EXIT_ROOM
-            locate(p, state.maps, team)
-            switch_phases(k, params, team, log)
+            _locate(p, maps.x0, maps.y0, maps.res, last_cell, team.target, cells, distance)
+            _switch_phases(k, distance, params.switch_radius, phase, in_transit, rank, by_rank,
+                           log)  # fmt: skip
             for i in range(n):  # not phase_log[k] = phase: seconds of compiling
-                phase_log[k, i] = team.phase[i]
+                phase_log[k, i] = phase[i]
             if k == params.steps:
                 k += 1
                 break
             if params.deadlock > 0:
-                check_deadlocks(k, params, team, state.agents, state.detector, log)
-        waiting = sense_and_plan(k, first, p, state)
-        if waiting >= 0:
-            log.cursor[AGENT] = waiting
-            return EXIT_REPLAN
+                _check_deadlocks(k, distance, in_transit, detector, params, growth, remember,
+                                 log)  # fmt: skip
+        for i in range(first, n):  # (2) each phase-1 agent senses, then plans when due
+            if not in_transit[i]:
+                continue
+            g = detected_cells(p, i, params.r_d2, growth, cells, last_cell, detected)
+            sense_agent(i, p[i, 0], p[i, 1], detected[:g], remember[i], truth, maps.r_d,
+                        maps.x0, maps.y0, maps.res, maps.margin, seen, black, near, colour,
+                        maps.plan, maps.dirty, maps.dirty_list, status, sources, n_sources,
+                        last, has_last)  # fmt: skip
+            ci, cj = cells[i, 0], cells[i, 1]
+            changed = status[i, N_DIFF] > 0
+            if not _needs_plan(i, ci, cj, params.on_conflict, attempted, failed, failed_cell,
+                               changed, colour[i], wcell, n_wps, leg, escape,
+                               n_escape):  # fmt: skip
+                continue
+            s = memo_reuse(memo.keys, memo.tags, memo.slots, memo.copies, memo.counts,
+                           status[i, FINGERPRINT], ci, cj, colour[i])  # fmt: skip
+            if s < 0:
+                log.cursor[AGENT] = i
+                return EXIT_REPLAN
+            sync_plan(colour[i], maps.plan[i], maps.dirty[i], maps.dirty_list[i], status[i])
+            install_kept(i, s, k, ci, cj, params.on_conflict, attempted, failed, failed_cell,
+                         plans.wps, wcell, n_wps, leg, escape, n_escape, memo.kept_n_wp,
+                         memo.kept_wp, memo.kept_xy, memo.kept_n_escape, memo.kept_escape,
+                         log)  # fmt: skip
         first = 0
-        team_commands(p, params, team, state.plans)
-        move(p, team.command, params, positions[k + 1])
+        team_commands(p, params, phase, rank, by_rank, team.heading, team.target, team.command,
+                      plans.wps, n_wps, leg)  # (3) the laws: each agent's command  # fmt: skip
+        move(p, team.command, params, positions[k + 1])  # (4) the vehicle model moves it
         k += 1
     log.cursor[STEP] = k
     return EXIT_DONE

@@ -1,21 +1,22 @@
-"""Compile the numba kernels before a first run: the step here, the planner in a helper.
+"""Compile the numba kernels before a first run, in two processes when the cache is cold.
 
-With an empty numba cache a run would spend about 15 s compiling: numba's front end runs
-in Python, one kernel at a time, whatever the number of cores. The kernels fall in two
-halves of about equal compile time: the step (stepper.run_steps and every stage it
-calls: sensing, the R6 test, plan reuse, the laws, the vehicle model, the deadlock
-detector) and the planner (A* and Algorithm 1 in one call, planning.plan._make_plan).
-ensure_compiled() has a helper process compile the planner while this process compiles
-the step, waits for the helper, then loads what it cached (or compiles it here if the
-helper failed); with one core, or CTRSIM_PARALLEL_COMPILE=0, this process compiles both.
+With an empty numba cache a run would spend about 14 s compiling: numba's front end runs
+in Python, one kernel at a time, whatever the number of cores. ensure_compiled() first
+loads the smallest kernel; if that needed compiling, the cache is cold, and a helper
+process compiles an agent's sensing (gridmap.sense_agent) and then the planner (A* and
+Algorithm 1 in one call) while this process compiles the laws, waits for the sensing
+kernel to be cached, and compiles the step (stepper.run_steps) around it, loading that
+kernel from the cache. It then loads the planner the helper cached (or compiles what the
+helper did not). With one core, or CTRSIM_PARALLEL_COMPILE=0, this process compiles all.
 Nothing outlives the call: the helper is waited for, and killed if it overruns or the
-call is interrupted.
+call is interrupted. A warm cache costs no helper: each kernel loads in milliseconds.
 
 The types to compile for are those of a real run: a small probe scenario's state
-(ctrsim.state), through numba.typeof, and a plan made on its first map. The two halves
-share only the supercover kernels (ctrsim.geometry), with the same types in both, so
-the worst two processes can do is compile one of them twice (numba's cache index has no
-lock: two different signatures of one kernel compiled at once could be mixed up).
+(ctrsim.state), through numba.typeof for the step, and calls of the stages on it. The
+two processes share only the supercover kernels (ctrsim.geometry, called by the planner
+and by the step's on-conflict check), with the same types in both, so the worst they can
+do is compile one of them twice (numba's cache index has no lock: two different
+signatures of one kernel compiled at once could be mixed up).
 """
 
 from __future__ import annotations
@@ -25,15 +26,22 @@ import os
 import subprocess
 import sys
 import threading
+from collections.abc import Callable
 
 import numba
+import numpy as np
+from numba.core import event
 
 from . import stepper
+from .control.laws import team_commands
+from .deadlock import detect
+from .gridmap import AgentMap
 from .planning import PlanMemo, planner_for
 from .scenario import Scenario, loads_scenario
 from .state import RunState, build
+from .stepper import detected_cells, install_kept
+from .vehicles import move
 
-NOTICE_AFTER = 1.5  # s of compiling after which the first-run line is printed
 _HELPER_TIMEOUT = 300.0  # seconds; a helper still compiling then is killed
 _done = False  # this process has compiled or loaded every kernel
 
@@ -71,16 +79,54 @@ def probe() -> tuple[Scenario, RunState]:
     return s, build(s, PlanMemo(planner_for(s), s.world.shape).memo)
 
 
+def compile_plant() -> None:
+    """Compile (or load from numba's cache) the vehicle model stage, the smallest kernel."""
+    _, st = probe()
+    positions = st.trajectory.positions
+    move(positions[0], st.team.command, st.params, positions[1])
+
+
+def compile_laws() -> None:
+    """Compile (or load) the law stage by commanding the probe's agents."""
+    _, st = probe()
+    team, plans = st.team, st.plans
+    team_commands(st.trajectory.positions[0], st.params, team.phase, team.rank, team.by_rank,
+                  team.heading, team.target, team.command, plans.wps, plans.n_wps,
+                  plans.leg)  # fmt: skip
+
+
+def compile_bookkeeping() -> None:
+    """Compile (or load) the step's stages for sensed agents, deadlocks and kept plans."""
+    _, st = probe()
+    p, team, agents = st.trajectory.positions[0], st.team, st.agents
+    detected_cells(p, 0, st.params.r_d2, agents.growth, team.cells, team.last_cell,
+                   team.detected)  # fmt: skip
+    detect(0, team.distance, team.in_transit, st.detector, st.params.window,
+           st.params.threshold)  # fmt: skip
+    plans, memo = st.plans, st.memo
+    install_kept(0, 0, 0, 0, 0, False, agents.attempted, agents.failed, agents.failed_cell,
+                 plans.wps, plans.wcell, plans.n_wps, plans.leg, plans.escape, plans.n_escape,
+                 memo.kept_n_wp, memo.kept_wp, memo.kept_xy, memo.kept_n_escape,
+                 memo.kept_escape, st.log)  # a kept "no path"  # fmt: skip
+
+
+def compile_sensing() -> None:
+    """Compile (or load) an agent's sensing by having the probe's first agent sense."""
+    s, st = probe()
+    sensed = np.zeros((1, 2), np.int64)
+    AgentMap(st.maps.truth, s, st.maps, 0).sense(st.trajectory.positions[0][0], sensed, False)
+
+
 def compile_step() -> None:
-    """Compile (or load from numba's cache) the step kernel and every stage it calls."""
-    _, state = probe()
-    stepper.run_steps.compile(tuple(numba.typeof(a) for a in (state, 0, 0, 1)))
+    """Compile (or load) the step kernel and every stage it calls."""
+    _, st = probe()
+    stepper.run_steps.compile(tuple(numba.typeof(a) for a in (st, 0, 0, 1)))
 
 
 def compile_planner() -> None:
     """Compile (or load) the planner by making a plan on the probe's world."""
-    s, state = probe()
-    planner_for(s).plan(state.maps.colour[0], (2, 2))
+    s, st = probe()
+    planner_for(s).plan(st.maps.colour[0], (2, 2))
 
 
 def available_cores() -> int:
@@ -104,7 +150,7 @@ def _start_helper(code: str) -> subprocess.Popen | None:
     try:
         return subprocess.Popen(
             [sys.executable, "-c", f"import ctrsim.warmup as w; {code}"],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
         )  # fmt: skip
     except OSError:
         return None
@@ -119,38 +165,85 @@ def _finish(helper: subprocess.Popen) -> None:
         if helper.poll() is None:
             helper.kill()
             helper.wait()
+        if helper.stdout is not None:
+            helper.stdout.close()
 
 
-def _announce() -> None:
-    print(
-        "ctrsim: compiling the numba kernels once for this installation (about 10 s on 2 "
-        "cores, 20 s on one); later runs load them from numba's cache",
-        file=sys.stderr,
-        flush=True,
-    )
+def _wait_for_line(helper: subprocess.Popen) -> None:
+    """Wait until the helper prints a line (or ends), at most _HELPER_TIMEOUT seconds."""
+    reader = threading.Thread(target=helper.stdout.readline, daemon=True)
+    reader.start()
+    reader.join(_HELPER_TIMEOUT)
+
+
+class _Counter(event.Listener):
+    """Counts the compiles numba starts (its event API; a load from the cache is none)."""
+
+    def __init__(self) -> None:
+        self.started = 0
+
+    def on_start(self, ev: event.Event) -> None:
+        self.started += 1
+
+    def on_end(self, ev: event.Event) -> None:
+        pass
+
+
+def _compiles(action: Callable[[], None]) -> bool:
+    """Run action; did numba compile anything for it (rather than load its cache)?"""
+    counter = _Counter()
+    with event.install_listener("numba:compile", counter):
+        action()
+    return counter.started > 0
+
+
+def _announce(cores: int) -> None:
+    about = "about 10 s" if cores > 1 else "about 20 s on one core"
+    print(f"ctrsim: compiling the numba kernels once for this installation ({about}); "
+          "later runs load them from numba's cache", file=sys.stderr, flush=True)  # fmt: skip
+
+
+def _stop(helper: subprocess.Popen) -> None:
+    """Kill a helper that is not needed, and reap it."""
+    helper.kill()
+    _finish(helper)
 
 
 def ensure_compiled() -> None:
     """Make sure this process has every kernel of a run, compiling what numba's cache
-    lacks (once per process; the planner in a helper process when there are cores for
-    it). After NOTICE_AFTER seconds of compiling one line on stderr says what is going on."""
+    lacks, once per process.
+
+    With two cores or more a helper process starts at once, to compile an agent's
+    sensing and then the planner. This process loads the smallest kernel: when numba had
+    to compile it (its event API says so), the cache is cold, and a line on stderr says
+    so; when not, the helper is stopped. On a cold cache this process compiles the laws
+    and the step's bookkeeping, waits for the sensing kernel to be cached, and compiles
+    the step around it. Then what the helper cached is loaded here (or compiled, if it
+    failed).
+    """
     global _done
     if _done:
         return
-    notice = threading.Timer(NOTICE_AFTER, _announce)
-    notice.daemon = True
-    notice.start()
+    cores = available_cores()
+    helper = None
+    if cores > 1 and _helpers_allowed():
+        helper = _start_helper(
+            "w.compile_sensing(); print('sensing cached', flush=True); w.compile_planner()"
+        )
     try:
-        helper = None
-        if available_cores() > 1 and _helpers_allowed():
-            helper = _start_helper("w.compile_planner()")
-        try:
-            compile_step()
-        finally:
-            if helper is not None:
-                _finish(helper)
-        compile_planner()  # what the helper cached loads in milliseconds
+        if _compiles(compile_plant):
+            _announce(cores)
+        elif helper is not None:
+            _stop(helper)
+            helper = None
+        compile_laws()
+        compile_bookkeeping()
+        if helper is not None:
+            _wait_for_line(helper)  # so that the step finds the sensing kernel cached
+        compile_step()
     finally:
-        notice.cancel()
-        notice.join()
+        if helper is not None:
+            _finish(helper)
+    compile_sensing()  # what the helper cached loads in milliseconds
+    compile_planner()
     _done = True

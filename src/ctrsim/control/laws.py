@@ -2,9 +2,9 @@
 
 Phase 1 is law (9) for every formation law (SPEC R19); phase 2 dispatches on
 `params.law`, an index into LAWS, the names the scenario schema accepts for
-`formation.law`. A new law is one module with a `command(i, p, params, team)` kernel of
-the same form as control.paper's, its name appended to LAWS, and its branch in
-`_formation_command`.
+`formation.law`. A new law is one module with a `command(i, p, rank, by_rank, heading,
+target, params)` kernel of the same form as control.paper's, its name appended to LAWS,
+and its branch in `_formation_command`.
 """
 
 from __future__ import annotations
@@ -19,26 +19,26 @@ LAWS = ("paper",)  # formation.law names; a law's index is its id in Params.law
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _formation_command(i, p, params, team):
+def _formation_command(i, p, rank, by_rank, heading, target, params):
     """Phase-2 agent i's (vx, vy, vz, hx, hy) by the run's law."""
-    return paper.command(i, p, params, team)
+    return paper.command(i, p, rank, by_rank, heading, target, params)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def team_commands(p, params, team, plans):
+def team_commands(p, params, phase, rank, by_rank, heading, target, command, wps, n_wps, leg):
     """Write every agent's desired velocity vbar u_d (m/s) for positions p (n, dim) into
-    team.command (n, dim), and its law's unit planar direction into team.heading (the
-    memory of SPEC R14's guards). The vehicle model then turns commands into motion."""
-    command = team.command
+    command (n, dim), and its law's unit planar direction into heading (n, 2: the memory
+    of SPEC R14's guards). The arrays are the fields of that name of a state.Team and a
+    state.Plans. The vehicle model then turns commands into motion."""
     for i in range(p.shape[0]):
-        if team.phase[i] == PHASE_TRANSIT:
-            vx, vy = transit_command(i, p, params, team, plans)
+        if phase[i] == PHASE_TRANSIT:
+            vx, vy = transit_command(i, p, wps, n_wps, leg, target, heading, params)
             vz, hx, hy = 0.0, vx / params.speed, vy / params.speed
         else:
-            vx, vy, vz, hx, hy = _formation_command(i, p, params, team)
+            vx, vy, vz, hx, hy = _formation_command(i, p, rank, by_rank, heading, target, params)
         command[i, 0] = vx
         command[i, 1] = vy
         if command.shape[1] == 3:
             command[i, 2] = vz
-        team.heading[i, 0] = hx
-        team.heading[i, 1] = hy
+        heading[i, 0] = hx
+        heading[i, 1] = hy

@@ -8,25 +8,26 @@ from .altitude import altitude_kernel
 from .formation import follower_kernel, leader_kernel, slot_kernel
 
 
-@njit(cache=True, no_cfunc_wrapper=True)
-def command(i, p, params, team):
-    """Phase-2 agent i's velocity (m/s) from the positions p (n, dim) of step k: rank 1
-    the leader's law (10)-(14), the others the follower's (15)-(22) towards their R11
-    slot, avoiding every agent of lower rank (R12). Returns (vx, vy, vz) and the planar
-    law's unit direction (hx, hy) (vz = 0 in 2D; in 3D the altitude law (34)-(46) on
-    top of the planar one, SPEC R5-3Db)."""
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def command(i, p, rank, by_rank, heading, target, params):
+    """Phase-2 agent i's velocity (m/s) from the positions p (n, dim) of the step, the
+    ranks (n,), the agents by rank (n,), the previous unit headings (n, 2, SPEC R14) and
+    p_g: rank 1 the leader's law (10)-(14), the others the follower's (15)-(22) towards
+    their R11 slot, avoiding every agent of lower rank (R12). Returns (vx, vy, vz) and
+    the planar law's unit direction (hx, hy) (vz = 0 in 2D; in 3D the altitude law
+    (34)-(46) on top of the planar one, SPEC R5-3Db)."""
     speed = params.speed
-    gx, gy = team.target[0], team.target[1]
+    gx, gy = target[0], target[1]
     px, py = p[i, 0], p[i, 1]
-    hx, hy = team.heading[i, 0], team.heading[i, 1]
-    rank = team.rank[i]
-    if rank == 1:
+    hx, hy = heading[i, 0], heading[i, 1]
+    k = rank[i]
+    if k == 1:
         vx, vy = leader_kernel(px, py, gx, gy, params.radius, params.eps_g, speed, hx, hy)
     else:
-        leader = team.by_rank[0]
-        sx, sy = slot_kernel(p[leader, 0], p[leader, 1], gx, gy, params.radius, p.shape[0], rank)
-        vx, vy = follower_kernel(px, py, sx, sy, p, team.by_rank[: rank - 1], params.l_a,
-                                 params.eps_a, speed, hx, hy)  # fmt: skip
+        leader = by_rank[0]
+        sx, sy = slot_kernel(p[leader, 0], p[leader, 1], gx, gy, params.radius, p.shape[0], k)
+        vx, vy = follower_kernel(px, py, sx, sy, p, by_rank[: k - 1], params.l_a, params.eps_a,
+                                 speed, hx, hy)  # fmt: skip
     ux, uy = vx / speed, vy / speed
     if p.shape[1] == 2:
         return vx, vy, 0.0, ux, uy

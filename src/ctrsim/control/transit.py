@@ -28,24 +28,23 @@ def transit_velocity(position: np.ndarray, waypoint: np.ndarray, speed: float) -
     return np.array(transit_kernel(px, py, wx, wy, float(speed)))
 
 
-@njit(cache=True, no_cfunc_wrapper=True)
-def transit_command(i, p, params, team, plans):
-    """Agent i's phase-1 velocity (m/s), law (9): towards W_leg of its plan (a
-    state.Plans), moving on to the next waypoint within eps_w; with no plan (SPEC R7)
-    straight at the target; with no direction (on the point it flies to) its previous
-    heading (SPEC R14). Returns (vx, vy)."""
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def transit_command(i, p, wps, n_wps, leg, target, heading, params):
+    """Agent i's phase-1 velocity (m/s) for positions p (n, dim), law (9): towards
+    waypoint leg[i] of its plan (wps[i, :n_wps[i]], m), moving on to the next one within
+    eps_w; with no plan (SPEC R7) straight at the target; with no direction (on the
+    point it flies to) its previous heading (SPEC R14). Returns (vx, vy)."""
     px = p[i, 0]
     py = p[i, 1]
-    ax, ay = team.target[0], team.target[1]
-    m = plans.n_wps[i]
+    ax, ay = target[0], target[1]
+    m = n_wps[i]
     if m > 0:
-        k = plans.leg[i]
-        wps = plans.wps
+        k = leg[i]
         while k < m and math.hypot(wps[i, k, 0] - px, wps[i, k, 1] - py) <= params.eps_w:
             k += 1
-        plans.leg[i] = k
+        leg[i] = k
         if k < m:
             ax, ay = wps[i, k, 0], wps[i, k, 1]
     if math.hypot(ax - px, ay - py) <= GUARD:
-        return params.speed * team.heading[i, 0], params.speed * team.heading[i, 1]
+        return params.speed * heading[i, 0], params.speed * heading[i, 1]
     return transit_kernel(px, py, ax, ay, params.speed)

@@ -5,6 +5,15 @@ g = n_straight + n_diagonal * sqrt(2) is the same float whichever order the move
 were made in; ties are broken by smaller h, then by smaller cell index, so results
 are deterministic. All work arrays live in a Workspace reused between queries: a
 query allocates nothing proportional to the grid.
+
+Each open cell has one heap entry, lowered in place when a shorter way to it is found
+(decrease-key), so cells are expanded in the order of (f, h, index) whatever order an
+expansion visits its neighbours in. The next cell to expand is often the one just
+generated (a straight run towards the goal keeps f): the smallest new entry waits in a
+one-entry stash beside the heap instead of being pushed and popped at once; the smaller
+of the stash and the heap's first entry is expanded next, so the order is the heap's
+own. The stash's cell can be reached again by a shorter way (rare: a key lowered below
+the stash's let another cell be expanded first): its key is then lowered in the stash.
 """
 
 from __future__ import annotations
@@ -194,38 +203,6 @@ def _straight_free(cells, node, i, j, nx, ny, max_pass):
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _open(nb, f, h, reopened, heap, pos, size, held, held_f, held_h, held_node):
-    """Put cell nb with key (f, h) into the open set: the one-entry stash or the heap
-    (lowered in place when reopened). Returns the new (size, held, held_f, held_h,
-    held_node).
-
-    The next cell to expand is often the one just generated (a straight run towards the
-    goal keeps f): the smallest new entry waits in a one-entry stash beside the heap
-    instead of being pushed and popped at once; the smaller of the stash and the heap's
-    first entry is expanded next, so the order is the heap's own.
-    """
-    entry = nb
-    if reopened:
-        # the stash's cell, reached again by a shorter way (rare: a key lowered below the
-        # stash's let another cell be expanded first): lower it there
-        if held and nb == held_node:
-            return size, held, f, h, held_node
-        k = np.int64(pos[nb])  # in the heap: lower its key where it stands
-    else:
-        if held:  # the smaller of the two stays in the stash, the other is pushed
-            if _before(f, h, nb, held_f, held_h, held_node):
-                f, held_f = held_f, f
-                h, held_h = held_h, h
-                entry, held_node = held_node, nb
-        elif size == 0 or _before(f, h, nb, heap[0, 0], heap[0, 1], heap[0, 2]):
-            return size, True, f, h, nb
-        k = size  # a new entry goes in at the end
-        size += 1
-    _sift_up(heap, pos, k, f, h, entry)  # one call site: each copy costs compile time
-    return size, held, held_f, held_h, held_node
-
-
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _trace(info, goal, path):
     """Write the path from the start to goal into path (linear indices); return its length."""
     n = 0
@@ -245,24 +222,17 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
 
     A cell may be entered when colour <= max_pass (WHITE for R4, GRAY for the R4b escape);
     a diagonal move also needs both cells it would cut past to be enterable (no corner
-    cutting). Returns 0 when no goal is reachable. Each open cell has one heap entry,
-    lowered in place when a shorter way to it is found (decrease-key), so nodes are
-    expanded in the order of (f, h, index) whatever order an expansion visits its
-    neighbours in (the one-entry stash of _open keeps that order).
+    cutting). Returns 0 when no goal is reachable. The heap and stash: module docstring.
     """
     nx, ny = colour.shape
     cells = colour.reshape(-1)
-    start = si * ny + sj
-    opened, closed = _begin(info, generation, start)
+    opened, closed = _begin(info, generation, si * ny + sj)
     held_f, held_h = _key(si, sj, 0, 0, mode, gi, gj, world)
-    held_node = start
-    held = True
-    size = 0
+    held_node, held, size = si * ny + sj, True, 0
     while held or size > 0:
         if held and (size == 0 or _before(held_f, held_h, held_node,
                                           heap[0, 0], heap[0, 1], heap[0, 2])):  # fmt: skip
-            node = held_node
-            held = False
+            node, held = held_node, False
         else:
             node = np.int64(heap[0, 2])
             size = _pop(heap, pos, size)
@@ -271,33 +241,41 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
         j = node - i * ny
         if _is_goal(i, j, mode, gi, gj, colour, world):
             return _trace(info, node, path)
-        g_s = info[node, _GS]
-        g_d = info[node, _GD]
         free = _straight_free(cells, node, i, j, nx, ny, max_pass)  # a diagonal needs both
+        g_s, g_d = info[node, _GS], info[node, _GD]
         for d in range(8):
-            need = _NEED[d]
-            if free & need != need:
+            if free & _NEED[d] != _NEED[d]:
                 continue
             nb = node + _DI[d] * ny + _DJ[d]
             diagonal = d >= 4
-            if diagonal and cells[nb] > max_pass:
-                continue
             st = info[nb, _STAMP]
-            if st == closed:
+            if (diagonal and cells[nb] > max_pass) or st == closed:
                 continue
-            ns = g_s + (0 if diagonal else 1)
-            nd = g_d + (1 if diagonal else 0)
+            ns, nd = (g_s, g_d + 1) if diagonal else (g_s + 1, g_d)
             if st == opened and ns + nd * SQRT2 >= info[nb, _GS] + info[nb, _GD] * SQRT2:
                 continue
-            info[nb, _STAMP] = opened
             info[nb, _PARENT] = node
             info[nb, _GS] = ns
             info[nb, _GD] = nd
             f, h = _key(i + _DI[d], j + _DJ[d], ns, nd, mode, gi, gj, world)
-            reopened = st == opened
-            size, held, held_f, held_h, held_node = _open(
-                nb, f, h, reopened, heap, pos, size, held, held_f, held_h, held_node
-            )
+            entry = nb
+            if st == opened:
+                if held and nb == held_node:  # the stash's cell: lower it there
+                    held_f, held_h = f, h
+                    continue
+                k = np.int64(pos[nb])  # in the heap: lower its key where it stands
+            else:
+                info[nb, _STAMP] = opened
+                if held:  # the smaller of the two stays in the stash, the other is pushed
+                    if _before(f, h, nb, held_f, held_h, held_node):
+                        f, h, held_f, held_h = held_f, held_h, f, h
+                        entry, held_node = held_node, nb
+                elif size == 0 or _before(f, h, nb, heap[0, 0], heap[0, 1], heap[0, 2]):
+                    held_f, held_h, held_node, held = f, h, nb, True
+                    continue
+                k = size  # a new entry goes in at the end
+                size += 1
+            _sift_up(heap, pos, k, f, h, entry)  # one call site: each copy costs compile time
     return 0
 
 

@@ -47,14 +47,14 @@ def _equal(a, b):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def memo_reuse(memo, fingerprint, i, j, colour):
-    """The slot of a kept plan of memo (a state.Memo) made on a map equal to colour from
-    cell (i, j), or -1."""
-    t = _memo_find(memo.keys, memo.tags, fingerprint, i, j)
-    if memo.tags[t] != KEPT or not _equal(memo.copies[memo.slots[t]], colour):
+def memo_reuse(keys, tags, slots, copies, counts, fingerprint, i, j, colour):
+    """The slot of a kept plan made on a map equal to colour from cell (i, j), or -1; the
+    arrays are the fields of that name of a state.Memo."""
+    t = _memo_find(keys, tags, fingerprint, i, j)
+    if tags[t] != KEPT or not _equal(copies[slots[t]], colour):
         return -1
-    memo.counts[REUSED] += 1
-    return memo.slots[t]
+    counts[REUSED] += 1
+    return slots[t]
 
 
 class PlanMemo:
@@ -109,7 +109,7 @@ class PlanMemo:
         """The plan Planner.plan(colour, start) gives, made now or reused."""
         i, j = start
         m = self.memo
-        s = memo_reuse(m, fingerprint, i, j, colour)
+        s = memo_reuse(m.keys, m.tags, m.slots, m.copies, m.counts, fingerprint, i, j, colour)
         if s >= 0:
             return self.plans[s]
         plan = self.planner.plan(colour, start)

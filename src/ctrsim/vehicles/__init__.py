@@ -15,7 +15,7 @@ from . import point
 MODELS = ("point",)  # vehicle.model names; a model's index is its id in Params.model
 
 
-@njit(cache=True, no_cfunc_wrapper=True)
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def move(p, command, params, nxt):
     """The plant stage of the step (SPEC R15 (4)): write the positions after dt into nxt
     (n, dim) from the positions p (n, dim) and the commands (n, dim, m/s)."""
