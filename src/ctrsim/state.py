@@ -19,11 +19,10 @@ from typing import NamedTuple
 import numpy as np
 
 from .arrays import lazy_zeros
-from .control.laws import LAWS
 from .control.phases import PHASE_TRANSIT
 from .deadlock import MAX_GROWTH
+from .registry import LAWS, MODELS
 from .scenario import Scenario
-from .vehicles import MODELS
 from .world import obstacle_grid
 
 DIRTY_CAPACITY = 1 << 16  # cells an agent's map lists as changed since its last plan
@@ -53,8 +52,8 @@ class Params(NamedTuple):
     deadlock: int  # 0 off, 1 detect, 2 resolve (SPEC R8)
     window: int  # T_dl / dt steps
     threshold: float  # vbar T_dl / 10
-    law: int  # index into control.laws.LAWS
-    model: int  # index into vehicles.MODELS
+    law: int  # index into registry.LAWS (formation.law)
+    model: int  # index into registry.MODELS (vehicle.model)
 
 
 class Maps(NamedTuple):
@@ -185,7 +184,7 @@ def params_of(s: Scenario) -> Params:
         climb=float(a.climb_speed) if three else 0.0, switch_radius=float(s.switch_radius),
         r_d2=float(a.detection_radius**2), on_conflict=sim.replan == "on-conflict",
         deadlock=("off", "detect", "resolve").index(sim.deadlock), window=int(window),
-        threshold=float(threshold), law=LAWS.index("paper"), model=MODELS.index("point"),
+        threshold=float(threshold), law=LAWS.index(f.law), model=MODELS.index(s.vehicle.model),
     )  # fmt: skip
 
 

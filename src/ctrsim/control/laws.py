@@ -1,7 +1,7 @@
 """The law stage of the step (SPEC R15 (3)): every agent's desired velocity, by its law.
 
 Phase 1 is law (9) for every formation law (SPEC R19); phase 2 dispatches on
-`params.law`, an index into LAWS, the names the scenario schema accepts for
+`params.law`, an index into registry.LAWS, the names the scenario schema accepts for
 `formation.law`. A new law is one module with a `command(i, p, rank, by_rank, heading,
 target, params)` kernel of the same form as control.paper's, its name appended to LAWS,
 and its branch in `_formation_command`.
@@ -14,8 +14,6 @@ from numba import njit
 from . import paper
 from .phases import PHASE_TRANSIT
 from .transit import transit_command
-
-LAWS = ("paper",)  # formation.law names; a law's index is its id in Params.law
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")

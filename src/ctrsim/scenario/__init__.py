@@ -19,6 +19,7 @@ from .model import (
     Sim,
     Target,
     Vec2,
+    Vehicle,
     World,
 )
 from .reader import dump_toml, packaged_names, read_toml_source
@@ -40,6 +41,7 @@ __all__ = [
     "Sim",
     "Target",
     "Vec2",
+    "Vehicle",
     "World",
     "builtin_names",
     "dump_toml",

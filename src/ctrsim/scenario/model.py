@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import ScenarioError
+from ..registry import LAWS, MODELS
 from .checks import _check_bounds, _warn_obstacles_near_target
 from .reader import dump_toml
 
@@ -68,6 +69,15 @@ class Formation:
     eps_a: float = field(metadata=_kind("float"))
     altitude: float | None = field(default=None, metadata=_kind("float"))  # z_d, 3D only
     eps_z: float | None = field(default=None, metadata=_kind("float"))  # 3D only
+    law: str = field(default="paper", metadata=_kind("choice", choices=LAWS, omit_default=True))
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """The vehicle model that turns each agent's command into motion (SPEC R16)."""
+
+    model: str = field(default="point", metadata=_kind("choice", choices=MODELS,
+                                                       omit_default=True))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -109,6 +119,7 @@ class Scenario:
     sim: Sim
     obstacles: tuple[Obstacle, ...] = ()
     description: str = ""
+    vehicle: Vehicle = Vehicle()
 
     @property
     def n_agents(self) -> int:
@@ -176,6 +187,9 @@ class Scenario:
         out: dict[str, Any] = {"name": self.name, "description": self.description}
         for section in ("world", "target", "formation", "agents", "sim"):
             out[section] = _table_to_dict(getattr(self, section))
+        vehicle = _table_to_dict(self.vehicle)
+        if vehicle:
+            out["vehicle"] = vehicle
         if self.obstacles:
             out["obstacles"] = [_table_to_dict(o) for o in self.obstacles]
         return out
@@ -186,11 +200,12 @@ class Scenario:
 
 
 def _table_to_dict(obj: Any) -> dict[str, Any]:
-    """Dataclass fields as lists/scalars, None values dropped."""
+    """Dataclass fields as lists/scalars, None values dropped, and those of a choice marked
+    omit_default when at their default (so that older files and fingerprints stay)."""
     out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
-        if value is None:
+        if value is None or (f.metadata.get("omit_default") and value == f.default):
             continue
         if f.metadata["kind"] == "points":
             value = [list(p) for p in value]

@@ -1,7 +1,7 @@
 """Vehicle models: how an agent moves given its law's desired velocity (SPEC section 8).
 
-`params.model` is an index into MODELS, the names the scenario schema accepts for
-`vehicle.model`. A new model is one module with a `move(p, command, params, nxt)` kernel
+`params.model` is an index into registry.MODELS, the names the scenario schema accepts
+for `vehicle.model`. A new model is one module with a `move(p, command, params, nxt)` kernel
 of the same form as vehicles.point's, its name appended to MODELS, and its branch in
 `move`.
 """
@@ -11,8 +11,6 @@ from __future__ import annotations
 from numba import njit
 
 from . import point
-
-MODELS = ("point",)  # vehicle.model names; a model's index is its id in Params.model
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
