@@ -19,7 +19,10 @@ class DeadlockDetector:
         self.detector = new_detector(n, window)
 
     def update(self, k: int, distance: np.ndarray, active: np.ndarray) -> list[int]:
-        m = detect(k, distance, active, self.detector, self.window, self.threshold)
+        d = self.detector
+        m = detect(
+            k, distance, active, d.best, d.ring, d.since, d.hits, self.window, self.threshold
+        )
         return self.detector.hits[:m].tolist()
 
 

@@ -8,15 +8,15 @@ MAX_GROWTH = 4  # cells by which a deadlocked agent's avoidance region may grow 
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def detect(k, distance, active, detector, window, threshold):
-    """Feed step k's distances to p_g (n,) to detector (a state.Detector); write the
-    active agents now in deadlock into detector.hits and return how many.
+def detect(k, distance, active, best, ring, since, hits, window, threshold):
+    """Feed step k's distances to p_g (n,) to the detector (best, ring, since, hits: the
+    fields of a state.Detector); write the active agents now in deadlock into hits and
+    return how many.
 
     An agent is in deadlock at step k when its best distance so far has improved by less
     than threshold (vbar T_dl / 10) over the last window (T_dl / dt) steps; its window
     then starts afresh, so a lasting deadlock is reported once per T_dl.
     """
-    best, ring, since, hits = detector
     n = best.shape[0]
     row = k % (window + 1)
     for i in range(n):

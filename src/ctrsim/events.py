@@ -22,16 +22,16 @@ REASONS = ("initial", "map-change", "conflict")
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def log_event(log, k, agent, kind, a, b, x):
-    """Append one event row to log (a state.Log)."""
-    r = log.cursor[N_LOG]
-    log.rows[r, 0] = k
-    log.rows[r, 1] = agent
-    log.rows[r, 2] = kind
-    log.rows[r, 3] = a
-    log.rows[r, 4] = b
-    log.x[r] = x
-    log.cursor[N_LOG] = r + 1
+def log_event(rows, xs, cursor, k, agent, kind, a, b, x):
+    """Append one event row (rows, xs, cursor: the fields of a state.Log)."""
+    r = cursor[N_LOG]
+    rows[r, 0] = k
+    rows[r, 1] = agent
+    rows[r, 2] = kind
+    rows[r, 3] = a
+    rows[r, 4] = b
+    xs[r] = x
+    cursor[N_LOG] = r + 1
 
 
 def phase_switch(t: float, i: int, rank: int) -> Event:
@@ -63,6 +63,8 @@ def drain(log: Log, times: list[float], window: float, kept: list) -> list[Event
     """The Events of the rows logged in log (emptied); times[k] is step k's time (s),
     window the deadlock window (s), kept[s] the Plan of memo slot s."""
     used = int(log.cursor[N_LOG])
+    if used == 0:
+        return []
     out = []
     for k, i, kind, a, b, x in zip(*log.rows[:used].T.tolist(), log.x[:used].tolist(),
                                    strict=True):  # fmt: skip

@@ -91,7 +91,7 @@ def _order_by_rank(rank, by_rank):
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _switch_phases(k, distance, radius, phase, in_transit, rank, by_rank, log):
+def _switch_phases(k, distance, radius, phase, in_transit, rank, by_rank, rows, xs, cursor):
     """SPEC R9: phase-1 agents within D of p_g switch to phase 2 and take the next rank;
     ties in one step go to the lower index."""
     ranked = 0
@@ -105,23 +105,25 @@ def _switch_phases(k, distance, radius, phase, in_transit, rank, by_rank, log):
             ranked += 1
             rank[i] = ranked
             switched = True
-            log_event(log, k, i, PHASE_SWITCH, ranked, 0, 0.0)
+            log_event(rows, xs, cursor, k, i, PHASE_SWITCH, ranked, 0, 0.0)
     if switched:
         _order_by_rank(rank, by_rank)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _check_deadlocks(k, distance, in_transit, detector, params, growth, remember, log):
+def _check_deadlocks(k, distance, in_transit, best, ring, since, hits, params, growth,
+                     remember, rows, xs, cursor):  # fmt: skip
     """SPEC R8: log the phase-1 agents in deadlock; when resolving, grow each one's
     avoidance block (Remark 3) and make it keep the static obstacles it has seen."""
-    found = detect(k, distance, in_transit, detector, params.window, params.threshold)
+    found = detect(k, distance, in_transit, best, ring, since, hits, params.window,
+                   params.threshold)  # fmt: skip
     for h in range(found):
-        i = detector.hits[h]
-        log_event(log, k, i, DEADLOCK, 0, 0, detector.best[i])
+        i = hits[h]
+        log_event(rows, xs, cursor, k, i, DEADLOCK, 0, 0, best[i])
         if params.deadlock == 2:
             growth[i] = min(growth[i] + 1, MAX_GROWTH)
             remember[i] = True
-            log_event(log, k, i, RESOLUTION, growth[i], 0, 0.0)
+            log_event(rows, xs, cursor, k, i, RESOLUTION, growth[i], 0, 0.0)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
@@ -140,13 +142,13 @@ def _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed,
     return not plan_clear(colour, wcell[i, : n_wps[i]], leg[i], ci, cj, free)
 
 
-@njit(cache=True, no_cfunc_wrapper=True)
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, wps, wcell,
                  n_wps, leg, escape, n_escape, kept_n_wp, kept_wp, kept_xy, kept_n_escape,
-                 kept_escape, log):  # fmt: skip
+                 kept_escape, rows, xs, cursor):  # fmt: skip
     """Give agent i the plan of memo slot s (SPEC R6: it equals a fresh one) and log it;
     a kept 'no path' is handled as R7. The arrays are the fields of that name of a
-    state.Agents, a state.Plans and a state.Memo."""
+    state.Agents, a state.Plans, a state.Memo and a state.Log (rows, xs: its x)."""
     reason = 0 if not attempted[i] else (2 if on_conflict and n_wps[i] > 0 else 1)
     attempted[i] = True
     m = kept_n_wp[s]
@@ -154,7 +156,7 @@ def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, w
         failed[i] = True
         failed_cell[i, 0] = ci
         failed_cell[i, 1] = cj
-        log_event(log, k, i, NO_PATH, 1 if n_wps[i] > 0 else 0, 0, 0.0)
+        log_event(rows, xs, cursor, k, i, NO_PATH, 1 if n_wps[i] > 0 else 0, 0, 0.0)
         return
     failed[i] = False
     for r in range(m):
@@ -168,7 +170,7 @@ def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, w
     n_escape[i] = e
     n_wps[i] = m
     leg[i] = 1 if m > 1 else 0
-    log_event(log, k, i, REPLAN, reason, s, 0.0)
+    log_event(rows, xs, cursor, k, i, REPLAN, reason, s, 0.0)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -187,52 +189,58 @@ def run_steps(state, k, first, k_end):
     truth, seen, black, near, colour = maps.truth, maps.seen, maps.black, maps.near, maps.colour
     status, sources, n_sources, last, has_last = (maps.status, maps.sources, maps.n_sources,
                                                   maps.last, maps.has_last)  # fmt: skip
+    keys, tags, slots, copies, counts = memo.keys, memo.tags, memo.slots, memo.copies, memo.counts
+    kept_n_wp, kept_wp, kept_xy = memo.kept_n_wp, memo.kept_wp, memo.kept_xy
+    kept_n_escape, kept_escape = memo.kept_n_escape, memo.kept_escape
+    plan, dirty, dirty_list, wps = maps.plan, maps.dirty, maps.dirty_list, plans.wps
+    heading, target, command = team.heading, team.target, team.command
+    rows, xs, cursor = log.rows, log.x, log.cursor
+    best, ring, since, hits = detector.best, detector.ring, detector.since, detector.hits
     n = positions.shape[1]
     while k < k_end:
-        log.cursor[STEP] = k
+        cursor[STEP] = k
         p = positions[k]
         if first == 0:  # (1) cells and distances, phases and ranks, deadlocks
-            if log.cursor[N_LOG] + ROWS_PER_AGENT * n > log.rows.shape[0]:
+            if cursor[N_LOG] + ROWS_PER_AGENT * n > rows.shape[0]:
                 return EXIT_ROOM
-            _locate(p, maps.x0, maps.y0, maps.res, last_cell, team.target, cells, distance)
+            _locate(p, maps.x0, maps.y0, maps.res, last_cell, target, cells, distance)
             _switch_phases(k, distance, params.switch_radius, phase, in_transit, rank, by_rank,
-                           log)  # fmt: skip
+                           rows, xs, cursor)  # fmt: skip
             for i in range(n):  # not phase_log[k] = phase: seconds of compiling
                 phase_log[k, i] = phase[i]
             if k == params.steps:
                 k += 1
                 break
             if params.deadlock > 0:
-                _check_deadlocks(k, distance, in_transit, detector, params, growth, remember,
-                                 log)  # fmt: skip
+                _check_deadlocks(k, distance, in_transit, best, ring, since, hits, params,
+                                 growth, remember, rows, xs, cursor)  # fmt: skip
         for i in range(first, n):  # (2) each phase-1 agent senses, then plans when due
             if not in_transit[i]:
                 continue
             g = detected_cells(p, i, params.r_d2, growth, cells, last_cell, detected)
             sense_agent(i, p[i, 0], p[i, 1], detected[:g], remember[i], truth, maps.r_d,
                         maps.x0, maps.y0, maps.res, maps.margin, seen, black, near, colour,
-                        maps.plan, maps.dirty, maps.dirty_list, status, sources, n_sources,
-                        last, has_last)  # fmt: skip
+                        plan, dirty, dirty_list, status, sources, n_sources, last,
+                        has_last)  # fmt: skip
             ci, cj = cells[i, 0], cells[i, 1]
             changed = status[i, N_DIFF] > 0
             if not _needs_plan(i, ci, cj, params.on_conflict, attempted, failed, failed_cell,
                                changed, colour[i], wcell, n_wps, leg, escape,
                                n_escape):  # fmt: skip
                 continue
-            s = memo_reuse(memo.keys, memo.tags, memo.slots, memo.copies, memo.counts,
-                           status[i, FINGERPRINT], ci, cj, colour[i])  # fmt: skip
+            s = memo_reuse(keys, tags, slots, copies, counts, status[i, FINGERPRINT], ci, cj,
+                           colour[i])  # fmt: skip
             if s < 0:
-                log.cursor[AGENT] = i
+                cursor[AGENT] = i
                 return EXIT_REPLAN
-            sync_plan(colour[i], maps.plan[i], maps.dirty[i], maps.dirty_list[i], status[i])
+            sync_plan(colour[i], plan[i], dirty[i], dirty_list[i], status[i])
             install_kept(i, s, k, ci, cj, params.on_conflict, attempted, failed, failed_cell,
-                         plans.wps, wcell, n_wps, leg, escape, n_escape, memo.kept_n_wp,
-                         memo.kept_wp, memo.kept_xy, memo.kept_n_escape, memo.kept_escape,
-                         log)  # fmt: skip
+                         wps, wcell, n_wps, leg, escape, n_escape, kept_n_wp, kept_wp, kept_xy,
+                         kept_n_escape, kept_escape, rows, xs, cursor)  # fmt: skip
         first = 0
-        team_commands(p, params, phase, rank, by_rank, team.heading, team.target, team.command,
-                      plans.wps, n_wps, leg)  # (3) the laws: each agent's command  # fmt: skip
-        move(p, team.command, params, positions[k + 1])  # (4) the vehicle model moves it
+        team_commands(p, params, phase, rank, by_rank, heading, target, command, wps, n_wps,
+                      leg)  # (3) the laws: each agent's command  # fmt: skip
+        move(p, command, params, positions[k + 1])  # (4) the vehicle model moves it
         k += 1
-    log.cursor[STEP] = k
+    cursor[STEP] = k
     return EXIT_DONE

@@ -101,13 +101,14 @@ def compile_bookkeeping() -> None:
     p, team, agents = st.trajectory.positions[0], st.team, st.agents
     detected_cells(p, 0, st.params.r_d2, agents.growth, team.cells, team.last_cell,
                    team.detected)  # fmt: skip
-    detect(0, team.distance, team.in_transit, st.detector, st.params.window,
+    d = st.detector
+    detect(0, team.distance, team.in_transit, d.best, d.ring, d.since, d.hits, st.params.window,
            st.params.threshold)  # fmt: skip
-    plans, memo = st.plans, st.memo
+    plans, memo, log = st.plans, st.memo, st.log
     install_kept(0, 0, 0, 0, 0, False, agents.attempted, agents.failed, agents.failed_cell,
                  plans.wps, plans.wcell, plans.n_wps, plans.leg, plans.escape, plans.n_escape,
                  memo.kept_n_wp, memo.kept_wp, memo.kept_xy, memo.kept_n_escape,
-                 memo.kept_escape, st.log)  # a kept "no path"  # fmt: skip
+                 memo.kept_escape, log.rows, log.x, log.cursor)  # a kept "no path"  # fmt: skip
 
 
 def compile_sensing() -> None:
