@@ -2,9 +2,10 @@
 bench-swarm (20 agents, 1000 x 1000 cells), and the first run's numba compile cost.
 
 Run on demand: python benchmarks/bench_sim.py [--fig1 PATH] [--no-reference] [--no-swarm]
-[--baseline TREE]. Every compiled run is timed in a fresh process (median of --repeats
-runs after one untimed run); the reference engine (plain-Python A*, whole-map
-recolouring) runs in this process, so the speed-up ratios compare like with like. With
+[--baseline TREE]. Every compiled run is timed in fresh processes (the fastest of
+--repeats runs, after one untimed, in each of --rounds processes); the reference engine
+(plain-Python A*, whole-map recolouring) runs in this process, so the speed-up ratios
+compare like with like. With
 --baseline TREE (a checkout of another version, e.g. `git worktree add ../old REV`) the
 same runs are timed on TREE/src too, in this same session, and the ratios printed.
 """
@@ -26,9 +27,10 @@ from ctrsim.scenario import with_overrides
 HERE = Path(__file__).resolve().parent
 FIG1 = HERE.parent.parent / "shared" / "bench" / "bench-fig1.toml"
 
-# times argv[3] runs of scenario argv[1] with overrides argv[2] (JSON), after one untimed
+# times argv[3] runs of scenario argv[1] with overrides argv[2] (JSON), after one untimed;
+# prints the fastest (the machine's noise only ever adds time)
 CHILD = """
-import json, resource, statistics, sys, time
+import json, resource, sys, time
 import ctrsim
 from ctrsim.scenario import with_overrides
 s = with_overrides(ctrsim.load_scenario(sys.argv[1]), json.loads(sys.argv[2]))
@@ -39,7 +41,7 @@ for _ in range(int(sys.argv[3])):
     r = ctrsim.simulate(s)
     walls.append(time.perf_counter() - began)
 m = r.metrics()
-print(json.dumps({"wall": statistics.median(walls), "replans": m["replans"],
+print(json.dumps({"wall": min(walls), "replans": m["replans"],
                   "steps": m["steps"], "agents": s.n_agents, "timings": r.timings,
                   "formation": m["formation_reached"],
                   "maxrss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
@@ -62,6 +64,22 @@ def child(scenario: str, overrides: dict, repeats: int, tree: Path | None = None
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def timed(scenario: str, overrides: dict, repeats: int, baseline: Path | None,
+          rounds: int) -> tuple[dict, dict | None]:  # fmt: skip
+    """The fastest of `rounds` CHILD processes on this installation and, alternating with
+    them, on the baseline tree: both sides see the same moments of the machine."""
+    best: dict | None = None
+    base: dict | None = None
+    for _ in range(rounds):
+        r = child(scenario, overrides, repeats)
+        best = r if best is None or r["wall"] < best["wall"] else best
+        if baseline is not None:
+            b = child(scenario, overrides, repeats, baseline)
+            base = b if base is None or b["wall"] < base["wall"] else base
+    assert best is not None
+    return best, base
+
+
 def versus(r: dict, base: dict | None) -> str:
     """The baseline's figures and the ratio of the wall times, when there is a baseline."""
     if base is None:
@@ -70,13 +88,13 @@ def versus(r: dict, base: dict | None) -> str:
             f"{r['wall'] / base['wall']:.3f}x its time")  # fmt: skip
 
 
-def bench_fig1(path: Path, reference: bool, repeats: int, baseline: Path | None) -> None:
+def bench_fig1(path: Path, reference: bool, repeats: int, baseline: Path | None,
+               rounds: int) -> None:  # fmt: skip
     """bench-fig1 with both policies, compiled against reference (and the baseline)."""
     targets = {"on-change": 50, "on-conflict": 200}
     for policy, target in targets.items():
         overrides = {"sim.replan": policy}
-        r = child(str(path), overrides, repeats)
-        base = child(str(path), overrides, repeats, baseline) if baseline else None
+        r, base = timed(str(path), overrides, repeats, baseline, rounds)
         agent_steps = r["steps"] * r["agents"]
         print(
             f"bench-fig1 {policy:11s} compiled  {r['wall']:7.3f} s  "
@@ -94,11 +112,9 @@ def bench_fig1(path: Path, reference: bool, repeats: int, baseline: Path | None)
             )
 
 
-def bench_swarm(repeats: int, baseline: Path | None) -> None:
-    """bench-swarm in a fresh process: wall, throughput, shares and peak memory."""
-    path = str(HERE / "bench-swarm.toml")
-    r = child(path, {}, repeats)
-    base = child(path, {}, repeats, baseline) if baseline else None
+def bench_swarm(baseline: Path | None, rounds: int) -> None:
+    """bench-swarm in fresh processes: wall, throughput, shares and peak memory."""
+    r, base = timed(str(HERE / "bench-swarm.toml"), {}, 1, baseline, rounds)
     agent_steps = r["steps"] * r["agents"]
     print(f"bench-swarm 20 agents  {r['wall']:7.2f} s (target < 60 s)  "
           f"{agent_steps / r['wall']:9.0f} agent-steps/s  {r['replans']} replans  "
@@ -134,7 +150,9 @@ def main() -> None:
     """Print every figure of the speed targets."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--fig1", type=Path, default=FIG1, help="path to bench-fig1.toml")
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=3, help="runs timed in each process")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="processes on each side, alternating with the baseline's")  # fmt: skip
     parser.add_argument("--no-reference", action="store_true")
     parser.add_argument("--no-swarm", action="store_true")
     parser.add_argument("--no-compile", action="store_true")
@@ -144,9 +162,9 @@ def main() -> None:
     print(f"{os.cpu_count()} CPUs, Python {sys.version.split()[0]}")
     if not args.no_compile:
         bench_compile()
-    bench_fig1(args.fig1, not args.no_reference, args.repeats, args.baseline)
+    bench_fig1(args.fig1, not args.no_reference, args.repeats, args.baseline, args.rounds)
     if not args.no_swarm:
-        bench_swarm(1, args.baseline)
+        bench_swarm(args.baseline, args.rounds)
 
 
 if __name__ == "__main__":

@@ -48,3 +48,19 @@ def test_unknown_engine_is_an_error() -> None:
     """engine must be compiled or reference."""
     with pytest.raises(ValueError, match="engine = 'fast' must be one of compiled, reference"):
         ctrsim.simulate(ctrsim.load_scenario("pocket"), engine="fast")
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_equals_reference_on_generated_worlds(seed: int) -> None:
+    """Generated worlds of 4 to 7 agents (R12's ranks beyond three, memories, policies,
+    deadlock modes), the first 60 s: the same runs from both engines."""
+    from ctrsim.generate import random_scenario
+
+    s = random_scenario(np.random.default_rng(900 + seed), n_agents=4 + seed,
+                        obstacle_density=0.15, memory=("none", "static")[seed % 2],
+                        replan=("on-change", "on-conflict")[seed // 2], t_max=60.0,
+                        deadlock=("detect", "resolve")[seed % 2], start_clearance=2.0)  # fmt: skip
+    fast, slow = ctrsim.simulate(s), ctrsim.simulate(s, engine="reference")
+    assert fast.positions.tobytes() == slow.positions.tobytes()
+    np.testing.assert_array_equal(fast.phase, slow.phase)
+    assert fast.events == slow.events

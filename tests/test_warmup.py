@@ -36,9 +36,12 @@ class Listener(event.Listener):
 event.register("numba:compile", Listener())
 if sys.argv[1] == "ensure":
     warmup.ensure_compiled()
-elif sys.argv[1] == "step":
-    warmup.compile_step()
-elif sys.argv[1] == "planner":
+elif sys.argv[1] == "main":  # what the calling process compiles on a cold cache
+    for half in (warmup.compile_plant, warmup.compile_laws, warmup.compile_bookkeeping,
+                 warmup.compile_step):
+        half()
+elif sys.argv[1] == "helper":  # what the helper compiles
+    warmup.compile_sensing()
     warmup.compile_planner()
 else:
     for name in ctrsim.scenario.builtin_names():
@@ -87,11 +90,11 @@ def test_first_run_fills_the_cache_so_builtins_then_compile_nothing(tmp_path: Pa
 
 
 def test_the_two_halves_share_no_kernel_under_two_signatures(tmp_path: Path) -> None:
-    """The step and the planner, each compiled alone on an empty cache: a kernel both
-    compile (the supercover ones) has the same argument types in both, so the helper and
-    this process can never write two signatures of it into one cache index at once."""
-    step, _ = report(child("step", tmp_path / "step", "all"))
-    planner, _ = report(child("planner", tmp_path / "planner", "all"))
+    """The calling process's half and the helper's, each compiled alone on an empty cache:
+    a kernel both compile (the supercover ones) has the same argument types in both, so
+    the two processes can never write two signatures of it into one cache index at once."""
+    step, _ = report(child("main", tmp_path / "main", "all"))
+    planner, _ = report(child("helper", tmp_path / "helper", "all"))
     signatures: dict[str, set[str]] = {}
     for name, args in step["compiled"] + planner["compiled"]:
         signatures.setdefault(name, set()).add(args)

@@ -32,10 +32,9 @@ class Event:
 class Result:
     """A run: t (T,), positions (T, n, 2), phase (T, n), rank (n,) (0: never entered), events.
 
-    timings (not saved) splits the wall time of a fresh run into stages (seconds): with the
-    compiled step loop "steps" (the loop kernel) and "planning" (fresh plans, in Python);
-    with the stages called from Python (the reference engine, or a first run while the
-    loop kernel compiles) "sensing", "planning" and "laws".
+    timings (not saved) splits the wall time of a fresh compiled run into stages (seconds):
+    "steps" (the compiled step) and "planning" (fresh plans, made from Python); the
+    reference engine records none.
     """
 
     scenario: Scenario

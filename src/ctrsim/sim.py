@@ -20,7 +20,7 @@ from .gridmap import mark_planned
 from .planning import Plan, PlanMemo, planner_for
 from .result import Event, Result
 from .scenario import Scenario
-from .state import AGENT, FINGERPRINT, STEP, build
+from .state import AGENT, FINGERPRINT, STEP, RunState, build, flat
 from .warmup import ensure_compiled
 
 CHUNK = 100  # steps per compiled call: progress is reported, and Ctrl-C seen, between them
@@ -33,12 +33,22 @@ class Run:
         s = scenario
         self.scenario = s
         self.memo = PlanMemo(planner_for(s), s.world.shape)
-        self.state = build(s, self.memo.memo)
+        self.state = build(s, self.memo.memo)  # and its flat form, for the compiled step
         self.t = np.arange(s.steps + 1) * s.sim.dt  # s, t_k = k dt
         self.times = self.t.tolist()
         self.k = 0  # the step in progress
         self.events: list[Event] = []
         self.timings = {"steps": 0.0, "planning": 0.0}  # seconds
+
+    @property
+    def state(self) -> RunState:
+        """The run's state (ctrsim.state); setting it also sets its flat form."""
+        return self._state
+
+    @state.setter
+    def state(self, state: RunState) -> None:
+        self._state = state
+        self._flat = flat(state)
 
     def advance(self, k_end: int) -> None:
         """Run the compiled step up to step k_end (exclusive), planning afresh here."""
@@ -48,7 +58,7 @@ class Run:
             self.k = int(cursor[STEP])
             began = time.perf_counter()
             try:
-                status = stepper.run_steps(self.state, self.k, first, k_end)
+                status = stepper.run_steps(self._flat, self.k, first, k_end)
             finally:  # Ctrl-C is raised as the call returns: keep what it computed
                 self.timings["steps"] += time.perf_counter() - began
                 self._drain()

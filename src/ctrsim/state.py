@@ -169,6 +169,15 @@ class RunState(NamedTuple):
     trajectory: Trajectory
 
 
+def flat(state: RunState) -> tuple:
+    """The state as plain nested tuples, for calling a compiled kernel: numba types plain
+    tuples on its fast path (about 5 us a call) and named tuples field by field in Python
+    (about 14 us). stepper.run_steps makes the records again from it, Params(*f[0]) and
+    so on in RunState's order (free at run time; a RunState built there, or records
+    returned from an inlined function, cost seconds of compiling)."""
+    return tuple(tuple(record) for record in state)
+
+
 def params_of(s: Scenario) -> Params:
     """The scalars of scenario s."""
     f, a, sim = s.formation, s.agents, s.sim

@@ -29,7 +29,23 @@ from .deadlock import MAX_GROWTH, detect
 from .events import DEADLOCK, NO_PATH, PHASE_SWITCH, REPLAN, RESOLUTION, log_event
 from .gridmap import sense_agent, sync_plan
 from .planning import memo_reuse, plan_clear
-from .state import AGENT, FINGERPRINT, N_DIFF, N_LOG, ROWS_PER_AGENT, STEP
+from .state import (
+    AGENT,
+    FINGERPRINT,
+    N_DIFF,
+    N_LOG,
+    ROWS_PER_AGENT,
+    STEP,
+    Agents,
+    Detector,
+    Log,
+    Maps,
+    Memo,
+    Params,
+    Plans,
+    Team,
+    Trajectory,
+)
 from .vehicles import move
 
 EXIT_DONE, EXIT_REPLAN, EXIT_ROOM = 0, 1, 2
@@ -174,11 +190,15 @@ def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, w
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def run_steps(state, k, first, k_end):
-    """Run steps k .. k_end - 1 (step `steps` only switches phases), starting step k at
-    phase-1 agent `first` (0: from the top); return EXIT_DONE, EXIT_REPLAN or EXIT_ROOM
-    with the loop's place in state.log.cursor."""
-    params, maps, agents, plans, team, detector, memo, log, trajectory = state
+def run_steps(flat_state, k, first, k_end):
+    """Run steps k .. k_end - 1 (step `steps` only switches phases) of the run whose
+    state.flat(state) is flat_state, starting step k at phase-1 agent `first` (0: from the
+    top); return EXIT_DONE, EXIT_REPLAN or EXIT_ROOM with the loop's place in
+    state.log.cursor."""
+    f = flat_state  # the records again, in RunState's order (see state.flat)
+    params, maps, agents, plans = Params(*f[0]), Maps(*f[1]), Agents(*f[2]), Plans(*f[3])
+    team, detector, memo, log = Team(*f[4]), Detector(*f[5]), Memo(*f[6]), Log(*f[7])
+    trajectory = Trajectory(*f[8])
     positions, phase_log = trajectory.positions, trajectory.phase
     phase, in_transit, rank, by_rank = team.phase, team.in_transit, team.rank, team.by_rank
     cells, distance, detected, last_cell = team.cells, team.distance, team.detected, team.last_cell

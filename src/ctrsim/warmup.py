@@ -34,12 +34,11 @@ from numba.core import event
 
 from . import stepper
 from .control.laws import team_commands
-from .deadlock import detect
-from .gridmap import AgentMap
-from .planning import PlanMemo, planner_for
+from .gridmap import AgentMap, mark_planned
+from .planning import PlanMemo, memo_reuse, plan_clear, planner_for
 from .scenario import Scenario, loads_scenario
-from .state import RunState, build
-from .stepper import detected_cells, install_kept
+from .state import RunState, build, flat
+from .stepper import detected_cells
 from .vehicles import move
 
 _HELPER_TIMEOUT = 300.0  # seconds; a helper still compiling then is killed
@@ -96,32 +95,30 @@ def compile_laws() -> None:
 
 
 def compile_bookkeeping() -> None:
-    """Compile (or load) the step's stages for sensed agents, deadlocks and kept plans."""
+    """Compile (or load) the step's kernels for the agents one senses and for kept plans."""
     _, st = probe()
-    p, team, agents = st.trajectory.positions[0], st.team, st.agents
-    detected_cells(p, 0, st.params.r_d2, agents.growth, team.cells, team.last_cell,
+    p, team, memo, maps = st.trajectory.positions[0], st.team, st.memo, st.maps
+    detected_cells(p, 0, st.params.r_d2, st.agents.growth, team.cells, team.last_cell,
                    team.detected)  # fmt: skip
-    d = st.detector
-    detect(0, team.distance, team.in_transit, d.best, d.ring, d.since, d.hits, st.params.window,
-           st.params.threshold)  # fmt: skip
-    plans, memo, log = st.plans, st.memo, st.log
-    install_kept(0, 0, 0, 0, 0, False, agents.attempted, agents.failed, agents.failed_cell,
-                 plans.wps, plans.wcell, plans.n_wps, plans.leg, plans.escape, plans.n_escape,
-                 memo.kept_n_wp, memo.kept_wp, memo.kept_xy, memo.kept_n_escape,
-                 memo.kept_escape, log.rows, log.x, log.cursor)  # a kept "no path"  # fmt: skip
+    memo_reuse(memo.keys, memo.tags, memo.slots, memo.copies, memo.counts, 0, 0, 0,
+               maps.colour[0])  # fmt: skip
+    mark_planned(maps, 0)
 
 
 def compile_sensing() -> None:
-    """Compile (or load) an agent's sensing by having the probe's first agent sense."""
+    """Compile (or load) an agent's sensing (the probe's first agent senses) and the
+    on-conflict check of its plan."""
     s, st = probe()
     sensed = np.zeros((1, 2), np.int64)
     AgentMap(st.maps.truth, s, st.maps, 0).sense(st.trajectory.positions[0][0], sensed, False)
+    plans = st.plans
+    plan_clear(st.maps.colour[0], plans.wcell[0, :1], 0, 0, 0, plans.escape[0, :0])
 
 
 def compile_step() -> None:
     """Compile (or load) the step kernel and every stage it calls."""
     _, st = probe()
-    stepper.run_steps.compile(tuple(numba.typeof(a) for a in (st, 0, 0, 1)))
+    stepper.run_steps.compile(tuple(numba.typeof(a) for a in (flat(st), 0, 0, 1)))
 
 
 def compile_planner() -> None:
