@@ -17,38 +17,42 @@ pytestmark = pytest.mark.slow
 
 # prints, as JSON, the kernels this process compiled (not loaded from the cache) while
 # doing what argv[1] names, as [module.name, argument types]; "top" ones only, or every
-# ctrsim kernel (nested ones included) with argv[2] == "all"; then its child processes
+# ctrsim kernel (nested ones included) with argv[2] == "all"; then its child processes.
+# argv[1] may also be parts of warmup ("sensing|step": compile_sensing unrecorded, then
+# compile_step recorded)
 CHILD = """
 import json, os, sys
 from numba.core import event
 import ctrsim
 from ctrsim import warmup
 from ctrsim.scenario import with_overrides
-depth, compiled = [0], []
+depth, compiled, recording = [0], [], [True]
 class Listener(event.Listener):
     def on_start(self, ev):
         depth[0] += 1
     def on_end(self, ev):
         depth[0] -= 1
         f = ev.data["dispatcher"].py_func
-        if depth[0] == 0 or (sys.argv[2] == "all" and f.__module__.startswith("ctrsim")):
+        if recording[0] and (depth[0] == 0 or (sys.argv[2] == "all"
+                                               and f.__module__.startswith("ctrsim"))):
             compiled.append([f.__module__ + "." + f.__qualname__, str(ev.data["args"])])
 event.register("numba:compile", Listener())
 if sys.argv[1] == "ensure":
     warmup.ensure_compiled()
-elif sys.argv[1] == "main":  # what the calling process compiles on a cold cache
-    for half in (warmup.compile_plant, warmup.compile_laws, warmup.compile_bookkeeping,
-                 warmup.compile_step):
-        half()
-elif sys.argv[1] == "helper":  # what the helper compiles
-    warmup.compile_sensing()
-    warmup.compile_planner()
-else:
+elif sys.argv[1] == "run":
     for name in ctrsim.scenario.builtin_names():
         s = ctrsim.load_scenario(name)
         for policy in ("on-change", "on-conflict"):
             s2 = with_overrides(s, {"sim.t_max": min(s.sim.t_max, 2.0), "sim.replan": policy})
             ctrsim.simulate(s2)
+else:
+    before, _, parts = sys.argv[1].rpartition("|")
+    recording[0] = False
+    for part in filter(None, before.split(",")):
+        getattr(warmup, "compile_" + part)()
+    recording[0] = True
+    for part in parts.split(","):
+        getattr(warmup, "compile_" + part)()
 children = []
 if os.path.exists(f"/proc/{os.getpid()}/task"):
     for task in os.listdir(f"/proc/{os.getpid()}/task"):
@@ -89,19 +93,32 @@ def test_first_run_fills_the_cache_so_builtins_then_compile_nothing(tmp_path: Pa
     assert "compiling" not in err
 
 
-def test_the_two_halves_share_no_kernel_under_two_signatures(tmp_path: Path) -> None:
-    """The calling process's half and the helper's, each compiled alone on an empty cache:
-    a kernel both compile (the supercover ones) has the same argument types in both, so
-    the two processes can never write two signatures of it into one cache index at once."""
-    step, _ = report(child("main", tmp_path / "main", "all"))
-    planner, _ = report(child("helper", tmp_path / "helper", "all"))
-    signatures: dict[str, set[str]] = {}
-    for name, args in step["compiled"] + planner["compiled"]:
-        signatures.setdefault(name, set()).add(args)
-    assert "ctrsim.planning.astar.search" in signatures
-    assert "ctrsim.gridmap.sense_agent" in signatures
-    shared = {n for n, _ in step["compiled"]} & {n for n, _ in planner["compiled"]}
-    assert all(len(signatures[name]) == 1 for name in shared), signatures
+def compiled_together(first: str, second: str, cache: Path) -> list[set[str]]:
+    """Two parts of warmup that run at once on a cold cache, each as it runs there (after
+    the parts that come before it, unrecorded): the kernels each compiles."""
+    a, _ = report(child(first, cache / "a", "all"))
+    b, _ = report(child(second, cache / "b", "all"))
+    return [{f"{name} {args}" for name, args in part["compiled"]} for part in (a, b)]
+
+
+@pytest.mark.parametrize(
+    ("first", "second"),
+    [("plant,laws,bookkeeping", "sensing"), ("sensing|step", "sensing|planner")],
+    ids=["while-the-helper-compiles-sensing", "while-the-helper-compiles-the-planner"],
+)
+def test_the_two_processes_never_compile_one_kernel_under_two_signatures(
+    first: str, second: str, tmp_path: Path
+) -> None:
+    """This process and the helper, in each stretch of time they run at once: a kernel
+    both compile (the supercover ones) has the same single signature in both, so they can
+    never write two signatures of it into one numba cache index at once."""
+    mine, helpers = compiled_together(first, second, tmp_path)
+    assert mine and helpers
+    names = [{entry.partition(" ")[0] for entry in part} for part in (mine, helpers)]
+    for name in names[0] & names[1]:
+        ours = {e for e in mine if e.startswith(name + " ")}
+        theirs = {e for e in helpers if e.startswith(name + " ")}
+        assert ours == theirs and len(ours) == 1, (name, ours, theirs)
 
 
 def test_the_warmup_command_compiles_everything(tmp_path: Path) -> None:
@@ -116,40 +133,60 @@ def test_the_warmup_command_compiles_everything(tmp_path: Path) -> None:
 
 @pytest.fixture
 def fresh(monkeypatch: pytest.MonkeyPatch) -> list[str]:
-    """ensure_compiled() as in a new process, its two halves recorded instead of run."""
+    """ensure_compiled() as in a new process on a cold cache, its parts recorded instead
+    of run."""
     calls: list[str] = []
     monkeypatch.setattr(warmup, "_done", False)
-    monkeypatch.setattr(warmup, "compile_step", lambda: calls.append("step"))
-    monkeypatch.setattr(warmup, "compile_planner", lambda: calls.append("planner"))
+    monkeypatch.setattr(warmup, "_compiles", lambda action: calls.append("plant") or True)
+    for part in ("laws", "bookkeeping", "step", "sensing", "planner"):
+        monkeypatch.setattr(warmup, f"compile_{part}", lambda part=part: calls.append(part))
     monkeypatch.setattr(warmup, "available_cores", lambda: 2)
     return calls
 
 
+EVERY_PART = ["plant", "laws", "bookkeeping", "step", "sensing", "planner"]
+
+
 def sleeper(seconds: float) -> subprocess.Popen:
-    """A stand-in helper that takes its time."""
-    return subprocess.Popen([sys.executable, "-c", f"import time; time.sleep({seconds})"])
+    """A stand-in helper that takes its time (and prints nothing)."""
+    return subprocess.Popen([sys.executable, "-c", f"import time; time.sleep({seconds})"],
+                            stdout=subprocess.PIPE)  # fmt: skip
 
 
 def test_falls_back_to_this_process_when_no_helper_starts(
     fresh: list[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """No helper (it failed to start): this process compiles both halves, once."""
+    """No helper (it failed to start): this process compiles every part, once."""
     monkeypatch.setattr(warmup, "_start_helper", lambda code: None)
     warmup.ensure_compiled()
     warmup.ensure_compiled()
-    assert fresh == ["step", "planner"]
+    assert fresh == EVERY_PART
+
+
+def test_a_warm_cache_starts_no_helper_and_loads_the_step(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The smallest kernel loaded from the cache: no helper, the step loaded, the kernels
+    called from Python left to load when first called."""
+    calls: list[str] = []
+    monkeypatch.setattr(warmup, "_done", False)
+    monkeypatch.setattr(warmup, "_compiles", lambda action: False)
+    for part in ("laws", "bookkeeping", "step", "sensing", "planner"):
+        monkeypatch.setattr(warmup, f"compile_{part}", lambda part=part: calls.append(part))
+    monkeypatch.setattr(warmup, "_start_helper", lambda code: pytest.fail("a helper started"))
+    warmup.ensure_compiled()
+    assert calls == ["step"]
 
 
 def test_a_helper_past_its_time_is_killed_and_its_half_compiled_here(
     fresh: list[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """A helper still running after _HELPER_TIMEOUT is killed and reaped."""
+    """A helper that neither signals nor ends within _HELPER_TIMEOUT is killed and
+    reaped, and its half is compiled here."""
     helpers: list[subprocess.Popen] = []
     monkeypatch.setattr(warmup, "_HELPER_TIMEOUT", 0.2)
     monkeypatch.setattr(warmup, "_start_helper", lambda code: helpers.append(sleeper(60)) or
                         helpers[-1])  # fmt: skip
     warmup.ensure_compiled()
-    assert fresh == ["step", "planner"]
+    assert fresh == EVERY_PART
     assert helpers[0].poll() is not None
 
 
@@ -164,18 +201,18 @@ def test_the_helper_is_stopped_when_this_process_is_interrupted(
     def interrupted() -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(warmup, "compile_step", interrupted)
+    monkeypatch.setattr(warmup, "compile_laws", interrupted)
     with pytest.raises(KeyboardInterrupt):
         warmup.ensure_compiled()
     assert helpers[0].poll() is not None
     assert not warmup._done
 
 
-def test_helpers_off_compile_both_halves_here(
+def test_helpers_off_compile_everything_here(
     fresh: list[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """CTRSIM_PARALLEL_COMPILE=0: no helper is started."""
     monkeypatch.setenv("CTRSIM_PARALLEL_COMPILE", "0")
     monkeypatch.setattr(warmup, "_start_helper", lambda code: pytest.fail("a helper started"))
     warmup.ensure_compiled()
-    assert fresh == ["step", "planner"]
+    assert fresh == EVERY_PART

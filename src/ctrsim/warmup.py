@@ -201,47 +201,40 @@ def _announce(cores: int) -> None:
           "later runs load them from numba's cache", file=sys.stderr, flush=True)  # fmt: skip
 
 
-def _stop(helper: subprocess.Popen) -> None:
-    """Kill a helper that is not needed, and reap it."""
-    helper.kill()
-    _finish(helper)
-
-
 def ensure_compiled() -> None:
     """Make sure this process has every kernel of a run, compiling what numba's cache
     lacks, once per process.
 
-    With two cores or more a helper process starts at once, to compile an agent's
-    sensing and then the planner. This process loads the smallest kernel: when numba had
-    to compile it (its event API says so), the cache is cold, and a line on stderr says
-    so; when not, the helper is stopped. On a cold cache this process compiles the laws
-    and the step's bookkeeping, waits for the sensing kernel to be cached, and compiles
-    the step around it. Then what the helper cached is loaded here (or compiled, if it
-    failed).
+    This process loads the smallest kernel first: when numba had to compile it (its
+    event API says so), the cache is cold, a line on stderr says so, and with two cores
+    or more a helper process starts, to compile an agent's sensing and the on-conflict
+    check, then the planner, while this process compiles the laws and the step's
+    bookkeeping, waits for the sensing kernel to be cached, and compiles the step around
+    it. Then what the helper cached is loaded here (or compiled, if it failed).
     """
     global _done
     if _done:
         return
-    cores = available_cores()
     helper = None
-    if cores > 1 and _helpers_allowed():
-        helper = _start_helper(
-            "w.compile_sensing(); print('sensing cached', flush=True); w.compile_planner()"
-        )
+    cold = False
     try:
-        if _compiles(compile_plant):
+        cold = _compiles(compile_plant)
+        if cold:
+            cores = available_cores()
             _announce(cores)
-        elif helper is not None:
-            _stop(helper)
-            helper = None
-        compile_laws()
-        compile_bookkeeping()
-        if helper is not None:
-            _wait_for_line(helper)  # so that the step finds the sensing kernel cached
-        compile_step()
+            if cores > 1 and _helpers_allowed():
+                helper = _start_helper(
+                    "w.compile_sensing(); print('sensing cached', flush=True); w.compile_planner()"
+                )
+            compile_laws()
+            compile_bookkeeping()
+            if helper is not None:
+                _wait_for_line(helper)  # so that the step finds the sensing kernel cached
+        compile_step()  # from a warm cache, the step's library brings its stages along
     finally:
         if helper is not None:
             _finish(helper)
-    compile_sensing()  # what the helper cached loads in milliseconds
-    compile_planner()
+    if cold:  # what the helper cached loads in milliseconds; from a warm cache the
+        compile_sensing()  # kernels called from Python load as they are first called
+        compile_planner()
     _done = True
