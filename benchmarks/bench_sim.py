@@ -99,7 +99,8 @@ def bench_fig1(path: Path, reference: bool, repeats: int, baseline: Path | None,
         print(
             f"bench-fig1 {policy:11s} compiled  {r['wall']:7.3f} s  "
             f"{agent_steps / r['wall']:9.0f} agent-steps/s  {r['replans']:5d} replans  "
-            f"[{shares(r['timings'], r['wall'])}]{versus(r, base)}"
+            f"[{shares(r['timings'], r['wall'])}]  peak RSS {r['maxrss_mib']:.0f} MiB"
+            f"{versus(r, base)}"
         )
         if reference:
             s = with_overrides(ctrsim.load_scenario(path), overrides)
