@@ -8,6 +8,7 @@ import sqlite3
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -372,3 +373,42 @@ def test_ctrl_c_of_a_dask_sweep_is_quiet_and_keeps_what_finished(tmp_path) -> No
     assert proc.returncode == 130
     assert "Traceback" not in err
     assert "interrupted; what finished is stored" in err
+
+
+def _children(pid: int) -> list[int]:
+    """The child processes of pid (Linux /proc)."""
+    out: list[int] = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        out += [int(c) for c in (task / "children").read_text().split()]
+    return out
+
+
+def _alive(pid: int) -> bool:
+    """Is pid a process that has not ended (a zombie has)?"""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] != "Z"
+    except (FileNotFoundError, IndexError):
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+def test_pool_workers_end_when_the_sweep_is_killed(tmp_path) -> None:
+    """kill -9 of `ctrsim sweep --workers 2`: both workers notice and end (hardening
+    item 7), instead of running on with parent 1."""
+    path = _write(tmp_path, GENERATED.replace("runs_per_point = 2", "runs_per_point = 400"))
+    proc = subprocess.Popen([sys.executable, "-m", "ctrsim", "sweep", str(path), "--out",
+                             str(tmp_path / "out"), "--workers", "2"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while len(workers := _children(proc.pid)) < 2 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert len(workers) >= 2, "the pool's workers started"
+        time.sleep(1.0)  # past their start-up, into runs
+    finally:
+        proc.kill()
+        proc.wait()
+    deadline = time.monotonic() + 10
+    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers)

@@ -14,6 +14,7 @@ from pathlib import Path
 from . import __version__
 from .errors import CtrsimError, ScenarioError, ScenarioWarning
 from .scenario import builtin_names, load_scenario, with_overrides
+from .terminal import folder_name, print_problems, printable, show_warning
 from .viz.series import KINDS
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
@@ -48,20 +49,13 @@ def _parse_set(items: list[str]) -> dict[str, object]:
     return out
 
 
-def _print_problems(exc: ScenarioError) -> None:
-    where = f" ({exc.source})" if exc.source else ""
-    print(f"invalid scenario{where}: {len(exc.problems)} problem(s)", file=sys.stderr)
-    for p in exc.problems:
-        print(f"  - {p}", file=sys.stderr)
-
-
 def _summary(name: str, metrics: dict, out: Path, tol_r: float, tol_l: float) -> str:
     if metrics["formation_reached"]:
         formation = f"reached at t = {metrics['time_to_formation']:.1f}"
     else:
         formation = "not reached"
     lines = [
-        f"scenario          {name}",
+        f"scenario          {printable(name)}",
         f"formation         {formation}",
         f"final errors      radius {metrics['final_radius_error_max']:.3g} "
         f"(tolerance {tol_r:.3g}), side {metrics['final_side_error_max']:.3g} "
@@ -86,7 +80,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     if args.set:
         scenario = with_overrides(scenario, _parse_set(args.set))
-    out = Path(args.out) if args.out else Path("runs") / scenario.name
+    out = Path(args.out) if args.out else Path("runs") / folder_name(scenario.name)
     try:  # fail before simulating, not after
         out.mkdir(parents=True, exist_ok=True)
         (out / ".ctrsim-write-test").touch()
@@ -193,9 +187,10 @@ def cmd_validate(args: argparse.Namespace) -> int:
         warnings.simplefilter("always", ScenarioWarning)
         s = load_scenario(args.file)
     for w in caught:
-        print(f"warning: {w.message}")
+        print(f"warning: {printable(str(w.message))}")
+    nx, ny = s.world.shape
     print(
-        f"{s.name}: valid ({s.n_agents} agents, grid {s.world.shape[0]} x {s.world.shape[1]}, "
+        f"{printable(s.name)}: valid ({s.n_agents} agents, grid {nx} x {ny}, "
         f"l = {s.side:.4g}, l_a = {s.l_a:.4g}, D = {s.switch_radius:.4g}, {s.steps} steps)"
     )
     return EXIT_OK
@@ -378,12 +373,14 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ctrsim console script."""
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = show_warning
+            return args.func(args)
     except ScenarioError as exc:
-        _print_problems(exc)
+        print_problems(exc)
         return EXIT_INVALID
     except (OSError, CtrsimError, ValueError) as exc:
-        print(f"ctrsim: {exc}", file=sys.stderr)
+        print(f"ctrsim: {printable(str(exc))}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:
         print("ctrsim: interrupted; what finished is stored (a sweep resumes when run again)",

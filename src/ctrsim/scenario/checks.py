@@ -246,6 +246,28 @@ def _check_placement(s: Scenario, p: list[str], grid_ok: bool) -> None:
                     f"agents.rho = {_fmt(rho)} (x in [{box[0]:g}, {box[2]:g}], "
                     f"y in [{box[1]:g}, {box[3]:g}]); its grid cell must be white"
                 )
+    _check_spacing(s, p)
+
+
+def _check_spacing(s: Scenario, p: list[str]) -> None:
+    """Starts closer than l_a - eps_a (in space in 3D): the least distance the formation
+    keeps (Lemma 2) is broken from the start, and two agents on one point have no
+    direction apart (SPEC R14)."""
+    f = s.formation
+    if f.eps_a >= s.side / 2:
+        return  # l_a is not positive: reported above
+    bound = max(s.l_a - f.eps_a, 0.0)
+    starts = s.start_positions
+    for a in range(len(starts)):
+        for b in range(a + 1, len(starts)):
+            d = math.dist(starts[a], starts[b])
+            if d < bound or d == 0.0:
+                p.append(
+                    f"agents.starts[{a}] = {_fmt(starts[a])} and agents.starts[{b}] = "
+                    f"{_fmt(starts[b])} are {d:g} m apart, closer than l_a - eps_a = "
+                    f"{bound:g} m, the least distance the formation keeps between agents "
+                    "(Lemma 2); spread the starts"
+                )
 
 
 def _warn_obstacles_near_target(s: Scenario) -> None:

@@ -1,0 +1,44 @@
+"""Text from scenario files made safe for a terminal and for a file system."""
+
+from __future__ import annotations
+
+import re
+import sys
+from typing import Any
+
+from .errors import ScenarioError
+
+# C0 and C1 controls (ESC, BEL, newline, ...), DEL, and the bidirectional marks,
+# embeddings, overrides and isolates that can reorder what a terminal shows
+_UNSAFE = re.compile("[\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069]")
+_FOLDER_UNSAFE = re.compile(r"[^A-Za-z0-9._-]")
+MAX_FOLDER_NAME = 100  # characters of a default run folder's name
+
+
+def printable(text: str) -> str:
+    """text with every control character and bidirectional mark written as its Python
+    escape (ESC as \\x1b, U+202E as \\u202e), so that printing it cannot move the cursor,
+    ring the bell, change colours or reorder the line."""
+    return _UNSAFE.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"), text)
+
+
+def folder_name(name: str) -> str:
+    """A single, safe folder name for a scenario name: letters, digits, '.', '_' and '-'
+    kept, anything else (path separators included) as '_', no leading dot (so neither
+    '..' nor a hidden folder), at most MAX_FOLDER_NAME characters; 'unnamed' if empty."""
+    safe = _FOLDER_UNSAFE.sub("_", name).lstrip(".")[:MAX_FOLDER_NAME]
+    return safe or "unnamed"
+
+
+def print_problems(exc: ScenarioError) -> None:
+    """Every problem of an invalid scenario on stderr, one a line, made printable."""
+    where = f" ({printable(exc.source)})" if exc.source else ""
+    print(f"invalid scenario{where}: {len(exc.problems)} problem(s)", file=sys.stderr)
+    for p in exc.problems:
+        print(f"  - {printable(p)}", file=sys.stderr)
+
+
+def show_warning(message: Warning | str, *args: Any, **kwargs: Any) -> None:
+    """A warning as one printable line on stderr ("warning: ..."), for warnings.showwarning
+    (which passes the category, file name and line, unused here)."""
+    print(f"warning: {printable(str(message))}", file=sys.stderr)

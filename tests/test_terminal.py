@@ -1,0 +1,90 @@
+"""Hostile text from scenario files: a name cannot escape the output folder, and nothing a
+scenario says reaches the terminal as control characters (hardening issue, items 1, 8)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from ctrsim.cli import main
+from ctrsim.terminal import folder_name, printable
+from texts import BASE_TOML
+
+HOSTILE = "a\x1b[31mred\x07\u202eevil\nline"
+
+
+def scenario_file(tmp_path: Path, name: str, **extra: str) -> Path:
+    """BASE_TOML with another name (a TOML basic string: escapes as TOML writes them)."""
+    quoted = name.encode("unicode_escape").decode("ascii").replace('"', '\\"')
+    quoted = quoted.replace("\\x", "\\u00")
+    text = BASE_TOML.replace('name = "base"', f'name = "{quoted}"').replace(
+        "t_max = 50.0", "t_max = 1.0"
+    )
+    for old, new in extra.items():
+        text = text.replace(old, new)
+    path = tmp_path / "s.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("name", "folder"),
+    [("../../x", "_.._x"), ("/tmp/evil", "_tmp_evil"), ("..", "unnamed"), (".", "unnamed"),
+     ("ok-name_1.2", "ok-name_1.2"), ("a" * 300, "a" * 100), ("..hidden", "hidden")],
+)  # fmt: skip
+def test_folder_name_is_one_safe_folder(name: str, folder: str) -> None:
+    """Separators and other characters become '_', no leading dot, bounded length."""
+    assert folder_name(name) == folder
+
+
+@pytest.mark.parametrize("name", ["../../x", "/tmp/evil-ctrsim", "..", "a/b"])
+def test_run_without_out_stays_in_runs(name: str, tmp_path: Path, monkeypatch) -> None:
+    """ctrsim run with no --out writes runs/<one folder>, whatever the scenario's name."""
+    work = tmp_path / "work" / "deep"
+    work.mkdir(parents=True)
+    monkeypatch.chdir(work)
+    path = scenario_file(tmp_path, name)
+    assert main(["run", str(path)]) == 0
+    written = [p for p in tmp_path.rglob("*") if p.is_file() and p != path]
+    assert written and all(p.is_relative_to(work / "runs") for p in written)
+    assert {p.relative_to(work / "runs").parts[0] for p in written} == {folder_name(name)}
+    assert not Path("/tmp/evil-ctrsim").exists()
+
+
+def test_printable_escapes_controls_and_bidi_marks() -> None:
+    """ESC, BEL, newline and U+202E come out as escapes; ordinary text as it was."""
+    assert printable(HOSTILE) == "a\\x1b[31mred\\x07\\u202eevil\\nline"
+    assert printable("Größe 3 µm, naïve") == "Größe 3 µm, naïve"
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_validate_and_run_print_no_control_characters(
+    command: str, tmp_path: Path, capsys, monkeypatch
+) -> None:
+    """The hostile name is printed escaped on stdout and stderr alike."""
+    monkeypatch.chdir(tmp_path)
+    assert main([command, str(scenario_file(tmp_path, HOSTILE))]) == 0
+    out = capsys.readouterr()
+    for stream in (out.out, out.err):
+        assert not any(c in stream for c in "\x1b\x07\u202e")
+    assert "\\x1b[31mred" in out.out
+
+
+def test_errors_and_warnings_print_escaped(tmp_path: Path, capsys) -> None:
+    """An invalid scenario with a hostile name: its problem list is escaped too."""
+    path = scenario_file(tmp_path, HOSTILE, **{"eps_w = 0.3": "eps_w = 0.01"})
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "agents.eps_w" in err and not any(c in err for c in "\x1b\x07\u202e")
+
+
+def test_co_located_and_too_close_starts_are_refused(tmp_path: Path, capsys) -> None:
+    """Starts closer than l_a - eps_a (hardening item 9): exit 2, the reason given."""
+    path = scenario_file(tmp_path, "close", **{"[10.0, 5.0]": "[5.0, 5.0]",
+                                               "[5.0, 10.0]": "[5.0, 7.0]"})  # fmt: skip
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "agents.starts[0] = [5, 5] and agents.starts[1] = [5, 5] are 0 m apart" in err
+    assert "agents.starts[0] = [5, 5] and agents.starts[2] = [5, 7] are 2 m apart" in err
+    assert "closer than l_a - eps_a" in err
