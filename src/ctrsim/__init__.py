@@ -1,6 +1,6 @@
 """ctrsim: decentralized multi-UAV close target reconnaissance (Shames, Fidan, Anderson)."""
 
-from .errors import CtrsimError, ScenarioError, ScenarioWarning
+from .errors import CtrsimError, RunFolderError, ScenarioError, ScenarioWarning
 from .result import Event, Result
 from .scenario import Scenario, builtin_names, load_scenario, loads_scenario
 from .sim import simulate
@@ -9,6 +9,7 @@ __all__ = [
     "CtrsimError",
     "Event",
     "Result",
+    "RunFolderError",
     "Scenario",
     "ScenarioError",
     "ScenarioWarning",

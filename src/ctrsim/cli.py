@@ -20,10 +20,6 @@ from .viz.series import KINDS
 EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
 
 
-class RunFolderError(CtrsimError):
-    """A path given as a run folder is not one."""
-
-
 def _positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
     try:
@@ -118,12 +114,7 @@ def _load_run(run_dir: str):
     """A run folder as a Result, or a clear error."""
     from .result import Result
 
-    folder = Path(run_dir)
-    missing = [f for f in ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json")
-               if not (folder / f).is_file()]  # fmt: skip
-    if missing:
-        raise RunFolderError(f"{run_dir}: not a run folder (missing {', '.join(missing)})")
-    return Result.load(folder)
+    return Result.load(run_dir)
 
 
 def cmd_animate(args: argparse.Namespace) -> int:

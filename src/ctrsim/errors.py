@@ -20,3 +20,7 @@ class ScenarioError(CtrsimError, ValueError):
 
 class ScenarioWarning(UserWarning):
     """A valid scenario that breaks an assumption of the paper (e.g. SPEC R14)."""
+
+
+class RunFolderError(CtrsimError, ValueError):
+    """A run folder that is not what Result.save writes: names the file and what is wrong."""

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .scenario import Scenario, loads_scenario
+from .scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -82,18 +82,13 @@ class Result:
 
     @classmethod
     def load(cls, directory: str | Path) -> Result:
-        """Read a run folder written by save(); arrays and events come back exactly."""
-        src = Path(directory)
-        scenario = loads_scenario(
-            (src / "scenario.toml").read_text(encoding="utf-8"), str(src / "scenario.toml")
-        )
-        with np.load(src / "trajectory.npz") as data:
-            arrays = {k: data[k] for k in ("t", "positions", "phase", "rank")}
-        events = []
-        with open(src / "events.jsonl", encoding="utf-8") as fh:
-            for line in fh:
-                if line.strip():
-                    e = json.loads(line)
-                    events.append(Event(e["time"], e["agent"], e["kind"], e["detail"]))
-        metrics = json.loads((src / "metrics.json").read_text(encoding="utf-8"))
-        return cls(scenario=scenario, events=events, wall_time=metrics["wall_time"], **arrays)
+        """Read a run folder written by save(); arrays and events come back exactly.
+
+        Raises ctrsim.RunFolderError, naming the file and the problem, for a folder that
+        is not one (a file missing, truncated, of the wrong shape or with NaN positions).
+        """
+        from .runfolder import read_run_folder
+
+        parts = read_run_folder(directory)
+        events = [Event(e["time"], e["agent"], e["kind"], e["detail"]) for e in parts.pop("events")]
+        return cls(events=events, **parts)

@@ -1,0 +1,109 @@
+"""Reading a run folder back, checked: a folder that is not what Result.save wrote gives
+one RunFolderError naming the file and what is wrong, never a traceback from numpy."""
+
+from __future__ import annotations
+
+import json
+import math
+import zipfile
+import zlib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import RunFolderError, ScenarioError
+from .scenario import Scenario, loads_scenario
+
+FILES = ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json")
+ARRAYS = ("t", "positions", "phase", "rank")
+
+
+def _scenario(folder: Path) -> Scenario:
+    path = folder / "scenario.toml"
+    try:
+        return loads_scenario(path.read_text(encoding="utf-8"), str(path))
+    except UnicodeDecodeError:
+        raise RunFolderError(f"{path}: not UTF-8 text") from None
+    except ScenarioError as exc:
+        raise RunFolderError(f"{path}: not a valid scenario ({exc.problems[0]})") from None
+
+
+def _arrays(folder: Path, s: Scenario) -> dict[str, np.ndarray]:
+    """The four arrays of trajectory.npz, their shapes checked against the scenario."""
+    path = folder / "trajectory.npz"
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in ARRAYS if k in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        raise RunFolderError(f"{path}: cannot be read ({type(exc).__name__}: truncated, "
+                             "empty or not written by ctrsim)") from None  # fmt: skip
+    absent = [k for k in ARRAYS if k not in arrays]
+    if absent:
+        raise RunFolderError(f"{path}: has no {', '.join(map(repr, absent))} array")
+    t, positions, phase, rank = (arrays[k] for k in ARRAYS)
+    n, dim = s.n_agents, s.dim
+    wants = {"t": (t, (len(t),)), "positions": (positions, (len(t), n, dim)),
+             "phase": (phase, (len(t), n)), "rank": (rank, (n,))}  # fmt: skip
+    for key, (a, shape) in wants.items():
+        if a.shape != shape or not np.issubdtype(a.dtype, np.number):
+            raise RunFolderError(
+                f"{path}: {key} has shape {a.shape} ({a.dtype}); the scenario's {n} agents in "
+                f"{dim}D over {len(t)} times need a numeric array of shape {shape}"
+            )
+    if len(t) == 0:
+        raise RunFolderError(f"{path}: holds no time step")
+    if not (np.isfinite(t).all() and np.isfinite(positions).all()):
+        raise RunFolderError(f"{path}: t or positions hold NaN or infinite values")
+    return arrays
+
+
+def _event(path: Path, number: int, line: str) -> dict[str, Any]:
+    """One line of events.jsonl, checked."""
+    try:
+        e = json.loads(line)
+    except json.JSONDecodeError:
+        raise RunFolderError(f"{path}: line {number} is not JSON") from None
+    ok = (isinstance(e, dict) and isinstance(e.get("time"), int | float)
+          and not isinstance(e.get("time"), bool) and isinstance(e.get("agent"), int)
+          and isinstance(e.get("kind"), str) and isinstance(e.get("detail"), dict))  # fmt: skip
+    if not ok:
+        raise RunFolderError(
+            f"{path}: line {number} is not an event (an object with a number 'time', an "
+            "integer 'agent', a string 'kind' and an object 'detail')"
+        )
+    return e
+
+
+def _events(folder: Path) -> list[dict[str, Any]]:
+    path = folder / "events.jsonl"
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except UnicodeDecodeError:
+        raise RunFolderError(f"{path}: not UTF-8 text") from None
+    return [_event(path, k + 1, line) for k, line in enumerate(lines) if line.strip()]
+
+
+def _wall_time(folder: Path) -> float:
+    path = folder / "metrics.json"
+    try:
+        metrics = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise RunFolderError(f"{path}: not JSON") from None
+    wall = metrics.get("wall_time") if isinstance(metrics, dict) else None
+    if not isinstance(wall, int | float) or isinstance(wall, bool) or not math.isfinite(wall):
+        raise RunFolderError(f"{path}: needs an object with a finite number 'wall_time'")
+    return float(wall)
+
+
+def read_run_folder(directory: str | Path) -> dict[str, Any]:
+    """The parts of a run folder: scenario, arrays t (T,), positions (T, n, dim), phase
+    (T, n), rank (n,), events (dicts) and wall_time (s); RunFolderError if anything is
+    missing, unreadable or inconsistent with the scenario."""
+    folder = Path(directory)
+    missing = [f for f in FILES if not (folder / f).is_file()]
+    if missing:
+        raise RunFolderError(f"{folder}: not a run folder (missing {', '.join(missing)})")
+    s = _scenario(folder)
+    return {"scenario": s, **_arrays(folder, s), "events": _events(folder),
+            "wall_time": _wall_time(folder)}  # fmt: skip

@@ -1,0 +1,109 @@
+"""Corrupt run folders (hardening item 5): Result.load, ctrsim report and ctrsim plot give
+one RunFolderError naming the file and what is wrong, never a traceback."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ctrsim
+from ctrsim.cli import main
+from ctrsim.scenario import with_overrides
+
+
+@pytest.fixture(scope="module")
+def good(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A run folder as Result.save writes it."""
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 5.0})
+    return ctrsim.simulate(s).save(tmp_path_factory.mktemp("runs") / "good")
+
+
+def rewrite_npz(**change: object) -> Callable[[Path], None]:
+    """A corruption that rewrites trajectory.npz with arrays changed (None: dropped)."""
+
+    def corrupt(folder: Path) -> None:
+        with np.load(folder / "trajectory.npz") as data:
+            arrays = {k: data[k] for k in data.files}
+        for key, value in change.items():
+            if value is None:
+                arrays.pop(key)
+            else:
+                arrays[key] = value(arrays[key]) if callable(value) else value
+        np.savez_compressed(folder / "trajectory.npz", **arrays)
+
+    return corrupt
+
+
+def with_nan(positions: np.ndarray) -> np.ndarray:
+    out = positions.copy()
+    out[3, 1, 0] = np.nan
+    return out
+
+
+def write(name: str, text: str | bytes) -> Callable[[Path], None]:
+    def corrupt(folder: Path) -> None:
+        path = folder / name
+        path.write_bytes(text if isinstance(text, bytes) else text.encode())
+
+    return corrupt
+
+
+def truncate(name: str) -> Callable[[Path], None]:
+    def corrupt(folder: Path) -> None:
+        data = (folder / name).read_bytes()
+        (folder / name).write_bytes(data[: len(data) // 2])
+
+    return corrupt
+
+
+CORRUPTIONS = {
+    "empty-npz": (write("trajectory.npz", b""), "trajectory.npz: cannot be read"),
+    "truncated-npz": (truncate("trajectory.npz"), "trajectory.npz: cannot be read"),
+    "no-phase": (rewrite_npz(phase=None), "trajectory.npz: has no 'phase' array"),
+    "positions-shape": (rewrite_npz(positions=lambda p: p[:, :2]),
+                        "trajectory.npz: positions has shape"),
+    "nan-position": (rewrite_npz(positions=with_nan), "NaN or infinite"),
+    "metrics-no-wall-time": (write("metrics.json", '{"steps": 3}'), "metrics.json: needs"),
+    "metrics-a-list": (write("metrics.json", "[1, 2]"), "metrics.json: needs"),
+    "metrics-not-json": (write("metrics.json", "{"), "metrics.json: not JSON"),
+    "events-a-list": (write("events.jsonl", "[1, 2]\n"), "events.jsonl: line 1 is not an event"),
+    "events-no-kind": (write("events.jsonl", '{"time": 1.0, "agent": 0, "detail": {}}\n'),
+                       "events.jsonl: line 1 is not an event"),
+    "events-not-json": (write("events.jsonl", "{]\n"), "events.jsonl: line 1 is not JSON"),
+    "scenario-of-six": (write("scenario.toml", ctrsim.load_scenario("ring-6").to_toml()),
+                        "trajectory.npz: positions has shape"),
+    "scenario-invalid": (write("scenario.toml", "name = 3\n"), "scenario.toml: not a valid"),
+    "scenario-missing": (lambda f: (f / "scenario.toml").unlink(), "missing scenario.toml"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", CORRUPTIONS)
+def test_corrupt_folder_gives_one_clear_error(case: str, good: Path, tmp_path: Path,
+                                              capsys) -> None:  # fmt: skip
+    """Result.load raises RunFolderError naming the file; report and plot exit 1 with
+    that one line on stderr."""
+    corrupt, message = CORRUPTIONS[case]
+    folder = tmp_path / case
+    shutil.copytree(good, folder)
+    corrupt(folder)
+    with pytest.raises(ctrsim.RunFolderError, match=message):
+        ctrsim.Result.load(folder)
+    for command in (["report", str(folder)], ["plot", str(folder), "--kind", "errors"]):
+        assert main(command) == 1
+        err = capsys.readouterr().err
+        assert message.split(":")[0] in err and "Traceback" not in err
+        assert len(err.strip().splitlines()) == 1
+
+
+def test_the_good_folder_still_loads_exactly(good: Path) -> None:
+    """The checks refuse nothing Result.save writes: arrays and events come back."""
+    r = ctrsim.Result.load(good)
+    with np.load(good / "trajectory.npz") as data:
+        assert r.positions.tobytes() == data["positions"].tobytes()
+    lines = (good / "events.jsonl").read_text().splitlines()
+    assert [json.loads(e.to_json()) for e in r.events] == [json.loads(x) for x in lines]
