@@ -40,7 +40,7 @@ def _parse_set(items: list[str]) -> dict[str, object]:
             raise ScenarioError([f"--set {item!r} must look like table.key=value"])
         try:
             out[key.strip()] = tomllib.loads(f"v = {raw}")["v"]
-        except tomllib.TOMLDecodeError:
+        except (tomllib.TOMLDecodeError, RecursionError):
             out[key.strip()] = raw
     return out
 

@@ -111,7 +111,8 @@ def compute_metrics(result: Result) -> dict[str, Any]:
     s = result.scenario
     pos = result.positions
     target = np.asarray(s.target.position)
-    hold_steps = math.ceil(s.hold_time / s.sim.dt - 1e-9)
+    hold = s.hold_time / s.sim.dt  # steps; beyond the run (or inf): never held long enough
+    hold_steps = math.ceil(hold - 1e-9) if hold <= len(pos) else len(pos)
     k = first_hold(formation_ok(s, pos), hold_steps)
     kinds = [e.kind for e in result.events]
     out = {

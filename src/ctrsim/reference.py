@@ -288,7 +288,8 @@ class _ReferenceRun:
             d2 = 0.0
             for c in range(self.dim):
                 d2 += (p[i, c] - p[j, c]) * (p[i, c] - p[j, c])
-            if j == i or d2 > self.s.agents.detection_radius**2:
+            r_d = self.s.agents.detection_radius
+            if j == i or d2 > r_d * r_d:
                 continue
             g = self.agents[j].growth
             out += [(a, b) for a in range(cells[j][0] - g, cells[j][0] + g + 1)

@@ -182,8 +182,9 @@ def params_of(s: Scenario) -> Params:
     """The scalars of scenario s."""
     f, a, sim = s.formation, s.agents, s.sim
     window, threshold = 1, 0.0
-    if sim.deadlock != "off":
-        window = max(1, round(sim.deadlock_window / sim.dt))
+    if sim.deadlock != "off":  # a window longer than the run never closes: steps + 1
+        ratio = sim.deadlock_window / sim.dt
+        window = max(1, round(ratio)) if ratio <= s.steps else s.steps + 1
         threshold = a.speed * sim.deadlock_window / 10.0
     three = s.dim == 3
     return Params(
@@ -191,10 +192,20 @@ def params_of(s: Scenario) -> Params:
         radius=float(f.radius), eps_g=float(f.eps_g), l_a=float(s.l_a), eps_a=float(f.eps_a),
         altitude=float(f.altitude) if three else 0.0, eps_z=float(f.eps_z) if three else 0.0,
         climb=float(a.climb_speed) if three else 0.0, switch_radius=float(s.switch_radius),
-        r_d2=float(a.detection_radius**2), on_conflict=sim.replan == "on-conflict",
+        r_d2=reach(s) ** 2, on_conflict=sim.replan == "on-conflict",
         deadlock=("off", "detect", "resolve").index(sim.deadlock), window=int(window),
         threshold=float(threshold), law=LAWS.index(f.law), model=MODELS.index(s.vehicle.model),
     )  # fmt: skip
+
+
+def reach(s: Scenario) -> float:
+    """The detection radius r_d as the step uses it (m): r_d, or, when r_d is larger, a
+    distance past which nothing can be (the area's diagonal, and the circle's band
+    around the target on both sides): the same sensing, and no overflow in the sensing
+    window's cell arithmetic however large r_d is."""
+    (L, W), res = s.world.size, s.world.resolution
+    far = math.hypot(L, W) + 2.0 * (s.switch_radius + s.formation.radius) + res
+    return float(min(s.agents.detection_radius, far))
 
 
 def most_sources(n: int) -> int:
@@ -207,7 +218,7 @@ def new_maps(truth: np.ndarray, s: Scenario, n: int, n_sources: int) -> Maps:
     shape = (n, *truth.shape)
     x0, y0 = (float(c) for c in s.world.origin)
     return Maps(
-        truth=truth, r_d=float(s.agents.detection_radius), x0=x0, y0=y0,
+        truth=truth, r_d=reach(s), x0=x0, y0=y0,
         res=float(s.world.resolution), margin=int(s.margin_cells),
         seen=lazy_zeros(shape, np.uint8), black=lazy_zeros(shape, np.uint16),
         near=lazy_zeros(shape, np.uint16), colour=lazy_zeros(shape, np.uint8),

@@ -21,7 +21,7 @@ MAX_AGENTS = 255
 def _on_grid(value: float, res: float) -> bool:
     """Is value an integer multiple of res (to 1e-9 relative)?"""
     q = value / res
-    return abs(q - round(q)) <= 1e-9 * max(1.0, abs(q))
+    return math.isfinite(q) and abs(q - round(q)) <= 1e-9 * max(1.0, abs(q))
 
 
 def _fmt(v: Any) -> str:
@@ -57,7 +57,7 @@ def _check_bounds(s: Scenario) -> list[str]:
     p.extend(f"{key} = {_fmt(v)} must be > 0" for key, v in positive if key in bad)
     grid_ok = not bad & {"world.resolution", "world.size[0]", "world.size[1]"}
     if grid_ok:  # the grid checks divide by the resolution
-        _check_world(s, p)
+        grid_ok = _check_world(s, p)  # False: the area is no whole, bounded number of cells
     if not bad & {"agents.speed", "sim.dt"}:
         _check_motion(s, p, grid_ok)
         _check_3d(s, p)
@@ -67,7 +67,9 @@ def _check_bounds(s: Scenario) -> list[str]:
     return p
 
 
-def _check_world(s: Scenario, p: list[str]) -> None:
+def _check_world(s: Scenario, p: list[str]) -> bool:
+    """The grid and the obstacles on it; returns whether the area is a whole number of
+    cells within MAX_CELLS (the checks that need cells are moot otherwise)."""
     w = s.world
     res = w.resolution
     for k, name in enumerate(("x0", "y0")):
@@ -76,15 +78,20 @@ def _check_world(s: Scenario, p: list[str]) -> None:
                 f"world.origin[{k}] = {_fmt(w.origin[k])} ({name}) must be a multiple of "
                 f"world.resolution = {_fmt(res)}"
             )
+    cells_ok = True
     for k, name in enumerate(("L", "W")):
         if not _on_grid(w.size[k], res):
+            cells_ok = False
             p.append(
                 f"world.size[{k}] = {_fmt(w.size[k])} ({name}) must be a multiple of "
                 f"world.resolution = {_fmt(res)}"
             )
-    nx, ny = w.shape
-    if nx * ny > MAX_CELLS:
-        p.append(f"world: {nx} x {ny} = {nx * ny} cells exceeds the limit of {MAX_CELLS}")
+    cells = (w.size[0] / res) * (w.size[1] / res)  # a float: inf rather than an overflow
+    if not cells <= MAX_CELLS:
+        cells_ok = False
+        count = f"{w.shape[0]} x {w.shape[1]} = {w.shape[0] * w.shape[1]}" if math.isfinite(
+            cells) else f"{cells:g}"  # fmt: skip
+        p.append(f"world: {count} cells exceeds the limit of {MAX_CELLS}")
     x1, y1 = w.origin[0] + w.size[0], w.origin[1] + w.size[1]
     for k, o in enumerate(s.obstacles):
         key = f"obstacles[{k}]"
@@ -107,6 +114,7 @@ def _check_world(s: Scenario, p: list[str]) -> None:
                 f"{key} = corner {_fmt(o.corner)} size {_fmt(o.size)} extends outside the "
                 f"area [{_fmt(w.origin[0])}, {_fmt(x1)}] x [{_fmt(w.origin[1])}, {_fmt(y1)}]"
             )
+    return cells_ok
 
 
 def _check_agents(s: Scenario, p: list[str]) -> None:
@@ -136,8 +144,9 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
         )
     if sim.t_max > 0 and sim.t_max < sim.dt:
         p.append(f"sim.t_max = {_fmt(sim.t_max)} must be >= sim.dt = {_fmt(sim.dt)}")
-    if sim.t_max > 0 and s.steps > MAX_STEPS:
-        p.append(f"sim.t_max / sim.dt = {s.steps} steps exceeds the limit of {MAX_STEPS}")
+    if sim.t_max > 0 and not sim.t_max / sim.dt <= MAX_STEPS:  # inf included
+        p.append(f"sim.t_max / sim.dt = {sim.t_max / sim.dt:.3g} steps exceeds the limit of "
+                 f"{MAX_STEPS}")  # fmt: skip
     elif grid_ok and sim.t_max > 0:
         nx, ny = s.world.shape
         need = (s.steps + 1) * s.n_agents * (s.dim * 8 + 1) + s.n_agents * nx * ny * 8
@@ -151,9 +160,9 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
         p.append(
             f"sim.formation_tol = {_fmt(sim.formation_tol)} must be < 1 (relative to L_g and l)"
         )
-    if grid_ok and a.rho > 0 and s.margin_cells > MAX_MARGIN_CELLS:
+    if grid_ok and a.rho > 0 and not a.rho / s.world.resolution <= MAX_MARGIN_CELLS:
         p.append(
-            f"agents.rho = {_fmt(a.rho)} is {s.margin_cells} cells; at most "
+            f"agents.rho = {_fmt(a.rho)} is {a.rho / s.world.resolution:.3g} cells; at most "
             f"{MAX_MARGIN_CELLS} cells of world.resolution = {_fmt(s.world.resolution)}"
         )
 
@@ -254,6 +263,9 @@ def _check_spacing(s: Scenario, p: list[str]) -> None:
     keeps (Lemma 2) is broken from the start, and two agents on one point have no
     direction apart (SPEC R14)."""
     f = s.formation
+    if not math.isfinite(s.switch_radius):
+        p.append(f"formation.radius = {_fmt(f.radius)} is too large: D = 2 l + L_g is not finite")
+        return
     if f.eps_a >= s.side / 2:
         return  # l_a is not positive: reported above
     bound = max(s.l_a - f.eps_a, 0.0)

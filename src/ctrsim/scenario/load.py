@@ -90,6 +90,9 @@ def loads_scenario(text: str, source: str | None = None) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"not valid TOML: {exc}"], source) from None
+    except RecursionError:  # tomllib recurses once per level of nesting
+        raise ScenarioError(["not valid TOML: arrays or tables nested too deeply"],
+                            source) from None  # fmt: skip
     return scenario_from_dict(data, source)
 
 

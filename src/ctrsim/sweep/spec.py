@@ -92,6 +92,8 @@ def load_sweep(path_or_name: str | Path) -> Sweep:
         data = tomllib.loads(raw)
     except tomllib.TOMLDecodeError as exc:
         raise SweepError(f"{text_path}: not valid TOML: {exc}") from None
+    except RecursionError:  # tomllib recurses once per level of nesting
+        raise SweepError(f"{text_path}: not valid TOML: nested too deeply") from None
     scenario = data.get("scenario")
     if isinstance(scenario, str) and scenario.endswith(".toml") and Path(text_path).is_file():
         data["scenario"] = str(Path(text_path).resolve().parent / scenario)  # beside the sweep

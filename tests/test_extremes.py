@@ -1,0 +1,75 @@
+"""Extreme numbers and deep nesting (hardening item 3, and the huge r_d of item 2):
+refused with the reason, or run to the end, never an OverflowError or RecursionError."""
+
+from __future__ import annotations
+
+import warnings
+
+import pytest
+
+import ctrsim
+from ctrsim.cli import main
+from ctrsim.scenario import with_overrides
+
+REFUSED = {
+    "sim.dt": (5e-324, "sim.t_max / sim.dt = inf steps exceeds the limit"),
+    "sim.t_max": (1e308, "sim.t_max / sim.dt = inf steps exceeds the limit"),
+    "world.resolution": (5e-324, "must be a multiple of world.resolution"),
+    "world.size": ([1e308, 1e308], "world: inf cells exceeds the limit"),
+    "formation.radius": (1e308, r"D = 2 l \+ L_g is not finite"),
+    "agents.rho": (1e300, "cells; at most 100 cells"),
+}
+RUN = {
+    "agents.speed": 5e-324,
+    "sim.hold_time": 1e308,
+    "agents.detection_radius": 1e300,
+    "sim.deadlock_window": 1e308,
+    "formation.eps_g": 1e308,
+}
+
+
+def short() -> ctrsim.Scenario:
+    return with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 20.0})
+
+
+@pytest.mark.parametrize("key", REFUSED)
+def test_extreme_values_are_refused_with_the_reason(key: str) -> None:
+    """Overflowing derived values are problems naming the key, not OverflowErrors."""
+    value, message = REFUSED[key]
+    with pytest.raises(ctrsim.ScenarioError, match=message):
+        with_overrides(short(), {key: value})
+
+
+@pytest.mark.parametrize("key", RUN)
+def test_extreme_values_that_validate_run_to_the_end(key: str) -> None:
+    """A tiny speed (a hold of inf s), a hold or deadlock window of 1e308 s, an r_d of
+    1e300 m: the run completes and its metrics are computed."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ctrsim.ScenarioWarning)
+        s = with_overrides(short(), {key: RUN[key]})
+    r = ctrsim.simulate(s)
+    assert r.completed
+    m = r.metrics()
+    assert m["steps_inside_obstacle"] == 0
+
+
+def test_a_huge_detection_radius_senses_what_the_whole_area_shows() -> None:
+    """r_d = 1e19 m (its cell arithmetic overflowed: 750 steps inside obstacles on
+    paper-fig1): the same run as r_d = the area's diagonal, and no step inside."""
+    s = ctrsim.load_scenario("paper-fig1")
+    (L, W) = s.world.size
+    huge = ctrsim.simulate(with_overrides(s, {"agents.detection_radius": 1e19}))
+    whole = ctrsim.simulate(with_overrides(s, {"agents.detection_radius": 4.0 * (L + W)}))
+    assert huge.metrics()["steps_inside_obstacle"] == 0
+    assert huge.positions.tobytes() == whole.positions.tobytes()
+
+
+@pytest.mark.parametrize("depth", [2000, 30000])
+def test_deeply_nested_toml_is_an_invalid_scenario(depth: int, tmp_path, capsys) -> None:
+    """Arrays nested thousands deep: exit 2 and a problem, not a RecursionError."""
+    path = tmp_path / "deep.toml"
+    path.write_text('name = "x"\na = ' + "[" * depth + "]" * depth + "\n")
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "nested too deeply" in err or "not valid TOML" in err
+    assert "Traceback" not in err
