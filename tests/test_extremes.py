@@ -73,3 +73,28 @@ def test_deeply_nested_toml_is_an_invalid_scenario(depth: int, tmp_path, capsys)
     err = capsys.readouterr().err
     assert "nested too deeply" in err or "not valid TOML" in err
     assert "Traceback" not in err
+
+
+def test_a_large_detection_radius_in_3d_senses_agents_in_space_as_the_reference() -> None:
+    """The cap on r_d is for the maps' obstacle window (in the plane): agents are sensed
+    with r_d itself, in space, so both engines agree when altitudes are far apart."""
+    text = ctrsim.load_scenario("paper-fig3").to_toml()
+    s = with_overrides(ctrsim.loads_scenario(text), {"agents.detection_radius": 2000.0,
+                                                     "agents.altitudes": [0.0, 900.0, 1800.0],
+                                                     "sim.t_max": 30.0})  # fmt: skip
+    fast, slow = ctrsim.simulate(s), ctrsim.simulate(s, engine="reference")
+    assert fast.positions.tobytes() == slow.positions.tobytes()
+    assert fast.events == slow.events
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_generated_starts_keep_the_formations_least_distance(seed: int) -> None:
+    """A min_start_spacing below l_a - eps_a: the generator spaces by the larger, so what
+    it returns still validates."""
+    import numpy as np
+
+    from ctrsim.generate import random_scenario
+
+    s = random_scenario(np.random.default_rng(seed), min_start_spacing=1.0, n_agents=3,
+                        radius=20.0, eps_a=1.0, obstacle_density=0.0, start_border=3.0)  # fmt: skip
+    s.validate(warn=False)

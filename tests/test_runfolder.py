@@ -68,6 +68,9 @@ CORRUPTIONS = {
     "positions-shape": (rewrite_npz(positions=lambda p: p[:, :2]),
                         "trajectory.npz: positions has shape"),
     "nan-position": (rewrite_npz(positions=with_nan), "NaN or infinite"),
+    "t-a-scalar": (rewrite_npz(t=np.float64(0.0)), "t has shape"),
+    "events-agent-a-bool": (write("events.jsonl", '{"time": 1.0, "agent": true, "kind": '
+                                  '"x", "detail": {}}\n'), "line 1 is not an event"),
     "metrics-no-wall-time": (write("metrics.json", '{"steps": 3}'), "metrics.json: needs"),
     "metrics-a-list": (write("metrics.json", "[1, 2]"), "metrics.json: needs"),
     "metrics-not-json": (write("metrics.json", "{"), "metrics.json: not JSON"),

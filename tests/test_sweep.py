@@ -412,3 +412,18 @@ def test_pool_workers_end_when_the_sweep_is_killed(tmp_path) -> None:
     while any(_alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not any(_alive(w) for w in workers)
+
+
+def test_pool_workers_start_under_a_fork_server(tmp_path) -> None:
+    """With the forkserver start method (Python 3.14's default on Linux) the workers'
+    parent is the fork server, not the sweep: they must run, not end at once."""
+    if "forkserver" not in __import__("multiprocessing").get_all_start_methods():
+        pytest.skip("no forkserver start method here")
+    path = _write(tmp_path, SMALL)
+    code = ("import multiprocessing, sys; multiprocessing.set_start_method('forkserver'); "
+            "import ctrsim.sweep as w; w.run_sweep(w.load_sweep(sys.argv[1]), sys.argv[2], "
+            "workers=2, progress=None)")  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", code, str(path), str(tmp_path / "fs")],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert len(read_rows(tmp_path / "fs")[1]) == 8

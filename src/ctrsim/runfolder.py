@@ -43,6 +43,8 @@ def _arrays(folder: Path, s: Scenario) -> dict[str, np.ndarray]:
         raise RunFolderError(f"{path}: has no {', '.join(map(repr, absent))} array")
     t, positions, phase, rank = (arrays[k] for k in ARRAYS)
     n, dim = s.n_agents, s.dim
+    if t.ndim != 1:
+        raise RunFolderError(f"{path}: t has shape {t.shape}; it must be one-dimensional")
     wants = {"t": (t, (len(t),)), "positions": (positions, (len(t), n, dim)),
              "phase": (phase, (len(t), n)), "rank": (rank, (n,))}  # fmt: skip
     for key, (a, shape) in wants.items():
@@ -64,8 +66,9 @@ def _event(path: Path, number: int, line: str) -> dict[str, Any]:
         e = json.loads(line)
     except json.JSONDecodeError:
         raise RunFolderError(f"{path}: line {number} is not JSON") from None
-    ok = (isinstance(e, dict) and isinstance(e.get("time"), int | float)
-          and not isinstance(e.get("time"), bool) and isinstance(e.get("agent"), int)
+    time, agent = (e.get("time"), e.get("agent")) if isinstance(e, dict) else (None, None)
+    ok = (isinstance(time, int | float) and not isinstance(time, bool) and math.isfinite(time)
+          and isinstance(agent, int) and not isinstance(agent, bool)
           and isinstance(e.get("kind"), str) and isinstance(e.get("detail"), dict))  # fmt: skip
     if not ok:
         raise RunFolderError(

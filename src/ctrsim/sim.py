@@ -170,7 +170,7 @@ def simulate(
                 progress(end - 1, steps)
     except (Exception, KeyboardInterrupt) as exc:  # never lose what was computed so far
         detail = {"message": repr(exc), "interrupted": isinstance(exc, KeyboardInterrupt)}
-        last = run.k
+        last = min(run.k, steps)  # an interrupt may land as the last chunk ends
         run.events.append(Event(float(run.times[last]), -1, "error", detail))
         run.state.trajectory.phase[last] = run.state.team.phase
     return run.result(last, time.perf_counter() - began)

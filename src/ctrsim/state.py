@@ -192,17 +192,20 @@ def params_of(s: Scenario) -> Params:
         radius=float(f.radius), eps_g=float(f.eps_g), l_a=float(s.l_a), eps_a=float(f.eps_a),
         altitude=float(f.altitude) if three else 0.0, eps_z=float(f.eps_z) if three else 0.0,
         climb=float(a.climb_speed) if three else 0.0, switch_radius=float(s.switch_radius),
-        r_d2=reach(s) ** 2, on_conflict=sim.replan == "on-conflict",
+        r_d2=float(a.detection_radius * a.detection_radius),
+        on_conflict=sim.replan == "on-conflict",
         deadlock=("off", "detect", "resolve").index(sim.deadlock), window=int(window),
         threshold=float(threshold), law=LAWS.index(f.law), model=MODELS.index(s.vehicle.model),
     )  # fmt: skip
 
 
 def reach(s: Scenario) -> float:
-    """The detection radius r_d as the step uses it (m): r_d, or, when r_d is larger, a
-    distance past which nothing can be (the area's diagonal, and the circle's band
-    around the target on both sides): the same sensing, and no overflow in the sensing
-    window's cell arithmetic however large r_d is."""
+    """The detection radius r_d as the maps sense static obstacles with it (m, in the
+    plane): r_d, or, when r_d is larger, a distance past which no cell can be (the
+    area's diagonal, and the circle's band around the target on both sides): the same
+    sensing, and no overflow in the sensing window's cell arithmetic however large r_d
+    is. Agents are sensed with r_d itself, in space (Params.r_d2: inf rather than an
+    overflow)."""
     (L, W), res = s.world.size, s.world.resolution
     far = math.hypot(L, W) + 2.0 * (s.switch_radius + s.formation.radius) + res
     return float(min(s.agents.detection_radius, far))

@@ -231,6 +231,10 @@ def ensure_compiled() -> None:
             if helper is not None:
                 _wait_for_line(helper)  # so that the step finds the sensing kernel cached
         compile_step()  # from a warm cache, the step's library brings its stages along
+    except BaseException:  # Ctrl-C or a compile error: the helper's work is not waited for
+        if helper is not None:
+            helper.kill()
+        raise
     finally:
         if helper is not None:
             _finish(helper)

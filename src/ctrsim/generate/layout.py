@@ -230,12 +230,14 @@ def _place_starts(
         ok &= np.minimum(bx[:, None], by[None, :]) <= p.start_border
     ci, cj = np.nonzero(ok)
     free = np.column_stack([xs[ci], ys[cj]])
+    # the validator refuses starts closer than l_a - eps_a (the formation's least distance)
+    spacing = max(p.min_start_spacing, (frame.l_a - frame.formation.eps_a) * (1 + _TOL))
     n_free = len(free)
     starts: list[Vec2] = []
     while len(starts) < p.n_agents and len(free):
         x, y = free[rng.integers(len(free))]
         starts.append((float(x), float(y)))
-        free = free[np.hypot(free[:, 0] - x, free[:, 1] - y) >= p.min_start_spacing]
+        free = free[np.hypot(free[:, 0] - x, free[:, 1] - y) >= spacing]
     if len(starts) < p.n_agents:
         where = "" if p.start_border is None else f" within {p.start_border!r} of the border"
         raise _LayoutError(

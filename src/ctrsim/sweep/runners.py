@@ -6,6 +6,7 @@ import ctypes
 import ctypes.util
 import itertools
 import math
+import multiprocessing
 import os
 import signal
 import sys
@@ -102,14 +103,16 @@ def _specs(sweep: Sweep, done: set[int], keep_dir: str | None) -> list[RunSpec]:
 
 
 def _end_with(parent: int) -> None:
-    """Make this worker process end when the sweep's process `parent` ends, even by
-    kill -9: on Linux the kernel sends it SIGKILL (prctl PR_SET_PDEATHSIG); elsewhere a
-    thread of its own checks every second that its parent is still the sweep."""
+    """Make this worker process end when its parent ends, even by kill -9: on Linux the
+    kernel sends it SIGKILL (prctl PR_SET_PDEATHSIG); elsewhere a thread of its own
+    checks every second that its parent is still `parent`, the process that started it
+    (the sweep's when forked, a fork server's or the sweep's otherwise)."""
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
         took = libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
     except (OSError, AttributeError, TypeError):  # no libc, or no prctl (not Linux)
         took = False
+    parent = parent or os.getppid()  # 0: the parent is not known before this process runs
     if not took:
         threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     if os.getppid() != parent:  # the sweep ended before the signal was asked for
@@ -130,8 +133,10 @@ def _process_pool(specs: list[RunSpec], workers: int) -> Iterator[dict[str, Any]
     """
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_end_with,
-                               initargs=(os.getpid(),))  # fmt: skip
+    context = multiprocessing.get_context()
+    forked = context.get_start_method() == "fork"  # else a fork server's or spawned child
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_end_with,
+                               initargs=(os.getpid() if forked else 0,))  # fmt: skip
     pending = iter(specs)
     running = {pool.submit(run_one, s) for s in itertools.islice(pending, 2 * workers)}
     try:
