@@ -427,3 +427,27 @@ def test_pool_workers_start_under_a_fork_server(tmp_path) -> None:
                           capture_output=True, text=True, timeout=300)  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     assert len(read_rows(tmp_path / "fs")[1]) == 8
+
+
+def test_a_read_only_store_is_refused_before_any_run(tmp_path, monkeypatch) -> None:
+    """An incomplete sweep whose results.sqlite cannot be written (hardening item 6; here
+    opened read-only by sqlite itself, as a root-run test cannot make a file unwritable):
+    a SweepError saying so before anything runs, not an OperationalError after a run."""
+    import sqlite3
+
+    path = _write(tmp_path, SMALL)
+    out = tmp_path / "ro"
+    run_sweep(load_sweep(path), out, workers=1, progress=None)
+    with sqlite3.connect(out / "results.sqlite") as con:  # incomplete: half the runs to do
+        con.execute("DELETE FROM runs WHERE run_id >= 4")
+    real = sqlite3.connect
+
+    def read_only(database, *args, **kwargs):
+        return real(f"file:{database}?mode=ro", *args, uri=True, **kwargs)
+
+    runs = []
+    monkeypatch.setattr(ctrsim.sim, "simulate", lambda *a, **k: runs.append(1))
+    monkeypatch.setattr(sqlite3, "connect", read_only)
+    with pytest.raises(SweepError, match=r"results\.sqlite cannot be written"):
+        run_sweep(load_sweep(path), out, workers=1, progress=None)
+    assert runs == []

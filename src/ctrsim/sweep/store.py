@@ -31,6 +31,13 @@ class Store:
             self._open(sweep, directory)
         except sqlite3.Error as exc:
             raise SweepError(f"{directory}: results.sqlite is not a ctrsim sweep ({exc})") from None
+        try:  # a write that changes nothing, rolled back: fail now, not after a first run
+            self.db.execute("UPDATE meta SET value = value WHERE key = 'fingerprint'")
+            self.db.rollback()
+        except sqlite3.Error as exc:
+            self.db.close()
+            raise SweepError(f"{directory / 'results.sqlite'} cannot be written ({exc}); make it "
+                             "writable, or choose another --out") from None  # fmt: skip
 
     def _open(self, sweep: Sweep, directory: Path) -> None:
         self.keys = sweep.keys
