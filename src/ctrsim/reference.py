@@ -29,8 +29,9 @@ from .control.formation import GUARD, follower_kernel, leader_kernel, slot_kerne
 from .control.transit import transit_kernel
 from .deadlock import MAX_GROWTH
 from .events import deadlock, no_path, phase_switch, replanned, resolution
-from .geometry import BLACK, GRAY, WHITE, cell_centre, cell_of
+from .geometry import BLACK, GRAY, WHITE, cell_centre
 from .planning import Plan, plan_clear
+from .planning.plan import planning_world
 from .planning.waypoints import prune
 from .result import Event, Result
 from .scenario import Scenario
@@ -208,9 +209,7 @@ class _ReferenceRun:
         self.origin = np.asarray(s.world.origin, np.float64)
         self.target = np.asarray(s.target.position, np.float64)
         self.D = s.switch_radius
-        world = np.array([*self.origin, self.res, *self.target, self.D])
-        goal = cell_of(self.target, self.origin, self.res, s.world.shape)
-        self.planner = ReferencePlanner(s.world.shape, world, goal)
+        self.planner = ReferencePlanner(s.world.shape, *planning_world(s))
         truth = obstacle_grid(s)
         self.maps = [ReferenceMap(truth, s) for _ in range(self.n)]
         self.agents = [_Agent(s.sim.memory == "static") for _ in range(self.n)]

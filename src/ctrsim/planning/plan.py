@@ -107,10 +107,15 @@ class Planner:
         return Plan(cells, n_escape, self.wc[:n_wp].copy(), self.xy[:n_wp].copy())
 
 
-def planner_for(s: Scenario) -> Planner:
-    """The planner of scenario s's world and target (every agent of a run shares it)."""
+def planning_world(s: Scenario) -> tuple[np.ndarray, tuple[int, int]]:
+    """What a planner of scenario s needs: (x0, y0, delta_r, gx, gy, D) as a (6,) array,
+    and the target's cell (i, j)."""
     origin = np.asarray(s.world.origin, np.float64)
     target = np.asarray(s.target.position, np.float64)
     world = np.array([*origin, s.world.resolution, *target, s.switch_radius])
-    return Planner(s.world.shape, world, cell_of(target, origin, s.world.resolution,
-                                                 s.world.shape))  # fmt: skip
+    return world, cell_of(target, origin, s.world.resolution, s.world.shape)
+
+
+def planner_for(s: Scenario) -> Planner:
+    """The planner of scenario s's world and target (every agent of a run shares it)."""
+    return Planner(s.world.shape, *planning_world(s))
