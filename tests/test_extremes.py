@@ -98,3 +98,20 @@ def test_generated_starts_keep_the_formations_least_distance(seed: int) -> None:
     s = random_scenario(np.random.default_rng(seed), min_start_spacing=1.0, n_agents=3,
                         radius=20.0, eps_a=1.0, obstacle_density=0.0, start_border=3.0)  # fmt: skip
     s.validate(warn=False)
+
+
+@pytest.mark.parametrize("replan", ["on-change", "on-conflict"])
+@pytest.mark.parametrize(
+    ("key", "edge", "refused"),
+    [("agents.detection_radius", 0.1 + 1e-9, 1e-6), ("agents.eps_w", 3.0 - 1e-9, 7.0)],
+)
+def test_the_safety_bounds_refuse_what_flew_through_obstacles(key, edge, refused, replan):
+    """Item 2: r_d = 1e-6 (4,068 steps inside on paper-fig1) and eps_w = 7 (131) are
+    refused; just inside the bounds (r_d above speed * dt, eps_w below the margin of
+    ceil(rho / delta_r) cells) the run keeps every agent out of every obstacle."""
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.replan": replan})
+    with pytest.raises(ctrsim.ScenarioError, match=key.split(".")[1]):
+        with_overrides(s, {key: refused})
+    m = ctrsim.simulate(with_overrides(s, {key: edge})).metrics()
+    assert m["steps_inside_obstacle"] == 0
+    assert m["min_obstacle_clearance"] > 0

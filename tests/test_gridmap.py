@@ -301,7 +301,7 @@ def test_changed_false_when_change_is_undone() -> None:
 
 def test_changed_tracking_survives_dirty_list_overflow() -> None:
     """More dirty cells than the dirty list holds: mark_planned and changed stay exact."""
-    text = scenario_toml(0.1, 400.0, "none", [((-2.0, 3.0, 18.0, 13.0), "obstacle")])
+    text = scenario_toml(0.35, 400.0, "none", [((-2.0, 3.0, 18.0, 13.0), "obstacle")])
     text = text.replace("resolution = 0.5", "resolution = 0.05")
     text = text.replace("starts = [[12.0, 4.5], [15.0, 5.0], [10.0, 12.0]]",
                         "starts = [[-2.9, 2.1], [16.9, 16.9], [16.9, 2.1]]")  # fmt: skip

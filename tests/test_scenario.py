@@ -211,6 +211,21 @@ BOUND_CASES: list[tuple[str, dict[str, Any], tuple[str, ...]]] = [
         ("formation.eps_g", "0.5", "0.5"),
     ),
     ("eps_a-below-step", {"formation.eps_a": 0.08}, ("formation.eps_a", "0.08", "0.1")),
+    # an agent must see what it can enter in one step, and cut corners inside the margin
+    (
+        "detection-radius-below-step",
+        {"agents.detection_radius": 1e-6},
+        ("agents.detection_radius", "1e-06", "0.1"),
+    ),
+    ("detection-radius-equal-step", {"agents.detection_radius": 0.1}, ("detection_radius", "0.1")),
+    ("eps_w-beyond-margin", {"agents.eps_w": 7.0}, ("agents.eps_w", "7", "margin 2")),
+    ("eps_w-equal-margin", {"agents.eps_w": 2.0}, ("agents.eps_w", "2", "margin 2")),
+    ("eps_w-huge", {"agents.eps_w": 1e19}, ("agents.eps_w", "1e+19", "margin 2")),
+    (
+        "eps_w-beyond-rounded-margin",
+        {"agents.rho": 1.5, "agents.eps_w": 2.0},
+        ("agents.eps_w", "2", "margin 2", "rho = 1.5"),
+    ),
     # dt > 0
     ("dt-zero", {"sim.dt": 0.0}, ("sim.dt", "0", "> 0")),
     ("dt-negative", {"sim.dt": -0.1}, ("sim.dt", "-0.1", "> 0")),
@@ -938,8 +953,8 @@ _positive = st.floats(min_value=1e-3, max_value=1e6, allow_nan=False, allow_infi
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    eps_w=st.floats(min_value=0.1, max_value=1e3, exclude_min=True),
-    detection_radius=_positive,
+    eps_w=st.floats(min_value=0.1, max_value=2.0, exclude_min=True, exclude_max=True),
+    detection_radius=st.floats(min_value=0.1, max_value=1e6, exclude_min=True),
     formation_tol=st.floats(min_value=1e-9, max_value=1.0, exclude_max=True),
     hold_time=st.one_of(st.none(), _positive),
     t_max=st.floats(min_value=0.1, max_value=1e5),

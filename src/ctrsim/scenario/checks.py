@@ -137,6 +137,12 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
                 f"{key} = {_fmt(v)} must exceed agents.speed * sim.dt = {_fmt(step)} "
                 "(SPEC section 6)"
             )
+    if a.detection_radius > 0 and not step < a.detection_radius:
+        p.append(
+            f"agents.detection_radius = {_fmt(a.detection_radius)} must exceed agents.speed * "
+            f"sim.dt = {_fmt(step)}: an agent must see every obstacle cell it can enter in one "
+            "step (SPEC R1)"
+        )
     if 0 < sim.deadlock_window < 10 * sim.dt:
         p.append(
             f"sim.deadlock_window = {_fmt(sim.deadlock_window)} must be at least "
@@ -164,6 +170,22 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
         p.append(
             f"agents.rho = {_fmt(a.rho)} is {a.rho / s.world.resolution:.3g} cells; at most "
             f"{MAX_MARGIN_CELLS} cells of world.resolution = {_fmt(s.world.resolution)}"
+        )
+    elif grid_ok and a.rho > 0 and a.eps_w > 0:
+        _check_corner_cut(s, p)
+
+
+def _check_corner_cut(s: Scenario, p: list[str]) -> None:
+    """An agent turns for W_{j+1} within eps_w of W_j (law 9), so it leaves the waypoint
+    polyline by up to eps_w; the polyline keeps the gray margin (ceil(rho / delta_r)
+    cells, SPEC R3) from every black cell, so eps_w below that width keeps it off them."""
+    width = s.margin_cells * s.world.resolution
+    if not s.agents.eps_w < width:
+        p.append(
+            f"agents.eps_w = {_fmt(s.agents.eps_w)} must be < the obstacle margin {width:g} "
+            f"(agents.rho = {_fmt(s.agents.rho)} rounded up to whole cells of world.resolution"
+            f" = {_fmt(s.world.resolution)}): an agent cuts a waypoint's corner by up to eps_w "
+            "and the margin keeps the cut off the obstacle"
         )
 
 
