@@ -59,16 +59,16 @@ def no_path(t: float, i: int, had_plan: bool) -> Event:
     return Event(t, i, "no_path", {"fallback": "previous-plan" if had_plan else "direct"})
 
 
-def drain(log: Log, times: list[float], window: float, kept: list) -> list[Event]:
-    """The Events of the rows logged in log (emptied); times[k] is step k's time (s),
-    window the deadlock window (s), kept[s] the Plan of memo slot s."""
+def drain(log: Log, dt: float, window: float, kept: list) -> list[Event]:
+    """The Events of the rows logged in log (emptied); step k's time is k dt (s, as
+    t_k of the run), window the deadlock window (s), kept[s] the Plan of memo slot s."""
     used = int(log.cursor[N_LOG])
     if used == 0:
         return []
     out = []
     for k, i, kind, a, b, x in zip(*log.rows[:used].T.tolist(), log.x[:used].tolist(),
                                    strict=True):  # fmt: skip
-        t = times[k]
+        t = k * dt
         if kind == PHASE_SWITCH:
             out.append(phase_switch(t, i, a))
         elif kind == DEADLOCK:

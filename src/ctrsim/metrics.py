@@ -52,20 +52,102 @@ def formation_ok(scenario: Scenario, positions: np.ndarray) -> np.ndarray:
     return r_ok & s_ok
 
 
-def first_hold(ok: np.ndarray, hold_steps: int) -> int | None:
-    """First index k with ok[k : k + hold_steps + 1] all true, or None."""
-    need = hold_steps + 1
-    if len(ok) < need:
-        return None
-    csum = np.concatenate([[0], np.cumsum(~ok)])
-    # window [k, k + need) is all true when it holds no false
-    windows = csum[need:] - csum[:-need]
-    hits = np.flatnonzero(windows == 0)
-    return int(hits[0]) if len(hits) else None
+CHUNK_ROWS = 4096  # steps a Tally takes at once: its temporaries stay a few MB
 
 
-def pairwise_min(positions: np.ndarray) -> float:
-    """Smallest distance between two agents over the whole run (in 3D, in space)."""
+class Tally:
+    """The figures of SPEC section 6 that need every step, taken in order a chunk of
+    consecutive steps at a time, so that a run that records only every k-th step
+    (sim.record_every) still reports them over all its steps: the first step of a
+    formation held for hold_time, the least inter-agent distance (m, in space in 3D),
+    the least distance to a true obstacle cell (m, 0 inside; None without obstacles),
+    the steps with an agent inside one, and each agent's path length (m)."""
+
+    def __init__(self, s: Scenario) -> None:
+        self.s = s
+        hold = s.hold_time / s.sim.dt  # steps; beyond the run (or inf): never held long enough
+        self.need = math.ceil(hold - 1e-9) + 1 if hold <= s.steps + 1 else None
+        self.grid = obstacle_grid(s)
+        self.rows = 0  # steps taken so far
+        self.streak = 0  # steps in formation at the end of what was taken
+        self.found: int | None = None
+        self.pair = math.inf
+        self.clearance = math.inf
+        self.inside = 0
+        self.length = np.zeros(s.n_agents)
+        self.last: np.ndarray | None = None  # the last step taken, for the path length
+        self.pending: list[np.ndarray] = []  # steps taken but not yet worked on
+        self.held = 0
+
+    def add(self, positions: np.ndarray) -> None:
+        """Take the next steps of the run: positions of shape (m, n, dim), m >= 0.
+
+        Steps are worked on in blocks of CHUNK_ROWS counted from step 0, whatever the
+        sizes handed in, so that the figures (the path lengths' float sums too) do not
+        depend on how a run was cut; a partial block is copied until it fills."""
+        begin = 0
+        if self.held:
+            begin = min(CHUNK_ROWS - self.held, len(positions))
+            self._hold_back(positions[:begin])
+        whole = begin + (len(positions) - begin) // CHUNK_ROWS * CHUNK_ROWS
+        for row in range(begin, whole, CHUNK_ROWS):
+            self._add(positions[row : row + CHUNK_ROWS])
+        if whole < len(positions):
+            self._hold_back(positions[whole:])
+
+    def _hold_back(self, rows: np.ndarray) -> None:
+        """Keep rows (a copy) until the block fills; then work on the block."""
+        self.pending.append(rows.copy())
+        self.held += len(rows)
+        if self.held == CHUNK_ROWS:
+            self._flush()
+
+    def _flush(self) -> None:
+        self._add(np.concatenate(self.pending))
+        self.pending, self.held = [], 0
+
+    def _add(self, pos: np.ndarray) -> None:
+        if self.found is None and self.need is not None:
+            self._hold(formation_ok(self.s, pos))
+        self.pair = min(self.pair, _pairwise_min(pos))
+        if self.s.obstacles:
+            self.clearance = min(self.clearance, _obstacle_clearance(self.s, pos))
+        self.inside += _steps_inside(self.s, self.grid, pos)
+        joined = pos if self.last is None else np.concatenate([self.last[None], pos])
+        self.length += np.sqrt((np.diff(joined, axis=0) ** 2).sum(axis=-1)).sum(axis=0)
+        self.last = pos[-1].copy()
+        self.rows += len(pos)
+
+    def _hold(self, ok: np.ndarray) -> None:
+        """The first step from which ok holds for `need` steps in a row, across chunks."""
+        idx = np.arange(len(ok))
+        last_false = np.maximum.accumulate(np.where(ok, -1, idx))
+        streak = np.where(last_false < 0, idx + 1 + self.streak, idx - last_false)
+        hits = np.flatnonzero(streak >= self.need)
+        if len(hits):
+            self.found = self.rows + int(hits[0]) + 1 - self.need
+        self.streak = int(streak[-1])
+
+    def figures(self) -> dict[str, Any]:
+        """The figures as metrics.json names them (time_to_formation in s, None if never)."""
+        if self.held:
+            self._flush()
+        return {
+            "time_to_formation": None if self.found is None else self.found * self.s.sim.dt,
+            "min_interagent_distance": self.pair,
+            "min_obstacle_clearance": self.clearance if self.s.obstacles else None,
+            "steps_inside_obstacle": self.inside,
+            "path_length": [float(x) for x in self.length],
+            "steps": self.rows - 1,
+        }
+
+
+STREAMED = ("time_to_formation", "min_interagent_distance", "min_obstacle_clearance",
+            "steps_inside_obstacle", "path_length", "steps")  # fmt: skip
+
+
+def _pairwise_min(positions: np.ndarray) -> float:
+    """Smallest distance between two agents over these steps (in 3D, in space)."""
     best = math.inf
     for i in range(positions.shape[1] - 1):
         d = positions[:, i + 1 :] - positions[:, i : i + 1]
@@ -73,10 +155,8 @@ def pairwise_min(positions: np.ndarray) -> float:
     return best
 
 
-def obstacle_clearance(scenario: Scenario, positions: np.ndarray) -> float | None:
-    """Smallest distance from any agent to any true obstacle cell (0 inside), None if none."""
-    if not scenario.obstacles:
-        return None
+def _obstacle_clearance(scenario: Scenario, positions: np.ndarray) -> float:
+    """Smallest distance from any agent to any true obstacle (0 inside) over these steps."""
     p = positions[..., :2]
     best = math.inf
     for o in scenario.obstacles:
@@ -87,9 +167,8 @@ def obstacle_clearance(scenario: Scenario, positions: np.ndarray) -> float | Non
     return best
 
 
-def steps_inside_obstacle(scenario: Scenario, positions: np.ndarray) -> int:
-    """Number of recorded steps in which some agent is in a true obstacle cell."""
-    grid = obstacle_grid(scenario)
+def _steps_inside(scenario: Scenario, grid: np.ndarray, positions: np.ndarray) -> int:
+    """Number of these steps in which some agent is in a true obstacle cell of grid."""
     res = scenario.world.resolution
     x0, y0 = scenario.world.origin
     i = np.floor((positions[..., 0] - x0) / res).astype(np.int64)
@@ -100,36 +179,35 @@ def steps_inside_obstacle(scenario: Scenario, positions: np.ndarray) -> int:
     return int(hit.any(axis=-1).sum())
 
 
-def path_lengths(positions: np.ndarray) -> list[float]:
-    """Length flown by each agent."""
-    d = np.diff(positions, axis=0)
-    return [float(x) for x in np.sqrt((d**2).sum(axis=-1)).sum(axis=0)]
-
-
 def compute_metrics(result: Result) -> dict[str, Any]:
-    """The metrics.json dictionary of a run (keys are part of the public interface)."""
+    """The metrics.json dictionary of a run (keys are part of the public interface).
+
+    The figures of every step come from result.streamed when the run kept only every
+    k-th step (sim.record_every > 1), else from a Tally of result.positions."""
     s = result.scenario
     pos = result.positions
     target = np.asarray(s.target.position)
-    hold = s.hold_time / s.sim.dt  # steps; beyond the run (or inf): never held long enough
-    hold_steps = math.ceil(hold - 1e-9) if hold <= len(pos) else len(pos)
-    k = first_hold(formation_ok(s, pos), hold_steps)
+    figures = result.streamed
+    if figures is None:
+        tally = Tally(s)
+        tally.add(pos)
+        figures = tally.figures()
     kinds = [e.kind for e in result.events]
     out = {
-        "formation_reached": k is not None,
-        "time_to_formation": None if k is None else float(result.t[k]),
+        "formation_reached": figures["time_to_formation"] is not None,
+        "time_to_formation": figures["time_to_formation"],
         "final_radius_error_max": float(radius_errors(pos[-1], target, s.formation.radius).max()),
         "final_side_error_max": float(side_errors(pos[-1], target, s.side).max()),
-        "min_interagent_distance": pairwise_min(pos),
-        "min_obstacle_clearance": obstacle_clearance(s, pos),
-        "steps_inside_obstacle": steps_inside_obstacle(s, pos),
+        "min_interagent_distance": figures["min_interagent_distance"],
+        "min_obstacle_clearance": figures["min_obstacle_clearance"],
+        "steps_inside_obstacle": figures["steps_inside_obstacle"],
         "replans": kinds.count("replan"),
         "no_path_events": kinds.count("no_path"),
         "deadlocks": kinds.count("deadlock"),
-        "path_length": path_lengths(pos),
+        "path_length": figures["path_length"],
         "ranks": [int(r) for r in result.rank],
         "sim_time": float(result.t[-1]),
-        "steps": len(result.t) - 1,
+        "steps": figures["steps"],
         "wall_time": float(result.wall_time),
     }
     if s.dim == 3:

@@ -33,6 +33,7 @@ from .geometry import BLACK, GRAY, WHITE, cell_centre
 from .planning import Plan, plan_clear
 from .planning.plan import planning_world
 from .planning.waypoints import prune
+from .recording import Recorder
 from .result import Event, Result
 from .scenario import Scenario
 from .world import obstacle_grid
@@ -378,8 +379,13 @@ def simulate_reference(
         if progress is not None and k % 100 == 0 and k < scenario.steps:
             progress(k, scenario.steps)
         run.step(k)
+    t, positions, phase, streamed = run.t, run.positions, run.phase_log, None
+    if scenario.sim.record_every > 1:  # every step was kept; record as the engine does
+        recorder = Recorder(scenario)
+        recorder.take(positions, phase, 0)
+        t, positions, phase, streamed = recorder.finish()
     return Result(
-        scenario=scenario, t=run.t, positions=run.positions, phase=run.phase_log,
+        scenario=scenario, t=t, positions=positions, phase=phase,
         rank=np.array(run.rank, np.int64), events=run.events,
-        wall_time=time.perf_counter() - began,
+        wall_time=time.perf_counter() - began, streamed=streamed,
     )  # fmt: skip

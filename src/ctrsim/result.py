@@ -32,6 +32,9 @@ class Event:
 class Result:
     """A run: t (T,), positions (T, n, 2), phase (T, n), rank (n,) (0: never entered), events.
 
+    With sim.record_every = k > 1 the arrays hold every k-th step and the last, and
+    streamed holds the figures of metrics.STREAMED over every step (metrics() uses them).
+
     timings (not saved) splits the wall time of a fresh compiled run into stages (seconds):
     "steps" (the compiled step) and "planning" (fresh plans, made from Python); the
     reference engine records none.
@@ -45,6 +48,7 @@ class Result:
     events: list[Event]
     wall_time: float = 0.0
     timings: dict[str, float] = field(default_factory=dict, compare=False)  # s per stage
+    streamed: dict[str, Any] | None = None  # metrics over every step (ctrsim.metrics.Tally)
 
     @property
     def completed(self) -> bool:

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from .errors import RunFolderError, ScenarioError
+from .metrics import STREAMED
 from .scenario import Scenario, loads_scenario
 
 FILES = ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json")
@@ -87,21 +88,43 @@ def _events(folder: Path) -> list[dict[str, Any]]:
     return [_event(path, k + 1, line) for k, line in enumerate(lines) if line.strip()]
 
 
-def _wall_time(folder: Path) -> float:
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _metrics(folder: Path, s: Scenario) -> dict[str, Any]:
+    """wall_time (s), and with sim.record_every > 1 the figures over every step that the
+    recorded steps cannot give again (metrics.STREAMED), from metrics.json."""
     path = folder / "metrics.json"
     try:
         metrics = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError):
         raise RunFolderError(f"{path}: not JSON") from None
     wall = metrics.get("wall_time") if isinstance(metrics, dict) else None
-    if not isinstance(wall, int | float) or isinstance(wall, bool) or not math.isfinite(wall):
+    if not _is_number(wall):
         raise RunFolderError(f"{path}: needs an object with a finite number 'wall_time'")
-    return float(wall)
+    if s.sim.record_every == 1:
+        return {"wall_time": float(wall)}
+    streamed = {k: metrics.get(k) for k in STREAMED}
+    lengths = streamed["path_length"]
+    ok = (all(_is_number(streamed[k]) for k in ("min_interagent_distance", "steps"))
+          and isinstance(streamed["steps_inside_obstacle"], int)
+          and all(streamed[k] is None or _is_number(streamed[k])
+                  for k in ("time_to_formation", "min_obstacle_clearance"))
+          and isinstance(lengths, list) and len(lengths) == s.n_agents
+          and all(map(_is_number, lengths)))  # fmt: skip
+    if not ok:
+        raise RunFolderError(
+            f"{path}: a run recorded every {s.sim.record_every} steps needs "
+            f"{', '.join(STREAMED)} (its figures over every step), as ctrsim writes them"
+        )
+    return {"wall_time": float(wall), "streamed": streamed}
 
 
 def read_run_folder(directory: str | Path) -> dict[str, Any]:
     """The parts of a run folder: scenario, arrays t (T,), positions (T, n, dim), phase
-    (T, n), rank (n,), events (dicts) and wall_time (s); RunFolderError if anything is
+    (T, n), rank (n,), events (dicts), wall_time (s) and, for a run recorded every k > 1
+    steps, streamed (metrics over every step); RunFolderError if anything is
     missing, unreadable or inconsistent with the scenario."""
     folder = Path(directory)
     missing = [f for f in FILES if not (folder / f).is_file()]
@@ -109,4 +132,4 @@ def read_run_folder(directory: str | Path) -> dict[str, Any]:
         raise RunFolderError(f"{folder}: not a run folder (missing {', '.join(missing)})")
     s = _scenario(folder)
     return {"scenario": s, **_arrays(folder, s), "events": _events(folder),
-            "wall_time": _wall_time(folder)}  # fmt: skip
+            **_metrics(folder, s)}  # fmt: skip

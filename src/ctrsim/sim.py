@@ -18,6 +18,7 @@ from .arrays import widened
 from .events import drain, no_path, replanned
 from .gridmap import mark_planned
 from .planning import Plan, PlanMemo, planner_for
+from .recording import Recorder
 from .result import Event, Result
 from .scenario import Scenario
 from .state import AGENT, FINGERPRINT, STEP, RunState, build, flat
@@ -34,8 +35,7 @@ class Run:
         self.scenario = s
         self.memo = PlanMemo(planner_for(s), s.world.shape)
         self.state = build(s, self.memo.memo)  # and its flat form, for the compiled step
-        self.t = np.arange(s.steps + 1) * s.sim.dt  # s, t_k = k dt
-        self.times = self.t.tolist()
+        self.recorder = Recorder(s) if s.sim.record_every > 1 else None
         self.k = 0  # the step in progress
         self.events: list[Event] = []
         self.timings = {"steps": 0.0, "planning": 0.0}  # seconds
@@ -75,13 +75,13 @@ class Run:
 
     def _drain(self) -> None:
         window = self.scenario.sim.deadlock_window
-        self.events += drain(self.state.log, self.times, window, self.memo.plans)
+        self.events += drain(self.state.log, self.scenario.sim.dt, window, self.memo.plans)
 
     def _replan(self, i: int) -> None:
         """A fresh plan for agent i (SPEC R4-R7), made now or reused."""
         st = self.state
         agents, plans, maps = st.agents, st.plans, st.maps
-        t = self.times[self.k]
+        t = self.k * self.scenario.sim.dt
         cell = (int(st.team.cells[i, 0]), int(st.team.cells[i, 1]))
         had_plan = bool(plans.n_wps[i] > 0)
         reason = "initial" if not agents.attempted[i] else "map-change"
@@ -116,19 +116,34 @@ class Run:
         plans.escape[i, :e] = plan.cells[:e]
         plans.n_escape[i] = e
 
+    def record(self, end: int) -> None:
+        """Hand steps up to end (exclusive) to the recorder, if the run has one and the
+        ring would otherwise overwrite them within the next CHUNK steps (or end is the
+        run's last step + 1)."""
+        rec = self.recorder
+        if rec is None or rec.next >= end:
+            return
+        ring = self.state.trajectory.positions.shape[0]
+        if end + CHUNK < rec.next + ring and end <= self.scenario.steps:
+            return
+        rows = np.arange(rec.next, end) % ring
+        trajectory = self.state.trajectory
+        rec.take(trajectory.positions[rows], trajectory.phase[rows], rec.next)
+
     def result(self, last: int, wall_time: float) -> Result:
         """The Result of steps 0 .. last."""
-        trajectory = self.state.trajectory
+        trajectory, streamed = self.state.trajectory, None
+        if self.recorder is None:
+            t = np.arange(last + 1) * self.scenario.sim.dt  # s, t_k = k dt
+            positions, phase = trajectory.positions[: last + 1], trajectory.phase[: last + 1]
+        else:
+            self.record(last + 1)
+            t, positions, phase, streamed = self.recorder.finish()
         return Result(
-            scenario=self.scenario,
-            t=self.t[: last + 1],
-            positions=trajectory.positions[: last + 1],
-            phase=trajectory.phase[: last + 1],
-            rank=self.state.team.rank.copy(),
-            events=self.events,
-            wall_time=wall_time,
-            timings=self.timings,
-        )
+            scenario=self.scenario, t=t, positions=positions, phase=phase,
+            rank=self.state.team.rank.copy(), events=self.events, wall_time=wall_time,
+            timings=self.timings, streamed=streamed,
+        )  # fmt: skip
 
 
 ENGINES = ("compiled", "reference")
@@ -164,6 +179,7 @@ def simulate(
     try:
         for end in [*range(1, steps + 1, CHUNK), steps + 1]:  # progress after 0, 100, ...
             run.advance(end)
+            run.record(end)
             run.k = end
             if progress is not None and end - 1 < steps:
                 run.k = end - 1
@@ -171,6 +187,7 @@ def simulate(
     except (Exception, KeyboardInterrupt) as exc:  # never lose what was computed so far
         detail = {"message": repr(exc), "interrupted": isinstance(exc, KeyboardInterrupt)}
         last = min(run.k, steps)  # an interrupt may land as the last chunk ends
-        run.events.append(Event(float(run.times[last]), -1, "error", detail))
-        run.state.trajectory.phase[last] = run.state.team.phase
+        run.events.append(Event(last * scenario.sim.dt, -1, "error", detail))
+        trajectory = run.state.trajectory
+        trajectory.phase[last % len(trajectory.phase)] = run.state.team.phase
     return run.result(last, time.perf_counter() - began)

@@ -21,6 +21,7 @@ import numpy as np
 from .arrays import lazy_zeros
 from .control.phases import PHASE_TRANSIT
 from .deadlock import MAX_GROWTH
+from .recording import ring_rows
 from .registry import LAWS, MODELS
 from .scenario import Scenario
 from .world import obstacle_grid
@@ -149,10 +150,11 @@ class Log(NamedTuple):
 
 
 class Trajectory(NamedTuple):
-    """What a run records, step k in row k."""
+    """What a run records, step k in row k % rows: every step (rows = steps + 1), or a
+    ring the recorder empties (sim.record_every > 1, ctrsim.recording)."""
 
-    positions: np.ndarray  # (steps + 1, n, dim) float64, m
-    phase: np.ndarray  # (steps + 1, n) int8
+    positions: np.ndarray  # (rows, n, dim) float64, m
+    phase: np.ndarray  # (rows, n) int8
 
 
 class RunState(NamedTuple):
@@ -199,18 +201,6 @@ def params_of(s: Scenario) -> Params:
     )  # fmt: skip
 
 
-def reach(s: Scenario) -> float:
-    """The detection radius r_d as the maps sense static obstacles with it (m, in the
-    plane): r_d, or, when r_d is larger, a distance past which no cell can be (the
-    area's diagonal, and the circle's band around the target on both sides): the same
-    sensing, and no overflow in the sensing window's cell arithmetic however large r_d
-    is. Agents are sensed with r_d itself, in space (Params.r_d2: inf rather than an
-    overflow)."""
-    (L, W), res = s.world.size, s.world.resolution
-    far = math.hypot(L, W) + 2.0 * (s.switch_radius + s.formation.radius) + res
-    return float(min(s.agents.detection_radius, far))
-
-
 def most_sources(n: int) -> int:
     """The most agent cells one agent can sense at once: n blocks of the largest R8 growth."""
     return n * (2 * MAX_GROWTH + 1) ** 2
@@ -221,7 +211,7 @@ def new_maps(truth: np.ndarray, s: Scenario, n: int, n_sources: int) -> Maps:
     shape = (n, *truth.shape)
     x0, y0 = (float(c) for c in s.world.origin)
     return Maps(
-        truth=truth, r_d=reach(s), x0=x0, y0=y0,
+        truth=truth, r_d=s.sensing_reach, x0=x0, y0=y0,
         res=float(s.world.resolution), margin=int(s.margin_cells),
         seen=lazy_zeros(shape, np.uint8), black=lazy_zeros(shape, np.uint16),
         near=lazy_zeros(shape, np.uint16), colour=lazy_zeros(shape, np.uint8),
@@ -290,7 +280,8 @@ def build(s: Scenario, memo: Memo) -> RunState:
     """The state of scenario s at t = 0 (starts recorded, nothing sensed), with memo."""
     n = s.n_agents
     params = params_of(s)
-    positions = np.empty((s.steps + 1, n, s.dim))
+    rows = ring_rows(s)  # every step, or a ring of them (ctrsim.recording)
+    positions = np.empty((rows, n, s.dim))
     positions[0] = s.start_positions
     log_rows = max(1024, 8 * ROWS_PER_AGENT * n)
     return RunState(
@@ -308,5 +299,5 @@ def build(s: Scenario, memo: Memo) -> RunState:
         detector=new_detector(n, params.window),
         memo=memo,
         log=Log(np.zeros((log_rows, 5), np.int64), np.zeros(log_rows), np.zeros(3, np.int64)),
-        trajectory=Trajectory(positions, np.empty((s.steps + 1, n), np.int8)),
+        trajectory=Trajectory(positions, np.empty((rows, n), np.int8)),
     )

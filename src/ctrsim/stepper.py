@@ -216,10 +216,10 @@ def run_steps(flat_state, k, first, k_end):
     heading, target, command = team.heading, team.target, team.command
     rows, xs, cursor = log.rows, log.x, log.cursor
     best, ring, since, hits = detector.best, detector.ring, detector.since, detector.hits
-    n = positions.shape[1]
+    n, held = positions.shape[1], positions.shape[0]  # step k's row: k % held (recording)
     while k < k_end:
         cursor[STEP] = k
-        p = positions[k]
+        p = positions[k % held]
         if first == 0:  # (1) cells and distances, phases and ranks, deadlocks
             if cursor[N_LOG] + ROWS_PER_AGENT * n > rows.shape[0]:
                 return EXIT_ROOM
@@ -227,7 +227,7 @@ def run_steps(flat_state, k, first, k_end):
             _switch_phases(k, distance, params.switch_radius, phase, in_transit, rank, by_rank,
                            rows, xs, cursor)  # fmt: skip
             for i in range(n):  # not phase_log[k] = phase: seconds of compiling
-                phase_log[k, i] = phase[i]
+                phase_log[k % held, i] = phase[i]
             if k == params.steps:
                 k += 1
                 break
@@ -260,7 +260,7 @@ def run_steps(flat_state, k, first, k_end):
         first = 0
         team_commands(p, params, phase, rank, by_rank, heading, target, command, wps, n_wps,
                       leg)  # (3) the laws: each agent's command  # fmt: skip
-        move(p, command, params, positions[k + 1])  # (4) the vehicle model moves it
+        move(p, command, params, positions[(k + 1) % held])  # (4) the vehicle model moves it
         k += 1
     cursor[STEP] = k
     return EXIT_DONE

@@ -7,13 +7,14 @@ import warnings
 from typing import TYPE_CHECKING, Any
 
 from ..errors import ScenarioWarning
+from ..recording import RING_STEPS, kept_count
 
 if TYPE_CHECKING:
     from .model import Scenario, Vec2
 
 MAX_CELLS = 25_000_000
 MAX_STEPS = 20_000_000
-MAX_BYTES = 8 * 2**30  # trajectory plus agent maps
+MAX_BYTES = 4 * 2**30  # what a run allocates at most (run_bytes)
 MAX_MARGIN_CELLS = 100
 MAX_AGENTS = 255
 
@@ -153,15 +154,11 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
     if sim.t_max > 0 and not sim.t_max / sim.dt <= MAX_STEPS:  # inf included
         p.append(f"sim.t_max / sim.dt = {sim.t_max / sim.dt:.3g} steps exceeds the limit of "
                  f"{MAX_STEPS}")  # fmt: skip
-    elif grid_ok and sim.t_max > 0:
-        nx, ny = s.world.shape
-        need = (s.steps + 1) * s.n_agents * (s.dim * 8 + 1) + s.n_agents * nx * ny * 8
-        if need > MAX_BYTES:
-            p.append(
-                f"the run needs about {need / 2**30:.1f} GiB (trajectory of {s.steps} steps "
-                f"and {s.n_agents} maps of {nx} x {ny} cells); the limit is "
-                f"{MAX_BYTES / 2**30:.0f} GiB: shorten sim.t_max or coarsen world.resolution"
-            )
+    elif grid_ok and sim.t_max > 0 and 1 <= sim.record_every <= MAX_STEPS:
+        _check_memory(s, p)
+    if not 1 <= sim.record_every <= MAX_STEPS:
+        p.append(f"sim.record_every = {sim.record_every} must lie in [1, {MAX_STEPS}] (keep "
+                 "every k-th step)")  # fmt: skip
     if sim.formation_tol >= 1:
         p.append(
             f"sim.formation_tol = {_fmt(sim.formation_tol)} must be < 1 (relative to L_g and l)"
@@ -173,6 +170,37 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
         )
     elif grid_ok and a.rho > 0 and a.eps_w > 0:
         _check_corner_cut(s, p)
+
+
+def run_bytes(s: Scenario) -> dict[str, int]:
+    """What a run of s allocates at most (bytes), by part: the recorded trajectory (and
+    the ring it is recorded through, with sim.record_every > 1), the agents' maps (8
+    bytes a cell each), what every cell costs once (A* and Algorithm 1 work arrays, the
+    true grid, the metrics' grid: 112 bytes), the agents' sensing arrays (n^2 blocks of
+    the deadlock growth), the plan memo and a fixed part. Measured against tracemalloc
+    and the arrays mapped lazily in tests/test_limits.py."""
+    n, (nx, ny) = s.n_agents, s.world.shape
+    row = n * (s.dim * 8 + 1) + 8  # one step: positions, phases and its time
+    rows = kept_count(s.steps, s.sim.record_every)
+    if s.sim.record_every > 1:
+        rows += min(s.steps + 1, RING_STEPS + 1)
+    return {"trajectory": rows * row, "maps": n * nx * ny * 8, "grid": nx * ny * 112,
+            "sensing": 1300 * n * n, "memo": 32 << 20, "fixed": 8 << 20}  # fmt: skip
+
+
+def _check_memory(s: Scenario, p: list[str]) -> None:
+    parts = run_bytes(s)
+    need = sum(parts.values())
+    if need > MAX_BYTES:
+        nx, ny = s.world.shape
+        every = s.sim.record_every
+        p.append(
+            f"the run needs about {need / 2**30:.2f} GiB (a trajectory of {s.steps} steps "
+            f"recorded every {every}: {parts['trajectory'] / 2**30:.2f} GiB; {s.n_agents} maps "
+            f"of {nx} x {ny} cells: {(parts['maps'] + parts['grid']) / 2**30:.2f} GiB); the "
+            f"limit is {MAX_BYTES / 2**30:.0f} GiB: raise sim.record_every (keep every k-th "
+            "step), shorten sim.t_max or coarsen sim.dt or world.resolution"
+        )
 
 
 def _check_corner_cut(s: Scenario, p: list[str]) -> None:

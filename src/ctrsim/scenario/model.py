@@ -105,6 +105,7 @@ class Sim:
     hold_time: float | None = field(default=None, metadata=_kind("float"))
     deadlock: str = field(default="detect", metadata=_kind("choice", choices=DEADLOCK_MODES))
     deadlock_window: float = field(default=60.0, metadata=_kind("float"))  # T_dl, SPEC R8
+    record_every: int = field(default=1, metadata=_kind("integer", omit_default=True))
 
 
 @dataclass(frozen=True)
@@ -166,6 +167,17 @@ class Scenario:
     def steps(self) -> int:
         """Number of Euler steps, round(t_max / dt)."""
         return round(self.sim.t_max / self.sim.dt)
+
+    @property
+    def sensing_reach(self) -> float:
+        """The detection radius r_d as the maps sense static obstacles with it (m, in the
+        plane), and as a view draws it: r_d, or, when r_d is larger, a distance past which
+        no cell can be (the area's diagonal, and the circle's band around the target on
+        both sides): the same sensing, and no overflow in the sensing window's cell
+        arithmetic however large r_d is. Agents are sensed with r_d itself, in space."""
+        (L, W), res = self.world.size, self.world.resolution
+        far = math.hypot(L, W) + 2.0 * (self.switch_radius + self.formation.radius) + res
+        return float(min(self.agents.detection_radius, far))
 
     @property
     def margin_cells(self) -> int:

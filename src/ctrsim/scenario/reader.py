@@ -93,6 +93,12 @@ class _Reader:
             return None
         return number
 
+    def integer(self, path: str, value: Any) -> int | None:
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.problems.append(f"{path} = {value!r} must be an integer")
+            return None
+        return value
+
     def vec2(self, path: str, value: Any) -> Vec2 | None:
         if not isinstance(value, list | tuple) or len(value) != 2:
             self.problems.append(f"{path} = {value!r} must be a list of 2 numbers [x, y]")
@@ -122,6 +128,8 @@ class _Reader:
         kind = meta["kind"]
         if kind == "float":
             return self.number(path, value)
+        if kind == "integer":
+            return self.integer(path, value)
         if kind == "vec2":
             return self.vec2(path, value)
         if kind == "points":
@@ -172,7 +180,13 @@ class _Reader:
         return cls(**values)
 
 
-_STAND_IN = {"float": 1.0, "vec2": (0.0, 0.0), "points": ((0.0, 0.0), (1.0, 1.0)), "floats": None}
+_STAND_IN = {
+    "float": 1.0,
+    "integer": 1,
+    "vec2": (0.0, 0.0),
+    "points": ((0.0, 0.0), (1.0, 1.0)),
+    "floats": None,
+}
 
 
 def packaged_names(folder: str) -> list[str]:

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import CtrsimError
 from ..progress import show_progress
-from .style import NO_FLY_STYLE, agent_colour
+from .style import NO_FLY_STYLE, agent_colour, title_name
 
 if TYPE_CHECKING:
     from ..result import Result
@@ -86,7 +86,7 @@ class _Frames:
         for i in range(s.n_agents):
             colour = agent_colour(i)
             self.agents.append({
-                "disk": ax.add_patch(Circle((0, 0), s.agents.detection_radius, color=colour,
+                "disk": ax.add_patch(Circle((0, 0), s.sensing_reach, color=colour,
                                             alpha=0.08, lw=0)),
                 "trail": ax.add_collection(LineCollection([], linewidths=1.6)),
                 "plan": ax.plot([], [], ls="--", marker=".", color=colour, lw=0.8, ms=4)[0],
@@ -139,7 +139,7 @@ class _Frames:
                 text += f", z = {p[2]:.0f}"
             art["label"].set_position((p[0] + 2.0, p[1] + 2.0))
             art["label"].set_text(text)
-        self.time.set_text(f"{r.scenario.name}   t = {r.t[k]:7.1f} s")
+        self.time.set_text(f"{title_name(r.scenario.name)}   t = {r.t[k]:7.1f} s")
         self.canvas.draw()
         return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
 

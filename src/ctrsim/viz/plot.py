@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .style import NO_FLY_STYLE, agent_style
+from .style import NO_FLY_STYLE, agent_style, title_name
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -158,7 +158,7 @@ def trajectory_figure(result: Result) -> Figure:
     m = result.metrics()
     status = (f"formation at t = {m['time_to_formation']:.1f}" if m["formation_reached"]
               else "formation not reached")  # fmt: skip
-    ax.set_title(f"{s.name}: {status}")
+    ax.set_title(f"{title_name(s.name)}: {status}")
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0.0)
     fig.tight_layout()
     return fig
@@ -213,7 +213,7 @@ def trajectory_figure_3d(result: Result) -> Figure:
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_zlabel("z")
-    ax.set_title(f"{s.name}: 3D view")
+    ax.set_title(f"{title_name(s.name)}: 3D view")
     ax.legend(loc="upper left", fontsize=7)
     fig.tight_layout()
     return fig

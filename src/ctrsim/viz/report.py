@@ -96,7 +96,7 @@ def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
         "target": list(s.target.position),
         "radius": s.formation.radius,
         "switch_radius": s.switch_radius,
-        "detection_radius": s.agents.detection_radius,
+        "detection_radius": s.sensing_reach,  # r_d, drawn no larger than the area needs
         "steps": len(result.t) - 1,
         "t": _rounded(result.t[take], TIME_DECIMALS),
         "agents": agents,

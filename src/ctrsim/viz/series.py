@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..metrics import radius_errors, side_errors
-from .style import agent_colour, agent_style
+from .style import agent_colour, agent_style, title_name
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -105,7 +105,7 @@ def series_figure(result: Result, kind: str) -> Figure:
         ax = fig.add_subplot()
         (_distances if kind == "distances" else _phases)(ax, result)
     ax.set_xlabel("t [s]")
-    fig.suptitle(f"{result.scenario.name}: {kind}")
+    fig.suptitle(f"{title_name(result.scenario.name)}: {kind}")
     fig.tight_layout()
     return fig
 

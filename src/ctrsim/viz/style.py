@@ -1,6 +1,11 @@
-"""The styling the views share: agent colours and line styles, the look of a no-fly zone."""
+"""The styling the views share: agent colours and line styles, the look of a no-fly zone,
+and the scenario name as a figure shows it."""
 
 from __future__ import annotations
+
+from ..terminal import printable
+
+MAX_TITLE_NAME = 60  # characters of a scenario name a figure's title shows
 
 AGENT_COLOURS = ("tab:blue", "tab:green", "tab:red", "tab:purple", "tab:orange", "tab:brown",
                  "tab:pink", "tab:olive", "tab:cyan", "tab:gray")  # fmt: skip
@@ -17,3 +22,11 @@ def agent_style(i: int) -> dict[str, str]:
     """Colour and line style of agent i: unique for up to 40 agents."""
     line = LINE_STYLES[(i // len(AGENT_COLOURS)) % len(LINE_STYLES)]
     return {"color": agent_colour(i), "linestyle": line}
+
+
+def title_name(name: str) -> str:
+    """A scenario name for a figure's title: control characters escaped, at most
+    MAX_TITLE_NAME characters (longer names end in an ellipsis), so that drawing takes
+    the same time whatever the name."""
+    shown = printable(name[: 4 * MAX_TITLE_NAME])
+    return shown if len(shown) <= MAX_TITLE_NAME else shown[: MAX_TITLE_NAME - 1] + "\u2026"

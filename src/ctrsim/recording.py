@@ -1,0 +1,82 @@
+"""What a run keeps of its steps (sim.record_every): every k-th step and the last.
+
+A run that records every step writes its trajectory in place. One that records every
+k-th step (k > 1) has the compiled step write into a ring of a few thousand steps; each
+time the ring fills, a Recorder takes the new steps: it keeps the k-th ones and feeds
+all of them to a Tally (ctrsim.metrics), so the metrics still cover every step while
+memory grows by 1/k of the trajectory.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .metrics import Tally
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+RING_STEPS = 2048  # steps the ring holds between two takes (a multiple of sim.CHUNK)
+
+
+def ring_rows(s: Scenario) -> int:
+    """Rows of a run's trajectory arrays: steps + 1, or with record_every > 1 a ring of
+    RING_STEPS + 1 steps (fewer for a shorter run)."""
+    return s.steps + 1 if s.sim.record_every == 1 else min(s.steps + 1, RING_STEPS + 1)
+
+
+def kept_count(steps: int, every: int) -> int:
+    """How many of steps 0 .. steps a run keeps: 0, every, 2 every, ..., and the last."""
+    return steps // every + 1 + (steps % every != 0)
+
+
+def kept_steps(last: int, every: int) -> np.ndarray:
+    """The kept step numbers of a run that ended at step last, shape (kept_count,)."""
+    kept = np.arange(0, last + 1, every)
+    return kept if kept[-1] == last else np.append(kept, last)
+
+
+class Recorder:
+    """The kept steps of a run recording every k-th step (k > 1), and the Tally of all.
+
+    take(positions, phase, first) gets rows for steps first, first + 1, ... (positions
+    (m, n, dim) in m, phase (m, n)), in order, each step once; finish(last) returns the
+    times (s), positions, phases and the Tally's figures of steps 0 .. last."""
+
+    def __init__(self, s: Scenario) -> None:
+        self.s = s
+        self.every = s.sim.record_every
+        rows = kept_count(s.steps, self.every)
+        self.positions = np.empty((rows, s.n_agents, s.dim))
+        self.phase = np.empty((rows, s.n_agents), np.int8)
+        self.filled = 0
+        self.next = 0  # the first step not yet taken
+        self.tally = Tally(s)
+
+    def take(self, positions: np.ndarray, phase: np.ndarray, first: int) -> None:
+        """Take the rows of steps first .. first + m - 1 (first is the next step due)."""
+        if first != self.next:
+            raise ValueError(f"step {first} taken where step {self.next} is due")
+        self.tally.add(positions)
+        offset = -first % self.every  # the first row whose step is a multiple of every
+        rows = slice(offset, None, self.every)
+        m = len(positions[rows])
+        self.positions[self.filled : self.filled + m] = positions[rows]
+        self.phase[self.filled : self.filled + m] = phase[rows]
+        self.filled += m
+        self.next = first + len(positions)
+        self.last_position, self.last_phase = positions[-1].copy(), phase[-1].copy()
+
+    def finish(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """(t (T,), positions (T, n, dim), phase (T, n), figures) of what was taken; the
+        last step taken is kept whatever its number."""
+        last = self.next - 1
+        if last % self.every:
+            self.positions[self.filled] = self.last_position
+            self.phase[self.filled] = self.last_phase
+            self.filled += 1
+        t = kept_steps(last, self.every) * self.s.sim.dt
+        rows = slice(0, self.filled)
+        return t, self.positions[rows], self.phase[rows], self.tally.figures()
