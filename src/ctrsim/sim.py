@@ -116,15 +116,14 @@ class Run:
         plans.escape[i, :e] = plan.cells[:e]
         plans.n_escape[i] = e
 
-    def record(self, end: int) -> None:
-        """Hand steps up to end (exclusive) to the recorder, if the run has one and the
-        ring would otherwise overwrite them within the next CHUNK steps (or end is the
-        run's last step + 1)."""
+    def record(self, end: int, now: bool = False) -> None:
+        """Hand steps up to end (exclusive) to the recorder, if the run has one, when now
+        or when the ring would otherwise overwrite them within the next CHUNK steps."""
         rec = self.recorder
         if rec is None or rec.next >= end:
             return
         ring = self.state.trajectory.positions.shape[0]
-        if end + CHUNK < rec.next + ring and end <= self.scenario.steps:
+        if not now and end + CHUNK < rec.next + ring:
             return
         rows = np.arange(rec.next, end) % ring
         trajectory = self.state.trajectory
@@ -137,7 +136,7 @@ class Run:
             t = np.arange(last + 1) * self.scenario.sim.dt  # s, t_k = k dt
             positions, phase = trajectory.positions[: last + 1], trajectory.phase[: last + 1]
         else:
-            self.record(last + 1)
+            self.record(last + 1, now=True)
             t, positions, phase, streamed = self.recorder.finish()
         return Result(
             scenario=self.scenario, t=t, positions=positions, phase=phase,

@@ -177,7 +177,8 @@ def run_bytes(s: Scenario) -> dict[str, int]:
     the ring it is recorded through, with sim.record_every > 1), the agents' maps (8
     bytes a cell each), what every cell costs once (A* and Algorithm 1 work arrays, the
     true grid, the metrics' grid: 112 bytes), the agents' sensing arrays (n^2 blocks of
-    the deadlock growth), the plan memo and a fixed part. Measured against tracemalloc
+    the deadlock growth), the plan memo (PlanMemo's 32 MiB of copies and its 4 MiB key
+    table) and a fixed part. Measured against tracemalloc
     and the arrays mapped lazily in tests/test_limits.py."""
     n, (nx, ny) = s.n_agents, s.world.shape
     row = n * (s.dim * 8 + 1) + 8  # one step: positions, phases and its time
@@ -185,7 +186,7 @@ def run_bytes(s: Scenario) -> dict[str, int]:
     if s.sim.record_every > 1:
         rows += min(s.steps + 1, RING_STEPS + 1)
     return {"trajectory": rows * row, "maps": n * nx * ny * 8, "grid": nx * ny * 112,
-            "sensing": 1300 * n * n, "memo": 32 << 20, "fixed": 8 << 20}  # fmt: skip
+            "sensing": 1300 * n * n, "memo": 36 << 20, "fixed": 8 << 20}  # fmt: skip
 
 
 def _check_memory(s: Scenario, p: list[str]) -> None:
