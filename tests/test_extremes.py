@@ -115,3 +115,15 @@ def test_the_safety_bounds_refuse_what_flew_through_obstacles(key, edge, refused
     m = ctrsim.simulate(with_overrides(s, {key: edge})).metrics()
     assert m["steps_inside_obstacle"] == 0
     assert m["min_obstacle_clearance"] > 0
+
+
+def test_an_altitude_of_1e300_runs_and_measures_without_overflow() -> None:
+    """Found by the fuzz test: the inter-agent distance squared its differences, and an
+    agent at z = 1e300 m overflowed (a RuntimeWarning); it is a distance of 1e300."""
+    s = with_overrides(ctrsim.load_scenario("paper-fig3"),
+                       {"agents.altitudes": [1e300, 60.0, 90.0], "sim.t_max": 20.0})  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = ctrsim.simulate(s).metrics()
+    low = ctrsim.simulate(with_overrides(s, {"agents.altitudes": [1e6, 60.0, 90.0]})).metrics()
+    assert m["min_interagent_distance"] == low["min_interagent_distance"] < 1e3

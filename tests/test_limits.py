@@ -6,8 +6,11 @@ is bounded whatever the name or the radius."""
 from __future__ import annotations
 
 import mmap
+import subprocess
+import sys
 import tracemalloc
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -186,3 +189,60 @@ def test_a_huge_detection_radius_is_drawn_no_larger_than_the_area_needs() -> Non
 
     r = ctrsim.simulate(with_overrides(s, {"sim.t_max": 5.0}))
     assert replay_data(r)["detection_radius"] == s.sensing_reach
+
+
+SHORT_OF_MEMORY = """
+import resource, ctrsim
+from ctrsim.scenario import with_overrides
+from ctrsim.warmup import ensure_compiled
+ensure_compiled()
+s = with_overrides(ctrsim.load_scenario("paper-fig1"),
+                   {"world.size": [4000.0, 4000.0], "sim.t_max": 20.0})
+size = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmSize"))
+room = size * 1024 + 500 * 2**20
+resource.setrlimit(resource.RLIMIT_AS, (room, room))
+try:
+    ctrsim.simulate(s)
+except ctrsim.RunMemoryError as exc:
+    print("refused:", exc)
+"""
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc (Linux)")
+def test_a_run_this_machine_cannot_hold_is_one_clear_error() -> None:
+    """A 4000 x 4000 world (about 2 GiB) under an address-space limit 500 MB above what
+    the process holds: a RunMemoryError naming what the run needs, not numpy's
+    _ArrayMemoryError from deep inside the planner."""
+    done = subprocess.run([sys.executable, "-c", SHORT_OF_MEMORY], capture_output=True,
+                          text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "refused: " in done.stdout and "allocates up to 2.07 GiB" in done.stdout
+
+
+def test_a_long_run_draws_a_bounded_number_of_points() -> None:
+    """Two million steps (a 10-million-step run drew for 11 s and took 1.2 GB more): each
+    path is drawn from at most MAX_PATH_POINTS + 1 samples, the last one included."""
+    from ctrsim.viz.style import MAX_PATH_POINTS
+
+    r = ctrsim.simulate(fig1(**{"sim.t_max": 10.0}))
+    steps = 2_000_000
+    walk = np.cumsum(np.full((steps + 1, 3, 2), 1e-4), axis=0) + r.positions[0]
+    long = ctrsim.Result(r.scenario, np.arange(steps + 1) * 0.1, walk,
+                         np.ones((steps + 1, 3), np.int8), r.rank, [])  # fmt: skip
+    lines = [ln for ln in trajectory_figure(long).axes[0].lines if len(ln.get_xdata()) > 1]
+    assert len(lines) == 3
+    for i, line in enumerate(lines):
+        assert len(line.get_xdata()) <= MAX_PATH_POINTS + 1
+        assert line.get_xdata()[-1] == walk[-1, i, 0]
+
+
+def test_an_animation_of_a_thinned_run_shows_the_recorded_steps(full) -> None:
+    """With record_every = 10 a frame shows the agents where the full run has them at the
+    frame's time (rows are found by time, not by step number)."""
+    from ctrsim.viz.animate import _Frames
+
+    thinned = ctrsim.simulate(fig1(**{"sim.record_every": 10}))
+    for result in (thinned, full):
+        frames = _Frames(result, dpi=40)
+        frames.draw(250.0)
+        assert frames.agents[1]["dot"].get_xdata()[0] == full.positions[2500, 1, 0]

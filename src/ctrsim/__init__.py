@@ -1,6 +1,6 @@
 """ctrsim: decentralized multi-UAV close target reconnaissance (Shames, Fidan, Anderson)."""
 
-from .errors import CtrsimError, RunFolderError, ScenarioError, ScenarioWarning
+from .errors import CtrsimError, RunFolderError, RunMemoryError, ScenarioError, ScenarioWarning
 from .result import Event, Result
 from .scenario import Scenario, builtin_names, load_scenario, loads_scenario
 from .sim import simulate
@@ -10,6 +10,7 @@ __all__ = [
     "Event",
     "Result",
     "RunFolderError",
+    "RunMemoryError",
     "Scenario",
     "ScenarioError",
     "ScenarioWarning",

@@ -24,3 +24,7 @@ class ScenarioWarning(UserWarning):
 
 class RunFolderError(CtrsimError, ValueError):
     """A run folder that is not what Result.save writes: names the file and what is wrong."""
+
+
+class RunMemoryError(CtrsimError, MemoryError):
+    """A run whose arrays this machine could not allocate: names what it needs."""

@@ -147,11 +147,15 @@ STREAMED = ("time_to_formation", "min_interagent_distance", "min_obstacle_cleara
 
 
 def _pairwise_min(positions: np.ndarray) -> float:
-    """Smallest distance between two agents over these steps (in 3D, in space)."""
+    """Smallest distance between two agents over these steps (in 3D, in space; hypot, so
+    that an altitude of 1e300 m gives its distance, not an overflow)."""
     best = math.inf
     for i in range(positions.shape[1] - 1):
         d = positions[:, i + 1 :] - positions[:, i : i + 1]
-        best = min(best, float(np.sqrt((d**2).sum(axis=-1)).min()))
+        gap = np.hypot(d[..., 0], d[..., 1])
+        if d.shape[-1] == 3:
+            gap = np.hypot(gap, d[..., 2])
+        best = min(best, float(gap.min()))
     return best
 
 

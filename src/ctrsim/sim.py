@@ -15,12 +15,14 @@ import numpy as np
 
 from . import stepper
 from .arrays import widened
+from .errors import RunMemoryError
 from .events import drain, no_path, replanned
 from .gridmap import mark_planned
 from .planning import Plan, PlanMemo, planner_for
 from .recording import Recorder
 from .result import Event, Result
 from .scenario import Scenario
+from .scenario.checks import run_bytes
 from .state import AGENT, FINGERPRINT, STEP, RunState, build, flat
 from .warmup import ensure_compiled
 
@@ -172,7 +174,15 @@ def simulate(
         return simulate_reference(scenario, progress)
     ensure_compiled()
     began = time.perf_counter()
-    run = Run(scenario)
+    try:
+        run = Run(scenario)
+    except MemoryError:  # nothing computed yet: say what the run needs, not numpy's words
+        need = sum(run_bytes(scenario).values()) / 2**30
+        raise RunMemoryError(
+            f"{scenario.name}: not enough memory to start the run, which allocates up to "
+            f"{need:.2f} GiB (see ctrsim.scenario.checks.run_bytes); raise "
+            "sim.record_every, shorten sim.t_max or coarsen world.resolution"
+        ) from None
     steps = scenario.steps
     last = steps
     try:

@@ -102,12 +102,19 @@ class _Frames:
         k = np.flatnonzero(self.r.phase[:, i] == 2)
         return float(self.r.t[k[0]]) if len(k) else math.inf
 
+    def _row(self, t: float) -> int:
+        """The recorded step nearest time t (s): rows are every step, or every k-th and
+        the last with sim.record_every = k."""
+        times = self.r.t
+        k = int(np.searchsorted(times, t))
+        if k >= len(times):
+            return len(times) - 1
+        return k - 1 if k > 0 and t - times[k - 1] <= times[k] - t else k
+
     def draw(self, t: float) -> np.ndarray:
         """The frame at simulated time t as an (h, w, 3) uint8 array."""
         r = self.r
-        dt = r.scenario.sim.dt
-        k = min(round((t - r.t[0]) / dt), len(r.t) - 1)
-        k0 = max(0, k - int(TRAIL_SECONDS / dt))
+        k, k0 = self._row(t), self._row(t - TRAIL_SECONDS)
         stride = max(1, (k - k0) // 120)
         for i, art in enumerate(self.agents):
             p = r.positions[k, i]
@@ -127,7 +134,7 @@ class _Frames:
             times, plans = self.plans[i]
             j = int(np.searchsorted(times, r.t[k], side="right")) - 1
             if phase1 and j >= 0:
-                since = round((times[j] - r.t[0]) / dt)
+                since = self._row(times[j])
                 ahead = remaining_waypoints(plans[j], r.positions[since : k + 1, i, :2],
                                             r.scenario.agents.eps_w)  # fmt: skip
                 art["plan"].set_data(ahead[:, 0], ahead[:, 1])

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .style import NO_FLY_STYLE, agent_style, title_name
+from .style import MAX_PATH_POINTS, NO_FLY_STYLE, agent_style, drawn_rows, title_name
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -56,7 +56,7 @@ def _draw_obstacles(ax, s: Scenario) -> None:
 
 def _draw_paths(ax, result: Result) -> None:
     """Each agent's path, labelled with its rank, and its start."""
-    pos = result.positions
+    pos = result.positions[drawn_rows(len(result.positions), MAX_PATH_POINTS)]
     for i in range(result.scenario.n_agents):
         style = agent_style(i)
         colour = style["color"]
@@ -178,7 +178,7 @@ def trajectory_figure_3d(result: Result) -> Figure:
     s = result.scenario
     fig = Figure(figsize=(8.0, 7.0), dpi=110)
     ax = fig.add_subplot(projection="3d")
-    pos = result.positions
+    pos = result.positions[drawn_rows(len(result.positions), MAX_PATH_POINTS)]
     for i in range(s.n_agents):
         style = agent_style(i)
         colour = style["color"]

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..metrics import radius_errors, side_errors
-from .style import agent_colour, agent_style, title_name
+from .style import agent_colour, agent_style, drawn_rows, title_name
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -19,14 +19,9 @@ KINDS = ("errors", "distances", "phases")
 MAX_POINTS = 4000  # samples drawn per curve; the data itself is never decimated
 
 
-def _decimate(n: int) -> slice:
-    """A stride that keeps at most MAX_POINTS of n samples, the first included."""
-    return slice(None, None, max(1, -(-n // MAX_POINTS)))
-
-
 def _errors(ax_r, ax_s, result: Result) -> None:
     s = result.scenario
-    take = _decimate(len(result.t))
+    take = drawn_rows(len(result.t), MAX_POINTS)
     t = result.t[take]
     target = np.asarray(s.target.position)
     rad = radius_errors(result.positions[take], target, s.formation.radius)
@@ -51,7 +46,7 @@ def _errors(ax_r, ax_s, result: Result) -> None:
 
 def _distances(ax, result: Result) -> None:
     s = result.scenario
-    take = _decimate(len(result.t))
+    take = drawn_rows(len(result.t), MAX_POINTS)
     t = result.t[take]
     p = result.positions[take]
     for i in range(s.n_agents):

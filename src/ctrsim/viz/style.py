@@ -3,9 +3,12 @@ and the scenario name as a figure shows it."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..terminal import printable
 
 MAX_TITLE_NAME = 60  # characters of a scenario name a figure's title shows
+MAX_PATH_POINTS = 20_000  # samples of an agent's path a figure draws
 
 AGENT_COLOURS = ("tab:blue", "tab:green", "tab:red", "tab:purple", "tab:orange", "tab:brown",
                  "tab:pink", "tab:olive", "tab:cyan", "tab:gray")  # fmt: skip
@@ -30,3 +33,10 @@ def title_name(name: str) -> str:
     the same time whatever the name."""
     shown = printable(name[: 4 * MAX_TITLE_NAME])
     return shown if len(shown) <= MAX_TITLE_NAME else shown[: MAX_TITLE_NAME - 1] + "\u2026"
+
+
+def drawn_rows(n: int, most: int) -> np.ndarray:
+    """Which of n samples a curve draws: every ceil(n / most)-th from the first, and the
+    last, so that drawing is bounded however long the run (the data are not changed)."""
+    rows = np.arange(0, n, max(1, -(-n // most)))
+    return rows if rows[-1] == n - 1 else np.append(rows, n - 1)
