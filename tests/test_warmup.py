@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -216,3 +217,35 @@ def test_helpers_off_compile_everything_here(
     monkeypatch.setattr(warmup, "_start_helper", lambda code: pytest.fail("a helper started"))
     warmup.ensure_compiled()
     assert fresh == EVERY_PART
+
+
+KILLED_PARENT = """
+import os, signal, sys
+from ctrsim.warmup import _start_helper
+helper = _start_helper("import time; time.sleep(120)")
+print(helper.pid, flush=True)
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def _alive(pid: int) -> bool:
+    """Is pid a process that has not ended (a zombie counts as ended)?"""
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc (Linux)")
+def test_the_compiling_helper_ends_when_its_parent_is_killed() -> None:
+    """kill -9 of a process while its helper compiles: the helper does not live on (it
+    would for up to its timeout, holding a core)."""
+    done = subprocess.run([sys.executable, "-c", KILLED_PARENT], capture_output=True,
+                          text=True, timeout=60)  # fmt: skip
+    assert done.returncode == -9
+    pid = int(done.stdout.split()[0])
+    deadline = time.monotonic() + 20.0
+    while _alive(pid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _alive(pid)

@@ -147,7 +147,8 @@ def _start_helper(code: str) -> subprocess.Popen | None:
     """A helper process running code (after import ctrsim.warmup as w); None if it cannot."""
     try:
         return subprocess.Popen(
-            [sys.executable, "-c", f"import ctrsim.warmup as w; {code}"],
+            [sys.executable, "-c", "from ctrsim.processes import end_with_parent; "
+             f"end_with_parent({os.getpid()}); import ctrsim.warmup as w; {code}"],
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
         )  # fmt: skip
     except OSError:

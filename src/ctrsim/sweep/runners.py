@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import itertools
 import math
 import multiprocessing
 import os
-import signal
 import sys
-import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
@@ -20,12 +16,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import CtrsimError
+from ..processes import end_with_parent
 from ..progress import show_progress
 from ..warmup import available_cores, ensure_compiled
 from .spec import Sweep, SweepError, build_scenario, run_seed
 from .store import Store
-
-_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 @dataclass(frozen=True)
@@ -102,30 +97,6 @@ def _specs(sweep: Sweep, done: set[int], keep_dir: str | None) -> list[RunSpec]:
     return out
 
 
-def _end_with(parent: int) -> None:
-    """Make this worker process end when its parent ends, even by kill -9: on Linux the
-    kernel sends it SIGKILL (prctl PR_SET_PDEATHSIG); elsewhere a thread of its own
-    checks every second that its parent is still `parent`, the process that started it
-    (the sweep's when forked, a fork server's or the sweep's otherwise)."""
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
-        took = libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
-    except (OSError, AttributeError, TypeError):  # no libc, or no prctl (not Linux)
-        took = False
-    parent = parent or os.getppid()  # 0: the parent is not known before this process runs
-    if not took:
-        threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
-    if os.getppid() != parent:  # the sweep ended before the signal was asked for
-        os._exit(1)
-
-
-def _watch_parent(parent: int) -> None:
-    """End this process once its parent is no longer `parent` (it was re-parented)."""
-    while os.getppid() == parent:
-        time.sleep(1.0)
-    os._exit(1)
-
-
 def _process_pool(specs: list[RunSpec], workers: int) -> Iterator[dict[str, Any]]:
     """Results as runs finish, with at most 2 runs per worker in flight (flat memory).
 
@@ -135,7 +106,7 @@ def _process_pool(specs: list[RunSpec], workers: int) -> Iterator[dict[str, Any]
 
     context = multiprocessing.get_context()
     forked = context.get_start_method() == "fork"  # else a fork server's or spawned child
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_end_with,
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=end_with_parent,
                                initargs=(os.getpid() if forked else 0,))  # fmt: skip
     pending = iter(specs)
     running = {pool.submit(run_one, s) for s in itertools.islice(pending, 2 * workers)}
