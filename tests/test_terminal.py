@@ -58,6 +58,12 @@ def test_printable_escapes_controls_and_bidi_marks() -> None:
     assert printable("Größe 3 µm, naïve") == "Größe 3 µm, naïve"
 
 
+def test_printable_shows_zero_width_characters_and_line_separators() -> None:
+    """Zero-width characters (which hide text) and U+2028/U+2029 come out as escapes."""
+    hidden = "ad\u200bmin\u200dx\u2060y\ufeffz\u2028w\u2029v"
+    assert printable(hidden) == "ad\\u200bmin\\u200dx\\u2060y\\ufeffz\\u2028w\\u2029v"
+
+
 @pytest.mark.parametrize("command", ["validate", "run"])
 def test_validate_and_run_print_no_control_characters(
     command: str, tmp_path: Path, capsys, monkeypatch

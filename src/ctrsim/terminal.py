@@ -8,9 +8,12 @@ from typing import Any
 
 from .errors import ScenarioError
 
-# C0 and C1 controls (ESC, BEL, newline, ...), DEL, and the bidirectional marks,
-# embeddings, overrides and isolates that can reorder what a terminal shows
-_UNSAFE = re.compile("[\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069]")
+# C0 and C1 controls (ESC, BEL, newline, ...), DEL, the bidirectional marks, embeddings,
+# overrides and isolates that can reorder what a terminal shows, the zero-width characters
+# that can hide text, and the Unicode line and paragraph separators
+_UNSAFE = re.compile(
+    "[\x00-\x1f\x7f-\x9f\u061c\u200b-\u200f\u2028-\u202e\u2060\u2066-\u2069\ufeff]"
+)
 _FOLDER_UNSAFE = re.compile(r"[^A-Za-z0-9._-]")
 MAX_FOLDER_NAME = 100  # characters of a default run folder's name
 
