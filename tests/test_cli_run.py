@@ -17,6 +17,7 @@ METRIC_KEYS = {
     "formation_reached", "time_to_formation", "final_radius_error_max", "final_side_error_max",
     "min_interagent_distance", "min_obstacle_clearance", "steps_inside_obstacle", "replans",
     "no_path_events", "deadlocks", "path_length", "ranks", "sim_time", "steps", "wall_time",
+    "formation_time_1pct", "slot_order_ok",
 }  # fmt: skip
 
 

@@ -39,13 +39,18 @@ def side_errors(positions: np.ndarray, target: np.ndarray, side: float) -> np.nd
     return np.abs(np.hypot(d[..., 0], d[..., 1]) - side)
 
 
-def formation_ok(scenario: Scenario, positions: np.ndarray) -> np.ndarray:
-    """Per step: every agent within tol_r of C(p_g, L_g) and every side within tol_l of l."""
+def formation_ok(
+    scenario: Scenario, positions: np.ndarray, sides: np.ndarray | None = None
+) -> np.ndarray:
+    """Per step: every agent within tol_r of C(p_g, L_g) and every side within tol_l of l
+    (sides: the side errors of these steps, if already computed)."""
     tol = scenario.sim.formation_tol
     target = np.asarray(scenario.target.position)
     r_ok = (radius_errors(positions, target, scenario.formation.radius)
             <= tol * scenario.formation.radius).all(axis=-1)  # fmt: skip
-    s_ok = (side_errors(positions, target, scenario.side) <= tol * scenario.side).all(axis=-1)
+    if sides is None:
+        sides = side_errors(positions, target, scenario.side)
+    s_ok = (sides <= tol * scenario.side).all(axis=-1)
     if scenario.dim == 3:  # in 3D the polygon must also lie in the plane z = z_d
         z_err = np.abs(positions[..., 2] - scenario.formation.altitude)
         r_ok &= (z_err <= tol * scenario.formation.radius).all(axis=-1)
@@ -71,6 +76,7 @@ class Tally:
         self.rows = 0  # steps taken so far
         self.streak = 0  # steps in formation at the end of what was taken
         self.found: int | None = None
+        self.last_loose = -1  # the last step with a side error of 1 % of l or more
         self.pair = math.inf
         self.clearance = math.inf
         self.inside = 0
@@ -107,8 +113,12 @@ class Tally:
         self.pending, self.held = [], 0
 
     def _add(self, pos: np.ndarray) -> None:
+        sides = side_errors(pos, np.asarray(self.s.target.position), self.s.side)
+        bad = np.flatnonzero(sides.max(axis=-1) >= 0.01 * self.s.side)
+        if len(bad):
+            self.last_loose = self.rows + int(bad[-1])
         if self.found is None and self.need is not None:
-            self._hold(formation_ok(self.s, pos))
+            self._hold(formation_ok(self.s, pos, sides))
         self.pair = min(self.pair, _pairwise_min(pos))
         if self.s.obstacles:
             self.clearance = min(self.clearance, _obstacle_clearance(self.s, pos))
@@ -128,12 +138,20 @@ class Tally:
             self.found = self.rows + int(hits[0]) + 1 - self.need
         self.streak = int(streak[-1])
 
+    def _tight_from(self) -> float | None:
+        """The first time (s) from which every side error stays below 1 % of l to the
+        last step taken; None if it is not below at that step."""
+        if self.last_loose == self.rows - 1:
+            return None
+        return (self.last_loose + 1) * self.s.sim.dt
+
     def figures(self) -> dict[str, Any]:
         """The figures as metrics.json names them (time_to_formation in s, None if never)."""
         if self.held:
             self._flush()
         return {
             "time_to_formation": None if self.found is None else self.found * self.s.sim.dt,
+            "formation_time_1pct": self._tight_from(),
             "min_interagent_distance": self.pair,
             "min_obstacle_clearance": self.clearance if self.s.obstacles else None,
             "steps_inside_obstacle": self.inside,
@@ -142,8 +160,8 @@ class Tally:
         }
 
 
-STREAMED = ("time_to_formation", "min_interagent_distance", "min_obstacle_clearance",
-            "steps_inside_obstacle", "path_length", "steps")  # fmt: skip
+STREAMED = ("time_to_formation", "formation_time_1pct", "min_interagent_distance",
+            "min_obstacle_clearance", "steps_inside_obstacle", "path_length", "steps")  # fmt: skip
 
 
 def _pairwise_min(positions: np.ndarray) -> float:
@@ -183,6 +201,21 @@ def _steps_inside(scenario: Scenario, grid: np.ndarray, positions: np.ndarray) -
     return int(hit.any(axis=-1).sum())
 
 
+def slot_order_ok(s: Scenario, final: np.ndarray, rank: np.ndarray) -> bool:
+    """SPEC R21: at the end every follower of rank k lies within formation_tol * 2 pi / n
+    of the angle -2 pi (k - 1) / n from the leader, about p_g (final: positions (n, dim),
+    rank (n,), 0 for an agent that never entered: then False)."""
+    n = s.n_agents
+    if sorted(int(k) for k in rank) != list(range(1, n + 1)):
+        return False
+    gx, gy = s.target.position
+    angle = np.arctan2(final[:, 1] - gy, final[:, 0] - gx)
+    leader = angle[int(np.flatnonzero(rank == 1)[0])]
+    want = leader - 2.0 * np.pi * (np.asarray(rank) - 1) / n
+    off = np.angle(np.exp(1j * (angle - want)))  # wrapped into [-pi, pi]
+    return bool(np.all(np.abs(off) <= s.sim.formation_tol * 2.0 * np.pi / n))
+
+
 def compute_metrics(result: Result) -> dict[str, Any]:
     """The metrics.json dictionary of a run (keys are part of the public interface).
 
@@ -197,9 +230,12 @@ def compute_metrics(result: Result) -> dict[str, Any]:
         tally.add(pos)
         figures = tally.figures()
     kinds = [e.kind for e in result.events]
+    order_ok = slot_order_ok(s, pos[-1], result.rank)
     out = {
-        "formation_reached": figures["time_to_formation"] is not None,
+        "formation_reached": figures["time_to_formation"] is not None and order_ok,
         "time_to_formation": figures["time_to_formation"],
+        "formation_time_1pct": figures["formation_time_1pct"],
+        "slot_order_ok": order_ok,
         "final_radius_error_max": float(radius_errors(pos[-1], target, s.formation.radius).max()),
         "final_side_error_max": float(side_errors(pos[-1], target, s.side).max()),
         "min_interagent_distance": figures["min_interagent_distance"],

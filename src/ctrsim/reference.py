@@ -21,7 +21,6 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-from numba import njit
 from scipy import ndimage
 
 from .control.altitude import altitude_kernel
@@ -34,6 +33,7 @@ from .planning import Plan, plan_clear
 from .planning.plan import planning_world
 from .planning.waypoints import prune
 from .recording import Recorder
+from .reference_laws import _hypot, phase_lock_follower
 from .result import Event, Result
 from .scenario import Scenario
 from .world import obstacle_grid
@@ -179,12 +179,6 @@ class ReferencePlanner:
         """Is the rest of plan, from the agent's cell through W_leg, unobstructed?"""
         free = plan.cells[: plan.n_escape]
         return bool(plan_clear.py_func(colour, plan.waypoints, leg, cell[0], cell[1], free))
-
-
-@njit(cache=True, no_cfunc_wrapper=True)
-def _hypot(x: float, y: float) -> float:
-    """libm's hypot, as the compiled engine computes distances."""
-    return math.hypot(x, y)
 
 
 class _Agent:
@@ -337,6 +331,8 @@ class _ReferenceRun:
             vx, vy = self.transit(i, p, speed)
         elif self.rank[i] == 1:
             vx, vy = leader_kernel(px, py, gx, gy, f.radius, f.eps_g, speed, hx, hy)
+        elif f.law == "phase-lock":
+            return self.phase_lock(i, p)
         else:
             order = sorted(range(self.n), key=lambda j: (self.rank[j] == 0, self.rank[j], j))
             lx, ly = p[order[0], 0], p[order[0], 1]
@@ -351,6 +347,13 @@ class _ReferenceRun:
             return vx, vy, 0.0
         climb = self.s.agents.climb_speed
         return altitude_kernel(vx, vy, px, py, p[i, 2], gx, gy, f.altitude, f.eps_z, speed, climb)
+
+    def phase_lock(self, i: int, p: np.ndarray) -> tuple[float, ...]:
+        """A follower's velocity by the phase-lock law (ctrsim.reference_laws)."""
+        order = sorted(range(self.n), key=lambda j: (self.rank[j] == 0, self.rank[j], j))
+        v, self.heading[i] = phase_lock_follower(self.s, p, i, self.rank[i], order,
+                                                 self.heading[i])  # fmt: skip
+        return v
 
     def transit(self, i: int, p: np.ndarray, speed: float) -> tuple[float, float]:
         """Law (9) towards the current waypoint (the next within eps_w), R7 and R14."""

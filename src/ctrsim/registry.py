@@ -5,5 +5,5 @@ control.laws; a vehicle model's index in MODELS is its id in Params.model and in
 dispatch of ctrsim.vehicles (SPEC R16, R19).
 """
 
-LAWS = ("paper",)  # formation.law: SPEC sections 4-5
+LAWS = ("paper", "phase-lock")  # formation.law: SPEC sections 4-5, R20
 MODELS = ("point",)  # vehicle.model: SPEC R16, the paper's (1)

@@ -110,7 +110,7 @@ def _metrics(folder: Path, s: Scenario) -> dict[str, Any]:
     ok = (all(_is_number(streamed[k]) for k in ("min_interagent_distance", "steps"))
           and isinstance(streamed["steps_inside_obstacle"], int)
           and all(streamed[k] is None or _is_number(streamed[k])
-                  for k in ("time_to_formation", "min_obstacle_clearance"))
+                  for k in ("time_to_formation", "formation_time_1pct", "min_obstacle_clearance"))
           and isinstance(lengths, list) and len(lengths) == s.n_agents
           and all(map(_is_number, lengths)))  # fmt: skip
     if not ok:

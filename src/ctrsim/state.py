@@ -54,6 +54,8 @@ class Params(NamedTuple):
     window: int  # T_dl / dt steps
     threshold: float  # vbar T_dl / 10
     law: int  # index into registry.LAWS (formation.law)
+    phase_gain: float  # k_phi, m/rad (phase-lock, SPEC R20)
+    max_offset: float  # u_max, m (phase-lock)
     model: int  # index into registry.MODELS (vehicle.model)
 
 
@@ -197,7 +199,8 @@ def params_of(s: Scenario) -> Params:
         r_d2=float(a.detection_radius * a.detection_radius),
         on_conflict=sim.replan == "on-conflict",
         deadlock=("off", "detect", "resolve").index(sim.deadlock), window=int(window),
-        threshold=float(threshold), law=LAWS.index(f.law), model=MODELS.index(s.vehicle.model),
+        threshold=float(threshold), law=LAWS.index(f.law), phase_gain=float(s.phase_gain),
+        max_offset=float(s.max_radius_offset), model=MODELS.index(s.vehicle.model),
     )  # fmt: skip
 
 

@@ -11,6 +11,19 @@ from .formation import GUARD
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
+def climb_kernel(
+    pz: float, altitude: float, eps_z: float, speed: float, climb_speed: float
+) -> tuple[float, float, float]:
+    """The climb of the altitude law on floats: (sigma_z, v_z, the horizontal speed)
+    with sigma_z = min(1, |z_d - z| / eps_z), v_z = vbar alpha_z sigma_z sign(z_d - z)
+    (46) and the horizontal speed sqrt(vbar^2 - v_z^2)."""
+    gap = altitude - pz
+    sigma_z = min(1.0, abs(gap) / eps_z)
+    v_z = speed * (climb_speed / speed) * sigma_z * math.copysign(1.0, gap)
+    return sigma_z, v_z, math.sqrt(max(speed * speed - v_z * v_z, 0.0))
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
 def altitude_kernel(
     vx: float,
     vy: float,
@@ -25,8 +38,7 @@ def altitude_kernel(
     climb_speed: float,
 ) -> tuple[float, float, float]:
     """The altitude law on floats; returns (vx, vy, vz)."""
-    gap = altitude - pz
-    sigma_z = min(1.0, abs(gap) / eps_z)
+    sigma_z, v_z, horizontal = climb_kernel(pz, altitude, eps_z, speed, climb_speed)
     if sigma_z == 0.0:
         return vx, vy, 0.0
     px_, py_ = vx / speed, vy / speed  # v_p
@@ -42,8 +54,6 @@ def altitude_kernel(
         norm = math.hypot(ux, uy)
         if norm > GUARD:  # SPEC R14 guard
             hx, hy = ux / norm, uy / norm
-    v_z = speed * (climb_speed / speed) * sigma_z * math.copysign(1.0, gap)
-    horizontal = math.sqrt(max(speed * speed - v_z * v_z, 0.0))
     return horizontal * hx, horizontal * hy, v_z
 
 

@@ -102,6 +102,29 @@ def slot_positions(leader: np.ndarray, target: np.ndarray, radius: float, n: int
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
+def avoidance_kernel(
+    px: float, py: float, points: np.ndarray, lower: np.ndarray, l_a: float, eps_a: float
+) -> tuple[float, float, float]:
+    """The avoidance part of the follower laws (17)-(21) and R12 on floats: (sigma,
+    v_a) for an agent at (px, py) avoiding the rows `lower` of points (rank 1 first);
+    sigma = -1 when it is on top of one of them (SPEC R14: no direction away)."""
+    m = lower.shape[0]
+    ax = ay = 0.0
+    d_min = math.inf
+    for r in range(m):
+        qx = points[lower[r], 0]
+        qy = points[lower[r], 1]
+        d = math.hypot(px - qx, py - qy)
+        if d <= GUARD:
+            return -1.0, 0.0, 0.0
+        w = 1.0 if m == 1 else saturation_kernel(d, l_a, eps_a)  # (19) vs (20)-(21)
+        ax += w * (px - qx) / d
+        ay += w * (py - qy) / d
+        d_min = min(d_min, d)
+    return saturation_kernel(d_min, l_a, eps_a), ax, ay  # (17), (18)
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
 def follower_kernel(
     px: float,
     py: float,
@@ -117,20 +140,9 @@ def follower_kernel(
 ) -> tuple[float, float]:
     """Follower laws (15)-(22) and R12 on floats; the lower-ranked agents are the rows
     `lower` of points (rank 1 first). Returns (vx, vy)."""
-    m = lower.shape[0]
-    ax = ay = 0.0
-    d_min = math.inf
-    for r in range(m):
-        qx = points[lower[r], 0]
-        qy = points[lower[r], 1]
-        d = math.hypot(px - qx, py - qy)
-        if d <= GUARD:  # SPEC R14: on top of another agent, no direction away
-            return speed * hx, speed * hy
-        w = 1.0 if m == 1 else saturation_kernel(d, l_a, eps_a)  # (19) vs (20)-(21)
-        ax += w * (px - qx) / d
-        ay += w * (py - qy) / d
-        d_min = min(d_min, d)
-    sigma = saturation_kernel(d_min, l_a, eps_a)  # (17), (18)
+    sigma, ax, ay = avoidance_kernel(px, py, points, lower, l_a, eps_a)
+    if sigma < 0.0:  # SPEC R14: on top of another agent, no direction away
+        return speed * hx, speed * hy
     ox = sx - px
     oy = sy - py
     norm = math.hypot(ox, oy)

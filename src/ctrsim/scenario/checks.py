@@ -62,6 +62,8 @@ def _check_bounds(s: Scenario) -> list[str]:
     if not bad & {"agents.speed", "sim.dt"}:
         _check_motion(s, p, grid_ok)
         _check_3d(s, p)
+    if "formation.radius" not in bad:
+        _check_law(s, p)
     _check_agents(s, p)
     if s.n_agents >= 2 and not bad & {"agents.rho", "formation.radius", "formation.eps_a"}:
         _check_placement(s, p, grid_ok)
@@ -215,6 +217,25 @@ def _check_corner_cut(s: Scenario, p: list[str]) -> None:
             f"(agents.rho = {_fmt(s.agents.rho)} rounded up to whole cells of world.resolution"
             f" = {_fmt(s.world.resolution)}): an agent cuts a waypoint's corner by up to eps_w "
             "and the margin keeps the cut off the obstacle"
+        )
+
+
+def _check_law(s: Scenario, p: list[str]) -> None:
+    """The phase-lock keys (SPEC R20): only with that law; k_phi > 0, 0 < u_max < L_g / 2."""
+    f = s.formation
+    keys = {"formation.phase_gain": f.phase_gain,
+            "formation.max_radius_offset": f.max_radius_offset}  # fmt: skip
+    if f.law != "phase-lock":
+        p.extend(f"{k} = {_fmt(v)} is only meaningful with formation.law = \"phase-lock\""
+                 for k, v in keys.items() if v is not None)  # fmt: skip
+        return
+    if not s.phase_gain > 0:
+        p.append(f"formation.phase_gain = {_fmt(s.phase_gain)} must be > 0 (k_phi, m/rad)")
+    if not 0 < s.max_radius_offset < f.radius / 2:
+        p.append(
+            f"formation.max_radius_offset = {_fmt(s.max_radius_offset)} must lie in (0, "
+            f"formation.radius / 2 = {f.radius / 2:g}) (u_max, SPEC R20: the follower's "
+            "circle stays between L_g / 2 and 3 L_g / 2)"
         )
 
 

@@ -70,6 +70,8 @@ class Formation:
     altitude: float | None = field(default=None, metadata=_kind("float"))  # z_d, 3D only
     eps_z: float | None = field(default=None, metadata=_kind("float"))  # 3D only
     law: str = field(default="paper", metadata=_kind("choice", choices=LAWS, omit_default=True))
+    phase_gain: float | None = field(default=None, metadata=_kind("float"))  # k_phi, R20
+    max_radius_offset: float | None = field(default=None, metadata=_kind("float"))  # u_max
 
 
 @dataclass(frozen=True)
@@ -167,6 +169,21 @@ class Scenario:
     def steps(self) -> int:
         """Number of Euler steps, round(t_max / dt)."""
         return round(self.sim.t_max / self.sim.dt)
+
+    @property
+    def phase_gain(self) -> float:
+        """k_phi of the phase-lock law (m/rad, SPEC R20): formation.phase_gain, or by
+        default 0.1 L_g^2 (10 at L_g = 10, where SPEC R20 measured it; the gains scale
+        with L_g^2)."""
+        f = self.formation
+        return f.phase_gain if f.phase_gain is not None else 0.1 * f.radius * f.radius
+
+    @property
+    def max_radius_offset(self) -> float:
+        """u_max of the phase-lock law (m, SPEC R20): formation.max_radius_offset, or by
+        default 0.45 L_g (4.5 at L_g = 10, as SPEC R20 measured it)."""
+        f = self.formation
+        return f.max_radius_offset if f.max_radius_offset is not None else 0.45 * f.radius
 
     @property
     def sensing_reach(self) -> float:

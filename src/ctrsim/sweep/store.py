@@ -13,7 +13,7 @@ METRIC_COLUMNS = (
     "formation_reached", "time_to_formation", "final_radius_error_max", "final_side_error_max",
     "min_interagent_distance", "min_obstacle_clearance", "steps_inside_obstacle", "replans",
     "no_path_events", "deadlocks", "path_length", "ranks", "sim_time", "steps", "wall_time",
-    "final_altitude_error_max",
+    "final_altitude_error_max", "formation_time_1pct", "slot_order_ok",
 )  # fmt: skip
 
 
@@ -45,6 +45,10 @@ class Store:
                 *(f"{_quote(k)}" for k in self.keys), "status TEXT", "error TEXT",
                 *(_quote(m) for m in METRIC_COLUMNS)]  # fmt: skip
         self.db.execute(f"CREATE TABLE IF NOT EXISTS runs ({', '.join(cols)})")
+        have = {r[1] for r in self.db.execute("PRAGMA table_info(runs)")}
+        for m in METRIC_COLUMNS:  # a folder of an older ctrsim lacks the newer metrics
+            if m not in have:
+                self.db.execute(f"ALTER TABLE runs ADD COLUMN {_quote(m)}")
         self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
         found = self.db.execute("SELECT value FROM meta WHERE key = 'fingerprint'").fetchone()
         if found is None:
@@ -110,6 +114,7 @@ def read_rows(directory: str | Path) -> tuple[list[tuple[str, list[Any]]], list[
         for key in ("path_length", "ranks"):
             if isinstance(row.get(key), str):
                 row[key] = json.loads(row[key])
-        if row.get("formation_reached") is not None:
-            row["formation_reached"] = bool(row["formation_reached"])
+        for key in ("formation_reached", "slot_order_ok"):
+            if row.get(key) is not None:
+                row[key] = bool(row[key])
     return [(k, v) for k, v in meta["grid"]], rows
