@@ -11,15 +11,18 @@ from __future__ import annotations
 
 from numba import njit
 
+from ..registry import LAWS
 from . import paper, phase_lock
 from .phases import PHASE_TRANSIT
 from .transit import transit_command
+
+PHASE_LOCK = LAWS.index("phase-lock")  # Params.law of SPEC R20's law
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _formation_command(i, p, rank, by_rank, heading, target, params):
     """Phase-2 agent i's (vx, vy, vz, hx, hy) by the run's law."""
-    if params.law == 1:  # registry.LAWS[1], "phase-lock"
+    if params.law == PHASE_LOCK:
         return phase_lock.command(i, p, rank, by_rank, heading, target, params)
     return paper.command(i, p, rank, by_rank, heading, target, params)
 
