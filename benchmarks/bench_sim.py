@@ -1,9 +1,11 @@
 """Simulation benchmark: bench-fig1 (both replan policies) against the reference engine,
-bench-swarm (20 agents, 1000 x 1000 cells), and the first run's numba compile cost.
+bench-fig1 with the phase-lock law against the paper's, bench-swarm (20 agents, 1000 x
+1000 cells), and the first run's numba compile cost.
 
 Run on demand: python benchmarks/bench_sim.py [--fig1 PATH] [--no-reference] [--no-swarm]
-[--baseline TREE]. Every compiled run is timed in fresh processes (the fastest of
---repeats runs, after one untimed, in each of --rounds processes); the reference engine
+[--no-laws] [--no-compile] [--baseline TREE]. Every compiled run is timed in fresh
+processes (the fastest of --repeats runs, after one untimed, in each of --rounds
+processes); the reference engine
 (plain-Python A*, whole-map recolouring) runs in this process, so the speed-up ratios
 compare like with like. With
 --baseline TREE (a checkout of another version, e.g. `git worktree add ../old REV`) the
@@ -113,6 +115,19 @@ def bench_fig1(path: Path, reference: bool, repeats: int, baseline: Path | None,
             )
 
 
+def bench_laws(path: Path, repeats: int, rounds: int) -> None:
+    """bench-fig1 (on-change) with each formation law, in alternating fresh processes:
+    a law other than the paper's within 1.3x its wall time."""
+    walls: dict[str, float] = {}
+    for _ in range(rounds):
+        for law in ("paper", "phase-lock"):
+            r = child(str(path), {"formation.law": law}, repeats)
+            walls[law] = min(walls.get(law, r["wall"]), r["wall"])
+    print(f"bench-fig1 law phase-lock {walls['phase-lock']:7.3f} s against the paper law's "
+          f"{walls['paper']:.3f} s: {walls['phase-lock'] / walls['paper']:.3f}x "
+          "(target <= 1.3x)")  # fmt: skip
+
+
 def bench_swarm(baseline: Path | None, rounds: int) -> None:
     """bench-swarm in fresh processes: wall, throughput, shares and peak memory."""
     r, base = timed(str(HERE / "bench-swarm.toml"), {}, 1, baseline, rounds)
@@ -156,6 +171,7 @@ def main() -> None:
                         help="processes on each side, alternating with the baseline's")  # fmt: skip
     parser.add_argument("--no-reference", action="store_true")
     parser.add_argument("--no-swarm", action="store_true")
+    parser.add_argument("--no-laws", action="store_true")
     parser.add_argument("--no-compile", action="store_true")
     parser.add_argument("--baseline", type=Path, metavar="TREE",
                         help="a source tree of another version to time alongside")  # fmt: skip
@@ -164,6 +180,8 @@ def main() -> None:
     if not args.no_compile:
         bench_compile()
     bench_fig1(args.fig1, not args.no_reference, args.repeats, args.baseline, args.rounds)
+    if not args.no_laws:
+        bench_laws(args.fig1, args.repeats, args.rounds)
     if not args.no_swarm:
         bench_swarm(args.baseline, args.rounds)
 
