@@ -46,8 +46,10 @@ def main() -> None:
                 tight += m["final_side_error_max"] < 1e-3 * s.side
                 close += m["min_interagent_distance"] < s.l_a - s.formation.eps_a
                 failed += not m["formation_reached"]
-            print(f"{c:5.2f} {f:5.2f}  {np.median(times):12.1f} s  {tight / len(draws):11.0%}  "
-                  f"{close:17d}  {failed:10d}")
+            print(
+                f"{c:5.2f} {f:5.2f}  {np.median(times):12.1f} s  {tight / len(draws):11.0%}  "
+                f"{close:17d}  {failed:10d}"
+            )
 
 
 if __name__ == "__main__":
