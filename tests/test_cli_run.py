@@ -17,7 +17,8 @@ METRIC_KEYS = {
     "formation_reached", "time_to_formation", "final_radius_error_max", "final_side_error_max",
     "min_interagent_distance", "min_obstacle_clearance", "steps_inside_obstacle", "replans",
     "no_path_events", "deadlocks", "path_length", "ranks", "sim_time", "steps", "wall_time",
-    "formation_time_1pct", "slot_order_ok",
+    "formation_time_1pct", "slot_order_ok", "max_turn_rate", "turn_saturation_fraction",
+    "ground_speed_min", "ground_speed_max",
 }  # fmt: skip
 
 
@@ -32,7 +33,7 @@ def test_run_writes_the_run_folder(tmp_path, capsys) -> None:
     assert set(metrics) == METRIC_KEYS
     assert metrics["steps"] == 400
     with np.load(out / "trajectory.npz") as data:
-        assert set(data.files) == {"t", "positions", "phase", "rank"}
+        assert set(data.files) == {"t", "positions", "phase", "rank", "heading"}
         assert data["positions"].shape == (401, 3, 2)
     events = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
     assert {"time", "agent", "kind", "detail"} <= set(events[0])

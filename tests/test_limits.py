@@ -116,7 +116,7 @@ def test_record_every_is_written_only_when_set() -> None:
 
 
 def test_a_run_beyond_the_memory_limit_is_refused_with_the_way_down() -> None:
-    """ring-12 for 20 million steps on 4 million cells needs about 4.7 GiB: refused,
+    """ring-12 for 20 million steps on 4 million cells needs about 6.6 GiB: refused,
     naming the estimate, the limit and record_every; recording every 100th step it
     validates."""
     s = ctrsim.load_scenario("ring-12")
@@ -124,7 +124,7 @@ def test_a_run_beyond_the_memory_limit_is_refused_with_the_way_down() -> None:
     with pytest.raises(ctrsim.ScenarioError) as info:
         with_overrides(s, big)
     (problem,) = info.value.problems
-    assert "needs about 4.7" in problem and f"limit is {MAX_BYTES / 2**30:.0f} GiB" in problem
+    assert "needs about 6.5" in problem and f"limit is {MAX_BYTES / 2**30:.0f} GiB" in problem
     assert "sim.record_every" in problem and "sim.t_max" in problem
     thinned = with_overrides(s, {**big, "sim.record_every": 100})
     assert sum(run_bytes(thinned).values()) < MAX_BYTES / 4

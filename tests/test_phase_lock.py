@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim.control.phase_lock import circle_radius_kernel, wrap_kernel
+from ctrsim.angles import wrap_kernel
+from ctrsim.control.phase_lock import circle_radius_kernel
 from ctrsim.metrics import Tally, slot_order_ok
 from ctrsim.scenario import with_overrides
 from test_ngon import random_polygon_scenario

@@ -81,29 +81,50 @@ class Tally:
         self.clearance = math.inf
         self.inside = 0
         self.length = np.zeros(s.n_agents)
-        self.last: np.ndarray | None = None  # the last step taken, for the path length
+        self.last: np.ndarray | None = None  # the last step taken (packed), for the motion
+        self.ground = (math.inf, 0.0)  # least and greatest ground speed, m/s
+        self.turn_max = -math.inf  # the greatest turn rate from the headings, rad/s
+        self.rated = self.saturated = 0  # agent-steps with a turn rate, and at omega_max
         self.pending: list[np.ndarray] = []  # steps taken but not yet worked on
         self.held = 0
 
-    def add(self, positions: np.ndarray) -> None:
-        """Take the next steps of the run: positions of shape (m, n, dim), m >= 0.
+    def add(
+        self, positions: np.ndarray, heading: np.ndarray | None = None,
+        turn: np.ndarray | None = None,
+    ) -> None:  # fmt: skip
+        """Take the next steps of the run: positions (m, n, dim), m >= 0, with the
+        headings flown (m, n, rad) and the turn rates (m or m - 1 rows, rad/s) if known.
 
         Steps are worked on in blocks of CHUNK_ROWS counted from step 0, whatever the
         sizes handed in, so that the figures (the path lengths' float sums too) do not
         depend on how a run was cut; a partial block is copied until it fills."""
-        begin = 0
+        rows = (positions, heading, turn)
+        m, begin = len(positions), 0
         if self.held:
-            begin = min(CHUNK_ROWS - self.held, len(positions))
-            self._hold_back(positions[:begin])
-        whole = begin + (len(positions) - begin) // CHUNK_ROWS * CHUNK_ROWS
+            begin = min(CHUNK_ROWS - self.held, m)
+            self._hold_back(self._pack(rows, 0, begin))
+        whole = begin + (m - begin) // CHUNK_ROWS * CHUNK_ROWS
         for row in range(begin, whole, CHUNK_ROWS):
-            self._add(positions[row : row + CHUNK_ROWS])
-        if whole < len(positions):
-            self._hold_back(positions[whole:])
+            self._add(self._pack(rows, row, row + CHUNK_ROWS))
+        if whole < m:
+            self._hold_back(self._pack(rows, whole, m))
+
+    def _pack(self, rows: tuple, a: int, b: int) -> np.ndarray:
+        """Steps a .. b - 1 as one array (b - a, n (dim + 2)): positions, headings and
+        turn rates side by side, nan where not known."""
+        positions, heading, turn = rows
+        n, dim = self.s.n_agents, self.s.dim
+        out = np.full((b - a, n * (dim + 2)), np.nan)
+        out[:, : n * dim] = positions[a:b].reshape(b - a, n * dim)
+        if heading is not None:
+            out[:, n * dim : n * (dim + 1)] = heading[a:b]
+        if turn is not None and min(b, len(turn)) > a:
+            out[: min(b, len(turn)) - a, n * (dim + 1) :] = turn[a:b]
+        return out
 
     def _hold_back(self, rows: np.ndarray) -> None:
-        """Keep rows (a copy) until the block fills; then work on the block."""
-        self.pending.append(rows.copy())
+        """Keep rows until the block fills; then work on the block."""
+        self.pending.append(rows)
         self.held += len(rows)
         if self.held == CHUNK_ROWS:
             self._flush()
@@ -112,7 +133,9 @@ class Tally:
         self._add(np.concatenate(self.pending))
         self.pending, self.held = [], 0
 
-    def _add(self, pos: np.ndarray) -> None:
+    def _add(self, packed: np.ndarray) -> None:
+        n, dim = self.s.n_agents, self.s.dim
+        pos = packed[:, : n * dim].reshape(len(packed), n, dim)
         sides = side_errors(pos, np.asarray(self.s.target.position), self.s.side)
         bad = np.flatnonzero(sides.max(axis=-1) >= 0.01 * self.s.side)
         if len(bad):
@@ -123,10 +146,29 @@ class Tally:
         if self.s.obstacles:
             self.clearance = min(self.clearance, _obstacle_clearance(self.s, pos))
         self.inside += _steps_inside(self.s, self.grid, pos)
-        joined = pos if self.last is None else np.concatenate([self.last[None], pos])
-        self.length += np.sqrt((np.diff(joined, axis=0) ** 2).sum(axis=-1)).sum(axis=0)
-        self.last = pos[-1].copy()
-        self.rows += len(pos)
+        joined = packed if self.last is None else np.concatenate([self.last[None], packed])
+        self._motion(joined, n, dim)
+        self.last = packed[-1].copy()
+        self.rows += len(packed)
+
+    def _motion(self, joined: np.ndarray, n: int, dim: int) -> None:
+        """Path lengths, ground speeds, turn rates and saturation of these steps (joined:
+        packed rows, the last step before them first)."""
+        pos = joined[:, : n * dim].reshape(len(joined), n, dim)
+        flown = np.sqrt((np.diff(pos, axis=0) ** 2).sum(axis=-1))
+        self.length += flown.sum(axis=0)
+        if len(flown):
+            speeds = flown / self.s.sim.dt
+            self.ground = (min(self.ground[0], float(speeds.min())),
+                           max(self.ground[1], float(speeds.max())))  # fmt: skip
+        turns = np.diff(joined[:, n * dim : n * (dim + 1)], axis=0)
+        turns = np.abs((turns + np.pi) % (2.0 * np.pi) - np.pi) / self.s.sim.dt
+        if np.isfinite(turns).any():
+            self.turn_max = max(self.turn_max, float(np.nanmax(turns)))
+        rates = np.abs(joined[1 if self.last is not None else 0 :, n * (dim + 1) :])
+        known = np.isfinite(rates)
+        self.rated += int(known.sum())
+        self.saturated += int((rates[known] >= self.s.max_turn_rate * (1.0 - 1e-12)).sum())
 
     def _hold(self, ok: np.ndarray) -> None:
         """The first step from which ok holds for `need` steps in a row, across chunks."""
@@ -137,6 +179,13 @@ class Tally:
         if len(hits):
             self.found = self.rows + int(hits[0]) + 1 - self.need
         self.streak = int(streak[-1])
+
+    def _saturation(self) -> float | None:
+        """Share of the agent-steps turning at omega_max: 0 for the point model, None
+        for a fixed-wing whose turn rates are not known."""
+        if not self.s.fixed_wing:
+            return 0.0
+        return self.saturated / self.rated if self.rated else None
 
     def _tight_from(self) -> float | None:
         """The first time (s) from which every side error stays below 1 % of l to the
@@ -156,12 +205,18 @@ class Tally:
             "min_obstacle_clearance": self.clearance if self.s.obstacles else None,
             "steps_inside_obstacle": self.inside,
             "path_length": [float(x) for x in self.length],
+            "max_turn_rate": None if self.turn_max == -math.inf else self.turn_max,
+            "turn_saturation_fraction": self._saturation(),
+            "ground_speed_min": self.ground[0] if self.rows > 1 else None,
+            "ground_speed_max": self.ground[1] if self.rows > 1 else None,
             "steps": self.rows - 1,
         }
 
 
 STREAMED = ("time_to_formation", "formation_time_1pct", "min_interagent_distance",
-            "min_obstacle_clearance", "steps_inside_obstacle", "path_length", "steps")  # fmt: skip
+            "min_obstacle_clearance", "steps_inside_obstacle", "path_length", "steps",
+            "max_turn_rate", "turn_saturation_fraction", "ground_speed_min",
+            "ground_speed_max")  # fmt: skip
 
 
 def _pairwise_min(positions: np.ndarray) -> float:
@@ -227,7 +282,7 @@ def compute_metrics(result: Result) -> dict[str, Any]:
     figures = result.streamed
     if figures is None:
         tally = Tally(s)
-        tally.add(pos)
+        tally.add(pos, result.heading, result.turn_rate)
         figures = tally.figures()
     kinds = [e.kind for e in result.events]
     order_ok = slot_order_ok(s, pos[-1], result.rank)
@@ -245,6 +300,10 @@ def compute_metrics(result: Result) -> dict[str, Any]:
         "no_path_events": kinds.count("no_path"),
         "deadlocks": kinds.count("deadlock"),
         "path_length": figures["path_length"],
+        "max_turn_rate": figures["max_turn_rate"],
+        "turn_saturation_fraction": figures["turn_saturation_fraction"],
+        "ground_speed_min": figures["ground_speed_min"],
+        "ground_speed_max": figures["ground_speed_max"],
         "ranks": [int(r) for r in result.rank],
         "sim_time": float(result.t[-1]),
         "steps": figures["steps"],

@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 RING_STEPS = 2048  # steps the ring holds between two takes (a multiple of sim.CHUNK)
+GUST_ROWS = 101  # steps of gusts drawn ahead: one compiled call's (sim.CHUNK) and one
 
 
 def ring_rows(s: Scenario) -> int:
@@ -51,32 +52,43 @@ class Recorder:
         rows = kept_count(s.steps, self.every)
         self.positions = np.empty((rows, s.n_agents, s.dim))
         self.phase = np.empty((rows, s.n_agents), np.int8)
+        self.heading = np.empty((rows, s.n_agents))
+        self.turn = np.empty((rows, s.n_agents))
         self.filled = 0
         self.next = 0  # the first step not yet taken
         self.tally = Tally(s)
 
-    def take(self, positions: np.ndarray, phase: np.ndarray, first: int) -> None:
-        """Take the rows of steps first .. first + m - 1 (first is the next step due)."""
+    def take(self, positions: np.ndarray, phase: np.ndarray, heading: np.ndarray,
+             turn: np.ndarray, first: int) -> None:  # fmt: skip
+        """Take the rows of steps first .. first + m - 1 (first is the next step due):
+        positions (m, n, dim), phase, heading and turn rate (m, n; the turn rate of the
+        run's last step is nan)."""
         if first != self.next:
             raise ValueError(f"step {first} taken where step {self.next} is due")
-        self.tally.add(positions)
+        self.tally.add(positions, heading, turn)
         offset = -first % self.every  # the first row whose step is a multiple of every
         rows = slice(offset, None, self.every)
         m = len(positions[rows])
-        self.positions[self.filled : self.filled + m] = positions[rows]
-        self.phase[self.filled : self.filled + m] = phase[rows]
+        for kept, taken in ((self.positions, positions), (self.phase, phase),
+                            (self.heading, heading), (self.turn, turn)):  # fmt: skip
+            kept[self.filled : self.filled + m] = taken[rows]
         self.filled += m
         self.next = first + len(positions)
-        self.last_position, self.last_phase = positions[-1].copy(), phase[-1].copy()
+        self.last = (positions[-1].copy(), phase[-1].copy(), heading[-1].copy(), turn[-1].copy())
 
-    def finish(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """(t (T,), positions (T, n, dim), phase (T, n), figures) of what was taken; the
-        last step taken is kept whatever its number."""
+    def finish(self) -> dict[str, Any]:
+        """The Result's fields of what was taken: t (T,), positions (T, n, dim), phase
+        (T, n), heading (T, n), turn_rate (T - 1, n; fixed-wing only, else None) and the
+        streamed figures; the last step taken is kept whatever its number."""
         last = self.next - 1
         if last % self.every:
-            self.positions[self.filled] = self.last_position
-            self.phase[self.filled] = self.last_phase
+            for kept, value in zip((self.positions, self.phase, self.heading, self.turn),
+                                   self.last, strict=True):  # fmt: skip
+                kept[self.filled] = value
             self.filled += 1
-        t = kept_steps(last, self.every) * self.s.sim.dt
         rows = slice(0, self.filled)
-        return t, self.positions[rows], self.phase[rows], self.tally.figures()
+        return {"t": kept_steps(last, self.every) * self.s.sim.dt,
+                "positions": self.positions[rows], "phase": self.phase[rows],
+                "heading": self.heading[rows],
+                "turn_rate": self.turn[: self.filled - 1] if self.s.fixed_wing else None,
+                "streamed": self.tally.figures()}  # fmt: skip

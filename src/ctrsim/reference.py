@@ -25,7 +25,6 @@ from scipy import ndimage
 
 from .control.altitude import altitude_kernel
 from .control.formation import GUARD, follower_kernel, leader_kernel, slot_kernel
-from .control.transit import transit_kernel
 from .deadlock import MAX_GROWTH
 from .events import deadlock, no_path, phase_switch, replanned, resolution
 from .geometry import BLACK, GRAY, WHITE, cell_centre
@@ -33,7 +32,7 @@ from .planning import Plan, plan_clear
 from .planning.plan import planning_world
 from .planning.waypoints import prune
 from .recording import Recorder
-from .reference_laws import _hypot, phase_lock_follower
+from .reference_laws import _hypot, phase_lock_follower, plant, transit
 from .result import Event, Result
 from .scenario import Scenario
 from .world import obstacle_grid
@@ -220,6 +219,12 @@ class _ReferenceRun:
         self.positions = np.empty((s.steps + 1, self.n, self.dim))
         self.positions[0] = s.start_positions
         self.phase_log = np.empty((s.steps + 1, self.n), np.int8)
+        self.heading_log = np.empty((s.steps + 1, self.n))
+        self.turn_log = np.full((s.steps + 1, self.n), np.nan)
+        given = s.agents.headings
+        self.psi = [math.radians(h) for h in given] if given else [math.nan] * self.n
+        self.omega = [0.0] * self.n
+        self.gusts = np.random.default_rng(s.sim.seed) if s.wind.gust > 0 else None
         self.window = max(1, round(s.sim.deadlock_window / s.sim.dt))
         self.threshold = s.agents.speed * s.sim.deadlock_window / 10.0
         self.best = [math.inf] * self.n  # R8: best distance so far, and its history
@@ -238,6 +243,7 @@ class _ReferenceRun:
         self.switch_phases(t, d)
         self.phase_log[k] = self.phase
         if k == self.s.steps:
+            self.heading_log[k] = self.psi
             return
         if self.s.sim.deadlock != "off":
             self.check_deadlocks(k, t, d)
@@ -245,7 +251,12 @@ class _ReferenceRun:
             if self.phase[i] == 1:
                 self.sense_and_plan(i, t, p, cells)
         v = np.array([self.velocity(i, p) for i in range(self.n)])
-        self.positions[k + 1] = p + self.s.sim.dt * v
+        gust = (self.gusts.normal(0.0, self.s.wind.gust, (self.n, 2)) if self.gusts
+                else np.zeros((self.n, 2)))  # fmt: skip
+        self.positions[k + 1], self.heading_log[k], turn = plant(self.s, p, v, self.psi,
+                                                                 self.omega, gust)  # fmt: skip
+        if self.s.fixed_wing:
+            self.turn_log[k] = turn
 
     def switch_phases(self, t: float, d: list[float]) -> None:
         """SPEC R9: ranks in order of entry into B(p_g, D), ties to the lower index."""
@@ -328,7 +339,7 @@ class _ReferenceRun:
         gx, gy = self.target
         f = self.s.formation
         if self.phase[i] == 1:
-            vx, vy = self.transit(i, p, speed)
+            vx, vy = transit(self.s, self.agents[i], p, i, self.heading[i])
         elif self.rank[i] == 1:
             vx, vy = leader_kernel(px, py, gx, gy, f.radius, f.eps_g, speed, hx, hy)
         elif f.law == "phase-lock":
@@ -355,21 +366,6 @@ class _ReferenceRun:
                                                  self.heading[i])  # fmt: skip
         return v
 
-    def transit(self, i: int, p: np.ndarray, speed: float) -> tuple[float, float]:
-        """Law (9) towards the current waypoint (the next within eps_w), R7 and R14."""
-        a = self.agents[i]
-        px, py = p[i, 0], p[i, 1]
-        ax, ay = self.target
-        if a.plan is not None:
-            w, eps_w = a.plan.targets, self.s.agents.eps_w
-            while a.leg < len(w) and _hypot(w[a.leg, 0] - px, w[a.leg, 1] - py) <= eps_w:
-                a.leg += 1
-            if a.leg < len(w):
-                ax, ay = w[a.leg]
-        if _hypot(ax - px, ay - py) <= GUARD:
-            return speed * self.heading[i][0], speed * self.heading[i][1]
-        return transit_kernel(px, py, ax, ay, speed)
-
 
 def simulate_reference(
     scenario: Scenario, progress: Callable[[int, int], None] | None = None
@@ -382,13 +378,12 @@ def simulate_reference(
         if progress is not None and k % 100 == 0 and k < scenario.steps:
             progress(k, scenario.steps)
         run.step(k)
-    t, positions, phase, streamed = run.t, run.positions, run.phase_log, None
+    fields = {"t": run.t, "positions": run.positions, "phase": run.phase_log,
+              "heading": run.heading_log,
+              "turn_rate": run.turn_log[:-1] if scenario.fixed_wing else None}  # fmt: skip
     if scenario.sim.record_every > 1:  # every step was kept; record as the engine does
         recorder = Recorder(scenario)
-        recorder.take(positions, phase, 0)
-        t, positions, phase, streamed = recorder.finish()
-    return Result(
-        scenario=scenario, t=t, positions=positions, phase=phase,
-        rank=np.array(run.rank, np.int64), events=run.events,
-        wall_time=time.perf_counter() - began, streamed=streamed,
-    )  # fmt: skip
+        recorder.take(run.positions, run.phase_log, run.heading_log, run.turn_log, 0)
+        fields = recorder.finish()
+    return Result(scenario=scenario, rank=np.array(run.rank, np.int64), events=run.events,
+                  wall_time=time.perf_counter() - began, **fields)  # fmt: skip

@@ -1,10 +1,11 @@
-"""Parts of the reference engine's laws (ctrsim.reference), in plain Python from the
-compiled scalar kernels of their parts: libm's hypot as the compiled engine computes
-distances, and the phase-lock follower (SPEC R20, in 3D R5-3D)."""
+"""Parts of the reference engine (ctrsim.reference), in plain Python from the compiled
+scalar kernels of their parts: libm's hypot and atan2 as the compiled engine computes
+them, the phase-lock follower (SPEC R20, in 3D R5-3D) and the vehicle models (R16-R18)."""
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -12,13 +13,52 @@ from numba import njit
 from .control.altitude import climb_kernel
 from .control.formation import GUARD, avoidance_kernel, leader_kernel
 from .control.phase_lock import circle_radius_kernel
+from .control.transit import passed_kernel, transit_kernel
 from .scenario import Scenario
+from .vehicles.kernels import fixed_wing_kernel, point_kernel
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
 def _hypot(x: float, y: float) -> float:
     """libm's hypot, as the compiled engine computes distances."""
     return math.hypot(x, y)
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def _atan2(y: float, x: float) -> float:
+    """libm's atan2, as the compiled point model computes its heading."""
+    return math.atan2(y, x)
+
+
+def plant(
+    s: Scenario, p: np.ndarray, v: np.ndarray, psi: list[float], omega: list[float],
+    gust: np.ndarray,
+) -> tuple[np.ndarray, list[float], list[float]]:  # fmt: skip
+    """The positions after one step (n, dim) from p and the commands v (n, dim, m/s) by
+    the scenario's vehicle model, with this step's gusts (n, 2, m/s); psi and omega (the
+    vehicles' state) are moved on in place. Also returns the heading flown from this
+    step and the turn rates (n each)."""
+    dt, (wx, wy) = s.sim.dt, s.wind.velocity
+    calm = s.wind.velocity == (0.0, 0.0) and s.wind.gust == 0.0
+    out, heading, turn = p.copy(), [0.0] * s.n_agents, [0.0] * s.n_agents
+    for i in range(s.n_agents):
+        ex, ey = wx + gust[i, 0], wy + gust[i, 1]
+        if s.fixed_wing:
+            dx, dy, heading[i], turn[i], psi[i] = fixed_wing_kernel(
+                v[i, 0], v[i, 1], psi[i], omega[i], wx, wy, ex, ey, s.heading_gain,
+                s.max_turn_rate, s.turn_lag, dt)  # fmt: skip
+            omega[i] = turn[i]
+        elif calm:
+            out[i] = p[i] + dt * v[i]
+            heading[i] = psi[i] = _atan2(v[i, 1], v[i, 0])
+            continue
+        else:
+            dx, dy, heading[i] = point_kernel(v[i, 0], v[i, 1], wx, wy, ex, ey, dt)
+            psi[i] = heading[i]
+        out[i, 0], out[i, 1] = p[i, 0] + dx, p[i, 1] + dy
+        if s.dim == 3:
+            out[i, 2] = p[i, 2] + dt * v[i, 2]
+    return out, heading, turn
 
 
 def phase_lock_follower(
@@ -53,3 +93,24 @@ def phase_lock_follower(
             planar = (ux / norm, uy / norm)
     v = (horizontal * planar[0], horizontal * planar[1])
     return (v if dim == 2 else (*v, vz)), planar
+
+
+def transit(s: Scenario, agent: Any, p: np.ndarray, i: int, heading: tuple) -> tuple[float, float]:
+    """Law (9) for agent i (its planning state `agent`: plan and leg) towards its
+    current waypoint, the next once within eps_w (a fixed-wing: within max(eps_w, R_min)
+    or past it, R18b); R7 and R14."""
+    speed, (px, py) = s.agents.speed, (p[i, 0], p[i, 1])
+    ax, ay = s.target.position
+    if agent.plan is not None:
+        w, reach = agent.plan.targets, max(s.agents.eps_w, s.min_turn_radius)
+        while agent.leg < len(w) and (
+            _hypot(w[agent.leg, 0] - px, w[agent.leg, 1] - py) <= reach
+            or (s.fixed_wing and agent.leg > 0
+                and passed_kernel(px, py, *w[agent.leg], *w[agent.leg - 1]))
+        ):  # fmt: skip
+            agent.leg += 1
+        if agent.leg < len(w):
+            ax, ay = w[agent.leg]
+    if _hypot(ax - px, ay - py) <= GUARD:
+        return speed * heading[0], speed * heading[1]
+    return transit_kernel(px, py, ax, ay, speed)

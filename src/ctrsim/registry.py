@@ -6,4 +6,4 @@ dispatch of ctrsim.vehicles (SPEC R16, R19).
 """
 
 LAWS = ("paper", "phase-lock")  # formation.law: SPEC sections 4-5, R20
-MODELS = ("point",)  # vehicle.model: SPEC R16, the paper's (1)
+MODELS = ("point", "fixed-wing")  # vehicle.model: SPEC R16, the paper's (1) and a turn limit

@@ -34,6 +34,8 @@ class Result:
 
     With sim.record_every = k > 1 the arrays hold every k-th step and the last, and
     streamed holds the figures of metrics.STREAMED over every step (metrics() uses them).
+    heading (T, n, rad) is the air heading flown from each step (SPEC R16), and for a
+    fixed-wing turn_rate (T - 1, n, rad/s) its turn rate in each step.
 
     timings (not saved) splits the wall time of a fresh compiled run into stages (seconds):
     "steps" (the compiled step) and "planning" (fresh plans, made from Python); the
@@ -49,6 +51,8 @@ class Result:
     wall_time: float = 0.0
     timings: dict[str, float] = field(default_factory=dict, compare=False)  # s per stage
     streamed: dict[str, Any] | None = None  # metrics over every step (ctrsim.metrics.Tally)
+    heading: np.ndarray | None = None  # (T, n) rad: the air heading flown from each step
+    turn_rate: np.ndarray | None = None  # (T - 1, n) rad/s: fixed-wing only
 
     @property
     def completed(self) -> bool:
@@ -70,12 +74,15 @@ class Result:
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         (out / "scenario.toml").write_text(self.scenario.to_toml(), encoding="utf-8")
+        extra = {k: v for k, v in (("heading", self.heading), ("turn_rate", self.turn_rate))
+                 if v is not None}  # fmt: skip
         np.savez_compressed(
             out / "trajectory.npz",
             t=self.t,
             positions=self.positions,
             phase=self.phase,
             rank=self.rank,
+            **extra,
         )
         with open(out / "events.jsonl", "w", encoding="utf-8") as fh:
             fh.writelines(e.to_json() + "\n" for e in self.events)

@@ -18,6 +18,7 @@ from .scenario import Scenario, loads_scenario
 
 FILES = ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json")
 ARRAYS = ("t", "positions", "phase", "rank")
+OPTIONAL = ("heading", "turn_rate")  # written since the vehicle models (SPEC R16)
 
 
 def _scenario(folder: Path) -> Scenario:
@@ -31,11 +32,12 @@ def _scenario(folder: Path) -> Scenario:
 
 
 def _arrays(folder: Path, s: Scenario) -> dict[str, np.ndarray]:
-    """The four arrays of trajectory.npz, their shapes checked against the scenario."""
+    """The arrays of trajectory.npz (heading and turn_rate where written), their shapes
+    checked against the scenario."""
     path = folder / "trajectory.npz"
     try:
         with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in ARRAYS if k in data.files}
+            arrays = {k: data[k] for k in (*ARRAYS, *OPTIONAL) if k in data.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
         raise RunFolderError(f"{path}: cannot be read ({type(exc).__name__}: truncated, "
                              "empty or not written by ctrsim)") from None  # fmt: skip
@@ -48,6 +50,10 @@ def _arrays(folder: Path, s: Scenario) -> dict[str, np.ndarray]:
         raise RunFolderError(f"{path}: t has shape {t.shape}; it must be one-dimensional")
     wants = {"t": (t, (len(t),)), "positions": (positions, (len(t), n, dim)),
              "phase": (phase, (len(t), n)), "rank": (rank, (n,))}  # fmt: skip
+    if "heading" in arrays:
+        wants["heading"] = (arrays["heading"], (len(t), n))
+    if "turn_rate" in arrays:
+        wants["turn_rate"] = (arrays["turn_rate"], (max(len(t) - 1, 0), n))
     for key, (a, shape) in wants.items():
         if a.shape != shape or not np.issubdtype(a.dtype, np.number):
             raise RunFolderError(
@@ -110,7 +116,9 @@ def _metrics(folder: Path, s: Scenario) -> dict[str, Any]:
     ok = (all(_is_number(streamed[k]) for k in ("min_interagent_distance", "steps"))
           and isinstance(streamed["steps_inside_obstacle"], int)
           and all(streamed[k] is None or _is_number(streamed[k])
-                  for k in ("time_to_formation", "formation_time_1pct", "min_obstacle_clearance"))
+                  for k in ("time_to_formation", "formation_time_1pct", "min_obstacle_clearance",
+                            "max_turn_rate", "turn_saturation_fraction", "ground_speed_min",
+                            "ground_speed_max"))
           and isinstance(lengths, list) and len(lengths) == s.n_agents
           and all(map(_is_number, lengths)))  # fmt: skip
     if not ok:

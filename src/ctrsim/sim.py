@@ -38,6 +38,8 @@ class Run:
         self.memo = PlanMemo(planner_for(s), s.world.shape)
         self.state = build(s, self.memo.memo)  # and its flat form, for the compiled step
         self.recorder = Recorder(s) if s.sim.record_every > 1 else None
+        self.gusts = np.random.default_rng(s.sim.seed) if s.wind.gust > 0 else None
+        self.blown = 0  # the first step whose gust is not drawn yet
         self.k = 0  # the step in progress
         self.events: list[Event] = []
         self.timings = {"steps": 0.0, "planning": 0.0}  # seconds
@@ -51,6 +53,17 @@ class Run:
     def state(self, state: RunState) -> None:
         self._state = state
         self._flat = flat(state)
+
+    def blow(self, end: int) -> None:
+        """Draw the gusts of the steps up to end (exclusive), SPEC R18: independent
+        Gaussian components of sigma wind.gust, in step order from sim.seed alone."""
+        if self.gusts is None or self.blown >= end:
+            return
+        rows = self.state.craft.gusts
+        steps = np.arange(self.blown, end)
+        rows[steps % len(rows)] = self.gusts.normal(0.0, self.scenario.wind.gust,
+                                                    (len(steps), *rows.shape[1:]))  # fmt: skip
+        self.blown = end
 
     def advance(self, k_end: int) -> None:
         """Run the compiled step up to step k_end (exclusive), planning afresh here."""
@@ -129,22 +142,31 @@ class Run:
             return
         rows = np.arange(rec.next, end) % ring
         trajectory = self.state.trajectory
-        rec.take(trajectory.positions[rows], trajectory.phase[rows], rec.next)
+        turn = trajectory.turn_rate[rows % len(trajectory.turn_rate)]
+        rec.take(trajectory.positions[rows], trajectory.phase[rows], trajectory.heading[rows],
+                 turn, rec.next)  # fmt: skip
 
     def result(self, last: int, wall_time: float) -> Result:
         """The Result of steps 0 .. last."""
-        trajectory, streamed = self.state.trajectory, None
+        trajectory, s = self.state.trajectory, self.scenario
         if self.recorder is None:
-            t = np.arange(last + 1) * self.scenario.sim.dt  # s, t_k = k dt
-            positions, phase = trajectory.positions[: last + 1], trajectory.phase[: last + 1]
+            turn = trajectory.turn_rate[:last] if s.fixed_wing else None
+            fields = {"t": np.arange(last + 1) * s.sim.dt,  # s, t_k = k dt
+                      "positions": trajectory.positions[: last + 1],
+                      "phase": trajectory.phase[: last + 1],
+                      "heading": trajectory.heading[: last + 1], "turn_rate": turn}  # fmt: skip
         else:
             self.record(last + 1, now=True)
-            t, positions, phase, streamed = self.recorder.finish()
-        return Result(
-            scenario=self.scenario, t=t, positions=positions, phase=phase,
-            rank=self.state.team.rank.copy(), events=self.events, wall_time=wall_time,
-            timings=self.timings, streamed=streamed,
-        )  # fmt: skip
+            fields = self.recorder.finish()
+        return Result(scenario=s, rank=self.state.team.rank.copy(), events=self.events,
+                      wall_time=wall_time, timings=self.timings, **fields)  # fmt: skip
+
+    def stopped_at(self, last: int) -> None:
+        """Step last is where the run stopped: its phases and headings as they are."""
+        trajectory, rows = self.state.trajectory, len(self.state.trajectory.phase)
+        trajectory.phase[last % rows] = self.state.team.phase
+        trajectory.heading[last % rows] = self.state.craft.psi
+        trajectory.turn_rate[last % len(trajectory.turn_rate)] = np.nan
 
 
 ENGINES = ("compiled", "reference")
@@ -187,6 +209,7 @@ def simulate(
     last = steps
     try:
         for end in [*range(1, steps + 1, CHUNK), steps + 1]:  # progress after 0, 100, ...
+            run.blow(end)
             run.advance(end)
             run.record(end)
             run.k = end
@@ -197,6 +220,5 @@ def simulate(
         detail = {"message": repr(exc), "interrupted": isinstance(exc, KeyboardInterrupt)}
         last = min(run.k, steps)  # an interrupt may land as the last chunk ends
         run.events.append(Event(last * scenario.sim.dt, -1, "error", detail))
-        trajectory = run.state.trajectory
-        trajectory.phase[last % len(trajectory.phase)] = run.state.team.phase
+        run.stopped_at(last)
     return run.result(last, time.perf_counter() - began)

@@ -21,7 +21,7 @@ import numpy as np
 from .arrays import lazy_zeros
 from .control.phases import PHASE_TRANSIT
 from .deadlock import MAX_GROWTH
-from .recording import ring_rows
+from .recording import GUST_ROWS, ring_rows
 from .registry import LAWS, MODELS
 from .scenario import Scenario
 from .world import obstacle_grid
@@ -57,6 +57,14 @@ class Params(NamedTuple):
     phase_gain: float  # k_phi, m/rad (phase-lock, SPEC R20)
     max_offset: float  # u_max, m (phase-lock)
     model: int  # index into registry.MODELS (vehicle.model)
+    wp_reach: float  # a waypoint counts reached within this: eps_w, max(eps_w, R_min) (R18b)
+    cross: bool  # also when the agent crosses the line through it (fixed-wing, R18b)
+    calm: bool  # no wind and no gusts: the point model's velocity is its command
+    wind_x: float  # m/s, the mean wind (R18)
+    wind_y: float
+    heading_gain: float  # k_psi, 1/s (fixed-wing, R17)
+    omega_max: float  # rad/s (fixed-wing, R16)
+    lag: float  # exp(-dt / tau), 0 for tau = 0 (fixed-wing, R16)
 
 
 class Maps(NamedTuple):
@@ -157,6 +165,17 @@ class Trajectory(NamedTuple):
 
     positions: np.ndarray  # (rows, n, dim) float64, m
     phase: np.ndarray  # (rows, n) int8
+    heading: np.ndarray  # (rows, n) float64, rad: the air heading flown from step k
+    turn_rate: np.ndarray  # (rows, n) float64, rad/s: a fixed-wing's turn rate in step k
+    # (one row, written and unused, for the point model)
+
+
+class Craft(NamedTuple):
+    """The vehicles' own state (SPEC R16) and the gusts of the steps to come (R18)."""
+
+    psi: np.ndarray  # (n,) float64, rad: the heading (nan: none yet)
+    omega: np.ndarray  # (n,) float64, rad/s: the turn rate
+    gusts: np.ndarray  # (rows, n, 2) float64, m/s: step k's gust in row k % rows
 
 
 class RunState(NamedTuple):
@@ -171,6 +190,7 @@ class RunState(NamedTuple):
     memo: Memo
     log: Log
     trajectory: Trajectory
+    craft: Craft
 
 
 def flat(state: RunState) -> tuple:
@@ -201,7 +221,20 @@ def params_of(s: Scenario) -> Params:
         deadlock=("off", "detect", "resolve").index(sim.deadlock), window=int(window),
         threshold=float(threshold), law=LAWS.index(f.law), phase_gain=float(s.phase_gain),
         max_offset=float(s.max_radius_offset), model=MODELS.index(s.vehicle.model),
+        wp_reach=float(max(a.eps_w, s.min_turn_radius)), cross=s.fixed_wing,
+        calm=s.wind.velocity == (0.0, 0.0) and s.wind.gust == 0.0,
+        wind_x=float(s.wind.velocity[0]), wind_y=float(s.wind.velocity[1]),
+        heading_gain=float(s.heading_gain) if s.fixed_wing else 0.0,
+        omega_max=float(s.max_turn_rate), lag=float(s.turn_lag),
     )  # fmt: skip
+
+
+def new_craft(s: Scenario, gust_rows: int) -> Craft:
+    """Headings from agents.headings (degrees) or none yet; no turn; no gusts drawn."""
+    n = s.n_agents
+    given = s.agents.headings
+    psi = np.radians(np.asarray(given, np.float64)) if given is not None else np.full(n, np.nan)
+    return Craft(psi=psi, omega=np.zeros(n), gusts=np.zeros((gust_rows, n, 2)))
 
 
 def most_sources(n: int) -> int:
@@ -284,6 +317,7 @@ def build(s: Scenario, memo: Memo) -> RunState:
     n = s.n_agents
     params = params_of(s)
     rows = ring_rows(s)  # every step, or a ring of them (ctrsim.recording)
+    turns = rows if s.fixed_wing else 1  # the point model's turn rates are not kept
     positions = np.empty((rows, n, s.dim))
     positions[0] = s.start_positions
     log_rows = max(1024, 8 * ROWS_PER_AGENT * n)
@@ -302,5 +336,8 @@ def build(s: Scenario, memo: Memo) -> RunState:
         detector=new_detector(n, params.window),
         memo=memo,
         log=Log(np.zeros((log_rows, 5), np.int64), np.zeros(log_rows), np.zeros(3, np.int64)),
-        trajectory=Trajectory(positions, np.empty((rows, n), np.int8)),
+        trajectory=Trajectory(
+            positions, np.empty((rows, n), np.int8), np.empty((rows, n)), np.zeros((turns, n))
+        ),
+        craft=new_craft(s, GUST_ROWS),
     )

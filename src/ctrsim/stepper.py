@@ -37,6 +37,7 @@ from .state import (
     ROWS_PER_AGENT,
     STEP,
     Agents,
+    Craft,
     Detector,
     Log,
     Maps,
@@ -198,8 +199,10 @@ def run_steps(flat_state, k, first, k_end):
     f = flat_state  # the records again, in RunState's order (see state.flat)
     params, maps, agents, plans = Params(*f[0]), Maps(*f[1]), Agents(*f[2]), Plans(*f[3])
     team, detector, memo, log = Team(*f[4]), Detector(*f[5]), Memo(*f[6]), Log(*f[7])
-    trajectory = Trajectory(*f[8])
+    trajectory, craft = Trajectory(*f[8]), Craft(*f[9])
     positions, phase_log = trajectory.positions, trajectory.phase
+    heading_log, turn_log = trajectory.heading, trajectory.turn_rate
+    psi, omega, gusts = craft.psi, craft.omega, craft.gusts
     phase, in_transit, rank, by_rank = team.phase, team.in_transit, team.rank, team.by_rank
     cells, distance, detected, last_cell = team.cells, team.distance, team.detected, team.last_cell
     attempted, failed, failed_cell = agents.attempted, agents.failed, agents.failed_cell
@@ -228,7 +231,10 @@ def run_steps(flat_state, k, first, k_end):
                            rows, xs, cursor)  # fmt: skip
             for i in range(n):  # not phase_log[k] = phase: seconds of compiling
                 phase_log[k % held, i] = phase[i]
-            if k == params.steps:
+            if k == params.steps:  # the last step: the heading it ends with
+                for i in range(n):
+                    heading_log[k % held, i] = psi[i]
+                    turn_log[k % turn_log.shape[0], i] = math.nan
                 k += 1
                 break
             if params.deadlock > 0:
@@ -260,7 +266,9 @@ def run_steps(flat_state, k, first, k_end):
         first = 0
         team_commands(p, params, phase, rank, by_rank, heading, target, command, wps, n_wps,
                       leg)  # (3) the laws: each agent's command  # fmt: skip
-        move(p, command, params, positions[(k + 1) % held])  # (4) the vehicle model moves it
+        move(p, command, params, psi, omega, gusts[k % gusts.shape[0]],
+             positions[(k + 1) % held], heading_log[k % held],
+             turn_log[k % turn_log.shape[0]])  # (4) the vehicle model moves it  # fmt: skip
         k += 1
     cursor[STEP] = k
     return EXIT_DONE

@@ -81,8 +81,10 @@ def probe() -> tuple[Scenario, RunState]:
 def compile_plant() -> None:
     """Compile (or load from numba's cache) the vehicle model stage, the smallest kernel."""
     _, st = probe()
-    positions = st.trajectory.positions
-    move(positions[0], st.team.command, st.params, positions[1])
+    trajectory, craft = st.trajectory, st.craft
+    move(trajectory.positions[0], st.team.command, st.params, craft.psi, craft.omega,
+         craft.gusts[0], trajectory.positions[1], trajectory.heading[0],
+         trajectory.turn_rate[0])  # fmt: skip
 
 
 def compile_laws() -> None:

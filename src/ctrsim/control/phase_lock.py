@@ -16,15 +16,9 @@ import math
 
 from numba import njit
 
+from ..angles import wrap_kernel
 from .altitude import altitude_kernel, climb_kernel
 from .formation import GUARD, avoidance_kernel, leader_kernel
-
-
-@njit(cache=True, no_cfunc_wrapper=True)
-def wrap_kernel(angle: float) -> float:
-    """angle (rad) wrapped into (-pi, pi]."""
-    turns = math.ceil((angle - math.pi) / (2.0 * math.pi))
-    return angle - 2.0 * math.pi * turns
 
 
 @njit(cache=True, no_cfunc_wrapper=True)

@@ -19,6 +19,13 @@ def transit_kernel(px: float, py: float, wx: float, wy: float, speed: float) -> 
     return speed * (ox / norm), speed * (oy / norm)
 
 
+@njit(cache=True, no_cfunc_wrapper=True)
+def passed_kernel(px: float, py: float, wx: float, wy: float, qx: float, qy: float) -> bool:
+    """Has (px, py) crossed the line through the waypoint W = (wx, wy) perpendicular to
+    W - Q, Q = (qx, qy) the waypoint before (SPEC R18b)?"""
+    return (px - wx) * (wx - qx) + (py - wy) * (wy - qy) >= 0.0
+
+
 def transit_velocity(position: np.ndarray, waypoint: np.ndarray, speed: float) -> np.ndarray:
     """v = vbar (W_j - p) / ||W_j - p|| (eq. 9); zero offset keeps no direction, so it raises."""
     px, py = float(position[0]), float(position[1])
@@ -32,7 +39,8 @@ def transit_velocity(position: np.ndarray, waypoint: np.ndarray, speed: float) -
 def transit_command(i, p, wps, n_wps, leg, target, heading, params):
     """Agent i's phase-1 velocity (m/s) for positions p (n, dim), law (9): towards
     waypoint leg[i] of its plan (wps[i, :n_wps[i]], m), moving on to the next one within
-    eps_w; with no plan (SPEC R7) straight at the target; with no direction (on the
+    eps_w (a fixed-wing: within max(eps_w, R_min), or past it, SPEC R18b); with no plan
+    (SPEC R7) straight at the target; with no direction (on the
     point it flies to) its previous heading (SPEC R14). Returns (vx, vy)."""
     px = p[i, 0]
     py = p[i, 1]
@@ -40,7 +48,11 @@ def transit_command(i, p, wps, n_wps, leg, target, heading, params):
     m = n_wps[i]
     if m > 0:
         k = leg[i]
-        while k < m and math.hypot(wps[i, k, 0] - px, wps[i, k, 1] - py) <= params.eps_w:
+        while k < m and (
+            math.hypot(wps[i, k, 0] - px, wps[i, k, 1] - py) <= params.wp_reach
+            or (params.cross and k > 0 and passed_kernel(px, py, wps[i, k, 0], wps[i, k, 1],
+                                                         wps[i, k - 1, 0], wps[i, k - 1, 1]))
+        ):  # fmt: skip
             k += 1
         leg[i] = k
         if k < m:

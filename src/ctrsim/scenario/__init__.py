@@ -20,6 +20,7 @@ from .model import (
     Target,
     Vec2,
     Vehicle,
+    Wind,
     World,
 )
 from .reader import dump_toml, packaged_names, read_toml_source
@@ -42,6 +43,7 @@ __all__ = [
     "Target",
     "Vec2",
     "Vehicle",
+    "Wind",
     "World",
     "builtin_names",
     "dump_toml",

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import ScenarioWarning
 from ..recording import RING_STEPS, kept_count
+from .vehicle_checks import check_vehicle, warn_wind_circle
 
 if TYPE_CHECKING:
     from .model import Scenario, Vec2
@@ -64,6 +65,8 @@ def _check_bounds(s: Scenario) -> list[str]:
         _check_3d(s, p)
     if "formation.radius" not in bad:
         _check_law(s, p)
+    if not bad & {"agents.speed", "formation.radius"}:
+        check_vehicle(s, p)
     _check_agents(s, p)
     if s.n_agents >= 2 and not bad & {"agents.rho", "formation.radius", "formation.eps_a"}:
         _check_placement(s, p, grid_ok)
@@ -183,7 +186,7 @@ def run_bytes(s: Scenario) -> dict[str, int]:
     table) and a fixed part. Measured against tracemalloc
     and the arrays mapped lazily in tests/test_limits.py."""
     n, (nx, ny) = s.n_agents, s.world.shape
-    row = n * (s.dim * 8 + 1) + 8  # one step: positions, phases and its time
+    row = n * (s.dim * 8 + 9 + 8 * s.fixed_wing) + 8  # positions, phase, heading, turn, t
     rows = kept_count(s.steps, s.sim.record_every)
     if s.sim.record_every > 1:
         rows += min(s.steps + 1, RING_STEPS + 1)
@@ -370,6 +373,7 @@ def _warn_obstacles_near_target(s: Scenario) -> None:
             ScenarioWarning,
             stacklevel=3,
         )
+    warn_wind_circle(s)
     D = s.switch_radius
     for k, o in enumerate(s.obstacles):
         xmin, ymin, xmax, ymax = o.inflated(s.agents.rho)

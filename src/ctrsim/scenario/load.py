@@ -8,7 +8,7 @@ from typing import Any
 
 from ..errors import ScenarioError
 from .checks import _check_bounds, _warn_obstacles_near_target
-from .model import Agents, Formation, Obstacle, Scenario, Sim, Target, Vehicle, World
+from .model import Agents, Formation, Obstacle, Scenario, Sim, Target, Vehicle, Wind, World
 from .reader import _Reader, packaged_names, read_toml_source
 
 _SECTIONS: dict[str, type] = {
@@ -23,7 +23,7 @@ _SECTIONS: dict[str, type] = {
 def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scenario:
     """Build and validate a Scenario from parsed TOML data; raise ScenarioError on any problem."""
     reader = _Reader()
-    known = {"name", "description", "obstacles", "vehicle", *_SECTIONS}
+    known = {"name", "description", "obstacles", "vehicle", "wind", *_SECTIONS}
     for key in data:
         if key not in known:
             reader.problems.append(f"{key}: unknown top-level key (known: {', '.join(known)})")
@@ -36,7 +36,8 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
     if not isinstance(description, str):
         reader.problems.append(f"description = {description!r} must be a string")
     sections = {key: reader.table(cls, key, data.get(key)) for key, cls in _SECTIONS.items()}
-    vehicle = reader.table(Vehicle, "vehicle", data.get("vehicle", {}))  # optional table
+    vehicle = reader.table(Vehicle, "vehicle", data.get("vehicle", {}))  # optional tables
+    wind = reader.table(Wind, "wind", data.get("wind", {}))
     raw_obstacles = data.get("obstacles", [])
     if not isinstance(raw_obstacles, list):
         reader.problems.append("obstacles must be an array of tables [[obstacles]]")
@@ -46,7 +47,7 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
     )
     scenario = Scenario(name=name if isinstance(name, str) and name else "unnamed",
                         description=description if isinstance(description, str) else "",
-                        obstacles=obstacles, vehicle=vehicle, **sections)  # fmt: skip
+                        obstacles=obstacles, vehicle=vehicle, wind=wind, **sections)  # fmt: skip
     # bounds of everything that could be read; those involving an unreadable key are moot
     problems = reader.problems + [
         p for p in _check_bounds(scenario) if not any(key in p for key in reader.failed)
@@ -106,7 +107,7 @@ def with_overrides(scenario: Scenario, overrides: dict[str, Any]) -> Scenario:
             data[section] = value
         elif isinstance(data.get(section), dict):
             data[section][key] = value
-        elif section == "vehicle":  # an optional table, absent while at its defaults
+        elif section in ("vehicle", "wind"):  # optional tables, absent at their defaults
             data[section] = {key: value}
         else:
             problems.append(f"{dotted}: no such table [{section}] to set a key in")

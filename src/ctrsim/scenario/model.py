@@ -12,6 +12,8 @@ from ..registry import LAWS, MODELS
 from .checks import _check_bounds, _warn_obstacles_near_target
 from .reader import dump_toml
 
+G = 9.80665  # m/s^2, for vehicle.max_bank (SPEC R16)
+
 MEMORY_MODES = ("none", "static")  # SPEC R2
 REPLAN_POLICIES = ("on-change", "on-conflict")  # SPEC R6
 DEADLOCK_MODES = ("off", "detect", "resolve")  # SPEC R8
@@ -76,10 +78,24 @@ class Formation:
 
 @dataclass(frozen=True)
 class Vehicle:
-    """The vehicle model that turns each agent's command into motion (SPEC R16)."""
+    """The vehicle model that turns each agent's command into motion (SPEC R16), and the
+    fixed-wing's turn limit (R_min in m, or the bank angle in degrees), heading gain
+    k_psi (1/s) and turn lag tau (s)."""
 
     model: str = field(default="point", metadata=_kind("choice", choices=MODELS,
                                                        omit_default=True))  # fmt: skip
+    min_turn_radius: float | None = field(default=None, metadata=_kind("float"))
+    max_bank: float | None = field(default=None, metadata=_kind("float"))
+    heading_gain: float | None = field(default=None, metadata=_kind("float"))
+    turn_time_constant: float | None = field(default=None, metadata=_kind("float"))
+
+
+@dataclass(frozen=True)
+class Wind:
+    """A constant wind (m/s, SPEC R18) and the sigma of per-step Gaussian gusts (m/s)."""
+
+    velocity: Vec2 = field(default=(0.0, 0.0), metadata=_kind("vec2", omit_default=True))
+    gust: float = field(default=0.0, metadata=_kind("float", omit_default=True))
 
 
 @dataclass(frozen=True)
@@ -93,6 +109,7 @@ class Agents:
     starts: tuple[Vec2, ...] = field(metadata=_kind("points"))
     altitudes: tuple[float, ...] | None = field(default=None, metadata=_kind("floats"))  # 3D
     climb_speed: float | None = field(default=None, metadata=_kind("float"))  # vbar_z, 3D
+    headings: tuple[float, ...] | None = field(default=None, metadata=_kind("floats"))  # deg
 
 
 @dataclass(frozen=True)
@@ -108,6 +125,7 @@ class Sim:
     deadlock: str = field(default="detect", metadata=_kind("choice", choices=DEADLOCK_MODES))
     deadlock_window: float = field(default=60.0, metadata=_kind("float"))  # T_dl, SPEC R8
     record_every: int = field(default=1, metadata=_kind("integer", omit_default=True))
+    seed: int = field(default=0, metadata=_kind("integer", omit_default=True))  # gusts
 
 
 @dataclass(frozen=True)
@@ -123,6 +141,7 @@ class Scenario:
     obstacles: tuple[Obstacle, ...] = ()
     description: str = ""
     vehicle: Vehicle = Vehicle()
+    wind: Wind = Wind()
 
     @property
     def n_agents(self) -> int:
@@ -171,6 +190,41 @@ class Scenario:
         return round(self.sim.t_max / self.sim.dt)
 
     @property
+    def fixed_wing(self) -> bool:
+        """Is vehicle.model "fixed-wing" (SPEC R16)?"""
+        return self.vehicle.model == "fixed-wing"
+
+    @property
+    def min_turn_radius(self) -> float:
+        """R_min (m) of a fixed-wing: vehicle.min_turn_radius, or from vehicle.max_bank,
+        vbar^2 / (g tan phi_max) with g = 9.80665 (SPEC R16); 0 for the point model."""
+        v = self.vehicle
+        if not self.fixed_wing:
+            return 0.0
+        if v.min_turn_radius is not None:
+            return v.min_turn_radius
+        bank = math.radians(v.max_bank) if v.max_bank is not None else math.nan
+        return self.agents.speed**2 / (G * math.tan(bank))
+
+    @property
+    def max_turn_rate(self) -> float:
+        """omega_max = vbar / R_min (rad/s) of a fixed-wing; inf for the point model."""
+        return self.agents.speed / self.min_turn_radius if self.fixed_wing else math.inf
+
+    @property
+    def turn_lag(self) -> float:
+        """exp(-dt / tau) of the fixed-wing's first-order turn lag (SPEC R16); 0 without
+        one (tau = 0 or not given: the turn rate follows its command at once)."""
+        tau = self.vehicle.turn_time_constant
+        return math.exp(-self.sim.dt / tau) if tau else 0.0
+
+    @property
+    def heading_gain(self) -> float:
+        """k_psi (1/s, SPEC R17): vehicle.heading_gain, by default 4 omega_max / pi."""
+        gain = self.vehicle.heading_gain
+        return gain if gain is not None else 4.0 * self.max_turn_rate / math.pi
+
+    @property
     def phase_gain(self) -> float:
         """k_phi of the phase-lock law (m/rad, SPEC R20): formation.phase_gain, or by
         default 0.1 L_g^2 (10 at L_g = 10, where SPEC R20 measured it; the gains scale
@@ -216,9 +270,10 @@ class Scenario:
         out: dict[str, Any] = {"name": self.name, "description": self.description}
         for section in ("world", "target", "formation", "agents", "sim"):
             out[section] = _table_to_dict(getattr(self, section))
-        vehicle = _table_to_dict(self.vehicle)
-        if vehicle:
-            out["vehicle"] = vehicle
+        for key in ("vehicle", "wind"):  # optional tables, left out when empty
+            table = _table_to_dict(getattr(self, key))
+            if table:
+                out[key] = table
         if self.obstacles:
             out["obstacles"] = [_table_to_dict(o) for o in self.obstacles]
         return out

@@ -1,14 +1,34 @@
-"""The paper's point model (1), SPEC R16 "point": the velocity is the command."""
+"""The paper's point model (1), SPEC R16 "point": the heading changes instantly; in still
+air the velocity is the command, in wind the heading corrects for it (R17)."""
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
+
+from .kernels import point_kernel
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def move(p, command, params, nxt):
-    """Explicit Euler (SPEC R15 (4)): nxt = p + dt v with v the command (n, dim, m/s)."""
+def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row):
+    """Explicit Euler (SPEC R15 (4)): nxt = p + dt v, v the command (n, dim, m/s) in still
+    air, else the air velocity along R17's heading plus the wind (its mean plus this
+    step's gust blow (n, 2)). The heading flown (rad) goes to heading_row and psi (n,);
+    the point model turns instantly, so omega and turn_row are left alone."""
     dt = params.dt
     for i in range(p.shape[0]):
-        for c in range(p.shape[1]):
-            nxt[i, c] = p[i, c] + dt * command[i, c]
+        if params.calm:
+            for c in range(p.shape[1]):
+                nxt[i, c] = p[i, c] + dt * command[i, c]
+            h = math.atan2(command[i, 1], command[i, 0])
+        else:
+            dx, dy, h = point_kernel(command[i, 0], command[i, 1], params.wind_x,
+                                     params.wind_y, params.wind_x + blow[i, 0],
+                                     params.wind_y + blow[i, 1], dt)  # fmt: skip
+            nxt[i, 0] = p[i, 0] + dx
+            nxt[i, 1] = p[i, 1] + dy
+            if p.shape[1] == 3:
+                nxt[i, 2] = p[i, 2] + dt * command[i, 2]
+        heading_row[i] = h
+        psi[i] = h

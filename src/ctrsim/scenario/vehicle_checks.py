@@ -1,0 +1,97 @@
+"""Validation of the vehicle model and the wind (SPEC R16-R18b), and the warning for a
+circle the fixed-wing cannot fly in the wind."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import TYPE_CHECKING
+
+from ..errors import ScenarioWarning
+
+if TYPE_CHECKING:
+    from .model import Scenario
+
+FIXED_WING_KEYS = ("min_turn_radius", "max_bank", "heading_gain", "turn_time_constant")
+
+
+def _fmt(v: float) -> str:
+    return f"{v:g}"
+
+
+def check_vehicle(s: Scenario, p: list[str]) -> None:
+    """Every bound of the [vehicle] and [wind] tables and of agents.headings."""
+    v, w = s.vehicle, s.wind
+    given = [k for k in FIXED_WING_KEYS if getattr(v, k) is not None]
+    if not s.fixed_wing:
+        p.extend(f'vehicle.{k} = {_fmt(getattr(v, k))} is only meaningful with vehicle.model = '
+                 '"fixed-wing"' for k in given)  # fmt: skip
+    else:
+        _check_fixed_wing(s, p)
+    speed = math.hypot(*w.velocity)
+    if s.agents.speed > 0 and not speed < s.agents.speed:
+        p.append(
+            f"wind.velocity = [{_fmt(w.velocity[0])}, {_fmt(w.velocity[1])}] has a speed of "
+            f"{speed:g} m/s; it must be < agents.speed = {_fmt(s.agents.speed)} (SPEC R18: "
+            "an agent flying against it could not make headway)"
+        )
+    if w.gust < 0:
+        p.append(f"wind.gust = {_fmt(w.gust)} must be >= 0 (the sigma of the gusts, m/s)")
+    headings = s.agents.headings
+    if headings is not None and len(headings) != s.n_agents:
+        p.append(f"agents.headings has {len(headings)} values; one per agent "
+                 f"({s.n_agents} starts) is needed")  # fmt: skip
+
+
+def _check_fixed_wing(s: Scenario, p: list[str]) -> None:
+    v = s.vehicle
+    if (v.min_turn_radius is None) == (v.max_bank is None):
+        p.append("vehicle: exactly one of min_turn_radius (m) and max_bank (degrees) is "
+                 "needed for a fixed-wing (SPEC R16)")  # fmt: skip
+        return
+    if v.min_turn_radius is not None and not v.min_turn_radius > 0:
+        p.append(f"vehicle.min_turn_radius = {_fmt(v.min_turn_radius)} must be > 0")
+        return
+    if v.max_bank is not None and not 0 < v.max_bank < 90:
+        p.append(f"vehicle.max_bank = {_fmt(v.max_bank)} must lie in (0, 90) degrees")
+        return
+    if v.heading_gain is not None and not v.heading_gain > 0:
+        p.append(f"vehicle.heading_gain = {_fmt(v.heading_gain)} must be > 0 (k_psi, 1/s)")
+    if v.turn_time_constant is not None and not v.turn_time_constant >= 0:
+        p.append(f"vehicle.turn_time_constant = {_fmt(v.turn_time_constant)} must be >= 0 "
+                 "(tau, s)")  # fmt: skip
+    r_min, f = s.min_turn_radius, s.formation
+    if f.radius > 0 and not f.radius > r_min:
+        p.append(
+            f"formation.radius = {_fmt(f.radius)} must exceed the minimum turn radius R_min "
+            f"= {r_min:g} m: a circle tighter than the tightest turn cannot be flown "
+            "(SPEC R18b)"
+        )
+    elif f.law == "phase-lock" and not f.radius - s.max_radius_offset > r_min:
+        p.append(
+            f"formation.max_radius_offset = {_fmt(s.max_radius_offset)} leaves a smallest "
+            f"circle of {f.radius - s.max_radius_offset:g} m, not above R_min = {r_min:g} m "
+            "(SPEC R20)"
+        )
+
+
+def circle_turn_rate(s: Scenario) -> float:
+    """The largest turn rate (rad/s) a steady circle of radius L_g needs in the wind:
+    (vbar + |w|)^2 / (vbar L_g), where the ground track runs downwind (SPEC R18b; the
+    derivation is in the README's "Fixed-wing aircraft and wind")."""
+    speed, wind = s.agents.speed, math.hypot(*s.wind.velocity)
+    return (speed + wind) ** 2 / (speed * s.formation.radius)
+
+
+def warn_wind_circle(s: Scenario) -> None:
+    """Warn when a fixed-wing cannot hold C(p_g, L_g) in the wind: it needs more than
+    omega_max downwind."""
+    if s.fixed_wing and circle_turn_rate(s) > s.max_turn_rate:
+        warnings.warn(
+            f"{s.name}: a steady circle of radius L_g = {s.formation.radius:g} m in a wind of "
+            f"{math.hypot(*s.wind.velocity):g} m/s needs up to {circle_turn_rate(s):.4g} rad/s "
+            f"downwind, more than omega_max = {s.max_turn_rate:.4g} rad/s (SPEC R18b): the "
+            "formation will not hold there",
+            ScenarioWarning,
+            stacklevel=3,
+        )

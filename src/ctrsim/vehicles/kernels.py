@@ -1,0 +1,81 @@
+"""The vehicle models' scalar kernels (SPEC R16-R18), one agent and one step each: the
+compiled step calls them for every agent (ctrsim.vehicles), the reference engine calls
+the same ones, so both compute the same floats.
+
+Every model flies the heading that makes its ground track follow u_d in the wind (R17).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..angles import wrap_kernel
+
+STRAIGHT = 1e-9  # |omega dt| below this: the arc is a straight line (SPEC R16)
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def heading_kernel(ux: float, uy: float, airspeed: float, wx: float, wy: float) -> float:
+    """psi_d (rad) = atan2(u_d) + asin(clip(cross(w, u_d) / airspeed, -1, 1)) (SPEC R17):
+    the air heading whose ground track, with the wind w (m/s), runs along u_d."""
+    cross = (wx * uy - wy * ux) / airspeed
+    return math.atan2(uy, ux) + math.asin(min(1.0, max(-1.0, cross)))
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def point_kernel(
+    cx: float, cy: float, wx: float, wy: float, ex: float, ey: float, dt: float
+) -> tuple[float, float, float]:
+    """The point model in wind (SPEC R16-R17) for the planar command (cx, cy) = a u_d
+    (m/s, a the airspeed), the mean wind w the heading corrects for and the wind actually
+    blowing (ex, ey) this step: (dx, dy, psi), the displacement over dt (m) and the
+    heading flown (rad)."""
+    airspeed = math.hypot(cx, cy)
+    psi = heading_kernel(cx / airspeed, cy / airspeed, airspeed, wx, wy)
+    return dt * (airspeed * math.cos(psi) + ex), dt * (airspeed * math.sin(psi) + ey), psi
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def turn_kernel(
+    psi: float, omega: float, psi_d: float, gain: float, omega_max: float, lag: float
+) -> float:
+    """The fixed-wing's turn rate for the step (rad/s, SPEC R16-R17): the command
+    omega_c = clip(k_psi wrap(psi_d - psi), -omega_max, omega_max), followed through the
+    first-order lag (lag = exp(-dt / tau), 0 for tau = 0), then clipped."""
+    command = min(omega_max, max(-omega_max, gain * wrap_kernel(psi_d - psi)))
+    rate = command + (omega - command) * lag
+    return min(omega_max, max(-omega_max, rate))
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def arc_kernel(psi: float, omega: float, airspeed: float, dt: float) -> tuple[float, float, float]:
+    """The exact arc flown in dt at constant airspeed and turn rate (SPEC R16), in still
+    air: (dx, dy, the heading after, wrapped)."""
+    turn = omega * dt
+    if abs(turn) < STRAIGHT:
+        dx, dy = airspeed * dt * math.cos(psi), airspeed * dt * math.sin(psi)
+    else:
+        radius = airspeed / omega
+        dx = radius * (math.sin(psi + turn) - math.sin(psi))
+        dy = radius * (math.cos(psi) - math.cos(psi + turn))
+    return dx, dy, wrap_kernel(psi + turn)
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def fixed_wing_kernel(
+    cx: float, cy: float, psi: float, omega: float, wx: float, wy: float, ex: float,
+    ey: float, gain: float, omega_max: float, lag: float, dt: float,
+) -> tuple[float, float, float, float, float]:  # fmt: skip
+    """One fixed-wing step (SPEC R16-R17) for the planar command (cx, cy) = a u_d (m/s, a
+    the horizontal airspeed), heading psi and turn rate omega (nan psi: none yet, the
+    first desired heading is taken), the mean wind w and the wind blowing (ex, ey):
+    (dx, dy, the heading flown, the turn rate, the heading after)."""
+    airspeed = math.hypot(cx, cy)
+    psi_d = heading_kernel(cx / airspeed, cy / airspeed, airspeed, wx, wy)
+    if psi != psi:  # no heading given: the agent's first desired direction (SPEC R16)
+        psi = psi_d
+    rate = turn_kernel(psi, omega, psi_d, gain, omega_max, lag)
+    dx, dy, after = arc_kernel(psi, rate, airspeed, dt)
+    return dx + dt * ex, dy + dt * ey, psi, rate, after
