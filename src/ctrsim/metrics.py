@@ -58,6 +58,8 @@ def formation_ok(
 
 
 CHUNK_ROWS = 4096  # steps a Tally takes at once: its temporaries stay a few MB
+SATURATED = 1e-6  # a turn rate within this share of omega_max counts as saturated (a
+# lagged turn rate only approaches its clipped command)
 
 
 class Tally:
@@ -168,7 +170,7 @@ class Tally:
         rates = np.abs(joined[1 if self.last is not None else 0 :, n * (dim + 1) :])
         known = np.isfinite(rates)
         self.rated += int(known.sum())
-        self.saturated += int((rates[known] >= self.s.max_turn_rate * (1.0 - 1e-12)).sum())
+        self.saturated += int((rates[known] >= self.s.max_turn_rate * (1.0 - SATURATED)).sum())
 
     def _hold(self, ok: np.ndarray) -> None:
         """The first step from which ok holds for `need` steps in a row, across chunks."""

@@ -52,15 +52,16 @@ def turn_kernel(
 @njit(cache=True, no_cfunc_wrapper=True)
 def arc_kernel(psi: float, omega: float, airspeed: float, dt: float) -> tuple[float, float, float]:
     """The exact arc flown in dt at constant airspeed and turn rate (SPEC R16), in still
-    air: (dx, dy, the heading after, wrapped)."""
+    air: (dx, dy, the heading after, wrapped). SPEC's (v/omega)(sin(psi + omega dt) -
+    sin psi, cos psi - cos(psi + omega dt)) written as the chord 2 (v/omega) sin(omega
+    dt / 2) along psi + omega dt / 2, the same arc without the cancellation that costs
+    the first form about (v/omega) 1e-16 m when omega is small."""
     turn = omega * dt
     if abs(turn) < STRAIGHT:
-        dx, dy = airspeed * dt * math.cos(psi), airspeed * dt * math.sin(psi)
+        chord, mid = airspeed * dt, psi
     else:
-        radius = airspeed / omega
-        dx = radius * (math.sin(psi + turn) - math.sin(psi))
-        dy = radius * (math.cos(psi) - math.cos(psi + turn))
-    return dx, dy, wrap_kernel(psi + turn)
+        chord, mid = 2.0 * airspeed / omega * math.sin(0.5 * turn), psi + 0.5 * turn
+    return chord * math.cos(mid), chord * math.sin(mid), wrap_kernel(psi + turn)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)

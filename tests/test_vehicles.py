@@ -1,0 +1,196 @@
+"""The vehicle models and the wind (SPEC R16-R18b): the fixed-wing's invariants, the wind
+correction, validation, the circle warning, headings, gusts and both engines."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import ctrsim
+from ctrsim.angles import wrap_kernel
+from ctrsim.scenario import with_overrides
+from ctrsim.scenario.vehicle_checks import circle_turn_rate
+from ctrsim.vehicles.kernels import arc_kernel, fixed_wing_kernel, heading_kernel, point_kernel
+
+FIXED = {"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 3.0}
+
+
+def fig1(**changes) -> ctrsim.Scenario:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ctrsim.ScenarioWarning)
+        return with_overrides(ctrsim.load_scenario("paper-fig1"), changes)
+
+
+@pytest.fixture(scope="module")
+def windy() -> ctrsim.Result:
+    """paper-fig1 flown by fixed-wings with R_min = 3 m, a 0.5 s turn lag, in wind."""
+    return ctrsim.simulate(fig1(**FIXED, **{"vehicle.turn_time_constant": 0.5,
+                                            "wind.velocity": [0.2, -0.1]}))  # fmt: skip
+
+
+# ------------------------------------------------------------------ the invariants
+
+
+def test_the_turn_rate_never_exceeds_omega_max(windy) -> None:
+    s = windy.scenario
+    assert windy.turn_rate.shape == (s.steps, 3)
+    assert np.abs(windy.turn_rate).max() <= s.max_turn_rate * (1 + 1e-12)
+    m = windy.metrics()
+    assert m["max_turn_rate"] <= s.max_turn_rate * (1 + 1e-9)
+    assert 0 < m["turn_saturation_fraction"] < 1
+
+
+def test_the_airspeed_is_vbar_exactly(windy) -> None:
+    """Each step's displacement less the wind's is the chord of an arc of length vbar dt
+    flown at the step's turn rate (to 1e-12)."""
+    s, dt = windy.scenario, windy.scenario.sim.dt
+    air = np.diff(windy.positions, axis=0) - dt * np.asarray(s.wind.velocity)
+    chord = np.hypot(air[..., 0], air[..., 1])
+    turn = windy.turn_rate * dt
+    with np.errstate(divide="ignore", invalid="ignore"):
+        arc = 2 * s.agents.speed / np.abs(windy.turn_rate) * np.abs(np.sin(turn / 2))
+    expected = np.where(np.abs(turn) < 1e-9, s.agents.speed * dt, arc)
+    assert np.allclose(chord, expected, rtol=0, atol=1e-12)
+
+
+def test_the_arc_is_integrated_exactly() -> None:
+    """arc_kernel against 100,000 tiny Euler steps of p' = v (cos psi, sin psi), psi' = w."""
+    psi, omega, v, dt = 0.7, 0.3, 1.0, 0.5
+    dx, dy, after = arc_kernel(psi, omega, v, dt)
+    steps = 100_000
+    h = dt / steps
+    angles = psi + omega * h * (np.arange(steps) + 0.5)  # the midpoint rule
+    assert dx == pytest.approx(v * h * np.cos(angles).sum(), abs=1e-10)
+    assert dy == pytest.approx(v * h * np.sin(angles).sum(), abs=1e-10)
+    assert after == pytest.approx(psi + omega * dt)
+    assert arc_kernel(psi, 1e-12, v, dt)[:2] == pytest.approx((v * dt * math.cos(psi),
+                                                               v * dt * math.sin(psi)))  # fmt: skip
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_wind_correction_keeps_the_ground_track_on_u_d(seed: int) -> None:
+    """The point model's ground velocity is along u_d, whatever the wind below vbar; a
+    fixed-wing's too once its heading has converged on a straight command."""
+    rng = np.random.default_rng(seed)
+    angle, w = rng.uniform(-math.pi, math.pi), rng.uniform(-0.6, 0.6, 2)
+    u = np.array([math.cos(angle), math.sin(angle)])
+    dx, dy, _ = point_kernel(u[0], u[1], w[0], w[1], w[0], w[1], 0.1)
+    assert abs(dx * u[1] - dy * u[0]) < 1e-15 and dx * u[0] + dy * u[1] > 0
+    psi, omega = angle + 2.0, 0.0
+    for _ in range(2000):
+        dx, dy, _, omega, psi = fixed_wing_kernel(u[0], u[1], psi, omega, w[0], w[1], w[0],
+                                                  w[1], 0.4, 0.5, 0.0, 0.1)  # fmt: skip
+    assert abs(dx * u[1] - dy * u[0]) < 1e-12 and dx * u[0] + dy * u[1] > 0
+    assert abs(wrap_kernel(psi - heading_kernel(u[0], u[1], 1.0, w[0], w[1]))) < 1e-9
+
+
+def test_the_point_model_in_still_air_is_the_papers(windy) -> None:
+    """With no wind the point model's step is p + dt v exactly (the engine digests hold it
+    bit for bit); its heading is the command's direction."""
+    r = ctrsim.simulate(fig1(**{"sim.t_max": 50.0}))
+    v = np.diff(r.positions, axis=0) / r.scenario.sim.dt
+    assert np.allclose(np.hypot(v[..., 0], v[..., 1]), 1.0, atol=1e-9)
+    assert np.allclose(np.cos(r.heading[:-1]), v[..., 0], atol=1e-9)
+    assert r.turn_rate is None
+
+
+# ------------------------------------------------------------------ validation, warning
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    ({"vehicle.model": "fixed-wing"}, "exactly one of min_turn_radius"),
+    ({**FIXED, "vehicle.max_bank": 30.0}, "exactly one of min_turn_radius"),
+    ({"vehicle.min_turn_radius": 3.0}, r"min_turn_radius = 3 is only meaningful with"),
+    ({**FIXED, "vehicle.min_turn_radius": 10.0}, "formation.radius = 10 must exceed the"),
+    ({"vehicle.model": "fixed-wing", "vehicle.max_bank": 95.0}, r"max_bank = 95 must lie in"),
+    ({**FIXED, "vehicle.heading_gain": 0.0}, "heading_gain = 0 must be > 0"),
+    ({**FIXED, "vehicle.turn_time_constant": -1.0}, "turn_time_constant = -1 must be >= 0"),
+    ({"wind.velocity": [0.8, 0.6]}, "has a speed of 1 m/s; it must be < agents.speed = 1"),
+    ({"wind.gust": -0.1}, "wind.gust = -0.1 must be >= 0"),
+    ({"agents.headings": [0.0, 90.0]}, "agents.headings has 2 values; one per agent"),
+    ({**FIXED, "vehicle.min_turn_radius": 6.0, "formation.law": "phase-lock"},
+     "leaves a smallest circle of 5.5 m, not above R_min = 6"),
+])  # fmt: skip
+def test_bad_vehicles_and_winds_are_refused(changes, message: str) -> None:
+    with pytest.raises(ctrsim.ScenarioError, match=message):
+        with_overrides(ctrsim.load_scenario("paper-fig1"), changes)
+
+
+def test_a_bank_angle_gives_r_min_and_the_defaults() -> None:
+    s = fig1(**{"vehicle.model": "fixed-wing", "vehicle.max_bank": 30.0})
+    assert s.min_turn_radius == pytest.approx(1.0 / (9.80665 * math.tan(math.radians(30))))
+    assert s.heading_gain == pytest.approx(4 * s.max_turn_rate / math.pi)
+    assert ctrsim.loads_scenario(s.to_toml()) == s
+    assert "[wind]" not in ctrsim.load_scenario("paper-fig1").to_toml()
+
+
+def test_the_circle_bound_is_the_largest_turn_rate_around_the_circle() -> None:
+    """Numerically: along C(p_g, L_g) flown with the R17 heading, the heading's rate
+    dpsi/dtheta * ground speed / L_g peaks at (vbar + |w|)^2 / (vbar L_g), downwind."""
+    s = fig1(**FIXED, **{"wind.velocity": [0.3, 0.1]})
+    vbar, w, radius = 1.0, np.array([0.3, 0.1]), s.formation.radius
+    theta = np.linspace(-math.pi, math.pi, 200_001)
+    t = np.column_stack([-np.sin(theta), np.cos(theta)])  # counter-clockwise tangent
+    cross = w[0] * t[:, 1] - w[1] * t[:, 0]
+    psi = np.unwrap(np.arctan2(t[:, 1], t[:, 0]) + np.arcsin(cross / vbar))
+    ground = t @ w + np.sqrt(vbar**2 - cross**2)
+    rate = np.gradient(psi, theta) * ground / radius
+    assert rate.max() == pytest.approx(circle_turn_rate(s), rel=1e-6)
+
+
+def test_the_circle_warning_fires_exactly_beyond_the_bound() -> None:
+    """R_min = 3, L_g = 10: the bound (1 + |w|/vbar)^2 R_min < L_g holds up to |w| =
+    sqrt(10/3) - 1 = 0.826 m/s; a little above, a ScenarioWarning."""
+    edge = math.sqrt(10 / 3) - 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ctrsim.ScenarioWarning)
+        with_overrides(fig1(**FIXED), {"wind.velocity": [edge - 1e-6, 0.0], "sim.t_max": 1.0})
+    with pytest.warns(ctrsim.ScenarioWarning, match="more than omega_max"):
+        with_overrides(fig1(**FIXED), {"wind.velocity": [edge + 1e-6, 0.0]})
+
+
+# ------------------------------------------------------------------ headings, gusts, engines
+
+
+def test_given_headings_start_the_fixed_wings_and_by_default_the_first_command() -> None:
+    given = ctrsim.simulate(fig1(**FIXED, **{"agents.headings": [0.0, 90.0, -45.0],
+                                             "sim.t_max": 5.0}))  # fmt: skip
+    assert given.heading[0] == pytest.approx(np.radians([0.0, 90.0, -45.0]))
+    default = ctrsim.simulate(fig1(**FIXED, **{"sim.t_max": 5.0}))
+    first = np.diff(default.positions[:2], axis=0)[0]
+    assert np.allclose(np.cos(default.heading[0]), first[:, 0] / np.hypot(*first.T), atol=1e-6)
+
+
+def test_gusts_come_from_the_seed_alone() -> None:
+    base = {"wind.velocity": [0.1, 0.0], "wind.gust": 0.05, "sim.t_max": 100.0}
+    a, b = (ctrsim.simulate(fig1(**base, **{"sim.seed": 3})) for _ in range(2))
+    c = ctrsim.simulate(fig1(**base, **{"sim.seed": 4}))
+    assert a.positions.tobytes() == b.positions.tobytes() != c.positions.tobytes()
+    speeds = np.hypot(*np.diff(a.positions, axis=0).T) / 0.1
+    assert speeds.std() > 0.01  # the gusts do move the agents
+
+
+@pytest.mark.parametrize("changes", [
+    {**FIXED, "wind.velocity": [0.2, -0.1], "vehicle.turn_time_constant": 0.5},
+    {"vehicle.model": "fixed-wing", "vehicle.max_bank": 30.0, "formation.law": "phase-lock",
+     "agents.headings": [0.0, 90.0, 180.0]},
+    {"wind.velocity": [0.1, 0.2], "wind.gust": 0.05, "sim.seed": 9},
+])  # fmt: skip
+def test_both_engines_fly_the_vehicles_alike(changes) -> None:
+    s = fig1(**changes, **{"sim.t_max": 200.0})
+    fast, slow = ctrsim.simulate(s), ctrsim.simulate(s, engine="reference")
+    assert fast.positions.tobytes() == slow.positions.tobytes()
+    assert fast.heading.tobytes() == slow.heading.tobytes()
+    assert fast.events == slow.events
+    if s.fixed_wing:
+        assert fast.turn_rate.tobytes() == slow.turn_rate.tobytes()
+
+
+def test_a_fixed_wing_run_folder_round_trips(windy, tmp_path) -> None:
+    windy.save(tmp_path)
+    back = ctrsim.Result.load(tmp_path)
+    assert back.turn_rate.tobytes() == windy.turn_rate.tobytes()
+    assert back.metrics() == windy.metrics()
