@@ -194,3 +194,26 @@ def test_a_fixed_wing_run_folder_round_trips(windy, tmp_path) -> None:
     back = ctrsim.Result.load(tmp_path)
     assert back.turn_rate.tobytes() == windy.turn_rate.tobytes()
     assert back.metrics() == windy.metrics()
+
+
+def test_the_views_draw_headings_wind_and_turn_rates(windy) -> None:
+    """A fixed-wing run has the turn-rate series with +-omega_max; the figure draws one
+    heading arrow per agent and the wind; the report carries the wind and the headings
+    flown; a point-model run has no turn-rate series."""
+    from ctrsim.viz.plot import trajectory_figure
+    from ctrsim.viz.report import replay_data
+    from ctrsim.viz.series import kinds_of, series_figure
+
+    assert kinds_of(windy)[-1] == "turn-rate"
+    ax = series_figure(windy, "turn-rate").axes[0]
+    limits = sorted(line.get_ydata()[0] for line in ax.lines if len(line.get_ydata()) == 2)
+    assert limits == pytest.approx([-1 / 3, 1 / 3])
+    figure = trajectory_figure(windy).axes[0]
+    assert figure.collections[-1].get_offsets().shape == (3, 2)  # the heading arrows
+    assert any("wind 0.22 m/s" in text.get_text() for text in figure.texts)
+    data = replay_data(windy)
+    assert data["wind"] == [0.2, -0.1]
+    assert data["agents"][0]["heading"][0] == pytest.approx(windy.heading[0, 0], abs=1e-3)
+    still = ctrsim.simulate(fig1(**{"sim.t_max": 5.0}))
+    with pytest.raises(ValueError, match="no turn rates"):
+        series_figure(still, "turn-rate")

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import CtrsimError
 from ..progress import show_progress
-from .style import NO_FLY_STYLE, agent_colour, title_name
+from .style import NO_FLY_STYLE, agent_colour, draw_wind, title_name
 
 if TYPE_CHECKING:
     from ..result import Result
@@ -82,6 +82,7 @@ class _Frames:
         ax.set_ylim(y0, y0 + W)
         ax.set_aspect("equal")
         self.time = ax.set_title("")
+        draw_wind(ax, s)
         self.agents = []
         for i in range(s.n_agents):
             colour = agent_colour(i)
@@ -124,9 +125,13 @@ class _Frames:
             art["trail"].set_segments(segs)
             art["trail"].set_color(np.column_stack([np.tile(art["rgb"], (len(segs), 1)), alpha]))
             art["dot"].set_data([p[0]], [p[1]])
-            heading = r.positions[min(k + 1, len(r.t) - 1), i] - r.positions[max(k - 1, 0), i]
-            norm = float(np.hypot(heading[0], heading[1])) or 1.0
-            tip = p[:2] + 4.0 * heading[:2] / norm
+            if r.heading is not None:  # the heading flown (SPEC R16)
+                ux, uy = math.cos(r.heading[k, i]), math.sin(r.heading[k, i])
+            else:  # a run folder from before headings were recorded: from the motion
+                step = r.positions[min(k + 1, len(r.t) - 1), i] - r.positions[max(k - 1, 0), i]
+                norm = float(np.hypot(step[0], step[1])) or 1.0
+                ux, uy = step[0] / norm, step[1] / norm
+            tip = p[:2] + 4.0 * np.array([ux, uy])
             art["head"].set_data([p[0], tip[0]], [p[1], tip[1]])
             phase1 = r.t[k] < self.entry[i]
             art["disk"].set_center((p[0], p[1]))

@@ -7,7 +7,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .style import MAX_PATH_POINTS, NO_FLY_STYLE, agent_style, drawn_rows, title_name
+from .style import (
+    MAX_PATH_POINTS,
+    NO_FLY_STYLE,
+    agent_style,
+    draw_wind,
+    drawn_rows,
+    title_name,
+)
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -117,6 +124,19 @@ def _draw_target(ax, s: Scenario) -> None:
     )
 
 
+def _draw_headings_and_wind(ax, result: Result) -> None:
+    """Each agent's final heading as an arrow at its last position, and the wind as an
+    arrow in the upper left corner (SPEC R16, R18)."""
+    s = result.scenario
+    last = result.positions[-1]
+    if result.heading is not None:
+        psi = result.heading[-1]
+        ax.quiver(last[:, 0], last[:, 1], np.cos(psi), np.sin(psi), angles="xy", zorder=7,
+                  color=[agent_style(i)["color"] for i in range(s.n_agents)], width=0.004,
+                  scale=25)  # fmt: skip
+    draw_wind(ax, s)
+
+
 def _draw_final_polygon(ax, result: Result) -> None:
     """The polygon of the final positions, in angular order around the target."""
     from matplotlib.patches import Polygon
@@ -150,6 +170,7 @@ def trajectory_figure(result: Result) -> Figure:
     _draw_paths(ax, result)
     _draw_target(ax, s)
     _draw_final_polygon(ax, result)
+    _draw_headings_and_wind(ax, result)
     ax.set_xlim(x0, x0 + L)
     ax.set_ylim(y0, y0 + W)
     ax.set_aspect("equal")

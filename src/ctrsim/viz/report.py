@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..result import Result
-from .series import KINDS, series_figure
+from .series import kinds_of, series_figure
 from .style import agent_colour
 
 if TYPE_CHECKING:
@@ -42,7 +42,8 @@ def frame_indices(n_samples: int, max_frames: int = MAX_FRAMES) -> np.ndarray:
 
 
 def _headings(positions: np.ndarray) -> np.ndarray:
-    """Heading angle (T, n) in the x-y plane from each step to the next (the last repeats)."""
+    """Heading angle (T, n) in the x-y plane from each step to the next (the last
+    repeats): for a run folder written before headings were recorded."""
     if len(positions) < 2:
         return np.zeros(positions.shape[:2])
     step = np.diff(positions[..., :2], axis=0)
@@ -72,7 +73,8 @@ def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
     s = result.scenario
     take = frame_indices(len(result.t), max_frames)
     pos = result.positions[take]
-    heading = _headings(result.positions)[take]
+    flown = result.heading if result.heading is not None else _headings(result.positions)
+    heading = flown[take]
     entry_rank = {e.agent: e.detail["rank"] for e in result.events_of("phase_switch")}
     agents = []
     for i in range(s.n_agents):
@@ -97,6 +99,8 @@ def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
         "radius": s.formation.radius,
         "switch_radius": s.switch_radius,
         "detection_radius": s.sensing_reach,  # r_d, drawn no larger than the area needs
+        "wind": list(s.wind.velocity),  # m/s, drawn as an arrow when not zero (SPEC R18)
+        "speed": s.agents.speed,
         "steps": len(result.t) - 1,
         "t": _rounded(result.t[take], TIME_DECIMALS),
         "agents": agents,
@@ -141,7 +145,7 @@ def _series_images(result: Result) -> str:
     return "\n".join(
         f'<figure><img id="series-{kind}" alt="{kind} of {html.escape(result.scenario.name)}" '
         f'src="{_png_data_uri(series_figure(result, kind))}"></figure>'
-        for kind in KINDS
+        for kind in kinds_of(result)
     )
 
 

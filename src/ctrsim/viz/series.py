@@ -15,7 +15,7 @@ if TYPE_CHECKING:
 
     from ..result import Result
 
-KINDS = ("errors", "distances", "phases")
+KINDS = ("errors", "distances", "phases", "turn-rate")  # the last for fixed-wing runs only
 MAX_POINTS = 4000  # samples drawn per curve; the data itself is never decimated
 
 
@@ -85,12 +85,34 @@ def _phases(ax, result: Result) -> None:
                  fontsize=9)  # fmt: skip
 
 
+def _turns(ax, result: Result) -> None:
+    """Each fixed-wing's turn rate against +-omega_max (SPEC R16)."""
+    s = result.scenario
+    take = drawn_rows(len(result.turn_rate), MAX_POINTS)
+    for i in range(s.n_agents):
+        ax.plot(result.t[take], result.turn_rate[take, i], linewidth=0.8, label=f"agent {i}",
+                **agent_style(i))  # fmt: skip
+    for sign in (1, -1):
+        ax.axhline(sign * s.max_turn_rate, color="black", linestyle="--", linewidth=0.8,
+                   label="+-omega_max" if sign > 0 else None)  # fmt: skip
+    ax.set_ylabel("turn rate omega [rad/s]")
+    ax.legend(fontsize=7, ncol=2, loc="upper right")
+
+
+def kinds_of(result: Result) -> tuple[str, ...]:
+    """The kinds of series a run has: "turn-rate" only for a fixed-wing run."""
+    return KINDS if result.turn_rate is not None else KINDS[:-1]
+
+
 def series_figure(result: Result, kind: str) -> Figure:
-    """Figure of one kind of time series: "errors", "distances" or "phases"."""
+    """Figure of one kind of time series: "errors", "distances", "phases" or, for a
+    fixed-wing run, "turn-rate"."""
     from matplotlib.figure import Figure
 
     if kind not in KINDS:
         raise ValueError(f"kind = {kind!r} must be one of {', '.join(KINDS)}")
+    if kind not in kinds_of(result):
+        raise ValueError(f"kind = {kind!r}: this run has no turn rates (a fixed-wing run has)")
     fig = Figure(figsize=(9.0, 6.0 if kind == "errors" else 4.5), dpi=100)
     if kind == "errors":
         ax_r, ax_s = fig.subplots(2, 1, sharex=True)
@@ -98,7 +120,7 @@ def series_figure(result: Result, kind: str) -> Figure:
         ax = ax_s
     else:
         ax = fig.add_subplot()
-        (_distances if kind == "distances" else _phases)(ax, result)
+        {"distances": _distances, "phases": _phases, "turn-rate": _turns}[kind](ax, result)
     ax.set_xlabel("t [s]")
     fig.suptitle(f"{title_name(result.scenario.name)}: {kind}")
     fig.tight_layout()

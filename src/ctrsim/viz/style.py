@@ -40,3 +40,17 @@ def drawn_rows(n: int, most: int) -> np.ndarray:
     last, so that drawing is bounded however long the run (the data are not changed)."""
     rows = np.arange(0, n, max(1, -(-n // most)))
     return rows if rows[-1] == n - 1 else np.append(rows, n - 1)
+
+
+def draw_wind(ax, s) -> None:
+    """The wind of scenario s (SPEC R18) as an arrow in the upper left corner of the
+    matplotlib axes ax, 0.08 of the axes for a wind of vbar, with its speed; nothing in
+    still air."""
+    wx, wy = s.wind.velocity
+    if (wx, wy) == (0.0, 0.0):
+        return
+    tip = (0.06 + 0.08 * wx / s.agents.speed, 0.94 + 0.08 * wy / s.agents.speed)
+    ax.annotate("", xy=tip, xytext=(0.06, 0.94), xycoords="axes fraction",
+                arrowprops={"arrowstyle": "-|>", "color": "tab:blue", "lw": 2})  # fmt: skip
+    ax.text(0.03, 0.86, f"wind {float(np.hypot(wx, wy)):.2g} m/s", transform=ax.transAxes,
+            fontsize=8, color="tab:blue")  # fmt: skip
