@@ -1,6 +1,6 @@
 """Simulation benchmark: bench-fig1 (both replan policies) against the reference engine,
-bench-fig1 with the phase-lock law against the paper's, bench-swarm (20 agents, 1000 x
-1000 cells), and the first run's numba compile cost.
+bench-fig1 with the phase-lock law and with fixed-wings against the paper's point model,
+bench-swarm (20 agents, 1000 x 1000 cells), and the first run's numba compile cost.
 
 Run on demand: python benchmarks/bench_sim.py [--fig1 PATH] [--no-reference] [--no-swarm]
 [--no-laws] [--no-compile] [--baseline TREE]. Every compiled run is timed in fresh
@@ -115,17 +115,26 @@ def bench_fig1(path: Path, reference: bool, repeats: int, baseline: Path | None,
             )
 
 
-def bench_laws(path: Path, repeats: int, rounds: int) -> None:
-    """bench-fig1 (on-change) with each formation law, in alternating fresh processes:
-    a law other than the paper's within 1.3x its wall time."""
+VARIANTS = {  # against the paper's law on the point model, in still air
+    "phase-lock law": {"formation.law": "phase-lock"},
+    "fixed-wing R_min 3 m": {"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 3.0},
+    "fixed-wing in wind 0.2 m/s": {"vehicle.model": "fixed-wing",
+                                   "vehicle.min_turn_radius": 3.0, "wind.velocity": [0.2, 0.0]},
+}  # fmt: skip
+
+
+def bench_variants(path: Path, repeats: int, rounds: int) -> None:
+    """bench-fig1 (on-change) with another law or vehicle model, in fresh processes
+    alternating with the paper's law on the point model: within 1.3x its wall time."""
     walls: dict[str, float] = {}
     for _ in range(rounds):
-        for law in ("paper", "phase-lock"):
-            r = child(str(path), {"formation.law": law}, repeats)
-            walls[law] = min(walls.get(law, r["wall"]), r["wall"])
-    print(f"bench-fig1 law phase-lock {walls['phase-lock']:7.3f} s against the paper law's "
-          f"{walls['paper']:.3f} s: {walls['phase-lock'] / walls['paper']:.3f}x "
-          "(target <= 1.3x)")  # fmt: skip
+        for name, overrides in {"paper": {}, **VARIANTS}.items():
+            r = child(str(path), overrides, repeats)
+            walls[name] = min(walls.get(name, r["wall"]), r["wall"])
+    for name in VARIANTS:
+        print(f"bench-fig1 {name:27s} {walls[name]:7.3f} s against the paper law's point "
+              f"model's {walls['paper']:.3f} s: {walls[name] / walls['paper']:.3f}x "
+              "(target <= 1.3x)")  # fmt: skip
 
 
 def bench_swarm(baseline: Path | None, rounds: int) -> None:
@@ -181,7 +190,7 @@ def main() -> None:
         bench_compile()
     bench_fig1(args.fig1, not args.no_reference, args.repeats, args.baseline, args.rounds)
     if not args.no_laws:
-        bench_laws(args.fig1, args.repeats, args.rounds)
+        bench_variants(args.fig1, args.repeats, args.rounds)
     if not args.no_swarm:
         bench_swarm(args.baseline, args.rounds)
 
