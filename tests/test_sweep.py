@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import sqlite3
@@ -23,6 +24,7 @@ from ctrsim.sweep import (
     read_rows,
     run_seed,
     run_sweep,
+    sweep_from_dict,
 )
 
 pytestmark = pytest.mark.slow
@@ -451,3 +453,18 @@ def test_a_read_only_store_is_refused_before_any_run(tmp_path, monkeypatch) -> N
     with pytest.raises(SweepError, match=r"results\.sqlite cannot be written"):
         run_sweep(load_sweep(path), out, workers=1, progress=None)
     assert runs == []
+
+
+def test_a_grid_may_vary_a_whole_optional_table() -> None:
+    """law-study varies [vehicle] whole (a point or fixed-wings of three turn radii):
+    16 points, each a valid scenario; a value that is not a table is refused."""
+    sweep = load_sweep("law-study")
+    assert len(sweep.points) == 16 and sweep.total == 320
+    vehicles = {json.dumps(p["vehicle"]) for p in sweep.points}
+    assert len(vehicles) == 4
+    rng = np.random.default_rng(0)
+    s = build_scenario(sweep, sweep.points[5], rng)
+    assert s.fixed_wing and s.min_turn_radius == 3.0 and s.wind.velocity == (0.3, 0.0)
+    with pytest.raises(SweepError, match="each value must be a table"):
+        sweep_from_dict({"runs_per_point": 1, "seed": 0, "generator": {},
+                         "grid": {"vehicle": ["fixed-wing"]}})  # fmt: skip

@@ -108,6 +108,9 @@ def _integer_at_least(data: dict[str, Any], key: str, low: int, problems: list[s
     return value
 
 
+TABLE_KEYS = ("vehicle", "wind")  # optional tables a grid may vary whole
+
+
 def _check_source(scenario: Any, generator: Any, problems: list[str]) -> None:
     """Exactly one of a scenario name or path and a [generator] table, each of its type."""
     if (scenario is None) == (generator is None):
@@ -127,8 +130,13 @@ def _grid_table(grid: Any, generator: Any, problems: list[str]) -> dict[str, Any
         if not isinstance(values, list) or not values:
             problems.append(f'grid."{key}" = {values!r} must be a non-empty list of values')
         section, _, name = key.partition(".")
-        if not name:
-            problems.append(f'grid."{key}": a key must be dotted, e.g. "sim.memory"')
+        if not name and key in TABLE_KEYS:
+            if isinstance(values, list) and not all(isinstance(v, dict) for v in values):
+                problems.append(f'grid."{key}" = {values!r}: each value must be a table, '
+                                'e.g. {model = "fixed-wing", min_turn_radius = 3.0}')  # fmt: skip
+        elif not name:
+            problems.append(f'grid."{key}": a key must be dotted, e.g. "sim.memory", or name '
+                            f"a whole optional table ({', '.join(TABLE_KEYS)})")  # fmt: skip
         elif section == "generator" and generator is None:
             problems.append(f'grid."{key}": generator keys need a [generator] table')
     return grid

@@ -13,7 +13,8 @@ METRIC_COLUMNS = (
     "formation_reached", "time_to_formation", "final_radius_error_max", "final_side_error_max",
     "min_interagent_distance", "min_obstacle_clearance", "steps_inside_obstacle", "replans",
     "no_path_events", "deadlocks", "path_length", "ranks", "sim_time", "steps", "wall_time",
-    "final_altitude_error_max", "formation_time_1pct", "slot_order_ok",
+    "final_altitude_error_max", "formation_time_1pct", "slot_order_ok", "max_turn_rate",
+    "turn_saturation_fraction", "ground_speed_min", "ground_speed_max",
 )  # fmt: skip
 
 

@@ -36,7 +36,36 @@ def summarise(
             "success_rate": sum(bool(r["formation_reached"]) for r in ok) / len(group),
             "deadlock_rate": sum((r["deadlocks"] or 0) > 0 for r in ok) / len(ok) if ok else None,
             "time_to_formation_mean": float(np.mean(times)) if times else None,
+            **_spread(ok),
         })  # fmt: skip
+    return out
+
+
+def _quartiles(values: list[float]) -> dict[str, float | None]:
+    """Median and interquartile range of values (None for none)."""
+    if not values:
+        return {"median": None, "iqr": None}
+    q1, q2, q3 = np.percentile(values, [25, 50, 75])
+    return {"median": float(q2), "iqr": float(q3 - q1)}
+
+
+def _spread(ok: list[dict[str, Any]]) -> dict[str, Any]:
+    """Over the completed runs: medians and IQRs of the formation times (of the runs that
+    reached them), the median final side error, the least inter-agent distance, the most
+    steps inside an obstacle and the mean turn saturation."""
+    out: dict[str, Any] = {}
+    for key in ("time_to_formation", "formation_time_1pct"):
+        stats = _quartiles([r[key] for r in ok if r.get(key) is not None])
+        out[f"{key}_median"], out[f"{key}_iqr"] = stats["median"], stats["iqr"]
+    sides = [r["final_side_error_max"] for r in ok if r.get("final_side_error_max") is not None]
+    out["final_side_error_median"] = float(np.median(sides)) if sides else None
+    gaps = [r["min_interagent_distance"] for r in ok if r.get("min_interagent_distance")]
+    out["min_interagent_distance_min"] = min(gaps) if gaps else None
+    out["steps_inside_obstacle_max"] = max((r.get("steps_inside_obstacle") or 0 for r in ok),
+                                           default=None)  # fmt: skip
+    turns = [r["turn_saturation_fraction"] for r in ok
+             if r.get("turn_saturation_fraction") is not None]  # fmt: skip
+    out["turn_saturation_mean"] = float(np.mean(turns)) if turns else None
     return out
 
 

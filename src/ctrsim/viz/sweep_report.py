@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -13,19 +14,32 @@ RATES = (("success_rate", "formation reached"), ("deadlock_rate", "runs with a d
          ("time_to_formation_mean", "mean time to formation [s]"))  # fmt: skip
 
 
+def _label(value: object) -> str:
+    """A grid value as a tick label: a table's values joined ("fixed-wing 3"), a stored
+    JSON table too, anything else as it is."""
+    if isinstance(value, str) and value.startswith("{"):
+        try:
+            value = json.loads(value)
+        except json.JSONDecodeError:
+            return value
+    if isinstance(value, dict):
+        return " ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value.values())
+    return str(value)
+
+
 def _dimension_figure(key: str, table: list[dict]):
     """Three panels: success rate, deadlock rate and mean time to formation against key."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(10.0, 3.2), dpi=100, layout="constrained")
     axes = fig.subplots(1, 3)
-    labels = [str(r[key]) for r in table]
+    labels = [_label(r[key]) for r in table]
     for ax, (metric, title) in zip(axes, RATES, strict=True):
         missing = [r[metric] is None for r in table]
         values = [0.0 if gap else r[metric] for r, gap in zip(table, missing, strict=True)]
         x = np.arange(len(table))
         ax.bar(x, values, color="tab:blue" if metric != "deadlock_rate" else "tab:red")
-        ax.set_xticks(x, labels)
+        ax.set_xticks(x, labels, rotation=20 if max(map(len, labels)) > 8 else 0)
         top = 1.0 if metric != "time_to_formation_mean" else max(max(values), 1.0) * 1.1
         ax.set_ylim(0.0, top)
         for k in np.flatnonzero(missing):  # nothing to show (no run formed): say so, not 0
