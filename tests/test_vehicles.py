@@ -217,3 +217,11 @@ def test_the_views_draw_headings_wind_and_turn_rates(windy) -> None:
     still = ctrsim.simulate(fig1(**{"sim.t_max": 5.0}))
     with pytest.raises(ValueError, match="no turn rates"):
         series_figure(still, "turn-rate")
+
+
+def test_the_detection_bound_counts_the_wind() -> None:
+    """In wind the ground speed reaches vbar + |w|, so r_d must exceed (vbar + |w|) dt."""
+    s = ctrsim.load_scenario("paper-fig1")
+    with_overrides(s, {"agents.detection_radius": 0.12, "sim.t_max": 1.0})
+    with pytest.raises(ctrsim.ScenarioError, match=r"\(agents.speed \+ \|wind.velocity\|\)"):
+        with_overrides(s, {"agents.detection_radius": 0.12, "wind.velocity": [0.3, 0.0]})

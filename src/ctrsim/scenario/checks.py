@@ -143,11 +143,14 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
                 f"{key} = {_fmt(v)} must exceed agents.speed * sim.dt = {_fmt(step)} "
                 "(SPEC section 6)"
             )
-    if a.detection_radius > 0 and not step < a.detection_radius:
+    wind = math.hypot(*s.wind.velocity)  # the ground speed reaches speed + |w|
+    reach = (a.speed + wind) * sim.dt
+    if a.detection_radius > 0 and not reach < a.detection_radius:
+        by = "agents.speed * sim.dt" if wind == 0 else "(agents.speed + |wind.velocity|) * sim.dt"
         p.append(
-            f"agents.detection_radius = {_fmt(a.detection_radius)} must exceed agents.speed * "
-            f"sim.dt = {_fmt(step)}: an agent must see every obstacle cell it can enter in one "
-            "step (SPEC R1)"
+            f"agents.detection_radius = {_fmt(a.detection_radius)} must exceed {by} = "
+            f"{reach:g}: an agent must see every obstacle cell it can enter in one step "
+            "(SPEC R1)"
         )
     if 0 < sim.deadlock_window < 10 * sim.dt:
         p.append(
