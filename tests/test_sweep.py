@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import ctrsim
 import ctrsim.sim
 from ctrsim.cli import main
 from ctrsim.sweep import (
@@ -458,12 +459,12 @@ def test_a_read_only_store_is_refused_before_any_run(tmp_path, monkeypatch) -> N
 def test_a_grid_may_vary_a_whole_optional_table() -> None:
     """law-study varies [vehicle] whole (a point or fixed-wings of three turn radii):
     16 points, each a valid scenario; a value that is not a table is refused."""
-    sweep = load_sweep("law-study")
+    with pytest.warns(ctrsim.ScenarioWarning, match="circle of radius 5.5 m"):  # phase-lock 5 m
+        sweep = load_sweep("law-study")
     assert len(sweep.points) == 16 and sweep.total == 320
     vehicles = {json.dumps(p["vehicle"]) for p in sweep.points}
     assert len(vehicles) == 4
-    rng = np.random.default_rng(0)
-    s = build_scenario(sweep, sweep.points[5], rng)
+    s = build_scenario(sweep, sweep.points[5], np.random.default_rng(0))
     assert s.fixed_wing and s.min_turn_radius == 3.0 and s.wind.velocity == (0.3, 0.0)
     with pytest.raises(SweepError, match="each value must be a table"):
         sweep_from_dict({"runs_per_point": 1, "seed": 0, "generator": {},

@@ -110,7 +110,7 @@ def test_the_point_model_in_still_air_is_the_papers(windy) -> None:
     ({**FIXED, "vehicle.turn_time_constant": -1.0}, "turn_time_constant = -1 must be >= 0"),
     ({"wind.velocity": [0.8, 0.6]}, "has a speed of 1 m/s; it must be < agents.speed = 1"),
     ({"wind.gust": -0.1}, "wind.gust = -0.1 must be >= 0"),
-    ({"agents.headings": [0.0, 90.0]}, "agents.headings has 2 values; one per agent"),
+    ({**FIXED, "agents.headings": [0.0, 90.0]}, "agents.headings has 2 values; one per agent"),
     ({**FIXED, "vehicle.min_turn_radius": 6.0, "formation.law": "phase-lock"},
      "leaves a smallest circle of 5.5 m, not above R_min = 6"),
 ])  # fmt: skip
@@ -225,3 +225,98 @@ def test_the_detection_bound_counts_the_wind() -> None:
     with_overrides(s, {"agents.detection_radius": 0.12, "sim.t_max": 1.0})
     with pytest.raises(ctrsim.ScenarioError, match=r"\(agents.speed \+ \|wind.velocity\|\)"):
         with_overrides(s, {"agents.detection_radius": 0.12, "wind.velocity": [0.3, 0.0]})
+
+
+# ------------------------------------------------------------------ found in review
+
+
+def test_a_stopped_fixed_wing_run_keeps_the_heading_of_its_last_step() -> None:
+    """Stopped at step 800 after its move: heading[800] is the one flown from step 800
+    (not the state after it), so the turn rate from the headings stays within omega_max."""
+    s = ctrsim.load_scenario("fixed-wing-fig1")
+    full = ctrsim.simulate(with_overrides(s, {"sim.t_max": 100.0}))
+
+    def stop(step: int, steps: int) -> None:
+        if step == 800:
+            raise RuntimeError("stop")
+
+    cut = ctrsim.simulate(s, progress=stop)
+    assert cut.heading[-1].tobytes() == full.heading[800].tobytes()
+    assert cut.metrics()["max_turn_rate"] <= s.max_turn_rate * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("where", ["before", "after"])
+def test_a_ctrl_c_inside_a_take_neither_loses_nor_repeats_steps(where: str, monkeypatch) -> None:
+    """A KeyboardInterrupt as the recorder hands a block to the Tally (before or after
+    the Tally took it): the figures at the end are those of a clean run."""
+    from ctrsim.metrics import Tally
+    from ctrsim.recording import Recorder
+
+    s = fig1(**{"sim.record_every": 10, "sim.t_max": 300.0})
+    clean = ctrsim.simulate(s)
+    positions = clean.positions
+    full = ctrsim.simulate(with_overrides(s, {"sim.record_every": 1}))
+    add = Tally.add
+    calls = []
+
+    def interrupted(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1 and where == "before":
+            raise KeyboardInterrupt
+        add(self, *args, **kwargs)
+        if len(calls) == 1:
+            raise KeyboardInterrupt
+
+    rec = Recorder(s)
+    monkeypatch.setattr(Tally, "add", interrupted)
+    nan = np.full((3001, 3), np.nan)
+    with pytest.raises(KeyboardInterrupt):
+        rec.take(full.positions, full.phase, full.heading, nan, 0)
+    figures = rec.finish()["streamed"]
+    assert figures == clean.streamed
+    assert positions.tobytes() == rec.positions.tobytes()
+
+
+@pytest.mark.parametrize(("changes", "message"), [
+    ({"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 1e-320}, "omega_max \\* sim.dt"),
+    ({"vehicle.model": "fixed-wing", "vehicle.max_bank": 89.99999999}, "omega_max \\* sim.dt"),
+    ({"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 0.03}, "must be at most pi/2"),
+    ({"sim.seed": -1}, r"sim.seed = -1 must lie in \[0, 2\^63\)"),
+    ({"agents.headings": [0.0, 90.0, 180.0]}, "agents.headings is only meaningful with"),
+])  # fmt: skip
+def test_what_review_found_is_refused(changes, message: str) -> None:
+    with pytest.raises(ctrsim.ScenarioError, match=message):
+        with_overrides(ctrsim.load_scenario("paper-fig1"), changes)
+
+
+def test_headings_are_wrapped_and_the_phase_lock_circle_warns_in_wind() -> None:
+    s = fig1(**FIXED, **{"agents.headings": [720.0, -540.0, 190.0]})
+    assert s.initial_headings == pytest.approx((0.0, math.pi, math.radians(-170.0)))
+    with pytest.warns(ctrsim.ScenarioWarning, match="circle of radius 5.5 m"):
+        with_overrides(ctrsim.load_scenario("paper-fig1"), {
+            "vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 5.0,
+            "formation.law": "phase-lock", "wind.velocity": [0.2, 0.0]})  # fmt: skip
+
+
+def test_a_fixed_wing_run_stopped_at_once_has_no_turn_rate_series(tmp_path) -> None:
+    from ctrsim.viz.series import kinds_of
+
+    def stop(step: int, steps: int) -> None:
+        raise RuntimeError("stop")
+
+    r = ctrsim.simulate(fig1(**FIXED), progress=stop)
+    assert len(r.t) == 1 and len(r.turn_rate) == 0
+    assert "turn-rate" not in kinds_of(r)
+    r.save(tmp_path)
+    assert "turn-rate" not in kinds_of(ctrsim.Result.load(tmp_path))
+
+
+def test_each_sweep_run_with_gusts_draws_its_own_seed() -> None:
+    from ctrsim.sweep import build_scenario, run_seed, sweep_from_dict
+
+    sweep = sweep_from_dict({"runs_per_point": 3, "seed": 1, "scenario": "paper-fig1",
+                             "grid": {"wind.gust": [0.05]}})  # fmt: skip
+    seeds = {build_scenario(sweep, sweep.points[0],
+                            np.random.default_rng(run_seed(sweep, 0, r))).sim.seed
+             for r in range(3)}  # fmt: skip
+    assert len(seeds) == 3

@@ -111,6 +111,11 @@ class Tally:
         if whole < m:
             self._hold_back(self._pack(rows, whole, m))
 
+    @property
+    def received(self) -> int:
+        """Steps taken so far (worked on or held back)."""
+        return self.rows + self.held
+
     def _pack(self, rows: tuple, a: int, b: int) -> np.ndarray:
         """Steps a .. b - 1 as one array (b - a, n (dim + 2)): positions, headings and
         turn rates side by side, nan where not known."""

@@ -53,10 +53,11 @@ class Recorder:
         self.positions = np.empty((rows, s.n_agents, s.dim))
         self.phase = np.empty((rows, s.n_agents), np.int8)
         self.heading = np.empty((rows, s.n_agents))
-        self.turn = np.empty((rows, s.n_agents))
+        self.turn = np.empty((rows if s.fixed_wing else 1, s.n_agents))  # fixed-wing only
         self.filled = 0
         self.next = 0  # the first step not yet taken
         self.tally = Tally(s)
+        self.block: tuple = (0, np.empty((0, s.n_agents, s.dim)), None, None)
 
     def take(self, positions: np.ndarray, phase: np.ndarray, heading: np.ndarray,
              turn: np.ndarray, first: int) -> None:  # fmt: skip
@@ -65,25 +66,37 @@ class Recorder:
         run's last step is nan)."""
         if first != self.next:
             raise ValueError(f"step {first} taken where step {self.next} is due")
-        self.tally.add(positions, heading, turn)
         offset = -first % self.every  # the first row whose step is a multiple of every
         rows = slice(offset, None, self.every)
         m = len(positions[rows])
-        for kept, taken in ((self.positions, positions), (self.phase, phase),
-                            (self.heading, heading), (self.turn, turn)):  # fmt: skip
+        arrays = [(self.positions, positions), (self.phase, phase), (self.heading, heading)]
+        if self.s.fixed_wing:
+            arrays.append((self.turn, turn))
+        for kept, taken in arrays:
             kept[self.filled : self.filled + m] = taken[rows]
+        self.last = tuple(taken[-1].copy() for _, taken in arrays)
         self.filled += m
+        self.block = (first, positions, heading, turn)
         self.next = first + len(positions)
-        self.last = (positions[-1].copy(), phase[-1].copy(), heading[-1].copy(), turn[-1].copy())
+        self._feed()
+
+    def _feed(self) -> None:
+        """Give the Tally the rows of the last block it has not had: all of them, or
+        those a Ctrl-C in the middle of the last take kept from it."""
+        first, positions, heading, turn = self.block
+        done = self.tally.received - first
+        if done < len(positions):
+            self.tally.add(positions[done:], heading[done:], turn[done:])
 
     def finish(self) -> dict[str, Any]:
         """The Result's fields of what was taken: t (T,), positions (T, n, dim), phase
         (T, n), heading (T, n), turn_rate (T - 1, n; fixed-wing only, else None) and the
         streamed figures; the last step taken is kept whatever its number."""
+        self._feed()
         last = self.next - 1
         if last % self.every:
             for kept, value in zip((self.positions, self.phase, self.heading, self.turn),
-                                   self.last, strict=True):  # fmt: skip
+                                   self.last, strict=False):  # fmt: skip
                 kept[self.filled] = value
             self.filled += 1
         rows = slice(0, self.filled)

@@ -221,8 +221,8 @@ class _ReferenceRun:
         self.phase_log = np.empty((s.steps + 1, self.n), np.int8)
         self.heading_log = np.empty((s.steps + 1, self.n))
         self.turn_log = np.full((s.steps + 1, self.n), np.nan)
-        given = s.agents.headings
-        self.psi = [math.radians(h) for h in given] if given else [math.nan] * self.n
+        given = s.initial_headings
+        self.psi = list(given) if given else [math.nan] * self.n
         self.omega = [0.0] * self.n
         self.gusts = np.random.default_rng(s.sim.seed) if s.wind.gust > 0 else None
         self.window = max(1, round(s.sim.deadlock_window / s.sim.dt))

@@ -162,10 +162,13 @@ class Run:
                       wall_time=wall_time, timings=self.timings, **fields)  # fmt: skip
 
     def stopped_at(self, last: int) -> None:
-        """Step last is where the run stopped: its phases and headings as they are."""
+        """Step last is where the run stopped: its phases as they are, and, if the step
+        did not get to move its agents, the headings they have (a step that moved them
+        wrote its heading already; the vehicles' state is then the next step's)."""
         trajectory, rows = self.state.trajectory, len(self.state.trajectory.phase)
         trajectory.phase[last % rows] = self.state.team.phase
-        trajectory.heading[last % rows] = self.state.craft.psi
+        if int(self.state.log.cursor[STEP]) == last:
+            trajectory.heading[last % rows] = self.state.craft.psi
         trajectory.turn_rate[last % len(trajectory.turn_rate)] = np.nan
 
 

@@ -230,10 +230,11 @@ def params_of(s: Scenario) -> Params:
 
 
 def new_craft(s: Scenario, gust_rows: int) -> Craft:
-    """Headings from agents.headings (degrees) or none yet; no turn; no gusts drawn."""
+    """Headings from agents.headings (Scenario.initial_headings) or none yet (nan); no
+    turn; no gusts drawn."""
     n = s.n_agents
-    given = s.agents.headings
-    psi = np.radians(np.asarray(given, np.float64)) if given is not None else np.full(n, np.nan)
+    given = s.initial_headings
+    psi = np.array(given, np.float64) if given is not None else np.full(n, np.nan)
     return Craft(psi=psi, omega=np.zeros(n), gusts=np.zeros((gust_rows, n, 2)))
 
 

@@ -164,6 +164,8 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
                  f"{MAX_STEPS}")  # fmt: skip
     elif grid_ok and sim.t_max > 0 and 1 <= sim.record_every <= MAX_STEPS:
         _check_memory(s, p)
+    if not 0 <= sim.seed < 2**63:
+        p.append(f"sim.seed = {sim.seed} must lie in [0, 2^63) (the gusts' seed)")
     if not 1 <= sim.record_every <= MAX_STEPS:
         p.append(f"sim.record_every = {sim.record_every} must lie in [1, {MAX_STEPS}] (keep "
                  "every k-th step)")  # fmt: skip

@@ -212,6 +212,14 @@ class Scenario:
         return self.agents.speed / self.min_turn_radius if self.fixed_wing else math.inf
 
     @property
+    def initial_headings(self) -> tuple[float, ...] | None:
+        """agents.headings in radians, wrapped into (-pi, pi] (None when not given)."""
+        given = self.agents.headings
+        if given is None:
+            return None
+        return tuple(math.radians(h - 360.0 * math.ceil((h - 180.0) / 360.0)) for h in given)
+
+    @property
     def turn_lag(self) -> float:
         """exp(-dt / tau) of the fixed-wing's first-order turn lag (SPEC R16); 0 without
         one (tau = 0 or not given: the turn rate follows its command at once)."""

@@ -38,7 +38,10 @@ def check_vehicle(s: Scenario, p: list[str]) -> None:
     if w.gust < 0:
         p.append(f"wind.gust = {_fmt(w.gust)} must be >= 0 (the sigma of the gusts, m/s)")
     headings = s.agents.headings
-    if headings is not None and len(headings) != s.n_agents:
+    if headings is not None and not s.fixed_wing:
+        p.append('agents.headings is only meaningful with vehicle.model = "fixed-wing" (the '
+                 "point model turns at once)")  # fmt: skip
+    elif headings is not None and len(headings) != s.n_agents:
         p.append(f"agents.headings has {len(headings)} values; one per agent "
                  f"({s.n_agents} starts) is needed")  # fmt: skip
 
@@ -54,6 +57,14 @@ def _check_fixed_wing(s: Scenario, p: list[str]) -> None:
         return
     if v.max_bank is not None and not 0 < v.max_bank < 90:
         p.append(f"vehicle.max_bank = {_fmt(v.max_bank)} must lie in (0, 90) degrees")
+        return
+    turn = s.max_turn_rate * s.sim.dt
+    if not turn <= math.pi / 2:
+        p.append(
+            f"vehicle: omega_max * sim.dt = {turn:.3g} rad (R_min = {s.min_turn_radius:.3g} m) "
+            "must be at most pi/2: a step would turn the heading by more than a quarter turn "
+            "(shrink sim.dt or widen the turn)"
+        )
         return
     if v.heading_gain is not None and not v.heading_gain > 0:
         p.append(f"vehicle.heading_gain = {_fmt(v.heading_gain)} must be > 0 (k_psi, 1/s)")
@@ -76,11 +87,18 @@ def _check_fixed_wing(s: Scenario, p: list[str]) -> None:
 
 
 def circle_turn_rate(s: Scenario) -> float:
-    """The largest turn rate (rad/s) a steady circle of radius L_g needs in the wind:
-    (vbar + |w|)^2 / (vbar L_g), where the ground track runs downwind (SPEC R18b; the
-    derivation is in the README's "Fixed-wing aircraft and wind")."""
+    """The largest turn rate (rad/s) a steady circle of radius r needs in the wind:
+    (vbar + |w|)^2 / (vbar r), where the ground track runs downwind (SPEC R18b; the
+    derivation is in the README's "Fixed-wing aircraft and wind"), for the smallest
+    circle a follower flies."""
     speed, wind = s.agents.speed, math.hypot(*s.wind.velocity)
-    return (speed + wind) ** 2 / (speed * s.formation.radius)
+    return (speed + wind) ** 2 / (speed * smallest_circle(s))
+
+
+def smallest_circle(s: Scenario) -> float:
+    """The tightest circle a follower flies (m): L_g, or L_g - u_max with phase-lock."""
+    f = s.formation
+    return f.radius - s.max_radius_offset if f.law == "phase-lock" else f.radius
 
 
 def warn_wind_circle(s: Scenario) -> None:
@@ -88,7 +106,7 @@ def warn_wind_circle(s: Scenario) -> None:
     omega_max downwind."""
     if s.fixed_wing and circle_turn_rate(s) > s.max_turn_rate:
         warnings.warn(
-            f"{s.name}: a steady circle of radius L_g = {s.formation.radius:g} m in a wind of "
+            f"{s.name}: a steady circle of radius {smallest_circle(s):g} m in a wind of "
             f"{math.hypot(*s.wind.velocity):g} m/s needs up to {circle_turn_rate(s):.4g} rad/s "
             f"downwind, more than omega_max = {s.max_turn_rate:.4g} rad/s (SPEC R18b): the "
             "formation will not hold there",

@@ -100,8 +100,9 @@ def _turns(ax, result: Result) -> None:
 
 
 def kinds_of(result: Result) -> tuple[str, ...]:
-    """The kinds of series a run has: "turn-rate" only for a fixed-wing run."""
-    return KINDS if result.turn_rate is not None else KINDS[:-1]
+    """The kinds of series a run has: "turn-rate" only for a fixed-wing run of a step or
+    more."""
+    return KINDS if result.turn_rate is not None and len(result.turn_rate) else KINDS[:-1]
 
 
 def series_figure(result: Result, kind: str) -> Figure:

@@ -39,7 +39,7 @@ def drawn_rows(n: int, most: int) -> np.ndarray:
     """Which of n samples a curve draws: every ceil(n / most)-th from the first, and the
     last, so that drawing is bounded however long the run (the data are not changed)."""
     rows = np.arange(0, n, max(1, -(-n // most)))
-    return rows if rows[-1] == n - 1 else np.append(rows, n - 1)
+    return rows if n == 0 or rows[-1] == n - 1 else np.append(rows, n - 1)
 
 
 def draw_wind(ax, s) -> None:
