@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .kernels import fixed_wing_kernel
+from .kernels import displace, fixed_wing_kernel
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
@@ -21,10 +21,7 @@ def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row):
             command[i, 0], command[i, 1], psi[i], omega[i], params.wind_x, params.wind_y,
             params.wind_x + blow[i, 0], params.wind_y + blow[i, 1], params.heading_gain,
             params.omega_max, params.lag, dt)  # fmt: skip
-        nxt[i, 0] = p[i, 0] + dx
-        nxt[i, 1] = p[i, 1] + dy
-        if p.shape[1] == 3:
-            nxt[i, 2] = p[i, 2] + dt * command[i, 2]
+        displace(p, nxt, i, dx, dy, command, dt)
         heading_row[i] = flown
         turn_row[i] = rate
         psi[i] = after

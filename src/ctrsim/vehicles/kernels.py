@@ -80,3 +80,13 @@ def fixed_wing_kernel(
     rate = turn_kernel(psi, omega, psi_d, gain, omega_max, lag)
     dx, dy, after = arc_kernel(psi, rate, airspeed, dt)
     return dx + dt * ex, dy + dt * ey, psi, rate, after
+
+
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def displace(p, nxt, i, dx, dy, command, dt):
+    """Agent i's position after the step into nxt: p moved by (dx, dy) in the plane and,
+    in 3D, by the command's climb (m/s) times dt."""
+    nxt[i, 0] = p[i, 0] + dx
+    nxt[i, 1] = p[i, 1] + dy
+    if p.shape[1] == 3:
+        nxt[i, 2] = p[i, 2] + dt * command[i, 2]

@@ -7,7 +7,7 @@ import math
 
 from numba import njit
 
-from .kernels import point_kernel
+from .kernels import displace, point_kernel
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
@@ -26,9 +26,6 @@ def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row):
             dx, dy, h = point_kernel(command[i, 0], command[i, 1], params.wind_x,
                                      params.wind_y, params.wind_x + blow[i, 0],
                                      params.wind_y + blow[i, 1], dt)  # fmt: skip
-            nxt[i, 0] = p[i, 0] + dx
-            nxt[i, 1] = p[i, 1] + dy
-            if p.shape[1] == 3:
-                nxt[i, 2] = p[i, 2] + dt * command[i, 2]
+            displace(p, nxt, i, dx, dy, command, dt)
         heading_row[i] = h
         psi[i] = h
