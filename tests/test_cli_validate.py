@@ -261,3 +261,45 @@ def test_module_help_and_validate_help(tmp_path):
     assert val.returncode == 0, val.stderr
     assert "FILE" in val.stdout
     assert "built-in name or path" in val.stdout
+
+
+def test_a_folder_named_like_a_built_in_does_not_hide_it(tmp_path, monkeypatch, capsys):
+    """`ctrsim run paper-fig1 --out paper-fig1` leaves a folder paper-fig1 in the working
+    directory; the built-in still loads and `ctrsim list` still lists (it said "no such
+    scenario file"). A folder of another name, or a missing .toml, is still an error."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "paper-fig1").mkdir()
+    (tmp_path / "mine").mkdir()
+    assert ctrsim.load_scenario("paper-fig1").name == "paper-fig1"
+    assert main(["list"]) == 0
+    assert main(["validate", "mine"]) == 2
+    assert main(["validate", "paper-fig1.toml"]) == 2
+    assert "no such scenario file" in capsys.readouterr().err
+
+
+def test_list_into_a_closed_pipe_ends_quietly() -> None:
+    """`ctrsim list | head -1`: exit 0 and nothing on stderr (it printed Broken pipe).
+    The pipe's reading end is closed before ctrsim writes, so the write must fail."""
+    import os
+
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        done = subprocess.run([sys.executable, "-m", "ctrsim", "list"], stdout=write,
+                              stderr=subprocess.PIPE, timeout=60)  # fmt: skip
+    finally:
+        os.close(write)
+    assert done.returncode == 0
+    assert done.stderr.decode() == ""
+
+
+def test_an_invalid_sweep_file_exits_2_with_its_problems_on_lines(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text('runs_per_point = 0\nseed = -1\nscenario = "paper-fig1"\n')
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "\\n" not in err
+    assert [line.strip()[:16] for line in err.splitlines()[1:]] == [
+        "- runs_per_point",
+        "- seed = -1 must",
+    ]

@@ -1105,3 +1105,14 @@ def test_key_and_bound_problems_reported_together():
     assert "sim.memory = 'statc'" in joined
     assert "target.position = [5000, 1] lies outside" in joined
     assert not any("detection_radius =" in p for p in problems)
+
+
+def test_a_misspelt_key_or_table_gets_the_closest_known_one():
+    """`detection_raduis` -> detection_radius, `[simulation]` -> sim; known top-level keys
+    are listed in a fixed order."""
+    text = BASE_TOML.replace("detection_radius =", "detection_raduis =").replace(
+        "[sim]", "[simulation]")  # fmt: skip
+    problems = _problems(text)
+    _assert_reported(problems, "agents.detection_raduis", "did you mean detection_radius?")
+    order = "(known: name, description, world, target, formation, agents, sim"
+    _assert_reported(problems, "simulation: unknown top-level key", "did you mean sim?", order)

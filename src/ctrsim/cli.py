@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import sys
 import textwrap
@@ -14,6 +15,7 @@ from pathlib import Path
 from . import __version__
 from .errors import CtrsimError, ScenarioError, ScenarioWarning
 from .scenario import builtin_names, load_scenario, with_overrides
+from .sweep.spec import SweepError
 from .terminal import folder_name, print_problems, printable, show_warning
 from .viz.series import KINDS
 
@@ -370,9 +372,13 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         print_problems(exc)
         return EXIT_INVALID
+    except BrokenPipeError:  # `ctrsim list | head`: the reader has gone; end quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except (OSError, CtrsimError, ValueError) as exc:
-        print(f"ctrsim: {printable(str(exc))}", file=sys.stderr)
-        return EXIT_FAILED
+        lines = str(exc).splitlines() or [""]  # one escaped line each, kept as lines
+        print("ctrsim: " + "\n".join(printable(line) for line in lines), file=sys.stderr)
+        return EXIT_INVALID if isinstance(exc, SweepError) else EXIT_FAILED
     except KeyboardInterrupt:
         print("ctrsim: interrupted; what finished is stored (a sweep resumes when run again)",
               file=sys.stderr)  # fmt: skip

@@ -9,7 +9,7 @@ from typing import Any
 from ..errors import ScenarioError
 from .checks import _check_bounds, _warn_obstacles_near_target
 from .model import Agents, Formation, Obstacle, Scenario, Sim, Target, Vehicle, Wind, World
-from .reader import _Reader, packaged_names, read_toml_source
+from .reader import _Reader, did_you_mean, packaged_names, read_toml_source
 
 _SECTIONS: dict[str, type] = {
     "world": World,
@@ -23,10 +23,11 @@ _SECTIONS: dict[str, type] = {
 def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scenario:
     """Build and validate a Scenario from parsed TOML data; raise ScenarioError on any problem."""
     reader = _Reader()
-    known = {"name", "description", "obstacles", "vehicle", "wind", *_SECTIONS}
+    known = ("name", "description", *_SECTIONS, "vehicle", "wind", "obstacles")
     for key in data:
         if key not in known:
-            reader.problems.append(f"{key}: unknown top-level key (known: {', '.join(known)})")
+            reader.problems.append(f"{key}: unknown top-level key{did_you_mean(key, known)} "
+                                   f"(known: {', '.join(known)})")  # fmt: skip
     name = data.get("name")
     if name is None:
         reader.problems.append("name: missing required key")

@@ -9,7 +9,9 @@ the name of one shipped in a data folder of ctrsim (scenarios/, sweeps/).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
+from collections.abc import Iterable
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -161,7 +163,8 @@ class _Reader:
         for key in raw:
             if key not in fields:
                 known = ", ".join(fields)
-                self.problems.append(f"{path}.{key}: unknown key (known keys: {known})")
+                self.problems.append(f"{path}.{key}: unknown key{did_you_mean(key, fields)} "
+                                     f"(known keys: {known})")  # fmt: skip
         values: dict[str, Any] = {}
         for name, f in fields.items():
             value = None
@@ -189,6 +192,17 @@ _STAND_IN = {
 }
 
 
+def did_you_mean(name: str, known: Iterable[str]) -> str:
+    """ "; did you mean X?" for the known name closest to a misspelt one, or "": a known
+    name the misspelt one starts with or abbreviates (`simulation` for `sim`), else the
+    closest by difflib."""
+    name, known = str(name), list(known)
+    prefixes = [k for k in known if min(len(k), len(name)) >= 3
+                and (name.startswith(k) or k.startswith(name))]  # fmt: skip
+    close = prefixes[:1] or difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+    return f"; did you mean {close[0]}?" if close else ""
+
+
 def packaged_names(folder: str) -> list[str]:
     """Names of the .toml files shipped in one of ctrsim's data folders."""
     entries = (resources.files("ctrsim") / folder).iterdir()
@@ -198,16 +212,18 @@ def packaged_names(folder: str) -> list[str]:
 def read_toml_source(path_or_name: str | Path, folder: str) -> tuple[bytes, str] | None:
     """(bytes, source) of a .toml path or of a name shipped in folder; None if neither.
 
-    A path that looks like a file (ends in .toml, or exists) but is not one raises
-    FileNotFoundError.
+    A file is read as a path; a name ending in .toml that is no file raises
+    FileNotFoundError; so does an existing folder, unless a built-in has its name (a run
+    folder written as `--out paper-fig1` does not hide the built-in paper-fig1).
     """
     text_path = str(path_or_name)
     path = Path(text_path)
-    if path.suffix == ".toml" or path.exists():
-        if not path.is_file():
-            raise FileNotFoundError(text_path)
+    if path.is_file():
         return path.read_bytes(), text_path
-    if text_path in packaged_names(folder):
+    builtin = path.suffix != ".toml" and text_path in packaged_names(folder)
+    if not builtin and (path.suffix == ".toml" or path.exists()):
+        raise FileNotFoundError(text_path)
+    if builtin:
         data = (resources.files("ctrsim") / folder / f"{text_path}.toml").read_bytes()
         return data, f"built-in {text_path}"
     return None
