@@ -83,3 +83,30 @@ def test_console_script_runs_main_job(tmp_path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert "paper-fig1" in proc.stdout
     assert (tmp_path / "r" / "trajectory.png").exists()
+
+
+def test_ctrl_c_during_run_exits_130_and_keeps_the_steps(tmp_path, capsys, monkeypatch):
+    """A KeyboardInterrupt in the middle of the run: exit 130, and the run folder holds
+    the steps computed so far."""
+    import ctrsim.sim
+
+    advance, calls = ctrsim.sim.Run.advance, []
+
+    def interrupted(self, k_end):
+        calls.append(k_end)
+        if len(calls) == 4:
+            raise KeyboardInterrupt
+        advance(self, k_end)
+
+    monkeypatch.setattr(ctrsim.sim.Run, "advance", interrupted)
+    out = tmp_path / "run"
+    assert main(["run", "paper-fig1", "--out", str(out), "--set", "sim.t_max=50"]) == 130
+    assert "interrupted at t = 20" in capsys.readouterr().err
+    with np.load(out / "trajectory.npz") as data:
+        assert data["positions"].shape == (202, 3, 2)
+
+
+def test_list_shows_the_built_in_sweeps_too(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "law-study (sweep)" in out and "deadlock-study (sweep)" in out

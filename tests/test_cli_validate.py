@@ -197,10 +197,12 @@ def test_list_prints_each_builtin_with_its_description(name, capsys):
 
 
 def test_list_prints_one_entry_per_builtin(capsys):
-    """list prints exactly one entry per built-in and nothing to stderr."""
+    """list prints exactly one entry per built-in scenario and sweep, nothing to stderr."""
+    from ctrsim.sweep import builtin_sweeps
+
     main(["list"])
     out, err = capsys.readouterr()
-    assert sorted(_list_entries(out)) == ctrsim.builtin_names()
+    assert sorted(_list_entries(out)) == sorted(ctrsim.builtin_names() + builtin_sweeps())
     assert err == ""
 
 

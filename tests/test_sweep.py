@@ -269,8 +269,12 @@ def test_cli_sweep_report_and_csv(tmp_path, capsys) -> None:
     assert len((out / "runs.csv").read_text().splitlines()) == 9
 
 
-def test_progress_bar_shows_runs_rate_and_eta(tmp_path, capsys) -> None:
-    """The default progress bar reports runs done of the total, the rate and an ETA."""
+def test_progress_bar_shows_runs_rate_and_eta(tmp_path, capsys, monkeypatch) -> None:
+    """On a terminal the default progress bar reports runs done of the total, the rate
+    and an ETA; into a file or a pipe it writes nothing."""
+    run_sweep(load_sweep(_write(tmp_path, SMALL)), tmp_path / "piped", workers=1)
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
     run_sweep(load_sweep(_write(tmp_path, SMALL)), tmp_path / "out", workers=1)
     err = capsys.readouterr().err
     assert "1/8 runs" in err and "8/8 runs" in err

@@ -19,7 +19,7 @@ from .sweep.spec import SweepError
 from .terminal import folder_name, print_problems, printable, show_warning
 from .viz.series import KINDS
 
-EXIT_OK, EXIT_FAILED, EXIT_INVALID = 0, 1, 2
+EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 def _positive_int(text: str) -> int:
@@ -106,7 +106,12 @@ def cmd_run(args: argparse.Namespace) -> int:
 
         print(f"report            {write_report(out)}")
     if not result.completed:
-        for e in result.events_of("error"):
+        errors = result.events_of("error")
+        if any(e.detail.get("interrupted") for e in errors):  # Ctrl-C: the folder holds
+            print(f"interrupted at t = {errors[0].time:g}; the steps so far are in {out}",
+                  file=sys.stderr)  # fmt: skip
+            return EXIT_INTERRUPTED
+        for e in errors:
             print(f"error at t = {e.time:g}: {e.detail['message']}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
@@ -190,11 +195,17 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    """ctrsim list: the built-in scenarios with their descriptions, wrapped to the terminal."""
+    """ctrsim list: the built-in scenarios and sweeps with their descriptions, wrapped to
+    the terminal."""
+    from .sweep.spec import builtin_sweeps, load_sweep
+
     width = max(60, shutil.get_terminal_size((100, 24)).columns - 1)
-    for name in builtin_names():
-        head = f"{name:12s}  "
-        text = load_scenario(name).description
+    warnings.simplefilter("ignore", ScenarioWarning)  # listing is not running (main resets)
+    entries = [(name, load_scenario(name).description) for name in builtin_names()]
+    entries += [(f"{name} (sweep)", load_sweep(name).description) for name in builtin_sweeps()]
+    column = max(len(name) for name, _ in entries)
+    for name, text in entries:
+        head = f"{name:{column}s}  "
         print(
             textwrap.fill(
                 text,
@@ -382,7 +393,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("ctrsim: interrupted; what finished is stored (a sweep resumes when run again)",
               file=sys.stderr)  # fmt: skip
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

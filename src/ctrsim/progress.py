@@ -8,7 +8,10 @@ import sys
 def show_progress(
     done: int, total: int, label: str = "", suffix: str = "", width: int = 30
 ) -> None:
-    """Redraw `label [####....] done/total suffix` in place; end the line when done."""
+    """Redraw `label [####....] done/total suffix` in place and end the line when done,
+    on a terminal only: a log file or a pipe gets no stream of carriage returns."""
+    if not sys.stderr.isatty():
+        return
     filled = width * done // max(total, 1)
     end = "\n" if done >= total else ""
     sys.stderr.write(f"\r{label}[{'#' * filled}{'.' * (width - filled)}] {done}/{total}"
