@@ -320,3 +320,18 @@ def test_each_sweep_run_with_gusts_draws_its_own_seed() -> None:
                             np.random.default_rng(run_seed(sweep, 0, r))).sim.seed
              for r in range(3)}  # fmt: skip
     assert len(seeds) == 3
+
+
+def test_no_final_formation_is_drawn_where_none_was_reached() -> None:
+    """fixed-wing-fig1 does not form: no "final formation" polygon; paper-fig1 does; the
+    axes carry their units."""
+    from ctrsim.viz.plot import trajectory_figure
+
+    def labels(result) -> list[str]:
+        return trajectory_figure(result).axes[0].get_legend_handles_labels()[1]
+
+    failed = ctrsim.simulate(ctrsim.load_scenario("fixed-wing-fig1"))
+    assert "final formation" not in labels(failed)
+    formed = ctrsim.simulate(ctrsim.load_scenario("paper-fig1"))
+    assert "final formation" in labels(formed)
+    assert trajectory_figure(formed).axes[0].get_xlabel() == "x [m]"

@@ -32,7 +32,7 @@ def _errors(ax_r, ax_s, result: Result) -> None:
                  label="tolerance")  # fmt: skip
     ax_r.set_yscale("symlog", linthresh=0.01)
     ax_r.set_ylim(bottom=0.0)
-    ax_r.set_ylabel("| ||p_i - p_g|| - L_g |")
+    ax_r.set_ylabel("| ||p_i - p_g|| - L_g | [m]")
     ax_r.legend(fontsize=7, ncol=2, loc="upper right")
     side = side_errors(result.positions[take], target, s.side)
     ax_s.plot(t, side.max(axis=1), color="tab:red", linewidth=1.0, label="largest side error")
@@ -40,7 +40,7 @@ def _errors(ax_r, ax_s, result: Result) -> None:
     ax_s.axhline(tol * s.side, color="black", linestyle="--", linewidth=0.8, label="tolerance")
     ax_s.set_yscale("symlog", linthresh=0.01)
     ax_s.set_ylim(bottom=0.0)
-    ax_s.set_ylabel("| ||p_i - p_j|| - l |, neighbours")
+    ax_s.set_ylabel("| ||p_i - p_j|| - l |, neighbours [m]")
     ax_s.legend(fontsize=7, loc="upper right")
 
 
@@ -58,7 +58,7 @@ def _distances(ax, result: Result) -> None:
                label=f"l_a - eps_a = {bound:.3g}")  # fmt: skip
     ax.axhline(s.side, color="gray", linestyle=":", linewidth=1.0, label=f"l = {s.side:.3g}")
     ax.set_yscale("log")
-    ax.set_ylabel("||p_i - p_j||")
+    ax.set_ylabel("||p_i - p_j|| [m]")
     ax.legend(fontsize=7, ncol=3, loc="upper right")
 
 
