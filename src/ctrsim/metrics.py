@@ -57,6 +57,12 @@ def formation_ok(
     return r_ok & s_ok
 
 
+def wrapped(angles: np.ndarray) -> np.ndarray:
+    """Angles (rad, any shape) wrapped into [-pi, pi) (numpy; ctrsim.angles.wrap_kernel
+    is the compiled form, into (-pi, pi], for the step)."""
+    return (angles + np.pi) % (2.0 * np.pi) - np.pi
+
+
 CHUNK_ROWS = 4096  # steps a Tally takes at once: its temporaries stay a few MB
 SATURATED = 1e-6  # a turn rate within this share of omega_max counts as saturated (a
 # lagged turn rate only approaches its clipped command)
@@ -169,7 +175,7 @@ class Tally:
             self.ground = (min(self.ground[0], float(speeds.min())),
                            max(self.ground[1], float(speeds.max())))  # fmt: skip
         turns = np.diff(joined[:, n * dim : n * (dim + 1)], axis=0)
-        turns = np.abs((turns + np.pi) % (2.0 * np.pi) - np.pi) / self.s.sim.dt
+        turns = np.abs(wrapped(turns)) / self.s.sim.dt
         if np.isfinite(turns).any():
             self.turn_max = max(self.turn_max, float(np.nanmax(turns)))
         rates = np.abs(joined[1 if self.last is not None else 0 :, n * (dim + 1) :])
@@ -274,7 +280,7 @@ def slot_order_ok(s: Scenario, final: np.ndarray, rank: np.ndarray) -> bool:
     angle = np.arctan2(final[:, 1] - gy, final[:, 0] - gx)
     leader = angle[int(np.flatnonzero(rank == 1)[0])]
     want = leader - 2.0 * np.pi * (np.asarray(rank) - 1) / n
-    off = np.angle(np.exp(1j * (angle - want)))  # wrapped into [-pi, pi]
+    off = wrapped(angle - want)
     return bool(np.all(np.abs(off) <= s.sim.formation_tol * 2.0 * np.pi / n))
 
 

@@ -39,7 +39,6 @@ def plant(
     vehicles' state) are moved on in place. Also returns the heading flown from this
     step and the turn rates (n each)."""
     dt, (wx, wy) = s.sim.dt, s.wind.velocity
-    calm = s.wind.velocity == (0.0, 0.0) and s.wind.gust == 0.0
     out, heading, turn = p.copy(), [0.0] * s.n_agents, [0.0] * s.n_agents
     for i in range(s.n_agents):
         ex, ey = wx + gust[i, 0], wy + gust[i, 1]
@@ -48,7 +47,7 @@ def plant(
                 v[i, 0], v[i, 1], psi[i], omega[i], wx, wy, ex, ey, s.heading_gain,
                 s.max_turn_rate, s.turn_lag, dt)  # fmt: skip
             omega[i] = turn[i]
-        elif calm:
+        elif s.calm:
             out[i] = p[i] + dt * v[i]
             heading[i] = psi[i] = _atan2(v[i, 1], v[i, 0])
             continue
@@ -102,7 +101,7 @@ def transit(s: Scenario, agent: Any, p: np.ndarray, i: int, heading: tuple) -> t
     speed, (px, py) = s.agents.speed, (p[i, 0], p[i, 1])
     ax, ay = s.target.position
     if agent.plan is not None:
-        w, reach = agent.plan.targets, max(s.agents.eps_w, s.min_turn_radius)
+        w, reach = agent.plan.targets, s.waypoint_reach
         while agent.leg < len(w) and (
             _hypot(w[agent.leg, 0] - px, w[agent.leg, 1] - py) <= reach
             or (s.fixed_wing and agent.leg > 0

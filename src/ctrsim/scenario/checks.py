@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from ..errors import ScenarioWarning
 from ..recording import RING_STEPS, kept_count
+from .reader import fmt_value as _fmt
 from .vehicle_checks import check_vehicle, warn_wind_circle
 
 if TYPE_CHECKING:
@@ -24,12 +25,6 @@ def _on_grid(value: float, res: float) -> bool:
     """Is value an integer multiple of res (to 1e-9 relative)?"""
     q = value / res
     return math.isfinite(q) and abs(q - round(q)) <= 1e-9 * max(1.0, abs(q))
-
-
-def _fmt(v: Any) -> str:
-    if isinstance(v, tuple):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return f"{v:g}" if isinstance(v, float) else repr(v)
 
 
 def _check_bounds(s: Scenario) -> list[str]:

@@ -8,7 +8,18 @@ from typing import Any
 
 from ..errors import ScenarioError
 from .checks import _check_bounds, _warn_obstacles_near_target
-from .model import Agents, Formation, Obstacle, Scenario, Sim, Target, Vehicle, Wind, World
+from .model import (
+    OPTIONAL_TABLES,
+    Agents,
+    Formation,
+    Obstacle,
+    Scenario,
+    Sim,
+    Target,
+    Vehicle,
+    Wind,
+    World,
+)
 from .reader import _Reader, did_you_mean, packaged_names, read_toml_source
 
 _SECTIONS: dict[str, type] = {
@@ -23,7 +34,7 @@ _SECTIONS: dict[str, type] = {
 def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scenario:
     """Build and validate a Scenario from parsed TOML data; raise ScenarioError on any problem."""
     reader = _Reader()
-    known = ("name", "description", *_SECTIONS, "vehicle", "wind", "obstacles")
+    known = ("name", "description", *_SECTIONS, *OPTIONAL_TABLES, "obstacles")
     for key in data:
         if key not in known:
             reader.problems.append(f"{key}: unknown top-level key{did_you_mean(key, known)} "
@@ -108,7 +119,7 @@ def with_overrides(scenario: Scenario, overrides: dict[str, Any]) -> Scenario:
             data[section] = value
         elif isinstance(data.get(section), dict):
             data[section][key] = value
-        elif section in ("vehicle", "wind"):  # optional tables, absent at their defaults
+        elif section in OPTIONAL_TABLES:  # absent from to_dict() at their defaults
             data[section] = {key: value}
         else:
             problems.append(f"{dotted}: no such table [{section}] to set a key in")

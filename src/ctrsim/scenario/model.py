@@ -13,6 +13,7 @@ from .checks import _check_bounds, _warn_obstacles_near_target
 from .reader import dump_toml
 
 G = 9.80665  # m/s^2, for vehicle.max_bank (SPEC R16)
+OPTIONAL_TABLES = ("vehicle", "wind")  # tables a file may leave out (and a sweep vary whole)
 
 MEMORY_MODES = ("none", "static")  # SPEC R2
 REPLAN_POLICIES = ("on-change", "on-conflict")  # SPEC R6
@@ -220,6 +221,17 @@ class Scenario:
         return tuple(math.radians(h - 360.0 * math.ceil((h - 180.0) / 360.0)) for h in given)
 
     @property
+    def calm(self) -> bool:
+        """No wind and no gusts: the point model's velocity is its command (SPEC R16)."""
+        return self.wind.velocity == (0.0, 0.0) and self.wind.gust == 0.0
+
+    @property
+    def waypoint_reach(self) -> float:
+        """A waypoint counts reached within this (m): eps_w, for a fixed-wing
+        max(eps_w, R_min) (SPEC R18b)."""
+        return max(self.agents.eps_w, self.min_turn_radius)
+
+    @property
     def turn_lag(self) -> float:
         """exp(-dt / tau) of the fixed-wing's first-order turn lag (SPEC R16); 0 without
         one (tau = 0 or not given: the turn rate follows its command at once)."""
@@ -278,7 +290,7 @@ class Scenario:
         out: dict[str, Any] = {"name": self.name, "description": self.description}
         for section in ("world", "target", "formation", "agents", "sim"):
             out[section] = _table_to_dict(getattr(self, section))
-        for key in ("vehicle", "wind"):  # optional tables, left out when empty
+        for key in OPTIONAL_TABLES:  # left out when empty
             table = _table_to_dict(getattr(self, key))
             if table:
                 out[key] = table

@@ -192,6 +192,13 @@ _STAND_IN = {
 }
 
 
+def fmt_value(v: Any) -> str:
+    """A value as a problem message shows it: floats by %g, tuples as [a, b], else repr."""
+    if isinstance(v, tuple):
+        return "[" + ", ".join(fmt_value(x) for x in v) + "]"
+    return f"{v:g}" if isinstance(v, float) else repr(v)
+
+
 def did_you_mean(name: str, known: Iterable[str]) -> str:
     """ "; did you mean X?" for the known name closest to a misspelt one, or "": a known
     name the misspelt one starts with or abbreviates (`simulation` for `sim`), else the

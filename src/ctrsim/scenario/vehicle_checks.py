@@ -8,15 +8,12 @@ import warnings
 from typing import TYPE_CHECKING
 
 from ..errors import ScenarioWarning
+from .reader import fmt_value as _fmt
 
 if TYPE_CHECKING:
     from .model import Scenario
 
 FIXED_WING_KEYS = ("min_turn_radius", "max_bank", "heading_gain", "turn_time_constant")
-
-
-def _fmt(v: float) -> str:
-    return f"{v:g}"
 
 
 def check_vehicle(s: Scenario, p: list[str]) -> None:

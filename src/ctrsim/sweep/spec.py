@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import CtrsimError, ScenarioError
 from ..scenario import (
+    OPTIONAL_TABLES,
     Scenario,
     load_scenario,
     loads_scenario,
@@ -108,9 +109,6 @@ def _integer_at_least(data: dict[str, Any], key: str, low: int, problems: list[s
     return value
 
 
-TABLE_KEYS = ("vehicle", "wind")  # optional tables a grid may vary whole
-
-
 def _check_source(scenario: Any, generator: Any, problems: list[str]) -> None:
     """Exactly one of a scenario name or path and a [generator] table, each of its type."""
     if (scenario is None) == (generator is None):
@@ -130,13 +128,13 @@ def _grid_table(grid: Any, generator: Any, problems: list[str]) -> dict[str, Any
         if not isinstance(values, list) or not values:
             problems.append(f'grid."{key}" = {values!r} must be a non-empty list of values')
         section, _, name = key.partition(".")
-        if not name and key in TABLE_KEYS:
+        if not name and key in OPTIONAL_TABLES:
             if isinstance(values, list) and not all(isinstance(v, dict) for v in values):
                 problems.append(f'grid."{key}" = {values!r}: each value must be a table, '
                                 'e.g. {model = "fixed-wing", min_turn_radius = 3.0}')  # fmt: skip
         elif not name:
             problems.append(f'grid."{key}": a key must be dotted, e.g. "sim.memory", or name '
-                            f"a whole optional table ({', '.join(TABLE_KEYS)})")  # fmt: skip
+                            f"a whole optional table ({', '.join(OPTIONAL_TABLES)})")  # fmt: skip
         elif section == "generator" and generator is None:
             problems.append(f'grid."{key}": generator keys need a [generator] table')
     return grid
