@@ -36,14 +36,22 @@ import json, resource, sys, time
 import ctrsim
 from ctrsim.scenario import with_overrides
 s = with_overrides(ctrsim.load_scenario(sys.argv[1]), json.loads(sys.argv[2]))
+fresh = [0]  # plans made by A* (the others came from the plan memo)
+replan = ctrsim.sim.Run._replan
+def counted(run, i):
+    fresh[0] += 1
+    replan(run, i)
+ctrsim.sim.Run._replan = counted
 ctrsim.simulate(s)
 walls = []
+fresh[0] = 0
 for _ in range(int(sys.argv[3])):
     began = time.perf_counter()
     r = ctrsim.simulate(s)
     walls.append(time.perf_counter() - began)
 m = r.metrics()
 print(json.dumps({"wall": min(walls), "replans": m["replans"],
+                  "fresh": fresh[0] // int(sys.argv[3]),
                   "steps": m["steps"], "agents": s.n_agents, "timings": r.timings,
                   "formation": m["formation_reached"],
                   "maxrss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
@@ -123,18 +131,32 @@ VARIANTS = {  # against the paper's law on the point model, in still air
 }  # fmt: skip
 
 
+WORK = {  # bench-fig1 as given, and with memory static, where both models plan as often
+    "": {},
+    " static": {"sim.memory": "static"},
+}
+
+
 def bench_variants(path: Path, repeats: int, rounds: int) -> None:
     """bench-fig1 (on-change) with another law or vehicle model, in fresh processes
-    alternating with the paper's law on the point model: within 1.3x its wall time."""
-    walls: dict[str, float] = {}
+    alternating with the paper's law on the point model: the target is 1.3x its wall time.
+    With the fresh A* plans of each run, and again with memory static, so that the
+    vehicle model's own cost shows apart from the planning its path asks for."""
+    best: dict[str, dict] = {}
     for _ in range(rounds):
-        for name, overrides in {"paper": {}, **VARIANTS}.items():
-            r = child(str(path), overrides, repeats)
-            walls[name] = min(walls.get(name, r["wall"]), r["wall"])
-    for name in VARIANTS:
-        print(f"bench-fig1 {name:27s} {walls[name]:7.3f} s against the paper law's point "
-              f"model's {walls['paper']:.3f} s: {walls[name] / walls['paper']:.3f}x "
-              "(target <= 1.3x)")  # fmt: skip
+        for memory, base in WORK.items():
+            for name, overrides in {"paper": {}, **VARIANTS}.items():
+                r = child(str(path), {**base, **overrides}, repeats)
+                key = name + memory
+                best[key] = r if key not in best or r["wall"] < best[key]["wall"] else best[key]
+    for memory in WORK:
+        point = best["paper" + memory]
+        for name in VARIANTS:
+            r = best[name + memory]
+            print(f"bench-fig1{memory:7s} {name:27s} {r['wall']:7.3f} s, {r['fresh']:5d} A* "
+                  f"plans, against the point model's {point['wall']:.3f} s, "
+                  f"{point['fresh']:5d} A* plans: {r['wall'] / point['wall']:.3f}x "
+                  "(target <= 1.3x)")  # fmt: skip
 
 
 def bench_swarm(baseline: Path | None, rounds: int) -> None:
