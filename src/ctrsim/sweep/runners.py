@@ -153,25 +153,36 @@ if sys.platform == "linux":
     LOCAL_CLUSTER_CONFIG["distributed.worker.multiprocessing-method"] = "fork"
 
 
-def _ignore_interrupt_plugin() -> Any:
-    """A dask WorkerPlugin making a local cluster's workers ignore SIGINT.
+def _quiet_workers_plugin() -> Any:
+    """A dask WorkerPlugin for a local cluster's workers: they ignore SIGINT, and a worker
+    that is closing does not log the heartbeat its closing cut short.
 
     The terminal's Ctrl-C reaches the workers too (one process group); each would print
     its asyncio runner's tracebacks while the client, interrupted as well, closes them.
+    A heartbeat in flight while the cluster closes fails with CommClosedError, which the
+    worker logs with a traceback although nothing is wrong.
     """
+    import logging
     import signal
     import threading
 
+    from distributed.core import Status
     from distributed.diagnostics.plugin import WorkerPlugin
 
-    class IgnoreInterrupt(WorkerPlugin):
-        name = "ctrsim-ignore-sigint"
+    class QuietWorkers(WorkerPlugin):
+        name = "ctrsim-quiet-workers"
 
         def setup(self, worker: Any) -> None:
             if threading.current_thread() is threading.main_thread():
                 signal.signal(signal.SIGINT, signal.SIG_IGN)
 
-    return IgnoreInterrupt()
+            def open_or_other(record: logging.LogRecord) -> bool:
+                closing = worker.status in (Status.closing, Status.closed)
+                return not (closing and "during heartbeat" in record.getMessage())
+
+            logging.getLogger("distributed.worker").addFilter(open_or_other)
+
+    return QuietWorkers()
 
 
 def _dask(specs: list[RunSpec], workers: int, address: str) -> Iterator[dict[str, Any]]:
@@ -182,7 +193,7 @@ def _dask(specs: list[RunSpec], workers: int, address: str) -> Iterator[dict[str
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                    dashboard_address=None)  # fmt: skip
         client = Client(cluster)
-        client.register_plugin(_ignore_interrupt_plugin())
+        client.register_plugin(_quiet_workers_plugin())
     else:
         client = Client(address)
     try:
