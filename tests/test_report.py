@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import ctrsim
+from ctrsim.metrics import UNITS
 from ctrsim.scenario import with_overrides
 from ctrsim.viz.report import MAX_FRAMES, embed_json, format_metric, frame_indices, write_report
 
@@ -69,14 +70,20 @@ def test_report_embeds_the_three_series_figures(pocket) -> None:
 
 
 def test_report_shows_every_metric_and_the_scenario(pocket) -> None:
-    """Each metrics.json entry has a row with its value; scenario.toml is there verbatim."""
+    """Each metrics.json entry has a row with its value and unit; the verdicts head the
+    page; scenario.toml is there verbatim."""
     _, run_dir, path = pocket
     page = path.read_text(encoding="utf-8")
     metrics = json.loads((run_dir / "metrics.json").read_text())
     for key, value in metrics.items():
-        row = re.search(rf'<tr data-key="{key}"><th>{key}</th><td>([^<]*)</td></tr>', page)
+        row = re.search(rf'<tr data-key="{key}"><th>{key}</th><td>([^<]*)</td><td>([^<]*)</td>',
+                        page)  # fmt: skip
         assert row, key
         assert html.unescape(row.group(1)) == format_metric(value), key
+        assert row.group(2) == UNITS.get(key, ""), key
+    assert UNITS["min_interagent_distance"] == "m" and UNITS["time_to_formation"] == "s"
+    assert "<tr><th>safety</th><td>ok: least inter-agent distance" in page
+    assert "<tr><th>not arrived</th><td>agent 0 never entered B(p_g, D = 44.6 m)" in page
     assert format_metric(metrics["replans"]) == str(metrics["replans"])
     toml = (run_dir / "scenario.toml").read_text()
     assert html.escape(toml) in page

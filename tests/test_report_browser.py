@@ -122,6 +122,34 @@ def test_layer_checkbox_changes_the_canvas(page, layer) -> None:
     assert page.evaluate(CANVAS) == shown
 
 
+def test_map_layer_shows_the_chosen_agents_map(page) -> None:
+    """The map selector: agent 0's map is on at first; no agent, agent 0 and agent 1 give
+    three different pictures; choosing agent 0 again gives its picture back exactly."""
+    _seek(page, 300)
+    assert page.input_value("#map-agent") == "0"
+    pictures = {}
+    for choice in ("0", "-1", "1"):
+        page.select_option("#map-agent", choice)
+        pictures[choice] = page.evaluate(CANVAS)
+    assert len(set(pictures.values())) == 3
+    page.select_option("#map-agent", "0")
+    assert page.evaluate(CANVAS) == pictures["0"]
+    assert page.is_visible("#map-legend")
+    page.select_option("#map-agent", "-1")
+    assert not page.is_visible("#map-legend")
+
+
+def test_map_layer_steps_back_as_well_as_forward(page) -> None:
+    """An agent's map at a frame is the same whether the slider came from before it or
+    from after it (the page undoes the later frames' changes)."""
+    _seek(page, 250)
+    forward = page.evaluate(CANVAS)
+    _seek(page, 600)
+    after = page.evaluate(CANVAS)
+    _seek(page, 250)
+    assert page.evaluate(CANVAS) == forward != after
+
+
 def test_screenshot(page, tmp_path) -> None:
     """A full-page screenshot and one of the canvas are non-empty PNGs."""
     _seek(page, 300)

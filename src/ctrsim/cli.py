@@ -8,7 +8,6 @@ import shutil
 import sys
 import textwrap
 import time
-import tomllib
 import warnings
 from pathlib import Path
 
@@ -16,58 +15,26 @@ from . import __version__
 from .errors import CtrsimError, ScenarioError, ScenarioWarning
 from .scenario import builtin_names, load_scenario, with_overrides
 from .sweep.spec import SweepError
-from .terminal import folder_name, print_problems, printable, show_warning
+from .terminal import (
+    folder_name,
+    parse_set,
+    positive_int,
+    print_problems,
+    printable,
+    show_warning,
+)
 from .viz.series import KINDS
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
-def _positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
-    return value
+def _summary(result, metrics: dict, out: Path) -> str:
+    """The run summary: the scenario, a verdict on each question (ctrsim.verdict), the folder."""
+    from .verdict import verdicts
 
-
-def _parse_set(items: list[str]) -> dict[str, object]:
-    """--set KEY=VALUE pairs; VALUE is read as TOML (numbers, strings, lists), else as text."""
-    out: dict[str, object] = {}
-    for item in items:
-        key, sep, raw = item.partition("=")
-        if not sep or not key:
-            raise ScenarioError([f"--set {item!r} must look like table.key=value"])
-        try:
-            out[key.strip()] = tomllib.loads(f"v = {raw}")["v"]
-        except (tomllib.TOMLDecodeError, RecursionError):
-            out[key.strip()] = raw
-    return out
-
-
-def _summary(name: str, metrics: dict, out: Path, tol_r: float, tol_l: float) -> str:
-    if metrics["formation_reached"]:
-        formation = f"reached at t = {metrics['time_to_formation']:.1f}"
-    else:
-        formation = "not reached"
-    lines = [
-        f"scenario          {printable(name)}",
-        f"formation         {formation}",
-        f"final errors      radius {metrics['final_radius_error_max']:.3g} "
-        f"(tolerance {tol_r:.3g}), side {metrics['final_side_error_max']:.3g} "
-        f"(tolerance {tol_l:.3g})",
-        f"safety            min inter-agent {metrics['min_interagent_distance']:.3g}, "
-        f"steps inside obstacles {metrics['steps_inside_obstacle']}",
-        f"planning          {metrics['replans']} replans, "
-        f"{metrics['no_path_events']} no-path events",
-        f"ranks             {metrics['ranks']}",
-        f"time              {metrics['steps']} steps, sim {metrics['sim_time']:g} s, "
-        f"wall {metrics['wall_time']:.2f} s",
-        f"output            {out}",
-    ]
-    return "\n".join(lines)
+    lines = [("scenario", printable(result.scenario.name)), *verdicts(result, metrics),
+             ("output", str(out))]  # fmt: skip
+    return "\n".join(f"{label:<17} {text}" for label, text in lines)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -77,7 +44,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     if args.set:
-        scenario = with_overrides(scenario, _parse_set(args.set))
+        scenario = with_overrides(scenario, parse_set(args.set))
     out = Path(args.out) if args.out else Path("runs") / folder_name(scenario.name)
     try:  # fail before simulating, not after
         out.mkdir(parents=True, exist_ok=True)
@@ -88,14 +55,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         return EXIT_FAILED
     result = simulate(scenario)
     result.save(out)
+    metrics = result.metrics()
     try:
         save_figures(result, out)
     except Exception as exc:  # the run folder is written; a figure problem is reported
         print(f"ctrsim: could not draw the figure: {exc!r}", file=sys.stderr)
         return EXIT_FAILED
-    tol = scenario.sim.formation_tol
-    print(_summary(scenario.name, result.metrics(), out, tol * scenario.formation.radius,
-                   tol * scenario.side))  # fmt: skip
+    print(_summary(result, metrics, out))
     if args.animate:
         from .viz.animate import animate
 
@@ -130,18 +96,24 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
     result = _load_run(args.run_dir)
     out = Path(args.out) if args.out else Path(args.run_dir) / "animation.gif"
-    animate(result, out, fps=args.fps, speed=args.speed)
+    animate(result, out, fps=args.fps, speed=args.speed, agent=args.agent)
     print(f"animation written to {out}")
     return EXIT_OK
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    """ctrsim plot: write one time-series figure of a run folder."""
+    """ctrsim plot: write one time-series figure, or an agent's map, of a run folder."""
+    from .viz.animate import save_map
     from .viz.series import save_series
 
     result = _load_run(args.run_dir)
     out = Path(args.out) if args.out else Path(args.run_dir) / f"{args.kind}.png"
-    save_series(result, args.kind, out)
+    if args.kind == "map":
+        save_map(
+            result, args.agent or 0, float(result.t[-1]) if args.time is None else args.time, out
+        )
+    else:
+        save_series(result, args.kind, out)
     print(f"{args.kind} plot written to {out}")
     return EXIT_OK
 
@@ -278,6 +250,12 @@ def _add_run_folder_commands(sub) -> None:
     )
     anim.add_argument("--fps", type=float, default=15.0, help="frames per second (default 15)")
     anim.add_argument(
+        "--agent",
+        type=int,
+        metavar="I",
+        help="draw agent I's own map in every frame (recomputed by replaying the run)",
+    )
+    anim.add_argument(
         "--speed",
         type=float,
         metavar="X",
@@ -291,7 +269,15 @@ def _add_run_folder_commands(sub) -> None:
         "rank timeline with the replans).",
     )  # fmt: skip
     _run_dir(plot)
-    plot.add_argument("--kind", choices=KINDS, required=True, help="which time series")
+    plot.add_argument("--kind", choices=(*KINDS, "map"), required=True,
+                      help="which time series, or map: an agent's own map")  # fmt: skip
+    plot.add_argument("--agent", type=int, metavar="I", help="--kind map: whose (default 0)")
+    plot.add_argument(
+        "--time",
+        type=float,
+        metavar="T",
+        help="--kind map: at the recorded time nearest T s (default the end)",
+    )
     plot.add_argument("--out", metavar="FILE", help="output PNG (default RUN_DIR/KIND.png)")
     rep = _command(
         sub, cmd_report,
@@ -316,7 +302,7 @@ def _add_sweep_commands(sub) -> None:
     )  # fmt: skip
     swp.add_argument("sweep", metavar="SWEEP", help="a sweep .toml file or a built-in sweep")
     swp.add_argument("--out", metavar="DIR", required=True, help="the sweep folder")
-    swp.add_argument("--workers", type=_positive_int, metavar="N",
+    swp.add_argument("--workers", type=positive_int, metavar="N",
                      help="worker processes (default: the CPU count)")  # fmt: skip
     swp.add_argument(
         "--dask",

@@ -1,9 +1,12 @@
-"""Text from scenario files made safe for a terminal and for a file system."""
+"""Text from scenario files made safe for a terminal and for a file system, and the
+command line's own value parsers."""
 
 from __future__ import annotations
 
+import argparse
 import re
 import sys
+import tomllib
 from typing import Any
 
 from .errors import ScenarioError
@@ -45,3 +48,28 @@ def show_warning(message: Warning | str, *args: Any, **kwargs: Any) -> None:
     """A warning as one printable line on stderr ("warning: ..."), for warnings.showwarning
     (which passes the category, file name and line, unused here)."""
     print(f"warning: {printable(str(message))}", file=sys.stderr)
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} must be >= 1")
+    return value
+
+
+def parse_set(items: list[str]) -> dict[str, object]:
+    """--set KEY=VALUE pairs; VALUE is read as TOML (numbers, strings, lists), else as text."""
+    out: dict[str, object] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise ScenarioError([f"--set {item!r} must look like table.key=value"])
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {raw}")["v"]
+        except (tomllib.TOMLDecodeError, RecursionError):
+            out[key.strip()] = raw
+    return out

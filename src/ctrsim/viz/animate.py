@@ -53,10 +53,15 @@ def _plans(result: Result) -> list[tuple[np.ndarray, list[np.ndarray]]]:
     return out
 
 
-class _Frames:
-    """Draws the frames of one run on a single reused figure."""
+MAP_RGBA = np.array([[1, 1, 1, 0], [0.59, 0.59, 0.59, 1], [0, 0, 0, 1]])  # white, gray, black
+FADED = 0.3  # the true scene's opacity under an agent's own map
 
-    def __init__(self, result: Result, dpi: int) -> None:
+
+class _Frames:
+    """Draws the frames of one run on a single reused figure; with agent = i, agent i's
+    own map at each frame (ctrsim.replay, the true scene faded under it)."""
+
+    def __init__(self, result: Result, dpi: int, agent: int | None = None) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.collections import LineCollection
         from matplotlib.figure import Figure
@@ -68,12 +73,24 @@ class _Frames:
         self.canvas = FigureCanvasAgg(self.fig)
         ax = self.fig.add_axes((0.08, 0.06, 0.9, 0.88))
         (x0, y0), (L, W) = s.world.origin, s.world.size
+        alpha = 1.0 if agent is None else FADED
         for o in s.obstacles:
             xmin, ymin, xmax, ymax = o.inflated(s.agents.rho)
-            ax.add_patch(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, color="0.8", lw=0))
+            ax.add_patch(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, color="0.8", lw=0,
+                                   alpha=alpha))  # fmt: skip
         for o in s.obstacles:
             style = NO_FLY_STYLE if o.kind == "no-fly" else {"facecolor": "black"}
-            ax.add_patch(Rectangle(o.corner, *o.size, **style))
+            ax.add_patch(Rectangle(o.corner, *o.size, alpha=alpha, **style))
+        self.agent, self.map, self.maps = agent, None, None
+        if agent is not None:
+            (nx, ny), res = s.world.shape, s.world.resolution
+            self.map = ax.imshow(
+                np.zeros((ny, nx, 4)),
+                origin="lower",
+                interpolation="nearest",
+                extent=(x0, x0 + nx * res, y0, y0 + ny * res),
+                zorder=1.5,
+            )
         g = s.target.position
         ax.add_patch(Circle(g, s.formation.radius, fill=False, ls="--", ec="0.3"))
         ax.add_patch(Circle(g, s.switch_radius, fill=False, ls=":", ec="0.6"))
@@ -81,6 +98,9 @@ class _Frames:
         ax.set_xlim(x0, x0 + L)
         ax.set_ylim(y0, y0 + W)
         ax.set_aspect("equal")
+        ax.set_xlabel("x [m]", fontsize=8)
+        ax.set_ylabel("y [m]", fontsize=8)
+        ax.tick_params(labelsize=7)
         self.time = ax.set_title("")
         draw_wind(ax, s)
         self.agents = []
@@ -112,10 +132,27 @@ class _Frames:
             return len(times) - 1
         return k - 1 if k > 0 and t - times[k - 1] <= times[k] - t else k
 
+    def show_map(self, rows: np.ndarray) -> None:
+        """Replay the run for the agent's map at these rows (increasing), the rows the
+        frames to be drawn fall on."""
+        from ..replay import agent_maps
+
+        self.maps = agent_maps(self.r, np.unique(rows).tolist())
+        self.map_row = -1
+
+    def _draw_map(self, k: int) -> None:
+        """The agent's own map at row k, a row show_map was given."""
+        assert self.maps is not None and self.map is not None, "show_map first"
+        while self.map_row < k:
+            self.map_row, colour = next(self.maps)
+        self.map.set_data(MAP_RGBA[colour[self.agent].T])
+
     def draw(self, t: float) -> np.ndarray:
         """The frame at simulated time t as an (h, w, 3) uint8 array."""
         r = self.r
         k, k0 = self._row(t), self._row(t - TRAIL_SECONDS)
+        if self.agent is not None:
+            self._draw_map(k)
         stride = max(1, (k - k0) // 120)
         for i, art in enumerate(self.agents):
             p = r.positions[k, i]
@@ -136,6 +173,8 @@ class _Frames:
             phase1 = r.t[k] < self.entry[i]
             art["disk"].set_center((p[0], p[1]))
             art["disk"].set_visible(phase1)
+            if i == self.agent:  # the cells the chosen agent senses: its disk stands out
+                art["disk"].set(alpha=0.9, fill=False, lw=1.5)
             times, plans = self.plans[i]
             j = int(np.searchsorted(times, r.t[k], side="right")) - 1
             if phase1 and j >= 0:
@@ -151,7 +190,8 @@ class _Frames:
                 text += f", z = {p[2]:.0f}"
             art["label"].set_position((p[0] + 2.0, p[1] + 2.0))
             art["label"].set_text(text)
-        self.time.set_text(f"{title_name(r.scenario.name)}   t = {r.t[k]:7.1f} s")
+        whose = "" if self.agent is None else f"   agent {self.agent}'s map"
+        self.time.set_text(f"{title_name(r.scenario.name)}   t = {r.t[k]:7.1f} s{whose}")
         self.canvas.draw()
         return np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
 
@@ -249,11 +289,37 @@ def _bar(done: int, total: int) -> None:
         show_progress(done, total, label="rendering ", suffix=" frames")
 
 
-def render_frames(result: Result, times: np.ndarray, dpi: int = 100) -> Iterator[np.ndarray]:
-    """Yield the frames at the given simulated times, one at a time."""
-    frames = _Frames(result, dpi)
+def render_frames(result: Result, times: np.ndarray, dpi: int = 100,
+                  agent: int | None = None) -> Iterator[np.ndarray]:  # fmt: skip
+    """Yield the frames at the given simulated times (increasing), one at a time; with
+    agent = i, agent i's own map drawn in each."""
+    frames = _Frames(result, dpi, _agent(result, agent))
+    if agent is not None:
+        frames.show_map(np.array([frames._row(float(t)) for t in times]))
     for t in times:
         yield frames.draw(float(t))
+
+
+def _agent(result: Result, agent: int | None) -> int | None:
+    """agent, checked against the run's agents."""
+    n = result.scenario.n_agents
+    if agent is not None and not 0 <= agent < n:
+        raise ValueError(f"agent = {agent} must be an agent of the run: 0 .. {n - 1}")
+    return agent
+
+
+def save_map(result: Result, agent: int, time: float, out: str | Path, dpi: int = 120) -> Path:
+    """A PNG of agent's own map at the recorded time nearest `time` (s), drawn as the
+    animation's frame: its black and gray cells over the faded true scene, its sensing
+    disk, its plan ahead, every agent with its heading and trail."""
+    t0, t1 = float(result.t[0]), float(result.t[-1])
+    if not t0 <= time <= t1:
+        raise ValueError(f"time = {time:g} s must lie in the run's [{t0:g}, {t1:g}] s")
+    frame = next(render_frames(result, np.array([time]), dpi, agent))
+    from PIL import Image
+
+    Image.fromarray(frame).save(out)
+    return Path(out)
 
 
 def animate(
@@ -263,8 +329,10 @@ def animate(
     speed: float | None = None,
     dpi: int = 100,
     progress: Callable[[int, int], None] | None = _bar,
+    agent: int | None = None,
 ) -> Path:
-    """Write an animation of result to out (.gif, or .mp4 with the video extra); return out."""
+    """Write an animation of result to out (.gif, or .mp4 with the video extra); return out.
+    With agent = i, each frame shows agent i's own map (ctrsim.replay)."""
     out = Path(out)
     suffix = out.suffix.lower()
     if suffix not in (".gif", ".mp4"):
@@ -274,7 +342,7 @@ def animate(
     times = frame_times(result, fps, speed)
     writer = None
     try:
-        for n, frame in enumerate(render_frames(result, times, dpi), start=1):
+        for n, frame in enumerate(render_frames(result, times, dpi, agent), start=1):
             if writer is None:
                 size = (frame.shape[1], frame.shape[0])
                 writer = (GifWriter if suffix == ".gif" else Mp4Writer)(out, size, fps)

@@ -27,6 +27,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 MAX_FRAMES = 2000  # frames embedded for the replay
+MAX_MAP_CHANGES = 2_000_000  # map cell changes embedded (about 16 MB); more: no map layer
 DECIMALS = 2  # coordinates are embedded to the centimetre
 TIME_DECIMALS = 6
 _PLACEHOLDER = re.compile(r"\{\{([A-Z_]+)\}\}")
@@ -64,6 +65,44 @@ def _plans(result: Result, agent: int) -> list[list[Any]]:
 def _rounded(values: np.ndarray, decimals: int = DECIMALS) -> list:
     """An array as nested lists of rounded floats (compact JSON)."""
     return np.round(values, decimals).tolist()
+
+
+def map_layer(result: Result, take: np.ndarray,
+              max_changes: int = MAX_MAP_CHANGES) -> dict[str, Any]:  # fmt: skip
+    """Every agent's own map at the frames `take` (recorded rows), as the page steps it:
+    per agent the codes of ctrsim.replay.map_changes of all frames in one list, and
+    where each frame's codes start (frames + 1 offsets). The maps are recomputed by
+    replaying the run, not stored; when that fails, or the changes pass max_changes,
+    the layer is left out and `note` says why."""
+    from ..replay import ReplayError, map_changes  # numba: only when a report is drawn
+
+    s = result.scenario
+    layer: dict[str, Any] = {
+        "shape": list(s.world.shape),
+        "origin": list(s.world.origin),
+        "resolution": s.world.resolution,
+        "agents": [],
+        "note": "",
+    }
+    codes: list[list[np.ndarray]] = [[] for _ in range(s.n_agents)]
+    total = 0
+    try:
+        for _, frame in map_changes(result, take.tolist()):
+            for i, c in enumerate(frame):
+                codes[i].append(c)
+            total += sum(len(c) for c in frame)
+            if total > max_changes:
+                layer["note"] = (f"the agents' maps are left out: they change in more than "
+                                 f"{max_changes:,} cells over the frames")  # fmt: skip
+                return layer
+    except ReplayError as exc:
+        layer["note"] = f"the agents' maps are left out: {exc}"
+        return layer
+    for frames in codes:
+        starts = np.concatenate([[0], np.cumsum([len(c) for c in frames])])
+        flat = np.concatenate(frames) if frames else np.zeros(0, np.int64)
+        layer["agents"].append({"codes": flat.tolist(), "starts": starts.tolist()})
+    return layer
 
 
 def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
@@ -104,6 +143,7 @@ def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
         "steps": len(result.t) - 1,
         "t": _rounded(result.t[take], TIME_DECIMALS),
         "agents": agents,
+        "maps": map_layer(result, take),
     }
 
 
@@ -132,10 +172,12 @@ def format_metric(value: Any) -> str:
 
 
 def _metrics_table(metrics: dict[str, Any]) -> str:
-    """The rows of the metrics table as HTML."""
+    """The rows of the metrics table as HTML: name, value, unit (ctrsim.metrics.UNITS)."""
+    from ..metrics import UNITS
+
     return "\n".join(
         f'<tr data-key="{html.escape(key)}"><th>{html.escape(key)}</th>'
-        f"<td>{html.escape(format_metric(value))}</td></tr>"
+        f"<td>{html.escape(format_metric(value))}</td><td>{UNITS.get(key, '')}</td></tr>"
         for key, value in metrics.items()
     )
 
@@ -149,11 +191,15 @@ def _series_images(result: Result) -> str:
     )
 
 
-def _summary(metrics: dict[str, Any]) -> str:
-    """One line on the formation, for the page header."""
-    if metrics.get("formation_reached"):
-        return f"formation reached at t = {metrics['time_to_formation']:.1f} s"
-    return "formation not reached"
+def _verdicts(result: Result, metrics: dict[str, Any]) -> str:
+    """The verdicts of ctrsim.verdict as the rows of the header's table."""
+    from ..verdict import verdicts
+
+    return "\n".join(
+        f"<tr><th>{html.escape(label)}</th><td>{html.escape(text)}</td></tr>"
+        for label, text in verdicts(result, metrics)
+        if label != "time"
+    )
 
 
 def _fill(template: str, values: dict[str, str]) -> str:
@@ -175,9 +221,10 @@ def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
             "NAME": html.escape(s.name),
             "DESCRIPTION": html.escape(s.description),
             "SUMMARY": html.escape(
-                f"{_summary(metrics)}; {s.n_agents} agents, {len(result.t) - 1} steps, "
+                f"{s.n_agents} agents, {len(result.t) - 1} steps of {s.sim.dt:g} s, "
                 f"{s.dim}D" + (" (replay: top view)" if s.dim == 3 else "")
             ),
+            "VERDICTS": _verdicts(result, metrics),
             "DATA": embed_json(replay_data(result)),
             "SERIES": _series_images(result),
             "METRICS": _metrics_table(metrics),

@@ -1,0 +1,83 @@
+"""What a run's figures mean: a verdict on each question a user asks of it, with units.
+
+The run summary of `ctrsim run` and the report's header print these lines. Each answers
+one question (did the team form the polygon, was it safe, which agents never got to
+B(p_g, D) and why, as far as the events tell) against the bound it is judged by.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from .result import Result
+
+__all__ = ["verdicts"]
+
+
+def _formation(result: Result, m: dict[str, Any]) -> str:
+    """Formation reached (when), and the final errors against their tolerances (SPEC R15)."""
+    s = result.scenario
+    tol = s.sim.formation_tol
+    tol_r, tol_l = tol * s.formation.radius, tol * s.side
+    r, side = m["final_radius_error_max"], m["final_side_error_max"]
+    errors = (
+        f"final radius error {r:.3g} m {'<=' if r <= tol_r else '>'} {tol_r:.3g} m, "
+        f"side error {side:.3g} m {'<=' if side <= tol_l else '>'} {tol_l:.3g} m"
+    )
+    if m["formation_reached"]:
+        return f"reached at t = {m['time_to_formation']:.1f} s; {errors}"
+    arrived = all(int(r) > 0 for r in result.rank)
+    why = "; the agents end out of their rank order" if arrived and not m["slot_order_ok"] else ""
+    return f"NOT reached; {errors}{why}"
+
+
+def _safety(result: Result, m: dict[str, Any]) -> str:
+    """The least inter-agent distance against l_a - eps_a (Lemma 2), steps in obstacles."""
+    s = result.scenario
+    bound = s.l_a - s.formation.eps_a
+    d, inside = m["min_interagent_distance"], m["steps_inside_obstacle"]
+    ok = d >= bound and inside == 0
+    return (f"{'ok' if ok else 'VIOLATED'}: least inter-agent distance {d:.3g} m "
+            f"{'>=' if d >= bound else '<'} l_a - eps_a = {bound:.3g} m; {inside} "
+            "agent-steps inside obstacles")  # fmt: skip
+
+
+def _stragglers(result: Result) -> list[str]:
+    """One line per agent that never entered B(p_g, D): what the events say, and a hint."""
+    s = result.scenario
+    lines = []
+    for i in range(s.n_agents):
+        if int(result.rank[i]) != 0:
+            continue
+        deadlocks = len(result.events_of("deadlock", i))
+        no_path = len(result.events_of("no_path", i))
+        causes = [f"{deadlocks} deadlock events"] if deadlocks else []
+        causes += [f"{no_path} no-path events"] if no_path else []
+        hints = []
+        if deadlocks and s.sim.memory == "none":
+            hints.append("--set sim.memory=static (remember the walls it has seen)")
+        if deadlocks and s.sim.deadlock != "resolve":
+            hints.append("--set sim.deadlock=resolve")
+        if not result.completed:
+            causes.append("the run stopped early")
+        why = "; ".join(causes) or "still on its way at t_max (no deadlock or no-path event)"
+        hint = f"; try {' or '.join(hints)}" if hints else ""
+        lines.append(f"agent {i} never entered B(p_g, D = {s.switch_radius:.3g} m): {why}{hint}")
+    return lines
+
+
+def verdicts(result: Result, metrics: dict[str, Any] | None = None) -> list[tuple[str, str]]:
+    """(question, answer) lines on result: formation, safety, agents that never got to
+    B(p_g, D), planning, ranks and time; metrics are result.metrics() unless given."""
+    m = result.metrics() if metrics is None else metrics
+    lines = [("formation", _formation(result, m)), ("safety", _safety(result, m))]
+    lines += [("not arrived", text) for text in _stragglers(result)]
+    lines += [
+        ("planning", f"{m['replans']} replans, {m['no_path_events']} no-path events, "
+                     f"{m['deadlocks']} deadlocks"),
+        ("ranks", ", ".join(f"agent {i}: {r or 'never entered'}"
+                            for i, r in enumerate(m["ranks"]))),
+        ("time", f"{m['steps']} steps, {m['sim_time']:g} s simulated, "
+                 f"{m['wall_time']:.2f} s wall"),
+    ]  # fmt: skip
+    return lines

@@ -1,0 +1,54 @@
+"""The verdicts of a run (ctrsim.verdict): what the summary and the report say of it."""
+
+from __future__ import annotations
+
+import ctrsim
+from ctrsim.scenario import with_overrides
+from ctrsim.verdict import verdicts
+
+
+def _lines(name: str, overrides: dict, metrics: dict | None = None) -> dict[str, list[str]]:
+    result = ctrsim.simulate(with_overrides(ctrsim.load_scenario(name), overrides))
+    out: dict[str, list[str]] = {}
+    for label, text in verdicts(result, metrics):
+        out.setdefault(label, []).append(text)
+    return out
+
+
+def test_a_formed_run_says_when_and_against_what() -> None:
+    """paper-fig1 forms: the time and both errors against their tolerances, in metres."""
+    lines = _lines("paper-fig1", {})
+    formation = lines["formation"][0]
+    assert formation.startswith("reached at t = 265.5 s")
+    assert "<= 0.5 m" in formation and "<= 0.866 m" in formation
+    assert lines["safety"][0].startswith("ok: least inter-agent distance 7.85 m >= ")
+    assert "l_a - eps_a = 4.66 m; 0 agent-steps inside obstacles" in lines["safety"][0]
+    assert "not arrived" not in lines
+    assert lines["ranks"] == ["agent 0: 3, agent 1: 1, agent 2: 2"]
+
+
+def test_a_trapped_agent_is_named_with_its_deadlocks_and_a_hint() -> None:
+    """pocket (memory none): agent 0 never enters B(p_g, D); the summary counts its
+    deadlock events and suggests memory static and deadlock resolve; the formation is
+    'NOT reached' without blaming the slot order on the agents that are there."""
+    lines = _lines("pocket", {})
+    assert lines["formation"][0].startswith("NOT reached; final radius error")
+    assert "rank order" not in lines["formation"][0]
+    (trapped,) = lines["not arrived"]
+    assert trapped.startswith("agent 0 never entered B(p_g, D = 44.6 m): 7 deadlock events")
+    assert "--set sim.memory=static" in trapped and "--set sim.deadlock=resolve" in trapped
+    static = _lines("pocket", {"sim.memory": "static"})
+    assert "not arrived" not in static and static["formation"][0].startswith("reached")
+
+
+def test_a_run_cut_short_and_a_breach_are_said() -> None:
+    """Agents still on their way at t_max are named as such; a least distance below the
+    bound (given here through the metrics) is VIOLATED with '<'."""
+    lines = _lines("pocket", {"sim.t_max": 20.0})
+    assert len(lines["not arrived"]) == 3
+    assert all("still on its way at t_max" in t for t in lines["not arrived"])
+    result = ctrsim.simulate(ctrsim.load_scenario("paper-fig1"))
+    metrics = {**result.metrics(), "min_interagent_distance": 1.0, "steps_inside_obstacle": 2}
+    safety = dict(verdicts(result, metrics))["safety"]
+    assert safety.startswith("VIOLATED: least inter-agent distance 1 m < l_a - eps_a")
+    assert safety.endswith("2 agent-steps inside obstacles")
