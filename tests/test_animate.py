@@ -14,7 +14,8 @@ from PIL import Image
 import ctrsim
 from ctrsim.cli import main
 from ctrsim.scenario import with_overrides
-from ctrsim.viz.animate import animate, frame_times, render_frames
+from ctrsim.viz.animate import animate, formed_end, frame_times, render_frames
+from ctrsim.viz.writers import GifWriter, _palette
 
 
 @pytest.fixture(scope="module")
@@ -173,3 +174,55 @@ def test_remaining_waypoints_replays_the_leg_rule() -> None:
     )
     past_corner = np.array([[0.0, 0.0], [10.0, 0.2], [10.0, 3.0]])
     np.testing.assert_array_equal(remaining_waypoints(w, past_corner, 0.5), [[10, 3], [10, 10]])
+
+
+def test_gif_frames_decode_to_the_frames_drawn(short_run, tmp_path) -> None:
+    """Each GIF frame, stored as the rectangle that changed with the rest transparent,
+    decodes to exactly the drawn frame in the GIF's palette; a frame equal to the one
+    before costs a few bytes."""
+    frames = list(render_frames(short_run, np.array([0.0, 10.0, 10.0, 30.0, 60.0]), dpi=40))
+    palette = Image.new("P", (1, 1))
+    palette.putpalette(_palette())
+    out = tmp_path / "f.gif"
+    writer = GifWriter(out, (frames[0].shape[1], frames[0].shape[0]), fps=10)
+    sizes = []
+    for frame in frames:
+        writer.add(frame)
+        writer.fh.flush()
+        sizes.append(out.stat().st_size)
+    writer.close()
+    assert sizes[2] - sizes[1] < 40, "an unchanged frame"
+    assert sizes[3] - sizes[2] < sizes[0] / 2, "a frame where only the agents moved"
+    with Image.open(out) as im:
+        for k, frame in enumerate(frames):
+            im.seek(k)
+            want = Image.fromarray(frame).quantize(palette=palette, dither=Image.Dither.NONE)
+            assert np.array_equal(np.asarray(im.convert("RGB")), np.asarray(want.convert("RGB")))
+
+
+def test_until_formed_ends_once_the_formation_held(tmp_path) -> None:
+    """paper-fig1 forms at 265.5 s and holds one revolution (62.8 s): the animation that
+    stops then has frames up to 328.3 s; a run that never forms keeps all its frames."""
+    formed = ctrsim.simulate(ctrsim.load_scenario("paper-fig1"))
+    assert formed_end(formed) == pytest.approx(265.5 + 2 * np.pi * 10.0)
+    times = frame_times(formed, 10, 40.0, formed_end(formed))
+    assert len(times) == int(328.3185 / 4.0) + 1 and times[-1] <= 328.32
+    never = ctrsim.simulate(with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 30.0}))
+    assert formed_end(never) == 30.0
+    out = tmp_path / "u.gif"
+    assert main(["run", "paper-fig1", "--out", str(tmp_path / "r")]) == 0
+    args = ["animate", str(tmp_path / "r"), "--until-formed", "--speed", "40", "--fps", "1"]
+    assert main([*args, "--out", str(out)]) == 0
+    with Image.open(out) as im:
+        assert im.n_frames == int(328.3185 / 40.0) + 1
+
+
+def test_frames_have_a_legend() -> None:
+    """The animation's figure names the agents, the target, C, B and the plan."""
+    from ctrsim.viz.animate import _Frames
+
+    r = ctrsim.simulate(with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 5.0}))
+    legend = _Frames(r, dpi=40).fig.axes[0].get_legend()
+    texts = [t.get_text() for t in legend.get_texts()]
+    assert texts == ["agent 0", "agent 1", "agent 2", "target", "C(p_g, L_g)", "B(p_g, D)",
+                     "plan ahead"]  # fmt: skip

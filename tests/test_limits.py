@@ -229,7 +229,11 @@ def test_a_long_run_draws_a_bounded_number_of_points() -> None:
     walk = np.cumsum(np.full((steps + 1, 3, 2), 1e-4), axis=0) + r.positions[0]
     long = ctrsim.Result(r.scenario, np.arange(steps + 1) * 0.1, walk,
                          np.ones((steps + 1, 3), np.int8), r.rank, [])  # fmt: skip
-    lines = [ln for ln in trajectory_figure(long).axes[0].lines if len(ln.get_xdata()) > 1]
+    lines = [
+        ln
+        for ln in trajectory_figure(long).axes[0].lines
+        if len(ln.get_xdata()) > 1 and ln.get_marker() == "None"
+    ]  # the paths, not the marks
     assert len(lines) == 3
     for i, line in enumerate(lines):
         assert len(line.get_xdata()) <= MAX_PATH_POINTS + 1

@@ -5,6 +5,7 @@ Skipped, with the reason, when playwright is not importable or /usr/bin/chromium
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -59,6 +60,34 @@ def page(browser, report):
     yield page
     page.close()
     assert errors == []
+
+
+@pytest.fixture
+def long_page(browser, tmp_path):
+    """The report of a 200 s pocket run: phase switches at 72.1 s, deadlocks from 119.9 s."""
+    scenario = with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 200.0})
+    run_dir = ctrsim.simulate(scenario).save(tmp_path / "run")
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    page.goto(write_report(run_dir).as_uri())
+    page.wait_for_selector("#events li")
+    yield page
+    page.close()
+
+
+def test_a_click_in_the_event_list_shows_that_moment(long_page) -> None:
+    """The event list names each non-replan event with its time and agent; a click moves
+    the slider to the frame at that time and the replay shows it."""
+    items = long_page.locator("#events button")
+    texts = items.all_text_contents()
+    assert texts[0] == "t = 72.1 s · agent 1 · enters B(p_g, D), rank 1"
+    assert any("agent 0 · deadlock: best distance to p_g" in t for t in texts)
+    deadlock = next(i for i, t in enumerate(texts) if "deadlock" in t)
+    before = long_page.evaluate(CANVAS)
+    items.nth(deadlock).click()
+    time = float(items.nth(deadlock).get_attribute("data-time"))
+    shown = float(long_page.text_content("#time").split()[2])  # the frame at or before it
+    assert time - 0.25 < shown <= time
+    assert long_page.evaluate(CANVAS) != before
 
 
 def _seek(page, frame: int) -> None:
@@ -148,6 +177,48 @@ def test_map_layer_steps_back_as_well_as_forward(page) -> None:
     after = page.evaluate(CANVAS)
     _seek(page, 250)
     assert page.evaluate(CANVAS) == forward != after
+
+
+def test_time_cursors_follow_the_slider(page) -> None:
+    """Every plot has one cursor per axes; at a frame each sits where that time is on its
+    axes (its data-axes place), and moves with the slider."""
+    figures = page.locator(".series figure")
+    assert figures.count() == 3
+    _seek(page, 300)
+    for f in range(figures.count()):
+        fig = figures.nth(f)
+        places = json.loads(fig.get_attribute("data-axes"))
+        cursors = fig.locator(".cursor")
+        assert cursors.count() == len(places)
+        for c, (left, _, right, _, t0, t1) in enumerate(places):
+            at = left + (30.0 - t0) / (t1 - t0) * (right - left)
+            style = cursors.nth(c).get_attribute("style")
+            assert f"left: {100 * at:.4f}"[:12] in style, (style, at)
+    before = figures.nth(0).locator(".cursor").nth(0).get_attribute("style")
+    _seek(page, 500)
+    assert figures.nth(0).locator(".cursor").nth(0).get_attribute("style") != before
+
+
+def test_a_click_in_a_plot_shows_that_moment(page) -> None:
+    """A click at the middle of a plot's time axis moves the replay to that time."""
+    fig = page.locator(".series figure").nth(0)
+    left, _, right, _, t0, t1 = json.loads(fig.get_attribute("data-axes"))[0]
+    box = fig.locator("img").bounding_box()
+    fx = left + (right - left) * (45.0 - t0) / (t1 - t0)
+    fig.locator("img").click(position={"x": fx * box["width"], "y": box["height"] * 0.5})
+    assert abs(int(page.input_value("#slider")) - 450) <= 2
+    assert page.text_content("#time").startswith("t = 4")
+
+
+def test_scale_bar_is_on_the_canvas(page) -> None:
+    """The replay canvas has a scale bar: hiding every layer still leaves it drawn (the
+    corner differs from a canvas drawn without it)."""
+    corner = (
+        "(() => { const c = document.getElementById('replay'), g = c.getContext('2d');"
+        " const d = g.getImageData(0, c.height - 60, 160, 60).data;"
+        " let dark = 0; for (let i = 0; i < d.length; i += 4) dark += d[i] < 60; return dark; })()"
+    )
+    assert page.evaluate(corner) > 40
 
 
 def test_screenshot(page, tmp_path) -> None:

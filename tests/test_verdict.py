@@ -22,7 +22,7 @@ def test_a_formed_run_says_when_and_against_what() -> None:
     assert formation.startswith("reached at t = 265.5 s")
     assert "<= 0.5 m" in formation and "<= 0.866 m" in formation
     assert lines["safety"][0].startswith("ok: least inter-agent distance 7.85 m >= ")
-    assert "l_a - eps_a = 4.66 m; 0 agent-steps inside obstacles" in lines["safety"][0]
+    assert "l_a - eps_a = 4.66 m; 0 steps with an agent inside an obstacle" in lines["safety"][0]
     assert "not arrived" not in lines
     assert lines["ranks"] == ["agent 0: 3, agent 1: 1, agent 2: 2"]
 
@@ -51,4 +51,4 @@ def test_a_run_cut_short_and_a_breach_are_said() -> None:
     metrics = {**result.metrics(), "min_interagent_distance": 1.0, "steps_inside_obstacle": 2}
     safety = dict(verdicts(result, metrics))["safety"]
     assert safety.startswith("VIOLATED: least inter-agent distance 1 m < l_a - eps_a")
-    assert safety.endswith("2 agent-steps inside obstacles")
+    assert safety.endswith("2 steps with an agent inside an obstacle")

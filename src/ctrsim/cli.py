@@ -96,7 +96,8 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
     result = _load_run(args.run_dir)
     out = Path(args.out) if args.out else Path(args.run_dir) / "animation.gif"
-    animate(result, out, fps=args.fps, speed=args.speed, agent=args.agent)
+    animate(result, out, fps=args.fps, speed=args.speed, agent=args.agent,
+            until_formed=args.until_formed)  # fmt: skip
     print(f"animation written to {out}")
     return EXIT_OK
 
@@ -255,6 +256,8 @@ def _add_run_folder_commands(sub) -> None:
         metavar="I",
         help="draw agent I's own map in every frame (recomputed by replaying the run)",
     )
+    anim.add_argument("--until-formed", action="store_true",
+                      help="end once the formation has held (t_f + hold time)")  # fmt: skip
     anim.add_argument(
         "--speed",
         type=float,

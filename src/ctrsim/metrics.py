@@ -229,7 +229,7 @@ class Tally:
 UNITS = {  # of each figure of metrics(), as tables show them ("" for counts and flags)
     "time_to_formation": "s", "formation_time_1pct": "s", "final_radius_error_max": "m",
     "final_side_error_max": "m", "min_interagent_distance": "m",
-    "min_obstacle_clearance": "m", "steps_inside_obstacle": "agent-steps",
+    "min_obstacle_clearance": "m", "steps_inside_obstacle": "steps",
     "path_length": "m", "max_turn_rate": "rad/s", "ground_speed_min": "m/s",
     "ground_speed_max": "m/s", "sim_time": "s", "wall_time": "s",
     "final_altitude_error_max": "m",

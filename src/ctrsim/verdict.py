@@ -39,7 +39,7 @@ def _safety(result: Result, m: dict[str, Any]) -> str:
     ok = d >= bound and inside == 0
     return (f"{'ok' if ok else 'VIOLATED'}: least inter-agent distance {d:.3g} m "
             f"{'>=' if d >= bound else '<'} l_a - eps_a = {bound:.3g} m; {inside} "
-            "agent-steps inside obstacles")  # fmt: skip
+            "steps with an agent inside an obstacle")  # fmt: skip
 
 
 def _stragglers(result: Result) -> list[str]:

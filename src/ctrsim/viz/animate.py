@@ -1,4 +1,4 @@
-"""Animations of a run: GIF (Pillow, streamed) or MP4 (the `video` extra).
+"""Animations of a run: GIF (Pillow, streamed) or MP4 (the `video` extra; see .writers).
 
 Frames are drawn one at a time on one matplotlib figure and handed straight to the
 writer, so memory stays flat however many frames there are. Pillow's own multi-frame
@@ -8,16 +8,15 @@ GIF save keeps every frame until the end, so the GIF is written here block by bl
 from __future__ import annotations
 
 import math
-import struct
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import CtrsimError
 from ..progress import show_progress
 from .style import NO_FLY_STYLE, agent_colour, draw_wind, title_name
+from .writers import GifWriter, Mp4Writer, ffmpeg
 
 if TYPE_CHECKING:
     from ..result import Result
@@ -25,15 +24,26 @@ if TYPE_CHECKING:
 TRAIL_SECONDS = 40.0  # simulated seconds of fading trail behind each agent
 
 
-def frame_times(result: Result, fps: float, speed: float | None) -> np.ndarray:
-    """Simulated times of the frames: speed simulated seconds per second of animation.
+def formed_end(result: Result) -> float:
+    """When an animation that stops once the formation holds ends (s): t_f plus the hold
+    time (SPEC R15: by then it has held), or the run's end if it never formed."""
+    t_f = result.metrics()["time_to_formation"]
+    end = float(result.t[-1])
+    return end if t_f is None else min(end, t_f + result.scenario.hold_time)
 
-    The default speed plays the whole run in 20 s. There are floor(T / speed * fps) + 1
-    frames, the first at t = 0.
+
+def frame_times(result: Result, fps: float, speed: float | None,
+                end: float | None = None) -> np.ndarray:  # fmt: skip
+    """Simulated times of the frames: speed simulated seconds per second of animation,
+    up to end (s; default the run's end).
+
+    The default speed plays the whole (or the cut) run in 20 s. There are
+    floor(T / speed * fps) + 1 frames, the first at t = 0.
     """
     if not 0 < fps <= 50:
         raise ValueError(f"fps = {fps} must lie in (0, 50] (GIF delays are whole 1/100 s)")
-    total = float(result.t[-1] - result.t[0])
+    last = float(result.t[-1]) if end is None else min(float(end), float(result.t[-1]))
+    total = last - float(result.t[0])
     if total <= 0:
         raise ValueError("the run has no duration to animate (it stopped at its first step)")
     speed = total / 20.0 if speed is None else speed
@@ -116,8 +126,26 @@ class _Frames:
                 "label": ax.text(0, 0, "", fontsize=7, color=colour, fontweight="bold"),
                 "rgb": _rgb(colour),
             })  # fmt: skip
+        self._legend(ax, s)
         self.plans = _plans(result)
         self.entry = [self._entry_time(i) for i in range(s.n_agents)]
+
+    @staticmethod
+    def _legend(ax, s) -> None:
+        """A small legend in the upper right corner: the agents, the target, C and B,
+        the plan and, for a map, its cells."""
+        from matplotlib.lines import Line2D
+
+        handles = [Line2D([], [], marker="o", ls="", color=agent_colour(i), mec="black",
+                          label=f"agent {i}") for i in range(min(s.n_agents, 8))]  # fmt: skip
+        handles += [
+            Line2D([], [], marker="*", ls="", color="gold", mec="black", ms=10, label="target"),
+            Line2D([], [], ls="--", color="0.3", label="C(p_g, L_g)"),
+            Line2D([], [], ls=":", color="0.6", label="B(p_g, D)"),
+            Line2D([], [], ls="--", marker=".", color="0.4", label="plan ahead"),
+        ]
+        ax.legend(handles=handles, loc="upper right", fontsize=6, framealpha=0.85,
+                  ncol=2 if s.n_agents > 4 else 1).set_zorder(10)  # fmt: skip
 
     def _entry_time(self, i: int) -> float:
         k = np.flatnonzero(self.r.phase[:, i] == 2)
@@ -131,6 +159,14 @@ class _Frames:
         if k >= len(times):
             return len(times) - 1
         return k - 1 if k > 0 and t - times[k - 1] <= times[k] - t else k
+
+    def _label_place(self, p: np.ndarray) -> tuple[float, float]:
+        """A label's anchor next to position p, flipped to the inner side near the right
+        and top edges so no label is cut off."""
+        (x0, y0), (L, W) = self.r.scenario.world.origin, self.r.scenario.world.size
+        x = p[0] + 2.0 if p[0] < x0 + 0.85 * L else p[0] - 0.15 * L
+        y = p[1] + 2.0 if p[1] < y0 + 0.95 * W else p[1] - 0.05 * W
+        return x, y
 
     def show_map(self, rows: np.ndarray) -> None:
         """Replay the run for the agent's map at these rows (increasing), the rows the
@@ -188,7 +224,7 @@ class _Frames:
             text = f"{i}: phase 1" if phase1 else f"{i}: A{rank}"
             if r.positions.shape[-1] == 3:
                 text += f", z = {p[2]:.0f}"
-            art["label"].set_position((p[0] + 2.0, p[1] + 2.0))
+            art["label"].set_position(self._label_place(p))
             art["label"].set_text(text)
         whose = "" if self.agent is None else f"   agent {self.agent}'s map"
         self.time.set_text(f"{title_name(r.scenario.name)}   t = {r.t[k]:7.1f} s{whose}")
@@ -217,70 +253,6 @@ def remaining_waypoints(waypoints: np.ndarray, path: np.ndarray, eps_w: float) -
         cursor += int(near[0])
         leg += 1
     return np.vstack([path[-1], waypoints[leg:]])
-
-
-def _palette() -> bytes:
-    """A fixed 256-colour palette: a 6x6x6 colour cube and 40 grays (GIF needs one palette)."""
-    cube = [(r * 51, g * 51, b * 51) for r in range(6) for g in range(6) for b in range(6)]
-    grays = [(v, v, v) for v in np.linspace(8, 248, 40).astype(int)]
-    return bytes(np.array(cube + grays, np.uint8).ravel())
-
-
-class GifWriter:
-    """A looping animated GIF written one frame at a time (constant memory)."""
-
-    def __init__(self, path: str | Path, size: tuple[int, int], fps: float) -> None:
-        from PIL import Image
-
-        self.fh = open(path, "wb")  # noqa: SIM115 (closed in close())
-        self.delay = max(2, round(100 / fps))  # GIF delays are in 1/100 s
-        palette = _palette()
-        self.palette = Image.new("P", (1, 1))
-        self.palette.putpalette(palette)
-        w, h = size
-        self.fh.write(b"GIF89a" + struct.pack("<HHBBB", w, h, 0xF7, 0, 0) + palette)
-        self.fh.write(b"!\xff\x0bNETSCAPE2.0\x03\x01\x00\x00\x00")  # loop forever
-
-    def add(self, frame: np.ndarray) -> None:
-        """Append an (h, w, 3) uint8 frame."""
-        from PIL import GifImagePlugin, Image
-
-        image = Image.fromarray(frame).quantize(palette=self.palette, dither=Image.Dither.NONE)
-        for chunk in GifImagePlugin.getdata(image, duration=self.delay * 10):
-            self.fh.write(chunk)
-
-    def close(self) -> None:
-        """Write the trailer and close the file."""
-        self.fh.write(b";")
-        self.fh.close()
-
-
-def _ffmpeg():
-    """The imageio_ffmpeg module, or an error with the install hint."""
-    try:
-        import imageio_ffmpeg
-    except ImportError:
-        raise CtrsimError(
-            'MP4 output needs imageio-ffmpeg: pip install "ctrsim[video]" (or write a .gif)'
-        ) from None
-    return imageio_ffmpeg
-
-
-class Mp4Writer:
-    """An MP4 (H.264) through imageio-ffmpeg, the `video` extra."""
-
-    def __init__(self, path: str | Path, size: tuple[int, int], fps: float) -> None:
-        self.gen = _ffmpeg().write_frames(str(path), size, fps=fps, macro_block_size=1,
-                                               quality=7)  # fmt: skip
-        self.gen.send(None)
-
-    def add(self, frame: np.ndarray) -> None:
-        """Append an (h, w, 3) uint8 frame."""
-        self.gen.send(np.ascontiguousarray(frame))
-
-    def close(self) -> None:
-        """Finish the file."""
-        self.gen.close()
 
 
 def _bar(done: int, total: int) -> None:
@@ -330,16 +302,18 @@ def animate(
     dpi: int = 100,
     progress: Callable[[int, int], None] | None = _bar,
     agent: int | None = None,
+    until_formed: bool = False,
 ) -> Path:
     """Write an animation of result to out (.gif, or .mp4 with the video extra); return out.
-    With agent = i, each frame shows agent i's own map (ctrsim.replay)."""
+    With agent = i, each frame shows agent i's own map (ctrsim.replay); with
+    until_formed, it ends once the formation has held (formed_end)."""
     out = Path(out)
     suffix = out.suffix.lower()
     if suffix not in (".gif", ".mp4"):
         raise ValueError(f"out = {str(out)!r}: the animation must be a .gif or an .mp4 file")
     if suffix == ".mp4":
-        _ffmpeg()  # fail before rendering anything
-    times = frame_times(result, fps, speed)
+        ffmpeg()  # fail before rendering anything
+    times = frame_times(result, fps, speed, formed_end(result) if until_formed else None)
     writer = None
     try:
         for n, frame in enumerate(render_frames(result, times, dpi, agent), start=1):

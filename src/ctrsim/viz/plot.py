@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -44,7 +45,7 @@ def _draw_obstacles(ax, s: Scenario) -> None:
                 facecolor="0.78",
                 edgecolor="none",
                 zorder=1,
-                label=None if "margin" in labelled else f"margin rho = {rho:g}",
+                label=None if "margin" in labelled else f"margin rho = {rho:g} m",
             )
         )
         labelled.add("margin")
@@ -86,6 +87,73 @@ def _draw_paths(ax, result: Result) -> None:
         )
 
 
+def mark_step(duration: float, marks: int = 8) -> float:
+    """A round time step (1, 2 or 5 times a power of ten, s) giving about `marks` marks
+    over duration (s)."""
+    raw = max(duration, 1e-9) / marks
+    power = 10.0 ** math.floor(math.log10(raw))
+    return next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= raw)
+
+
+def _draw_time_marks(ax, result: Result) -> None:
+    """Marks at the same times t = step, 2 step, ... on every path while its agent is in
+    phase 1 (on the circle they would pile up), about 8 over the longest phase 1, each
+    labelled with its time; an end marker at every agent's last position."""
+    transit = (result.phase == 1).any(axis=1)
+    last = result.t[np.flatnonzero(transit)[-1]] if transit.any() else result.t[-1]
+    step = mark_step(float(last - result.t[0]))
+    times = np.arange(result.t[0] + step, result.t[-1], step)
+    rows = np.searchsorted(result.t, times)
+    for i in range(result.scenario.n_agents):
+        colour = agent_style(i)["color"]
+        mine = rows[result.phase[rows, i] == 1]
+        at = result.positions[mine, i]
+        ax.plot(at[:, 0], at[:, 1], "o", ms=4, mfc="white", mec=colour, zorder=5,
+                label=f"every {step:g} s" if i == 0 else None)  # fmt: skip
+        for (x, y), k in zip(at[:, :2], mine, strict=True):
+            ax.annotate(f"{result.t[k]:g}", (x, y), xytext=(3, 3), textcoords="offset points",
+                        fontsize=6, color=colour, zorder=5)  # fmt: skip
+        end = result.positions[-1, i]
+        ax.plot(end[0], end[1], "s", ms=6, color=colour, mec="black", zorder=6,
+                label="end" if i == 0 else None)  # fmt: skip
+
+
+def _draw_sensing(ax, result: Result) -> None:
+    """The detection disk r_d around each start (SPEC R1), faint."""
+    from matplotlib.patches import Circle
+
+    s = result.scenario
+    for i in range(s.n_agents):
+        label = f"r_d = {s.agents.detection_radius:g} m" if i == 0 else None
+        ax.add_patch(Circle(result.positions[0, i, :2], s.sensing_reach, fill=False, lw=0.8,
+                            ls=(0, (1, 2)), ec=agent_style(i)["color"], zorder=2,
+                            label=label))  # fmt: skip
+
+
+def _draw_inset(fig, result: Result, formed: bool) -> None:
+    """An inset zoomed on the formation: C(p_g, L_g), the last part of each path and,
+    when formed, the final polygon."""
+    from matplotlib.patches import Circle
+
+    s = result.scenario
+    g, r = np.asarray(s.target.position), s.formation.radius
+    ax = fig.add_axes((0.8, 0.07, 0.17, 0.28))
+    last = result.positions[max(0, len(result.t) - 2000) :: 4]  # about the last 2000 rows
+    for i in range(s.n_agents):
+        ax.plot(last[:, i, 0], last[:, i, 1], lw=0.8, **agent_style(i))
+        ax.plot(*result.positions[-1, i, :2], "s", ms=5, color=agent_style(i)["color"], mec="black")
+    ax.add_patch(Circle(g, r, fill=False, ls="--", ec="0.2"))
+    if formed:
+        _draw_final_polygon(ax, result)
+    ax.plot(*g, marker="*", color="gold", ms=10, mec="black")
+    ax.set_xlim(g[0] - 1.6 * r, g[0] + 1.6 * r)
+    ax.set_ylim(g[1] - 1.6 * r, g[1] + 1.6 * r)
+    ax.set_aspect("equal")
+    ax.tick_params(labelsize=6)
+    ax.yaxis.tick_right()  # clear of the main axes on its left
+    ax.set_title("near the target [m]", fontsize=7)
+
+
 def _draw_target(ax, s: Scenario) -> None:
     """The target, the circle C(p_g, L_g) and the ball B(p_g, D)."""
     from matplotlib.patches import Circle
@@ -108,7 +176,7 @@ def _draw_target(ax, s: Scenario) -> None:
             linestyle="--",
             edgecolor="0.2",
             zorder=4,
-            label=f"C(p_g, L_g = {s.formation.radius:g})",
+            label=f"C(p_g, L_g = {s.formation.radius:g} m)",
         )
     )
     ax.add_patch(
@@ -119,7 +187,7 @@ def _draw_target(ax, s: Scenario) -> None:
             linestyle=":",
             edgecolor="0.5",
             zorder=4,
-            label=f"B(p_g, D = {s.switch_radius:.3g})",
+            label=f"B(p_g, D = {s.switch_radius:.3g} m)",
         )
     )
 
@@ -173,6 +241,8 @@ def trajectory_figure(result: Result) -> Figure:
     if m["formation_reached"]:  # no "final formation" where none was reached
         _draw_final_polygon(ax, result)
     _draw_headings_and_wind(ax, result)
+    _draw_time_marks(ax, result)
+    _draw_sensing(ax, result)
     ax.set_xlim(x0, x0 + L)
     ax.set_ylim(y0, y0 + W)
     ax.set_aspect("equal")
@@ -183,6 +253,7 @@ def trajectory_figure(result: Result) -> Figure:
     ax.set_title(f"{title_name(s.name)}: {status}")
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0.0)
     fig.tight_layout()
+    _draw_inset(fig, result, m["formation_reached"])
     return fig
 
 

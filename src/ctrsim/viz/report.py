@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..result import Result
+from ..result import Event, Result
 from .series import kinds_of, series_figure
 from .style import agent_colour
 
@@ -144,6 +144,7 @@ def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
         "t": _rounded(result.t[take], TIME_DECIMALS),
         "agents": agents,
         "maps": map_layer(result, take),
+        "events": event_list(result),
     }
 
 
@@ -182,13 +183,56 @@ def _metrics_table(metrics: dict[str, Any]) -> str:
     )
 
 
+def _axes_places(fig: Figure) -> list[list[float]]:
+    """Where each axes of fig sits and what time it spans: [left, bottom, right, top]
+    as fractions of the figure (the PNG, saved at the figure's size) and [t_min, t_max]
+    (s) of its x axis, so the page can draw a time cursor over the image."""
+    places = []
+    for ax in fig.axes:
+        box = ax.get_position()
+        places.append([round(v, 5) for v in (box.x0, box.y0, box.x1, box.y1, *ax.get_xlim())])
+    return places
+
+
 def _series_images(result: Result) -> str:
-    """The time-series figures as inline <img> elements."""
-    return "\n".join(
-        f'<figure><img id="series-{kind}" alt="{kind} of {html.escape(result.scenario.name)}" '
-        f'src="{_png_data_uri(series_figure(result, kind))}"></figure>'
-        for kind in kinds_of(result)
-    )
+    """The time-series figures as inline <img> elements, each axes' place in data-axes."""
+    parts = []
+    for kind in kinds_of(result):
+        fig = series_figure(result, kind)
+        parts.append(
+            f'<figure class="plot" data-axes="{html.escape(json.dumps(_axes_places(fig)))}">'
+            f'<img id="series-{kind}" alt="{kind} of {html.escape(result.scenario.name)}" '
+            f'src="{_png_data_uri(fig)}"></figure>'
+        )
+    return "\n".join(parts)
+
+
+EVENT_KINDS = ("phase_switch", "deadlock", "deadlock_resolution", "no_path", "error")
+MAX_EVENTS = 1000  # listed in the page; the run folder keeps them all
+
+
+def _event_text(e: Event) -> str:
+    """What an event of EVENT_KINDS says, in a few words with units."""
+    d = e.detail
+    if e.kind == "phase_switch":
+        return f"enters B(p_g, D), rank {d['rank']}"
+    if e.kind == "deadlock":
+        return (f"deadlock: best distance to p_g {d['best_distance']:.3g} m, not improved "
+                f"in {d['window']:g} s")  # fmt: skip
+    if e.kind == "deadlock_resolution":
+        return "deadlock resolution: remembers static obstacles"
+    if e.kind == "no_path":
+        return f"no path: flies {d['fallback']}"
+    return f"error: {d.get('message', '')}"
+
+
+def event_list(result: Result, most: int = MAX_EVENTS) -> dict[str, Any]:
+    """The events the page lists (every kind but replan, in time order): rows [time (s),
+    agent (-1: the run), kind, what], at most `most` of them, and how many there are."""
+    chosen = [e for e in result.events if e.kind in EVENT_KINDS]
+    rows = [[round(e.time, TIME_DECIMALS), e.agent, e.kind, _event_text(e)]
+            for e in chosen[:most]]  # fmt: skip
+    return {"rows": rows, "total": len(chosen)}
 
 
 def _verdicts(result: Result, metrics: dict[str, Any]) -> str:

@@ -15,7 +15,8 @@ if TYPE_CHECKING:
 
     from ..result import Result
 
-KINDS = ("errors", "distances", "phases", "turn-rate")  # the last for fixed-wing runs only
+KINDS = ("errors", "distances", "phases", "turn-rate", "altitude")  # fixed-wing only; 3D only
+PHASE_BINS = 200  # the phases plot counts replans in at most this many time bins
 MAX_POINTS = 4000  # samples drawn per curve; the data itself is never decimated
 
 
@@ -77,12 +78,16 @@ def _phases(ax, result: Result) -> None:
         else:
             ax.barh(i, end - t[0], left=t[0], color=colour, alpha=0.35, height=0.6)
             ax.text(t[0], i, "  never entered B(p_g, D)", va="center", fontsize=8)
-        replans = [e.time for e in result.events_of("replan", i)]
-        ax.plot(replans, [i + 0.36] * len(replans), "|", color="black", markersize=4)
+    edges = np.linspace(t[0], t[-1], PHASE_BINS + 1) if t[-1] > t[0] else np.array([0.0, 1.0])
+    counts = [np.histogram([e.time for e in result.events_of("replan", i)], edges)[0]
+              for i in range(s.n_agents)]  # fmt: skip
+    most = max(1, max(int(c.max()) for c in counts))
+    for i, c in enumerate(counts):  # replans per bin: a strip under each bar, up to 0.16 high
+        ax.stairs(i + 0.5 - 0.16 * c / most, edges, baseline=i + 0.5, fill=True, color="0.3")
     ax.set_yticks(range(s.n_agents), [f"agent {i}" for i in range(s.n_agents)])
     ax.invert_yaxis()
-    ax.set_title("pale: phase 1 (ticks: replans); solid: phase 2 from entry into B(p_g, D)",
-                 fontsize=9)  # fmt: skip
+    ax.set_title(f"pale: phase 1; solid: phase 2 from entry into B(p_g, D); dark strip: replans "
+                 f"per {edges[1] - edges[0]:.3g} s (tallest {most})", fontsize=9)  # fmt: skip
 
 
 def _turns(ax, result: Result) -> None:
@@ -99,10 +104,25 @@ def _turns(ax, result: Result) -> None:
     ax.legend(fontsize=7, ncol=2, loc="upper right")
 
 
+def _altitudes(ax, result: Result) -> None:
+    """Each agent's altitude against z_d (SPEC R5-3D)."""
+    s = result.scenario
+    take = drawn_rows(len(result.t), MAX_POINTS)
+    for i in range(s.n_agents):
+        ax.plot(result.t[take], result.positions[take, i, 2], linewidth=1.0,
+                label=f"agent {i}", **agent_style(i))  # fmt: skip
+    ax.axhline(s.formation.altitude, color="black", linestyle="--", linewidth=0.8,
+               label=f"z_d = {s.formation.altitude:g} m")  # fmt: skip
+    ax.set_ylabel("altitude z [m]")
+    ax.legend(fontsize=7, ncol=2, loc="upper right")
+
+
 def kinds_of(result: Result) -> tuple[str, ...]:
     """The kinds of series a run has: "turn-rate" only for a fixed-wing run of a step or
-    more."""
-    return KINDS if result.turn_rate is not None and len(result.turn_rate) else KINDS[:-1]
+    more, "altitude" only for a 3D run."""
+    turns = result.turn_rate is not None and len(result.turn_rate) > 0
+    return tuple(k for k in KINDS if (k != "turn-rate" or turns)
+                 and (k != "altitude" or result.scenario.dim == 3))  # fmt: skip
 
 
 def series_figure(result: Result, kind: str) -> Figure:
@@ -113,7 +133,8 @@ def series_figure(result: Result, kind: str) -> Figure:
     if kind not in KINDS:
         raise ValueError(f"kind = {kind!r} must be one of {', '.join(KINDS)}")
     if kind not in kinds_of(result):
-        raise ValueError(f"kind = {kind!r}: this run has no turn rates (a fixed-wing run has)")
+        has = "turn rates (a fixed-wing run has)" if kind == "turn-rate" else "altitudes (3D)"
+        raise ValueError(f"kind = {kind!r}: this run has no {has}")
     fig = Figure(figsize=(9.0, 6.0 if kind == "errors" else 4.5), dpi=100)
     if kind == "errors":
         ax_r, ax_s = fig.subplots(2, 1, sharex=True)
@@ -121,7 +142,13 @@ def series_figure(result: Result, kind: str) -> Figure:
         ax = ax_s
     else:
         ax = fig.add_subplot()
-        {"distances": _distances, "phases": _phases, "turn-rate": _turns}[kind](ax, result)
+        draw = {"distances": _distances, "phases": _phases, "turn-rate": _turns,
+                "altitude": _altitudes}[kind]  # fmt: skip
+        draw(ax, result)
+    t_f = result.metrics()["time_to_formation"] if kind != "phases" else None
+    for a in fig.axes if t_f is not None else ():  # when the formation was reached
+        a.axvline(t_f, color="black", linestyle="-.", linewidth=1.0, label=f"t_f = {t_f:.1f} s")
+        a.legend(fontsize=7, ncol=3, loc="upper right")
     ax.set_xlabel("t [s]")
     fig.suptitle(f"{title_name(result.scenario.name)}: {kind}")
     fig.tight_layout()
