@@ -473,3 +473,63 @@ def test_a_grid_may_vary_a_whole_optional_table() -> None:
     with pytest.raises(SweepError, match="each value must be a table"):
         sweep_from_dict({"runs_per_point": 1, "seed": 0, "generator": {},
                          "grid": {"vehicle": ["fixed-wing"]}})  # fmt: skip
+
+
+def _rows_by_run(directory) -> dict[tuple, dict]:
+    """The stored rows keyed by (grid values, rep), without the run's bookkeeping."""
+    grid, rows = read_rows(directory)
+    keys = [k for k, _ in grid]
+    skip = {"run_id", "point", "wall_time"}
+    return {(tuple(r[k] for k in keys), r["rep"]): {k: v for k, v in r.items() if k not in skip}
+            for r in rows}  # fmt: skip
+
+
+def test_a_sweep_grows_by_runs_and_by_grid_values(tmp_path) -> None:
+    """Raising runs_per_point and appending grid values runs only the new runs; the old
+    rows stay as they were, and every row equals the row of a fresh run of the grown
+    sweep (same seeds, same figures), kept trajectories included."""
+    out = tmp_path / "out"
+    first = load_sweep(_write(tmp_path, GENERATED))
+    assert run_sweep(first, out, workers=1, progress=None, keep_trajectories=True) == (8, 0)
+    before = _rows_by_run(out)
+    text = GENERATED.replace("runs_per_point = 2", "runs_per_point = 3").replace(
+        '["detect", "resolve"]', '["detect", "resolve", "off"]'
+    )
+    grown = load_sweep(_write(tmp_path, text, "grown.toml"))
+    assert run_sweep(grown, out, workers=1, progress=None, keep_trajectories=True) == (10, 8)
+    after = _rows_by_run(out)
+    assert len(after) == grown.total == 18
+    assert all(after[run] == row for run, row in before.items())
+    fresh = tmp_path / "fresh"
+    run_sweep(grown, fresh, workers=1, progress=None)
+    assert _rows_by_run(fresh) == after
+    _, rows = read_rows(out)
+    assert sorted(r["run_id"] for r in rows) == list(range(18))
+    for r in rows:  # renumbered with its kept trajectory
+        kept = ctrsim.Result.load(out / "runs" / f"{r['run_id']:06d}")
+        assert kept.metrics()["steps"] == r["steps"]
+        assert kept.scenario.sim.deadlock == r["sim.deadlock"]
+    assert run_sweep(grown, out, workers=1, progress=None) == (0, 18)
+
+
+@pytest.mark.parametrize(
+    ("change", "said"),
+    [(("seed = 11", "seed = 12"), "seed changed (11 -> 12)"),
+     (("runs_per_point = 2", "runs_per_point = 1"), "runs_per_point lowered from 2 to 1"),
+     (('["detect", "resolve"]', '["resolve", "detect"]'),
+      "grid.sim.deadlock was ['detect', 'resolve'] and is ['resolve', 'detect']: its values "
+      "must stay first"),
+     (("t_max = 60.0", "t_max = 61.0"), "generator changed"),
+     (('"sim.deadlock"', '"sim.memory"'), "the grid keys changed")],
+)  # fmt: skip
+def test_a_sweep_that_changes_otherwise_is_refused_saying_what(tmp_path, change, said) -> None:
+    """Anything but growth is refused, and the message names what changed."""
+    out = tmp_path / "out"
+    run_sweep(load_sweep(_write(tmp_path, GENERATED)), out, workers=1, progress=None)
+    text = GENERATED.replace(*change)
+    if change[0] == '"sim.deadlock"':
+        text = text.replace('["detect", "resolve"]', '["none", "static"]')
+    with pytest.raises(SweepError, match="different sweep") as info:
+        run_sweep(load_sweep(_write(tmp_path, text, "changed.toml")), out, workers=1,
+                  progress=None)  # fmt: skip
+    assert said in str(info.value)

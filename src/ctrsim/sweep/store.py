@@ -59,8 +59,42 @@ class Store:
             )
             self.db.commit()
         elif found[0] != sweep.fingerprint():
-            raise SweepError(f"{directory} holds the results of a different sweep; choose "
-                             "another --out or delete results.sqlite")  # fmt: skip
+            stored = self.db.execute("SELECT value FROM meta WHERE key = 'sweep'").fetchone()
+            changed = growth_problems(json.loads(stored[0]), sweep)
+            if changed:
+                raise SweepError(f"{directory} holds the results of a different sweep: "
+                                 f"{'; '.join(changed)}; choose another --out or delete "
+                                 "results.sqlite")  # fmt: skip
+            self._grow(sweep, directory)
+
+    def _grow(self, sweep: Sweep, directory: Path) -> None:
+        """The sweep grew (more runs per point, more grid values): renumber the stored
+        runs as the grown sweep numbers them (their seeds stay: a run's seed depends on
+        its generator values' places, which growth keeps) and record the new sweep."""
+        index = {tuple(_sql_value(v) for v in point.values()): p
+                 for p, point in enumerate(sweep.points)}  # fmt: skip
+        columns = ", ".join(_quote(k) for k in self.keys)
+        moves = []
+        for run_id, rep, *values in self.db.execute(f"SELECT run_id, rep, {columns} FROM runs"):
+            p = index[tuple(values)]
+            moves.append((run_id, p * sweep.runs_per_point + rep, p))
+        for old, _, _ in moves:  # two passes: no id is taken while another moves into it
+            self.db.execute("UPDATE runs SET run_id = ? WHERE run_id = ?", (-1 - old, old))
+        for old, new, p in moves:
+            self.db.execute("UPDATE runs SET run_id = ?, point = ? WHERE run_id = ?",
+                            (new, p, -1 - old))  # fmt: skip
+        kept = directory / "runs"  # kept trajectories are named by run id
+        for old, new, _ in moves if kept.is_dir() else ():
+            if (kept / f"{old:06d}").is_dir():
+                (kept / f"{old:06d}").rename(kept / f"moving-{new:06d}")
+        for _, new, _ in moves if kept.is_dir() else ():
+            if (kept / f"moving-{new:06d}").is_dir():
+                (kept / f"moving-{new:06d}").rename(kept / f"{new:06d}")
+        self.db.execute("UPDATE meta SET value = ? WHERE key = 'fingerprint'",
+                        (sweep.fingerprint(),))  # fmt: skip
+        self.db.execute("UPDATE meta SET value = ? WHERE key = 'sweep'",
+                        (json.dumps(_sweep_json(sweep)),))  # fmt: skip
+        self.db.commit()
 
     def done(self) -> set[int]:
         """run_ids already stored."""
@@ -88,6 +122,30 @@ def _sql_value(v: Any) -> Any:
     if isinstance(v, bool):
         return int(v)
     return v
+
+
+def growth_problems(stored: dict[str, Any], sweep: Sweep) -> list[str]:
+    """What differs between the sweep a folder holds (its stored JSON) and sweep, other
+    than growth: more runs per point, or new values at the end of a grid key's list.
+    Empty when sweep only grows the stored one."""
+    new = json.loads(json.dumps(_sweep_json(sweep)))
+    problems = []
+    for key in ("scenario", "generator", "seed", "perturb"):
+        if stored.get(key) != new[key]:
+            what = "its text" if key == "scenario" else f"{stored.get(key)!r} -> {new[key]!r}"
+            problems.append(f"{key} changed ({what})")
+    if new["runs_per_point"] < stored["runs_per_point"]:
+        problems.append(f"runs_per_point lowered from {stored['runs_per_point']} to "
+                        f"{new['runs_per_point']} (it may only grow)")  # fmt: skip
+    old_grid, new_grid = dict(stored["grid"]), dict(new["grid"])
+    if list(old_grid) != list(new_grid):
+        problems.append(f"the grid keys changed ({list(old_grid)} -> {list(new_grid)})")
+        return problems
+    for key, values in old_grid.items():
+        if new_grid[key][: len(values)] != values:
+            problems.append(f"grid.{key} was {values} and is {new_grid[key]}: its values "
+                            "must stay first, in order; new values go at the end")  # fmt: skip
+    return problems
 
 
 def _sweep_json(sweep: Sweep) -> dict[str, Any]:
