@@ -1,4 +1,5 @@
-"""Summaries of a sweep's rows: rates per grid value, as a markdown table."""
+"""Summaries of a sweep's rows: rates and means per grid value with 95 % confidence
+intervals (Wilson for rates, bootstrap for means), as a markdown table."""
 
 from __future__ import annotations
 
@@ -7,11 +8,40 @@ from typing import Any
 
 import numpy as np
 
+CONFIDENCE = 0.95
+RESAMPLES = 2000  # bootstrap resamples of a mean
+
+
+def wilson(successes: int, n: int) -> tuple[float, float] | None:
+    """The 95 % Wilson score interval of a rate successes / n (None for n = 0)."""
+    if n == 0:
+        return None
+    from scipy.stats import binomtest
+
+    ci = binomtest(successes, n).proportion_ci(confidence_level=CONFIDENCE, method="wilson")
+    return float(ci.low), float(ci.high)
+
+
+def bootstrap_mean(values: list[float]) -> tuple[float, float] | None:
+    """A 95 % percentile-bootstrap interval of the mean of values, from a fixed seed (the
+    same rows give the same report); None for fewer than two values."""
+    if len(values) < 2:
+        return None
+    if min(values) == max(values):
+        return float(values[0]), float(values[0])
+    from scipy.stats import bootstrap
+
+    data = (np.asarray(values, float),)
+    res = bootstrap(data, np.mean, confidence_level=CONFIDENCE, n_resamples=RESAMPLES,
+                    method="percentile", rng=np.random.default_rng(0))  # fmt: skip
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
 
 def summarise(
     grid: list[tuple[str, list[Any]]], rows: list[dict[str, Any]], by: list[str]
 ) -> list[dict[str, Any]]:
-    """Per value combination of the keys in `by` (in grid order): runs, errors, rates.
+    """Per value combination of the keys in `by` (in grid order): runs, errors, rates and
+    means, each with its 95 % interval (`*_ci`: Wilson for rates, bootstrap for means).
 
     success_rate counts every run (a run that failed did not form); deadlock_rate and the
     mean time to formation are over the runs that completed.
@@ -29,13 +59,18 @@ def summarise(
     for values, group in sorted(groups.items(), key=rank):
         ok = [r for r in group if r["status"] == "ok"]
         times = [r["time_to_formation"] for r in ok if r["time_to_formation"] is not None]
+        formed = sum(bool(r["formation_reached"]) for r in ok)
+        stuck = sum((r["deadlocks"] or 0) > 0 for r in ok)
         out.append({
             **dict(zip(by, values, strict=True)),
             "runs": len(group),
             "errors": len(group) - len(ok),
-            "success_rate": sum(bool(r["formation_reached"]) for r in ok) / len(group),
-            "deadlock_rate": sum((r["deadlocks"] or 0) > 0 for r in ok) / len(ok) if ok else None,
+            "success_rate": formed / len(group),
+            "success_rate_ci": wilson(formed, len(group)),
+            "deadlock_rate": stuck / len(ok) if ok else None,
+            "deadlock_rate_ci": wilson(stuck, len(ok)),
             "time_to_formation_mean": float(np.mean(times)) if times else None,
+            "time_to_formation_mean_ci": bootstrap_mean(times),
             **_spread(ok),
         })  # fmt: skip
     return out
@@ -70,16 +105,21 @@ def _spread(ok: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def format_table(table: list[dict[str, Any]]) -> str:
-    """A markdown table of summarise() rows."""
+    """A markdown table of summarise() rows, each interval beside its figure:
+    `0.8 [0.49, 0.94]`."""
     if not table:
         return "(no runs)\n"
-    cols = list(table[0])
+    cols = [c for c in table[0] if not c.endswith("_ci")]
 
     def cell(v: Any) -> str:
         if v is None:
             return "-"
         return f"{v:.3g}" if isinstance(v, float) else str(v)
 
+    def shown(row: dict[str, Any], c: str) -> str:
+        ci = row.get(f"{c}_ci")
+        return cell(row[c]) + (f" [{ci[0]:.3g}, {ci[1]:.3g}]" if ci is not None else "")
+
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    lines += ["| " + " | ".join(cell(r[c]) for c in cols) + " |" for r in table]
+    lines += ["| " + " | ".join(shown(r, c) for c in cols) + " |" for r in table]
     return "\n".join(lines) + "\n"
