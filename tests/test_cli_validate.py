@@ -305,3 +305,17 @@ def test_an_invalid_sweep_file_exits_2_with_its_problems_on_lines(tmp_path, caps
         "- runs_per_point",
         "- seed = -1 must",
     ]
+
+
+def test_a_sweep_points_problems_are_indented_under_it(tmp_path, capsys):
+    """Each invalid grid point is one item; its problems follow it, indented deeper, once."""
+    path = tmp_path / "bad.toml"
+    path.write_text('scenario = "pocket"\nruns_per_point = 1\nseed = 1\n[grid]\n'
+                    '"agents.speed" = [1.0, 50.0]\n"formation.eps_g" = [1.0, -1.0]\n')  # fmt: skip
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    lines = capsys.readouterr().err.splitlines()[1:]
+    points = [ln for ln in lines if ln.startswith("  - grid point")]
+    assert len(points) == 3
+    assert all(ln.startswith("      - ") for ln in lines if ln not in points)
+    assert lines[1] == "      - formation.eps_g = -1 must be > 0"
+    assert len(lines) == 3 + 1 + 3 + 3

@@ -1116,3 +1116,6 @@ def test_a_misspelt_key_or_table_gets_the_closest_known_one():
     _assert_reported(problems, "agents.detection_raduis", "did you mean detection_radius?")
     order = "(known: name, description, world, target, formation, agents, sim"
     _assert_reported(problems, "simulation: unknown top-level key", "did you mean sim?", order)
+    said = r"no such table \[simulation\] to set a key in; did you mean sim\?"
+    with pytest.raises(ctrsim.ScenarioError, match=said):
+        with_overrides(ctrsim.load_scenario("pocket"), {"simulation.t_max": 3.0})

@@ -122,7 +122,9 @@ def with_overrides(scenario: Scenario, overrides: dict[str, Any]) -> Scenario:
         elif section in OPTIONAL_TABLES:  # absent from to_dict() at their defaults
             data[section] = {key: value}
         else:
-            problems.append(f"{dotted}: no such table [{section}] to set a key in")
+            tables = (*_SECTIONS, *OPTIONAL_TABLES)
+            problems.append(f"{dotted}: no such table [{section}] to set a key in"
+                            f"{did_you_mean(section, tables)}")  # fmt: skip
     if problems:
         raise ScenarioError(problems, scenario.name)
     return scenario_from_dict(data, f"{scenario.name} with overrides")

@@ -181,8 +181,8 @@ def _check_points(sweep: Sweep, source: str) -> None:
             build_scenario(sweep, point, np.random.default_rng(0))
         except SweepError as exc:
             problems.append(str(exc))
-    if problems:
-        shown = "\n".join(f"  - {p}" for p in problems[:20])
+    if problems:  # a point's own problems indented under it
+        shown = "\n".join("  - " + p.replace("\n", "\n    ") for p in problems[:20])
         more = f"\n  ... and {len(problems) - 20} more" if len(problems) > 20 else ""
         raise SweepError(f"invalid sweep {source}:\n{shown}{more}")
 

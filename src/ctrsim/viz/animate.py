@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..progress import show_progress
-from .style import NO_FLY_STYLE, agent_colour, draw_wind, title_name
+from .style import FADED, NO_FLY_STYLE, agent_colour, draw_wind, title_name
 from .writers import GifWriter, Mp4Writer, ffmpeg
 
 if TYPE_CHECKING:
@@ -64,7 +64,6 @@ def _plans(result: Result) -> list[tuple[np.ndarray, list[np.ndarray]]]:
 
 
 MAP_RGBA = np.array([[1, 1, 1, 0], [0.59, 0.59, 0.59, 1], [0, 0, 0, 1]])  # white, gray, black
-FADED = 0.3  # the true scene's opacity under an agent's own map
 
 
 class _Frames:

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..result import Event, Result
 from .series import kinds_of, series_figure
-from .style import agent_colour
+from .style import FADED, agent_colour
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -144,6 +144,7 @@ def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
         "t": _rounded(result.t[take], TIME_DECIMALS),
         "agents": agents,
         "maps": map_layer(result, take),
+        "faded": FADED,  # the true scene's opacity under an agent's own map
         "events": event_list(result),
     }
 

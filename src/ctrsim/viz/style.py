@@ -9,6 +9,7 @@ from ..terminal import printable
 
 MAX_TITLE_NAME = 60  # characters of a scenario name a figure's title shows
 MAX_PATH_POINTS = 20_000  # samples of an agent's path a figure draws
+FADED = 0.2  # the true scene's opacity under an agent's own map (animation and report)
 
 AGENT_COLOURS = ("tab:blue", "tab:green", "tab:red", "tab:purple", "tab:orange", "tab:brown",
                  "tab:pink", "tab:olive", "tab:cyan", "tab:gray")  # fmt: skip
