@@ -101,9 +101,10 @@ def test_ctrl_c_during_run_exits_130_and_keeps_the_steps(tmp_path, capsys, monke
     monkeypatch.setattr(ctrsim.sim.Run, "advance", interrupted)
     out = tmp_path / "run"
     assert main(["run", "paper-fig1", "--out", str(out), "--set", "sim.t_max=50"]) == 130
-    assert "interrupted at t = 20" in capsys.readouterr().err
+    done = calls[2]  # the steps of the three chunks before the interrupted one
+    assert f"interrupted at t = {done * 0.1:g}" in capsys.readouterr().err
     with np.load(out / "trajectory.npz") as data:
-        assert data["positions"].shape == (202, 3, 2)
+        assert data["positions"].shape == (done + 1, 3, 2)
 
 
 def test_list_shows_the_built_in_sweeps_too(capsys):

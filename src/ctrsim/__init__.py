@@ -4,6 +4,7 @@ from .errors import CtrsimError, RunFolderError, RunMemoryError, ScenarioError, 
 from .result import Event, Result
 from .scenario import Scenario, builtin_names, load_scenario, loads_scenario
 from .sim import simulate
+from .simulation import SimState, Simulation
 
 __all__ = [
     "CtrsimError",
@@ -14,6 +15,8 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "ScenarioWarning",
+    "SimState",
+    "Simulation",
     "builtin_names",
     "load_scenario",
     "loads_scenario",

@@ -45,7 +45,7 @@ def plant(
         if s.fixed_wing:
             dx, dy, heading[i], turn[i], psi[i] = fixed_wing_kernel(
                 v[i, 0], v[i, 1], psi[i], omega[i], wx, wy, ex, ey, s.heading_gain,
-                s.max_turn_rate, s.turn_lag, dt)  # fmt: skip
+                s.max_turn_rate, s.turn_lag, dt, math.nan)  # fmt: skip
             omega[i] = turn[i]
         elif s.calm:
             out[i] = p[i] + dt * v[i]

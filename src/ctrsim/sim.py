@@ -8,6 +8,7 @@ emptied.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 
@@ -15,16 +16,13 @@ import numpy as np
 
 from . import stepper
 from .arrays import widened
-from .errors import RunMemoryError
 from .events import drain, no_path, replanned
 from .gridmap import mark_planned
 from .planning import Plan, PlanMemo, planner_for
 from .recording import Recorder
 from .result import Event, Result
 from .scenario import Scenario
-from .scenario.checks import run_bytes
 from .state import AGENT, FINGERPRINT, STEP, RunState, build, flat
-from .warmup import ensure_compiled
 
 CHUNK = 100  # steps per compiled call: progress is reported, and Ctrl-C seen, between them
 
@@ -197,31 +195,9 @@ def simulate(
         from .reference import simulate_reference
 
         return simulate_reference(scenario, progress)
-    ensure_compiled()
-    began = time.perf_counter()
-    try:
-        run = Run(scenario)
-    except MemoryError:  # nothing computed yet: say what the run needs, not numpy's words
-        need = sum(run_bytes(scenario).values()) / 2**30
-        raise RunMemoryError(
-            f"{scenario.name}: not enough memory to start the run, which allocates up to "
-            f"{need:.2f} GiB (see ctrsim.scenario.checks.run_bytes); raise "
-            "sim.record_every, shorten sim.t_max or coarsen world.resolution"
-        ) from None
-    steps = scenario.steps
-    last = steps
-    try:
-        for end in [*range(1, steps + 1, CHUNK), steps + 1]:  # progress after 0, 100, ...
-            run.blow(end)
-            run.advance(end)
-            run.record(end)
-            run.k = end
-            if progress is not None and end - 1 < steps:
-                run.k = end - 1
-                progress(end - 1, steps)
-    except (Exception, KeyboardInterrupt) as exc:  # never lose what was computed so far
-        detail = {"message": repr(exc), "interrupted": isinstance(exc, KeyboardInterrupt)}
-        last = min(run.k, steps)  # an interrupt may land as the last chunk ends
-        run.events.append(Event(last * scenario.sim.dt, -1, "error", detail))
-        run.stopped_at(last)
-    return run.result(last, time.perf_counter() - began)
+    from .simulation import Simulation
+
+    sim = Simulation(scenario)
+    with contextlib.suppress(Exception, KeyboardInterrupt):  # an error event: steps kept
+        sim.run(progress=progress)
+    return sim.result()

@@ -125,6 +125,8 @@ class Team(NamedTuple):
     distance: np.ndarray  # (n,) float64: its horizontal distance to p_g, m
     detected: np.ndarray  # (most, 2) int64: scratch for the agent cells one agent senses
     last_cell: np.ndarray  # (2,) int64: nx - 1, ny - 1
+    steer: np.ndarray  # (n, 2) float64: a caller's unit planar direction for the step
+    steered: np.ndarray  # (n,) bool: agents whose law steer replaces this step
 
 
 class Detector(NamedTuple):
@@ -176,6 +178,7 @@ class Craft(NamedTuple):
     psi: np.ndarray  # (n,) float64, rad: the heading (nan: none yet)
     omega: np.ndarray  # (n,) float64, rad/s: the turn rate
     gusts: np.ndarray  # (rows, n, 2) float64, m/s: step k's gust in row k % rows
+    forced: np.ndarray  # (n,) float64, rad/s: a caller's turn-rate command (nan: none)
 
 
 class RunState(NamedTuple):
@@ -234,7 +237,8 @@ def new_craft(s: Scenario, gust_rows: int) -> Craft:
     n = s.n_agents
     given = s.initial_headings
     psi = np.array(given, np.float64) if given is not None else np.full(n, np.nan)
-    return Craft(psi=psi, omega=np.zeros(n), gusts=np.zeros((gust_rows, n, 2)))
+    return Craft(psi=psi, omega=np.zeros(n), gusts=np.zeros((gust_rows, n, 2)),
+                 forced=np.full(n, np.nan))  # fmt: skip
 
 
 def most_sources(n: int) -> int:
@@ -300,7 +304,8 @@ def new_team(s: Scenario) -> Team:
         rank=np.zeros(n, np.int64), by_rank=np.arange(n, dtype=np.int64), heading=heading,
         target=target, command=np.zeros((n, s.dim)), cells=np.zeros((n, 2), np.int64),
         distance=np.zeros(n), detected=np.zeros((most_sources(n), 2), np.int64),
-        last_cell=np.array(s.world.shape, np.int64) - 1,
+        last_cell=np.array(s.world.shape, np.int64) - 1, steer=np.zeros((n, 2)),
+        steered=np.zeros(n, np.bool_),
     )  # fmt: skip
 
 

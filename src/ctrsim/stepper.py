@@ -191,6 +191,19 @@ def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, w
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
+def _steer(speed, steer, steered, heading, command):
+    """A caller's directions (ctrsim.Simulation.step) in place of the steered agents'
+    laws: command vbar u (m/s) in the plane, the climb law's vz kept in 3D; the law's
+    memory of its last direction (R14) becomes u."""
+    for i in range(steered.shape[0]):
+        if steered[i]:
+            command[i, 0] = speed * steer[i, 0]
+            command[i, 1] = speed * steer[i, 1]
+            heading[i, 0] = steer[i, 0]
+            heading[i, 1] = steer[i, 1]
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
 def run_steps(flat_state, k, first, k_end):
     """Run steps k .. k_end - 1 (step `steps` only switches phases) of the run whose
     state.flat(state) is flat_state, starting step k at phase-1 agent `first` (0: from the
@@ -202,7 +215,7 @@ def run_steps(flat_state, k, first, k_end):
     trajectory, craft = Trajectory(*f[8]), Craft(*f[9])
     positions, phase_log = trajectory.positions, trajectory.phase
     heading_log, turn_log = trajectory.heading, trajectory.turn_rate
-    psi, omega, gusts = craft.psi, craft.omega, craft.gusts
+    psi, omega, gusts, forced = craft.psi, craft.omega, craft.gusts, craft.forced
     phase, in_transit, rank, by_rank = team.phase, team.in_transit, team.rank, team.by_rank
     cells, distance, detected, last_cell = team.cells, team.distance, team.detected, team.last_cell
     attempted, failed, failed_cell = agents.attempted, agents.failed, agents.failed_cell
@@ -266,9 +279,10 @@ def run_steps(flat_state, k, first, k_end):
         first = 0
         team_commands(p, params, phase, rank, by_rank, heading, target, command, wps, n_wps,
                       leg)  # (3) the laws: each agent's command  # fmt: skip
+        _steer(params.speed, team.steer, team.steered, heading, command)
         move(p, command, params, psi, omega, gusts[k % gusts.shape[0]],
              positions[(k + 1) % held], heading_log[k % held],
-             turn_log[k % turn_log.shape[0]])  # (4) the vehicle model moves it  # fmt: skip
+             turn_log[k % turn_log.shape[0]], forced)  # (4) the vehicle model moves it  # fmt: skip
         k += 1
     cursor[STEP] = k
     return EXIT_DONE

@@ -84,7 +84,7 @@ def compile_plant() -> None:
     trajectory, craft = st.trajectory, st.craft
     move(trajectory.positions[0], st.team.command, st.params, craft.psi, craft.omega,
          craft.gusts[0], trajectory.positions[1], trajectory.heading[0],
-         trajectory.turn_rate[0])  # fmt: skip
+         trajectory.turn_rate[0], craft.forced)  # fmt: skip
 
 
 def compile_laws() -> None:

@@ -18,12 +18,13 @@ FIXED_WING = MODELS.index("fixed-wing")
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row):
+def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row, forced):
     """The plant stage of the step (SPEC R15 (4)): write the positions after dt into nxt
     (n, dim) from the positions p (n, dim) and the commands (n, dim, m/s), with the
     headings psi and turn rates omega (n,) of state.Craft, this step's gusts blow (n, 2,
-    m/s) and the trajectory's heading and turn-rate rows (n,) of the step."""
+    m/s), the trajectory's heading and turn-rate rows (n,) of the step, and the callers'
+    turn-rate commands forced (n, rad/s, nan for none; fixed-wing only)."""
     if params.model == FIXED_WING:
-        fixed_wing.move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row)
+        fixed_wing.move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row, forced)
     else:
-        point.move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row)
+        point.move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row, forced)

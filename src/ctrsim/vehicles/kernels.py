@@ -39,12 +39,15 @@ def point_kernel(
 
 @njit(cache=True, no_cfunc_wrapper=True)
 def turn_kernel(
-    psi: float, omega: float, psi_d: float, gain: float, omega_max: float, lag: float
-) -> float:
+    psi: float, omega: float, psi_d: float, gain: float, omega_max: float, lag: float,
+    forced: float,
+) -> float:  # fmt: skip
     """The fixed-wing's turn rate for the step (rad/s, SPEC R16-R17): the command
-    omega_c = clip(k_psi wrap(psi_d - psi), -omega_max, omega_max), followed through the
+    omega_c = clip(k_psi wrap(psi_d - psi), -omega_max, omega_max), or clip(forced, ...)
+    when a caller commands the turn rate (forced not nan), followed through the
     first-order lag (lag = exp(-dt / tau), 0 for tau = 0), then clipped."""
-    command = min(omega_max, max(-omega_max, gain * wrap_kernel(psi_d - psi)))
+    wanted = gain * wrap_kernel(psi_d - psi) if forced != forced else forced
+    command = min(omega_max, max(-omega_max, wanted))
     rate = command + (omega - command) * lag
     return min(omega_max, max(-omega_max, rate))
 
@@ -67,17 +70,18 @@ def arc_kernel(psi: float, omega: float, airspeed: float, dt: float) -> tuple[fl
 @njit(cache=True, no_cfunc_wrapper=True)
 def fixed_wing_kernel(
     cx: float, cy: float, psi: float, omega: float, wx: float, wy: float, ex: float,
-    ey: float, gain: float, omega_max: float, lag: float, dt: float,
+    ey: float, gain: float, omega_max: float, lag: float, dt: float, forced: float,
 ) -> tuple[float, float, float, float, float]:  # fmt: skip
     """One fixed-wing step (SPEC R16-R17) for the planar command (cx, cy) = a u_d (m/s, a
     the horizontal airspeed), heading psi and turn rate omega (nan psi: none yet, the
-    first desired heading is taken), the mean wind w and the wind blowing (ex, ey):
+    first desired heading is taken), the mean wind w and the wind blowing (ex, ey), and
+    a caller's turn-rate command forced (rad/s; nan: the heading controller's):
     (dx, dy, the heading flown, the turn rate, the heading after)."""
     airspeed = math.hypot(cx, cy)
     psi_d = heading_kernel(cx / airspeed, cy / airspeed, airspeed, wx, wy)
     if psi != psi:  # no heading given: the agent's first desired direction (SPEC R16)
         psi = psi_d
-    rate = turn_kernel(psi, omega, psi_d, gain, omega_max, lag)
+    rate = turn_kernel(psi, omega, psi_d, gain, omega_max, lag, forced)
     dx, dy, after = arc_kernel(psi, rate, airspeed, dt)
     return dx + dt * ex, dy + dt * ey, psi, rate, after
 

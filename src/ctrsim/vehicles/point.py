@@ -11,11 +11,11 @@ from .kernels import displace, point_kernel
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row):
+def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row, forced):
     """Explicit Euler (SPEC R15 (4)): nxt = p + dt v, v the command (n, dim, m/s) in still
     air, else the air velocity along R17's heading plus the wind (its mean plus this
     step's gust blow (n, 2)). The heading flown (rad) goes to heading_row and psi (n,);
-    the point model turns instantly, so omega and turn_row are left alone."""
+    the point model turns instantly, so omega, turn_row and forced are left alone."""
     dt = params.dt
     for i in range(p.shape[0]):
         if params.calm:

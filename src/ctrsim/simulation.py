@@ -1,0 +1,243 @@
+"""ctrsim.Simulation: a run driven step by step, with a caller's commands for some agents.
+
+The same compiled step as simulate() (which is Simulation(s).run() and .result()): one
+call of step() is exactly one R15 step. A caller may replace the law of some agents for
+a step with a direction (or, for a fixed-wing, a turn rate) that the vehicle model then
+follows, so a fixed-wing still obeys its turn limit.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .errors import RunMemoryError
+from .result import Event, Result
+from .scenario import Scenario, with_overrides
+from .scenario.checks import run_bytes
+from .sim import CHUNK, Run
+from .warmup import ensure_compiled
+
+__all__ = ["SimState", "Simulation"]
+
+UNIT_TOLERANCE = 1e-6  # how far from 1 a commanded direction's length may be
+
+
+@dataclass(frozen=True)
+class SimState:
+    """A snapshot of a Simulation (copies: it does not change as the run goes on).
+
+    step k and t = k dt (s); positions (n, dim, m); headings (n,, rad CCW from +x, nan
+    before the first step of an agent without a given heading); phases (n,, 1 or 2);
+    ranks (n,, 0 until an agent enters B(p_g, D)); plans: per agent the waypoints (m, 2,
+    m) still ahead of it, empty in phase 2 or before its first plan.
+    """
+
+    step: int
+    t: float
+    positions: np.ndarray
+    headings: np.ndarray
+    phases: np.ndarray
+    ranks: np.ndarray
+    plans: tuple[np.ndarray, ...]
+
+
+def _is_number(value: Any) -> bool:
+    """A real number (not a bool)."""
+    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+
+
+def _direction(agent: int, value: Any) -> tuple[float, float]:
+    """A command as a unit planar direction: an angle (rad, CCW from +x) or a unit 2D
+    vector; anything else is a ValueError naming the agent and the value."""
+    if _is_number(value):
+        angle = float(value)
+        if not math.isfinite(angle):
+            raise ValueError(f"commands[{agent}] = {value!r}: an angle must be finite")
+        return math.cos(angle), math.sin(angle)
+    try:
+        if isinstance(value, bool | str | bytes):
+            raise TypeError(value)
+        u = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"commands[{agent}] = {value!r}: a direction is an angle (rad) or "
+                         "a unit 2D vector") from None  # fmt: skip
+    if u.shape != (2,):
+        raise ValueError(f"commands[{agent}] = {value!r}: a direction vector has 2 "
+                         f"components, not shape {u.shape}")  # fmt: skip
+    norm = math.hypot(u[0], u[1])
+    if not np.isfinite(u).all() or abs(norm - 1.0) > UNIT_TOLERANCE:
+        raise ValueError(f"commands[{agent}] = {value!r}: a direction vector must be "
+                         f"finite and of length 1 (within {UNIT_TOLERANCE:g}), not "
+                         f"{norm:.6g}")  # fmt: skip
+    return float(u[0]), float(u[1])
+
+
+class Simulation:
+    """A run of scenario in progress, stepped by the caller (SPEC R15).
+
+    seed, if given, replaces sim.seed (the run's one source of randomness). step()
+    advances one step, run() many; state is a snapshot; result() is the Result of the
+    steps so far, the same as simulate()'s when stepped to the end without commands.
+    A failure inside a step (or Ctrl-C) is recorded as an `error` event and ends the
+    run, keeping the steps before it; the exception then reaches the caller.
+    """
+
+    def __init__(self, scenario: Scenario, seed: int | None = None) -> None:
+        s = scenario if seed is None else with_overrides(scenario, {"sim.seed": seed})
+        s.validate(warn=False)
+        ensure_compiled()
+        self._began = time.perf_counter()
+        try:
+            self._run = Run(s)
+        except MemoryError:  # nothing computed yet: what the run needs, not numpy's words
+            need = sum(run_bytes(s).values()) / 2**30
+            raise RunMemoryError(
+                f"{s.name}: not enough memory to start the run, which allocates up to "
+                f"{need:.2f} GiB (see ctrsim.scenario.checks.run_bytes); raise "
+                "sim.record_every, shorten sim.t_max or coarsen world.resolution"
+            ) from None
+        self.scenario = s
+        self._k = 0  # the steps done (the next step's index)
+        self._last: int | None = None  # set when the run has ended: its last step
+
+    @property
+    def done(self) -> bool:
+        """True once the run reached t_max or stopped on an error."""
+        return self._last is not None
+
+    @property
+    def t(self) -> float:
+        """The time reached (s)."""
+        return self._k * self.scenario.sim.dt
+
+    def _advance(self, end: int) -> None:
+        """Run the compiled step up to step end (exclusive) in chunks; on a failure (or
+        Ctrl-C) record it as an error event, end the run and raise it on."""
+        run, steps = self._run, self.scenario.steps
+        try:
+            while self._k < end:
+                stop = min(end, self._k + CHUNK)
+                run.blow(stop)
+                run.advance(stop)
+                run.record(stop)
+                self._k = run.k = stop
+        except (Exception, KeyboardInterrupt) as exc:
+            self._fail(exc)
+            raise
+        if self._k == steps:  # step `steps` only switches phases: the run has ended
+            run.blow(steps + 1)
+            run.advance(steps + 1)
+            run.record(steps + 1)
+            self._last = steps
+
+    def _fail(self, exc: BaseException) -> None:
+        """Record exc as the run's error event and end the run at the step it reached."""
+        run = self._run
+        detail = {"message": repr(exc), "interrupted": isinstance(exc, KeyboardInterrupt)}
+        last = min(run.k, self.scenario.steps)  # an interrupt may land as a chunk ends
+        run.events.append(Event(last * self.scenario.sim.dt, -1, "error", detail))
+        run.stopped_at(last)
+        self._k, self._last = last, last
+
+    def _check_open(self) -> None:
+        if self.done:
+            raise RuntimeError(f"the run has ended at t = {self.t:g} s; result() holds it")
+
+    def step(self, commands: Mapping[int, Any] | None = None,
+             turn_rates: Mapping[int, float] | None = None) -> SimState:  # fmt: skip
+        """Advance exactly one step and return the state after it.
+
+        commands maps agent indices to a direction for this step (an angle in rad, CCW
+        from +x, or a unit 2D vector) that replaces the agent's law: the vehicle model
+        follows it (in 3D the altitude law still climbs). turn_rates (fixed-wing only)
+        maps agent indices to a turn-rate command (rad/s, clipped to +-omega_max) that
+        replaces the heading controller. Unknown agents and bad values are ValueErrors
+        naming the agent and the value.
+        """
+        self._check_open()
+        team, craft = self._run.state.team, self._run.state.craft
+        n = self.scenario.n_agents
+        for agent in commands or {}:
+            self._check_agent("commands", agent, n)
+            team.steer[agent] = _direction(agent, commands[agent])
+            team.steered[agent] = True
+        for agent, rate in (turn_rates or {}).items():
+            self._check_agent("turn_rates", agent, n)
+            if not self.scenario.fixed_wing:
+                raise ValueError("turn_rates: the point model turns at once; command a "
+                                 "direction instead (commands=...)")  # fmt: skip
+            if not _is_number(rate) or not math.isfinite(rate):
+                raise ValueError(f"turn_rates[{agent}] = {rate!r} must be a finite number "
+                                 "(rad/s)")  # fmt: skip
+            craft.forced[agent] = float(rate)
+        try:
+            self._advance(self._k + 1)
+        finally:
+            team.steered[:] = False
+            craft.forced[:] = np.nan
+        return self.state
+
+    @staticmethod
+    def _check_agent(name: str, agent: Any, n: int) -> None:
+        """A ValueError unless agent is an agent index of the run."""
+        known = isinstance(agent, int | np.integer) and not isinstance(agent, bool)
+        if not known or not 0 <= agent < n:
+            raise ValueError(f"{name}: agent {agent!r} is not an agent of the run "
+                             f"(0 .. {n - 1})")  # fmt: skip
+
+    def run(self, until: float | None = None,
+            progress: Callable[[int, int], None] | None = None) -> SimState:  # fmt: skip
+        """Advance to time until (s; default t_max), every agent on its law, in chunks of
+        CHUNK steps (progress(step, steps) before each chunk that starts at a multiple of
+        CHUNK); return the state then."""
+        self._check_open()
+        steps = self.scenario.steps
+        end = steps if until is None else min(steps, math.ceil(until / self.scenario.sim.dt - 1e-9))
+        if end < self._k:
+            raise ValueError(f"until = {until:g} s lies before the time reached, {self.t:g} s")
+        while self._k < end:
+            if progress is not None and self._k % CHUNK == 0:
+                try:  # progress(0), progress(100), ...: before the chunk from there
+                    progress(self._k, steps)
+                except (Exception, KeyboardInterrupt) as exc:  # Ctrl-C in a progress bar
+                    self._fail(exc)
+                    raise
+            self._advance(min(end, (self._k // CHUNK + 1) * CHUNK))
+        if end == steps and not self.done:
+            self._advance(steps)
+        return self.state
+
+    @property
+    def state(self) -> SimState:
+        """The state reached, as a snapshot (see SimState)."""
+        st, k = self._run.state, self._k
+        positions = st.trajectory.positions[k % st.trajectory.positions.shape[0]]
+        plans = st.plans
+        ahead = tuple(
+            plans.wps[i, plans.leg[i] : plans.n_wps[i]].copy() if st.team.in_transit[i]
+            else np.zeros((0, 2))
+            for i in range(self.scenario.n_agents)
+        )  # fmt: skip
+        return SimState(step=k, t=self.t, positions=positions.copy(),
+                        headings=st.craft.psi.copy(), phases=st.team.phase.copy(),
+                        ranks=st.team.rank.copy(), plans=ahead)  # fmt: skip
+
+    def agent_map(self, agent: int) -> np.ndarray:
+        """Agent's own map now (R1-R3, memory as configured): a copy, shape (nx, ny),
+        uint8 WHITE/GRAY/BLACK (ctrsim.geometry), cell (i, j) at origin + (i, j) res."""
+        self._check_agent("agent_map", agent, self.scenario.n_agents)
+        return self._run.state.maps.colour[agent].copy()
+
+    def result(self) -> Result:
+        """The Result of the steps done so far (all of them once the run has ended): the
+        last row's phases are those reached, its heading the one the agents hold."""
+        if self._last is None:
+            self._run.stopped_at(self._k)  # rows the next step overwrites when it runs
+        last = self._last if self._last is not None else self._k
+        return self._run.result(last, time.perf_counter() - self._began)

@@ -1,0 +1,171 @@
+"""ctrsim.Simulation: stepping a run, a caller's commands, and the same Result as simulate()."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import ctrsim
+from ctrsim.geometry import BLACK
+from ctrsim.scenario import with_overrides
+from ctrsim.simulation import Simulation
+
+
+def _same(a: ctrsim.Result, b: ctrsim.Result) -> None:
+    """Two Results equal bit for bit, wall time aside."""
+    for field in ("t", "positions", "phase", "rank", "heading", "turn_rate"):
+        x, y = getattr(a, field), getattr(b, field)
+        assert (x is None) == (y is None), field
+        if x is not None:
+            assert np.array_equal(x, y, equal_nan=True), field
+    assert a.events == b.events
+    ma, mb = a.metrics(), b.metrics()
+    ma.pop("wall_time"), mb.pop("wall_time")
+    assert ma == mb
+
+
+CASES = [(name, {}) for name in ctrsim.builtin_names()] + [
+    ("fixed-wing-fig1", {"wind.gust": 0.05, "sim.seed": 3}),
+    ("pocket", {"sim.record_every": 7}),
+]
+
+
+@pytest.mark.parametrize(("name", "overrides"), CASES)
+def test_stepping_to_the_end_is_simulate(name, overrides) -> None:
+    """Every built-in (and gusts, and record_every): step() to the end, no commands, gives
+    simulate()'s Result bit for bit."""
+    s = with_overrides(ctrsim.load_scenario(name), overrides)
+    if s.steps > 3000:
+        s = with_overrides(s, {"sim.t_max": 300.0})
+    sim = Simulation(s)
+    while not sim.done:
+        state = sim.step()
+    assert state.step == s.steps and state.t == pytest.approx(s.sim.t_max)
+    _same(sim.result(), ctrsim.simulate(s))
+    with pytest.raises(RuntimeError, match="the run has ended"):
+        sim.step()
+
+
+def test_run_until_and_the_state() -> None:
+    """run(until) stops at that time; the state is a snapshot: positions of the time
+    reached, phases, ranks, each phase-1 agent's waypoints ahead; a map on request."""
+    s = ctrsim.load_scenario("paper-fig1")
+    sim = Simulation(s)
+    state = sim.run(until=60.0)
+    assert state.step == 600 and state.t == pytest.approx(60.0)
+    full = ctrsim.simulate(s)
+    assert np.array_equal(state.positions, full.positions[600])
+    assert state.phases.tolist() == [1, 1, 1] and state.ranks.tolist() == [0, 0, 0]
+    assert all(len(w) >= 1 and w.shape[1] == 2 for w in state.plans)
+    before = state.positions.copy()
+    sim.step()
+    assert np.array_equal(state.positions, before), "a snapshot does not move"
+    m = sim.agent_map(0)
+    assert m.shape == s.world.shape and (m == BLACK).any()
+    m[:] = 0
+    assert (sim.agent_map(0) == BLACK).any(), "a copy"
+    end = sim.run()
+    assert end.phases.tolist() == [2, 2, 2] and sorted(end.ranks.tolist()) == [1, 2, 3]
+    assert all(len(w) == 0 for w in end.plans)
+
+
+def test_until_before_now_is_refused() -> None:
+    """run(until) to a time already passed is a ValueError naming both times."""
+    sim = Simulation(ctrsim.load_scenario("pocket"))
+    sim.run(until=20.0)
+    with pytest.raises(ValueError, match="until = 10 s lies before the time reached, 20 s"):
+        sim.run(until=10.0)
+
+
+def test_a_commanded_point_agent_flies_the_direction() -> None:
+    """paper-fig1's agent 0 told to fly east (as an angle, then as a vector) moves
+    vbar dt east each step; the others, far from it, fly as without commands."""
+    s = ctrsim.load_scenario("paper-fig1")
+    free = ctrsim.simulate(s)
+    sim = Simulation(s)
+    for k in range(40):
+        state = sim.step({0: 0.0} if k < 20 else {0: (1.0, 0.0)})
+        step = state.positions[0] - (free.positions[0, 0] + [0.1 * k, 0.0])
+        assert np.allclose(step, [0.1, 0.0], atol=1e-12)
+        assert np.array_equal(state.positions[1:], free.positions[k + 1, 1:])
+    assert state.headings[0] == 0.0
+    after = sim.run(until=5.0).positions[0]  # its law takes over again
+    assert not np.allclose(after - state.positions[0], [1.0, 0.0])
+
+
+def test_a_commanded_fixed_wing_keeps_its_turn_limit() -> None:
+    """A fixed-wing told to turn back flies at most omega_max, and at it while far from
+    the commanded heading; a turn-rate command is flown exactly, clipped to omega_max."""
+    s = with_overrides(ctrsim.load_scenario("fixed-wing-fig1"), {"wind.velocity": [0.0, 0.0]})
+    sim = Simulation(s)
+    sim.step()
+    back = sim.state.headings[1] + math.pi - 0.1
+    for _ in range(5):
+        sim.step({1: back})
+    r = sim.result()
+    assert np.all(np.abs(r.turn_rate[1:6, 1]) == pytest.approx(s.max_turn_rate, abs=1e-12))
+    sim.step(turn_rates={1: 0.5 * s.max_turn_rate, 2: -10.0})
+    r = sim.result()
+    assert r.turn_rate[6, 1] == pytest.approx(0.5 * s.max_turn_rate, abs=1e-15)
+    assert r.turn_rate[6, 2] == pytest.approx(-s.max_turn_rate, abs=1e-15)
+    with pytest.raises(ValueError, match="point model turns at once"):
+        Simulation(ctrsim.load_scenario("pocket")).step(turn_rates={0: 0.1})
+
+
+@pytest.mark.parametrize(
+    ("commands", "said"),
+    [({3: 0.0}, "agent 3 is not an agent of the run (0 .. 2)"),
+     ({-1: 0.0}, "agent -1 is not"), ({"0": 0.0}, "agent '0' is not"),
+     ({True: 0.0}, "agent True is not"),
+     ({0: math.nan}, "commands[0] = nan: an angle must be finite"),
+     ({1: (1.0, 0.0, 0.0)}, "commands[1] = (1.0, 0.0, 0.0): a direction vector has 2 "
+                            "components, not shape (3,)"),
+     ({2: (2.0, 0.0)}, "commands[2] = (2.0, 0.0): a direction vector must be finite and of "
+                       "length 1 (within 1e-06), not 2"),
+     ({2: (math.nan, 1.0)}, "must be finite"), ({0: "east"}, "commands[0] = 'east': a "
+                                                               "direction is an angle"),
+     ({0: None}, "commands[0] = None"), ({0: True}, "commands[0] = True")],
+)  # fmt: skip
+def test_bad_commands_name_the_agent_and_the_value(commands, said) -> None:
+    """A bad command is a ValueError naming the agent and the value; the run stays where
+    it was and steps on afterwards."""
+    sim = Simulation(ctrsim.load_scenario("pocket"))
+    with pytest.raises(ValueError) as info:
+        sim.step(commands)
+    assert said in str(info.value)
+    assert sim.state.step == 0
+    assert sim.step().step == 1
+
+
+def test_seed_sets_the_gusts() -> None:
+    """seed replaces sim.seed: the same seed gives the same gusty run, another seed
+    another."""
+    s = with_overrides(ctrsim.load_scenario("fixed-wing-fig1"), {"wind.gust": 0.1,
+                                                                 "sim.t_max": 20.0})  # fmt: skip
+    a, b, c = (Simulation(s, seed=k).run() for k in (1, 1, 2))
+    assert np.array_equal(a.positions, b.positions)
+    assert not np.array_equal(a.positions, c.positions)
+    same = ctrsim.simulate(with_overrides(s, {"sim.seed": 1}))
+    assert np.array_equal(a.positions, same.positions[-1])
+
+
+def test_a_failing_step_is_an_error_event_and_ends_the_run(monkeypatch) -> None:
+    """An exception inside a step reaches the caller, after it is recorded: the run has
+    ended, its Result holds the steps before it and an error event."""
+    import ctrsim.sim
+
+    sim = Simulation(ctrsim.load_scenario("pocket"))
+    sim.run(until=3.0)
+
+    def broken(self, k_end):
+        raise FloatingPointError("planted")
+
+    monkeypatch.setattr(ctrsim.sim.Run, "advance", broken)
+    with pytest.raises(FloatingPointError, match="planted"):
+        sim.step()
+    assert sim.done
+    r = sim.result()
+    assert len(r.t) == 31 and r.events[-1].kind == "error"
+    assert "planted" in r.events[-1].detail["message"]
