@@ -226,3 +226,21 @@ def test_frames_have_a_legend() -> None:
     texts = [t.get_text() for t in legend.get_texts()]
     assert texts == ["agent 0", "agent 1", "agent 2", "target", "C(p_g, L_g)", "B(p_g, D)",
                      "plan ahead"]  # fmt: skip
+
+
+def test_a_failed_animation_leaves_no_file(short_run, tmp_path, monkeypatch) -> None:
+    """A failure while rendering leaves neither the output nor a partial file behind."""
+    import ctrsim.viz.animate as anim
+
+    real = anim.render_frames
+
+    def failing(*args, **kwargs):
+        for n, frame in enumerate(real(*args, **kwargs)):
+            if n == 3:
+                raise RuntimeError("planted")
+            yield frame
+
+    monkeypatch.setattr(anim, "render_frames", failing)
+    with pytest.raises(RuntimeError, match="planted"):
+        animate(short_run, tmp_path / "x.gif", fps=5, speed=6.0, dpi=40, progress=None)
+    assert list(tmp_path.iterdir()) == []

@@ -148,3 +148,37 @@ def test_plot_map_and_animate_agent(tmp_path, capsys) -> None:
     assert "agent = 3 must be an agent of the run: 0 .. 2" in capsys.readouterr().err
     assert main(["plot", str(run), "--kind", "map", "--time", "41"]) == 1
     assert "time = 41 s must lie in the run's [0, 40] s" in capsys.readouterr().err
+
+
+def test_gusty_runs_replay_however_far_apart_the_rows(tmp_path) -> None:
+    """Gusts are drawn 101 steps at a time: rows hundreds of steps apart still replay
+    (the replay draws them as the run did), and plot --kind map works at any time."""
+    result = _run("fixed-wing-fig1", {"wind.gust": 0.05, "sim.t_max": 60.0})
+    rows = [0, 300, 599, 600]
+    far = {r: c.copy() for r, c in agent_maps(result, rows)}
+    near = {r: c.copy() for r, c in agent_maps(result, range(601)) if r in rows}
+    assert all(np.array_equal(far[r], near[r]) for r in rows)
+    run = result.save(tmp_path / "run")
+    assert main(["plot", str(run), "--kind", "map", "--time", "30",
+                 "--out", str(tmp_path / "m.png")]) == 0  # fmt: skip
+
+
+def test_animate_agent_on_a_short_run_draws_every_frame(tmp_path) -> None:
+    """A 20 s run animated in 301 frames has several frames per recorded row: each draws
+    the row's map (no frame is left without one)."""
+    run = tmp_path / "run"
+    assert main(["run", "pocket", "--out", str(run), "--set", "sim.t_max=20"]) == 0
+    assert main(["animate", str(run), "--agent", "1", "--out", str(tmp_path / "a.gif")]) == 0
+    from PIL import Image
+
+    with Image.open(tmp_path / "a.gif") as im:
+        assert im.n_frames == 301
+
+
+def test_plot_agent_and_time_only_with_kind_map(tmp_path, capsys) -> None:
+    """--agent or --time with another kind is an error saying so, not silently ignored."""
+    run = tmp_path / "run"
+    assert main(["run", "pocket", "--out", str(run), "--set", "sim.t_max=5"]) == 0
+    capsys.readouterr()
+    assert main(["plot", str(run), "--kind", "errors", "--agent", "1"]) == 1
+    assert "--agent and --time are for --kind map, not --kind errors" in capsys.readouterr().err

@@ -533,3 +533,68 @@ def test_a_sweep_that_changes_otherwise_is_refused_saying_what(tmp_path, change,
         run_sweep(load_sweep(_write(tmp_path, text, "changed.toml")), out, workers=1,
                   progress=None)  # fmt: skip
     assert said in str(info.value)
+
+
+TWO_GENERATORS = """
+runs_per_point = 1
+seed = 3
+[generator]
+t_max = 40.0
+size = [100.0, 100.0]
+[grid]
+"generator.obstacle_density" = [0.02, 0.05]
+"generator.no_fly_fraction" = [0.0, 0.5]
+"""
+
+
+def test_only_the_first_generator_key_may_grow(tmp_path) -> None:
+    """Appending to the second generator key would move the stored runs' draws: refused,
+    naming the first key; appending to the first grows and equals a fresh run."""
+    out = tmp_path / "out"
+    run_sweep(load_sweep(_write(tmp_path, TWO_GENERATORS)), out, workers=1, progress=None)
+    second = TWO_GENERATORS.replace("[0.0, 0.5]", "[0.0, 0.5, 1.0]")
+    with pytest.raises(
+        SweepError,
+        match=r"of the generator keys only the first, generator\.obstacle_density, may gain",
+    ):
+        run_sweep(load_sweep(_write(tmp_path, second, "b.toml")), out, workers=1, progress=None)
+    grown = TWO_GENERATORS.replace("[0.02, 0.05]", "[0.02, 0.05, 0.08]")
+    first = load_sweep(_write(tmp_path, grown, "c.toml"))
+    assert run_sweep(first, out, workers=1, progress=None) == (2, 4)
+    run_sweep(first, tmp_path / "fresh", workers=1, progress=None)
+    assert _rows_by_run(out) == _rows_by_run(tmp_path / "fresh")
+
+
+def test_a_sweep_without_a_grid_grows(tmp_path) -> None:
+    """No grid keys: raising runs_per_point runs the new repetitions."""
+    text = 'scenario = "pocket"\nruns_per_point = 2\nseed = 1\n[perturb]\nstarts = 1.0\n'
+    out = tmp_path / "out"
+    run_sweep(load_sweep(_write(tmp_path, text.replace("t_max", "t_max"))), out, workers=1,
+              progress=None)  # fmt: skip
+    more = load_sweep(_write(tmp_path, text.replace("= 2", "= 3"), "more.toml"))
+    assert run_sweep(more, out, workers=1, progress=None) == (1, 2)
+
+
+def test_growing_clears_kept_folders_of_unstored_runs(tmp_path) -> None:
+    """A kept trajectory whose row was never stored (a killed sweep) does not block the
+    renumbering: it is deleted (it runs again) and every kept folder matches its row."""
+    import sqlite3
+
+    out = tmp_path / "out"
+    run_sweep(load_sweep(_write(tmp_path, GENERATED)), out, workers=1, progress=None,
+              keep_trajectories=True)  # fmt: skip
+    db = sqlite3.connect(out / "results.sqlite")
+    db.execute("DELETE FROM runs WHERE run_id = 3")
+    db.commit()
+    db.close()
+    grown = load_sweep(_write(tmp_path, GENERATED.replace('["detect", "resolve"]',
+                                                          '["detect", "resolve", "off"]'),
+                              "g.toml"))  # fmt: skip
+    assert run_sweep(grown, out, workers=1, progress=None, keep_trajectories=True) == (5, 7)
+    _, rows = read_rows(out)
+    assert sorted(p.name for p in (out / "runs").iterdir()) == [
+        f"{r['run_id']:06d}" for r in sorted(rows, key=lambda r: r["run_id"])
+    ]
+    for r in rows:
+        kept = ctrsim.Result.load(out / "runs" / f"{r['run_id']:06d}")
+        assert kept.scenario.sim.deadlock == r["sim.deadlock"]

@@ -87,3 +87,27 @@ def test_bars_are_grouped_by_the_other_keys(folder, monkeypatch) -> None:
     pooled = _dimension_figure(grid, rows, "sim.memory")
     assert len(pooled.axes[0].patches) == 2
     assert "pooled over 2 combinations of sim.t_max" in pooled._suptitle.get_text()
+
+
+def test_an_empty_sweep_folder_reports_no_runs(tmp_path) -> None:
+    """A sweep folder with no stored run: report.md says so; no figure, no traceback."""
+    from ctrsim.sweep.store import Store
+
+    (tmp_path / "s.toml").write_text(SWEEP)
+    Store(tmp_path / "res", load_sweep(tmp_path / "s.toml")).close()
+    text = write_sweep_report(tmp_path / "res", csv_out=True).read_text()
+    assert "0 runs, 0 errors" in text and "(no runs)" in text
+    assert not list((tmp_path / "res").glob("*.png"))
+
+
+def test_the_mean_time_bar_counts_the_runs_that_formed(folder) -> None:
+    """The n under the mean time to formation is the runs that formed, not all runs."""
+    grid, rows = read_rows(folder)
+    table = summarise(grid, rows, ["sim.memory", "sim.t_max"])
+    short = [r for r in table if r["sim.t_max"] == 30.0]
+    assert all(r["formed"] == 0 for r in short)
+    assert all(r["time_to_formation_mean"] is None for r in short)
+    fig = _dimension_figure(grid, rows, "sim.memory")
+    labels = sorted(t.get_text() for t in fig.axes[2].texts)
+    want = sorted("n/a" if r["formed"] == 0 else f"n={r['formed']}" for r in table)
+    assert labels == want and any(r["formed"] > 0 for r in table)

@@ -52,3 +52,23 @@ def test_a_run_cut_short_and_a_breach_are_said() -> None:
     safety = dict(verdicts(result, metrics))["safety"]
     assert safety.startswith("VIOLATED: least inter-agent distance 1 m < l_a - eps_a")
     assert safety.endswith("2 steps with an agent inside an obstacle")
+
+
+def test_3d_names_the_altitude_error_and_a_formation_that_did_not_hold() -> None:
+    """In 3D the altitude error is judged too; a run whose errors end within tolerance but
+    that did not hold the formation long enough says so."""
+    formation = dict(verdicts(ctrsim.simulate(ctrsim.load_scenario("paper-fig3"))))["formation"]
+    assert "altitude error" in formation and formation.startswith("reached")
+    result = ctrsim.simulate(ctrsim.load_scenario("paper-fig1"))
+    metrics = {**result.metrics(), "formation_reached": False}
+    text = dict(verdicts(result, metrics))["formation"]
+    assert text.startswith("NOT reached") and "has not held for T_hold = 62.8 s" in text
+
+
+def test_the_report_header_counts_every_step(tmp_path) -> None:
+    """With record_every = 7 the header gives the run's steps, not the recorded rows."""
+    from ctrsim.viz.report import write_report
+
+    s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.record_every": 7, "sim.t_max": 50.0})
+    page = write_report(ctrsim.simulate(s).save(tmp_path / "r")).read_text()
+    assert "3 agents, 500 steps of 0.1 s (every 7th recorded), 2D" in page

@@ -109,6 +109,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
     result = _load_run(args.run_dir)
     out = Path(args.out) if args.out else Path(args.run_dir) / f"{args.kind}.png"
+    if args.kind != "map" and (args.agent is not None or args.time is not None):
+        raise ValueError(f"--agent and --time are for --kind map, not --kind {args.kind}")
     if args.kind == "map":
         save_map(
             result, args.agent or 0, float(result.t[-1]) if args.time is None else args.time, out

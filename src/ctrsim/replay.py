@@ -17,8 +17,6 @@ import numpy as np
 from .errors import CtrsimError
 from .result import Result
 from .sim import Run
-from .state import STEP
-from .warmup import ensure_compiled
 
 __all__ = ["ReplayError", "agent_maps", "map_changes", "recorded_steps"]
 
@@ -33,11 +31,15 @@ def recorded_steps(result: Result) -> np.ndarray:
 
 
 def _replay(result: Result, rows: Sequence[int]) -> Iterator[tuple[int, int, Run]]:
-    """Run result's scenario again; yield (row, step k, the Run) once step k of each
-    row is done, after checking the positions it reached (ReplayError if they differ)."""
-    ensure_compiled()
+    """Run result's scenario again (a Simulation: gusts drawn as the run drew them);
+    yield (row, step k, the Run) once step k of each row is done, after checking the
+    positions it reached (ReplayError if they differ, or if replaying raises)."""
+    from .simulation import Simulation
+
     steps = recorded_steps(result)
-    run = Run(result.scenario)
+    s = result.scenario
+    sim = Simulation(s)
+    run = sim._run
     held = run.state.trajectory.positions.shape[0]
     last = -1
     for r in rows:
@@ -45,16 +47,21 @@ def _replay(result: Result, rows: Sequence[int]) -> Iterator[tuple[int, int, Run
             raise ValueError(f"row {r} must be in ({last}, {len(steps)}): increasing rows")
         last = r
         k = int(steps[r])
-        run.blow(k + 1)
-        run.advance(k + 1)  # step k senses at p_k, plans and moves: its map is the map
-        done = int(run.state.log.cursor[STEP])
+        try:  # step k senses at p_k, plans and moves: its map is the row's map
+            if not sim.done:
+                sim.run(until=min(k + 1, s.steps) * s.sim.dt)
+        except (Exception, KeyboardInterrupt) as exc:
+            raise ReplayError(f"{s.name}: replaying the run raised {exc!r} before t = "
+                              f"{result.t[r]:g} s, so its agents' maps cannot be "
+                              "shown") from None  # fmt: skip
         replayed = run.state.trajectory.positions[k % held]
-        if done < k or not np.array_equal(replayed, result.positions[r]):
+        if sim.state.step < min(k + 1, s.steps) or not np.array_equal(
+            replayed, result.positions[r]
+        ):
             raise ReplayError(
-                f"{result.scenario.name}: replaying the run does not reach its recorded "
-                f"positions at t = {result.t[r]:g} s (step {k}), so its agents' maps "
-                "cannot be shown; the run folder was written by another version of "
-                "ctrsim or changed since"
+                f"{s.name}: replaying the run does not reach its recorded positions at t = "
+                f"{result.t[r]:g} s (step {k}), so its agents' maps cannot be shown; the "
+                "run folder was written by another version of ctrsim or changed since"
             )
         yield r, k, run
 

@@ -15,19 +15,28 @@ __all__ = ["verdicts"]
 
 
 def _formation(result: Result, m: dict[str, Any]) -> str:
-    """Formation reached (when), and the final errors against their tolerances (SPEC R15)."""
+    """Formation reached (when), and the final errors against their tolerances (SPEC R15;
+    in 3D the altitude error too); when it was not reached, why, as far as these tell."""
     s = result.scenario
     tol = s.sim.formation_tol
     tol_r, tol_l = tol * s.formation.radius, tol * s.side
-    r, side = m["final_radius_error_max"], m["final_side_error_max"]
-    errors = (
-        f"final radius error {r:.3g} m {'<=' if r <= tol_r else '>'} {tol_r:.3g} m, "
-        f"side error {side:.3g} m {'<=' if side <= tol_l else '>'} {tol_l:.3g} m"
-    )
+    checks = [("radius", m["final_radius_error_max"], tol_r),
+              ("side", m["final_side_error_max"], tol_l)]  # fmt: skip
+    if s.dim == 3:
+        checks.append(("altitude", m["final_altitude_error_max"], tol_r))
+    errors = ", ".join(f"{name} error {v:.3g} m {'<=' if v <= bound else '>'} {bound:.3g} m"
+                       for name, v, bound in checks)  # fmt: skip
+    errors = "final " + errors
     if m["formation_reached"]:
         return f"reached at t = {m['time_to_formation']:.1f} s; {errors}"
     arrived = all(int(r) > 0 for r in result.rank)
-    why = "; the agents end out of their rank order" if arrived and not m["slot_order_ok"] else ""
+    if arrived and not m["slot_order_ok"]:
+        why = "; the agents end out of their rank order"
+    elif arrived and all(v <= bound for _, v, bound in checks):
+        why = (f"; the errors are within tolerance at the end, but the formation has not "
+               f"held for T_hold = {s.hold_time:.3g} s by t_max")  # fmt: skip
+    else:
+        why = ""
     return f"NOT reached; {errors}{why}"
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import sqlite3
 from pathlib import Path
 from typing import Any
@@ -32,6 +33,10 @@ class Store:
             self._open(sweep, directory)
         except sqlite3.Error as exc:
             raise SweepError(f"{directory}: results.sqlite is not a ctrsim sweep ({exc})") from None
+        except OSError as exc:  # moving kept trajectories as the sweep grew
+            self.db.close()
+            raise SweepError(f"{directory}: could not move the kept trajectories of the grown "
+                             f"sweep ({exc}); run the sweep again to finish") from None  # fmt: skip
         try:  # a write that changes nothing, rolled back: fail now, not after a first run
             self.db.execute("UPDATE meta SET value = value WHERE key = 'fingerprint'")
             self.db.rollback()
@@ -58,7 +63,9 @@ class Store:
                 "INSERT INTO meta VALUES ('sweep', ?)", (json.dumps(_sweep_json(sweep)),)
             )
             self.db.commit()
-        elif found[0] != sweep.fingerprint():
+        elif found[0] == sweep.fingerprint():
+            _finish_moves(directory / "runs")
+        else:
             stored = self.db.execute("SELECT value FROM meta WHERE key = 'sweep'").fetchone()
             changed = growth_problems(json.loads(stored[0]), sweep)
             if changed:
@@ -70,12 +77,16 @@ class Store:
     def _grow(self, sweep: Sweep, directory: Path) -> None:
         """The sweep grew (more runs per point, more grid values): renumber the stored
         runs as the grown sweep numbers them (their seeds stay: a run's seed depends on
-        its generator values' places, which growth keeps) and record the new sweep."""
+        its generator values' places, which growth keeps) and record the new sweep.
+
+        Kept trajectories move with their runs: first to moving-<new id> (a folder of a
+        run that was never stored is deleted: it runs again), then, once the database
+        has committed, to <new id>; a grow cut short finishes on the next open."""
         index = {tuple(_sql_value(v) for v in point.values()): p
                  for p, point in enumerate(sweep.points)}  # fmt: skip
-        columns = ", ".join(_quote(k) for k in self.keys)
+        columns = "".join(", " + _quote(k) for k in self.keys)
         moves = []
-        for run_id, rep, *values in self.db.execute(f"SELECT run_id, rep, {columns} FROM runs"):
+        for run_id, rep, *values in self.db.execute(f"SELECT run_id, rep{columns} FROM runs"):
             p = index[tuple(values)]
             moves.append((run_id, p * sweep.runs_per_point + rep, p))
         for old, _, _ in moves:  # two passes: no id is taken while another moves into it
@@ -84,17 +95,18 @@ class Store:
             self.db.execute("UPDATE runs SET run_id = ?, point = ? WHERE run_id = ?",
                             (new, p, -1 - old))  # fmt: skip
         kept = directory / "runs"  # kept trajectories are named by run id
-        for old, new, _ in moves if kept.is_dir() else ():
-            if (kept / f"{old:06d}").is_dir():
-                (kept / f"{old:06d}").rename(kept / f"moving-{new:06d}")
-        for _, new, _ in moves if kept.is_dir() else ():
-            if (kept / f"moving-{new:06d}").is_dir():
-                (kept / f"moving-{new:06d}").rename(kept / f"{new:06d}")
+        if kept.is_dir():
+            for old, new, _ in moves:
+                if (kept / f"{old:06d}").is_dir():
+                    (kept / f"{old:06d}").rename(kept / f"moving-{new:06d}")
+            for orphan in kept.glob("[0-9][0-9][0-9][0-9][0-9][0-9]"):
+                shutil.rmtree(orphan)
         self.db.execute("UPDATE meta SET value = ? WHERE key = 'fingerprint'",
                         (sweep.fingerprint(),))  # fmt: skip
         self.db.execute("UPDATE meta SET value = ? WHERE key = 'sweep'",
                         (json.dumps(_sweep_json(sweep)),))  # fmt: skip
         self.db.commit()
+        _finish_moves(kept)
 
     def done(self) -> set[int]:
         """run_ids already stored."""
@@ -113,6 +125,12 @@ class Store:
     def close(self) -> None:
         """Close the database."""
         self.db.close()
+
+
+def _finish_moves(kept: Path) -> None:
+    """Rename the kept trajectories a committed grow left as moving-<id> to <id>."""
+    for folder in kept.glob("moving-*") if kept.is_dir() else ():
+        folder.rename(kept / folder.name.removeprefix("moving-"))
 
 
 def _sql_value(v: Any) -> Any:
@@ -141,10 +159,17 @@ def growth_problems(stored: dict[str, Any], sweep: Sweep) -> list[str]:
     if list(old_grid) != list(new_grid):
         problems.append(f"the grid keys changed ({list(old_grid)} -> {list(new_grid)})")
         return problems
+    generators = [k for k in old_grid if k.startswith("generator.")]
     for key, values in old_grid.items():
         if new_grid[key][: len(values)] != values:
             problems.append(f"grid.{key} was {values} and is {new_grid[key]}: its values "
                             "must stay first, in order; new values go at the end")  # fmt: skip
+        elif key in generators[1:] and len(new_grid[key]) > len(values):
+            # a point's draw (its seed) counts the generator values in a mixed radix whose
+            # first digit alone may grow without moving the others' draws
+            problems.append(f"grid.{key} gained values: of the generator keys only the "
+                            f"first, {generators[0]}, may gain values (the runs' draws "
+                            "depend on how many values the later ones have)")  # fmt: skip
     return problems
 
 

@@ -43,8 +43,9 @@ def summarise(
     """Per value combination of the keys in `by` (in grid order): runs, errors, rates and
     means, each with its 95 % interval (`*_ci`: Wilson for rates, bootstrap for means).
 
-    success_rate counts every run (a run that failed did not form); deadlock_rate and the
-    mean time to formation are over the runs that completed.
+    success_rate counts every run (a run that failed did not form); deadlock_rate is over
+    the runs that completed, the mean time to formation over the `formed` ones (those
+    that completed and reached a formation time).
     """
     order = {key: [json.dumps(v) for v in values] for key, values in grid}
     groups: dict[tuple, list[dict[str, Any]]] = {}
@@ -59,14 +60,15 @@ def summarise(
     for values, group in sorted(groups.items(), key=rank):
         ok = [r for r in group if r["status"] == "ok"]
         times = [r["time_to_formation"] for r in ok if r["time_to_formation"] is not None]
-        formed = sum(bool(r["formation_reached"]) for r in ok)
+        reached = sum(bool(r["formation_reached"]) for r in ok)
         stuck = sum((r["deadlocks"] or 0) > 0 for r in ok)
         out.append({
             **dict(zip(by, values, strict=True)),
             "runs": len(group),
             "errors": len(group) - len(ok),
-            "success_rate": formed / len(group),
-            "success_rate_ci": wilson(formed, len(group)),
+            "formed": len(times),
+            "success_rate": reached / len(group),
+            "success_rate_ci": wilson(reached, len(group)),
             "deadlock_rate": stuck / len(ok) if ok else None,
             "deadlock_rate_ci": wilson(stuck, len(ok)),
             "time_to_formation_mean": float(np.mean(times)) if times else None,

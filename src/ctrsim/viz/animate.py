@@ -178,9 +178,9 @@ class _Frames:
     def _draw_map(self, k: int) -> None:
         """The agent's own map at row k, a row show_map was given."""
         assert self.maps is not None and self.map is not None, "show_map first"
-        while self.map_row < k:
+        while self.map_row < k:  # frames on the same row draw the map they have
             self.map_row, colour = next(self.maps)
-        self.map.set_data(MAP_RGBA[colour[self.agent].T])
+            self.map.set_data(MAP_RGBA[colour[self.agent].T])
 
     def draw(self, t: float) -> np.ndarray:
         """The frame at simulated time t as an (h, w, 3) uint8 array."""
@@ -313,16 +313,22 @@ def animate(
     if suffix == ".mp4":
         ffmpeg()  # fail before rendering anything
     times = frame_times(result, fps, speed, formed_end(result) if until_formed else None)
+    partial = out.with_name(f".{out.stem}.partial{out.suffix}")  # out only once complete
     writer = None
     try:
         for n, frame in enumerate(render_frames(result, times, dpi, agent), start=1):
             if writer is None:
                 size = (frame.shape[1], frame.shape[0])
-                writer = (GifWriter if suffix == ".gif" else Mp4Writer)(out, size, fps)
+                writer = (GifWriter if suffix == ".gif" else Mp4Writer)(partial, size, fps)
             writer.add(frame)
             if progress is not None:
                 progress(n, len(times))
+        if writer is not None:
+            writer.close()
+            writer = None
+            partial.replace(out)
     finally:
         if writer is not None:
             writer.close()
+        partial.unlink(missing_ok=True)
     return out

@@ -103,7 +103,7 @@ def _draw_time_marks(ax, result: Result) -> None:
     last = result.t[np.flatnonzero(transit)[-1]] if transit.any() else result.t[-1]
     step = mark_step(float(last - result.t[0]))
     times = np.arange(result.t[0] + step, result.t[-1], step)
-    rows = np.searchsorted(result.t, times)
+    rows = np.unique(np.searchsorted(result.t, times))  # recorded rows: once each
     for i in range(result.scenario.n_agents):
         colour = agent_style(i)["color"]
         mine = rows[result.phase[rows, i] == 1]

@@ -266,8 +266,10 @@ def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
             "NAME": html.escape(s.name),
             "DESCRIPTION": html.escape(s.description),
             "SUMMARY": html.escape(
-                f"{s.n_agents} agents, {len(result.t) - 1} steps of {s.sim.dt:g} s, "
-                f"{s.dim}D" + (" (replay: top view)" if s.dim == 3 else "")
+                f"{s.n_agents} agents, {metrics['steps']} steps of {s.sim.dt:g} s"
+                + (f" (every {s.sim.record_every}th recorded)" if s.sim.record_every > 1 else "")
+                + f", {s.dim}D"
+                + (" (replay: top view)" if s.dim == 3 else "")
             ),
             "VERDICTS": _verdicts(result, metrics),
             "DATA": embed_json(replay_data(result)),

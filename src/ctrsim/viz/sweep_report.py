@@ -67,7 +67,11 @@ def _bars(ax, table: list[dict], key: str, others: list[str], values: list[str],
         ax.bar(x, y, width, yerr=err, capsize=2, label=label or None,
                error_kw={"linewidth": 0.8})  # fmt: skip
         for xi, r in zip(x, mine, strict=True):
-            n = r["runs"] if metric == "success_rate" else r["runs"] - r["errors"]
+            n = {
+                "success_rate": r["runs"],
+                "deadlock_rate": r["runs"] - r["errors"],
+                "time_to_formation_mean": r["formed"],
+            }[metric]  # the runs each figure counts
             text = "n/a" if r[metric] is None else f"n={n}"
             ax.text(xi, 0.01 * top, text, ha="center", va="bottom", fontsize=6, rotation=90)
     return top
@@ -123,7 +127,7 @@ def write_sweep_report(directory: str | Path, csv_out: bool = False) -> Path:
              f"{len(rows)} runs, {sum(r['status'] != 'ok' for r in rows)} errors. Rates and "
              "means carry their 95 % intervals in brackets (Wilson for rates, bootstrap for "
              "means).", ""]  # fmt: skip
-    for key in keys:
+    for key in keys if rows else ():  # no runs stored yet: the tables say so, no figures
         png = folder / f"by-{key.replace('.', '-')}.png"
         _dimension_figure(grid, rows, key).savefig(png)
         lines += [f"## Against `{key}`", "", format_table(summarise(grid, rows, [key])),

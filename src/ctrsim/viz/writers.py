@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import struct
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
@@ -66,7 +67,7 @@ class GifWriter:
         self.fh.close()
 
 
-def ffmpeg():
+def ffmpeg() -> ModuleType:
     """The imageio_ffmpeg module, or an error with the install hint."""
     try:
         import imageio_ffmpeg
