@@ -169,3 +169,60 @@ def test_a_failing_step_is_an_error_event_and_ends_the_run(monkeypatch) -> None:
     r = sim.result()
     assert len(r.t) == 31 and r.events[-1].kind == "error"
     assert "planted" in r.events[-1].detail["message"]
+
+
+def test_the_env_without_the_rl_extra_says_how_to_install_it() -> None:
+    """import ctrsim.env without pettingzoo: an ImportError with the install hint."""
+    import subprocess
+    import sys
+
+    code = "import sys; sys.modules['pettingzoo'] = None; import ctrsim.env"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 1
+    assert 'ctrsim.env needs the rl extra: pip install "ctrsim[rl]"' in out.stderr
+
+
+def test_asking_the_laws_changes_nothing() -> None:
+    """law_commands() every step (and again in the same step) leaves the run bit for bit
+    as simulate()'s; its directions are unit vectors, the law's own."""
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 120.0})
+    sim = Simulation(s)
+    while not sim.done:
+        laws = sim.law_commands()
+        assert sim.law_commands() == laws
+        assert all(abs(math.hypot(*u) - 1.0) < 1e-12 for u in laws.values())
+        sim.step()
+    _same(sim.result(), ctrsim.simulate(s))
+    paused = Simulation(s)
+    paused.law_commands()
+    paused.run()
+    _same(paused.result(), ctrsim.simulate(s))
+
+
+def test_the_laws_turn_rates_fly_as_the_law() -> None:
+    """A fixed-wing commanded its own heading controller's turn rates (law_turn_rates)
+    flies as without commands, to rounding."""
+    s = with_overrides(ctrsim.load_scenario("fixed-wing-fig1"), {"sim.t_max": 60.0})
+    sim = Simulation(s)
+    while not sim.done:
+        sim.step(turn_rates=sim.law_turn_rates())
+    free = ctrsim.simulate(s)
+    assert np.abs(sim.result().positions - free.positions).max() < 1e-9
+    with pytest.raises(ValueError, match="point model turns at once"):
+        Simulation(ctrsim.load_scenario("pocket")).law_turn_rates()
+
+
+def test_map_patch_pads_outside_the_area_with_black() -> None:
+    """An agent at a corner of the area: the patch's cells beyond the border are black;
+    inside it is the agent's map; a bad size is refused."""
+    sim = Simulation(ctrsim.load_scenario("paper-fig1"))  # agent 0 starts at (10, 10)
+    sim.run(until=1.0)
+    patch = sim.map_patch(0, 31)
+    cell = np.floor(sim.state.positions[0]).astype(int)
+    own = sim.agent_map(0)
+    assert (patch[: 15 - cell[0]] == BLACK).all() and (patch[:, : 15 - cell[1]] == BLACK).all()
+    assert np.array_equal(
+        patch[15 - cell[0] :, 15 - cell[1] :], own[: cell[0] + 16, : cell[1] + 16]
+    )
+    with pytest.raises(ValueError, match="size = 4 must be an odd integer"):
+        sim.map_patch(0, 4)

@@ -64,7 +64,8 @@ class Run:
         self.blown = end
 
     def advance(self, k_end: int) -> None:
-        """Run the compiled step up to step k_end (exclusive), planning afresh here."""
+        """Run the compiled step up to step k_end (exclusive), planning afresh here; it
+        returns early when a step pauses after its laws (Simulation.law_commands)."""
         cursor = self.state.log.cursor
         first = 0
         while True:
@@ -76,7 +77,7 @@ class Run:
                 self.timings["steps"] += time.perf_counter() - began
                 self._drain()
                 self.k = min(int(cursor[STEP]), k_end - 1)
-            if status == stepper.EXIT_DONE:
+            if status in (stepper.EXIT_DONE, stepper.EXIT_PAUSED):
                 return
             first = 0
             if status == stepper.EXIT_REPLAN:

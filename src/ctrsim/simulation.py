@@ -17,10 +17,12 @@ from typing import Any
 import numpy as np
 
 from .errors import RunMemoryError
+from .geometry import BLACK
 from .result import Event, Result
 from .scenario import Scenario, with_overrides
 from .scenario.checks import run_bytes
 from .sim import CHUNK, Run
+from .state import PAUSE, PAUSE_ASKED, PAUSED
 from .warmup import ensure_compiled
 
 __all__ = ["SimState", "Simulation"]
@@ -105,6 +107,7 @@ class Simulation:
         self.scenario = s
         self._k = 0  # the steps done (the next step's index)
         self._last: int | None = None  # set when the run has ended: its last step
+        self._laws: dict[int, tuple[float, float]] | None = None  # of the paused step
 
     @property
     def done(self) -> bool:
@@ -181,7 +184,51 @@ class Simulation:
         finally:
             team.steered[:] = False
             craft.forced[:] = np.nan
+            self._laws = None
         return self.state
+
+    def law_commands(self) -> dict[int, tuple[float, float]]:
+        """What each agent's law commands in the next step: its unit planar direction
+        u_d (the direction step() takes as a command), by agent index.
+
+        The next step runs up to its laws (phase switches, sensing, planning) and waits
+        there; step() or run() then flies it, so the laws are computed once and asking
+        changes nothing. A command equal to the law's direction flies as the law does
+        (to rounding: vbar u_d against the law's own product)."""
+        self._check_open()
+        if self._laws is None:
+            run = self._run
+            cursor = run.state.log.cursor
+            run.blow(self._k + 1)
+            cursor[PAUSE] = PAUSE_ASKED
+            try:
+                run.advance(self._k + 1)
+            except (Exception, KeyboardInterrupt) as exc:
+                self._fail(exc)
+                raise
+            assert cursor[PAUSE] == PAUSED, "a step before t_max reaches its laws"
+            heading = run.state.team.heading
+            self._laws = {i: (float(heading[i, 0]), float(heading[i, 1]))
+                          for i in range(self.scenario.n_agents)}  # fmt: skip
+        return dict(self._laws)
+
+    def law_turn_rates(self) -> dict[int, float]:
+        """For a fixed-wing: the turn rate (rad/s) its heading controller commands in the
+        next step to follow its law's direction (SPEC R17), before the turn lag; the
+        command step(turn_rates=...) takes."""
+        if not self.scenario.fixed_wing:
+            raise ValueError("law_turn_rates: the point model turns at once (it has none)")
+        from .vehicles.kernels import heading_kernel, turn_command_kernel
+
+        laws, s = self.law_commands(), self.scenario
+        craft, command = self._run.state.craft, self._run.state.team.command
+        (wx, wy), out = s.wind.velocity, {}
+        for i, (ux, uy) in laws.items():
+            airspeed = math.hypot(command[i, 0], command[i, 1])
+            psi_d = heading_kernel(ux, uy, airspeed, wx, wy)
+            psi = craft.psi[i] if craft.psi[i] == craft.psi[i] else psi_d  # none yet: psi_d
+            out[i] = turn_command_kernel(psi, psi_d, s.heading_gain, s.max_turn_rate)
+        return out
 
     @staticmethod
     def _check_agent(name: str, agent: Any, n: int) -> None:
@@ -233,6 +280,29 @@ class Simulation:
         uint8 WHITE/GRAY/BLACK (ctrsim.geometry), cell (i, j) at origin + (i, j) res."""
         self._check_agent("agent_map", agent, self.scenario.n_agents)
         return self._run.state.maps.colour[agent].copy()
+
+    def map_patch(self, agent: int, size: int) -> np.ndarray:
+        """The size x size cells of agent's own map around its cell (size odd), uint8
+        WHITE/GRAY/BLACK, rows along +x, columns along +y; cells outside the area BLACK."""
+        self._check_agent("map_patch", agent, self.scenario.n_agents)
+        if (
+            isinstance(size, bool)
+            or not isinstance(size, int | np.integer)
+            or size < 1
+            or not size % 2
+        ):
+            raise ValueError(f"size = {size!r} must be an odd integer >= 1 (cells)")
+        s, st = self.scenario, self._run.state
+        colour = st.maps.colour[agent]
+        p = st.trajectory.positions[self._k % st.trajectory.positions.shape[0], agent]
+        i, j = (math.floor((p[c] - s.world.origin[c]) / s.world.resolution) for c in (0, 1))
+        h = size // 2
+        out = np.full((size, size), BLACK, np.uint8)
+        a0, a1 = max(0, i - h), min(colour.shape[0], i + h + 1)
+        b0, b1 = max(0, j - h), min(colour.shape[1], j + h + 1)
+        if a0 < a1 and b0 < b1:
+            out[a0 - i + h : a1 - i + h, b0 - j + h : b1 - j + h] = colour[a0:a1, b0:b1]
+        return out
 
     def result(self) -> Result:
         """The Result of the steps done so far (all of them once the run has ended): the

@@ -28,7 +28,9 @@ from .world import obstacle_grid
 
 DIRTY_CAPACITY = 1 << 16  # cells an agent's map lists as changed since its last plan
 N_DIRTY, N_DIFF, OVERFLOW, FINGERPRINT = range(4)  # columns of Maps.status
-STEP, AGENT, N_LOG = range(3)  # Log.cursor: the step in progress, the agent, rows used
+STEP, AGENT, N_LOG, PAUSE = range(4)  # Log.cursor: the step in progress, the agent, rows
+# used, and the pause of ctrsim.Simulation.law_commands (PAUSE_ASKED, then PAUSED)
+PAUSE_ASKED, PAUSED = 1, 2
 KEEP = 128  # waypoints and escape cells of a plan the memo keeps (and the plan arrays hold)
 ROWS_PER_AGENT = 4  # event rows an agent may log in one step
 
@@ -158,7 +160,7 @@ class Log(NamedTuple):
 
     rows: np.ndarray  # (capacity, 5) int64
     x: np.ndarray  # (capacity,) float64
-    cursor: np.ndarray  # (3,) int64: STEP, AGENT, N_LOG
+    cursor: np.ndarray  # (4,) int64: STEP, AGENT, N_LOG, PAUSE
 
 
 class Trajectory(NamedTuple):
@@ -340,7 +342,7 @@ def build(s: Scenario, memo: Memo) -> RunState:
         team=new_team(s),
         detector=new_detector(n, params.window),
         memo=memo,
-        log=Log(np.zeros((log_rows, 5), np.int64), np.zeros(log_rows), np.zeros(3, np.int64)),
+        log=Log(np.zeros((log_rows, 5), np.int64), np.zeros(log_rows), np.zeros(4, np.int64)),
         trajectory=Trajectory(
             positions, np.empty((rows, n), np.int8), np.empty((rows, n)), np.zeros((turns, n))
         ),

@@ -34,6 +34,9 @@ from .state import (
     FINGERPRINT,
     N_DIFF,
     N_LOG,
+    PAUSE,
+    PAUSE_ASKED,
+    PAUSED,
     ROWS_PER_AGENT,
     STEP,
     Agents,
@@ -49,7 +52,7 @@ from .state import (
 )
 from .vehicles import move
 
-EXIT_DONE, EXIT_REPLAN, EXIT_ROOM = 0, 1, 2
+EXIT_DONE, EXIT_REPLAN, EXIT_ROOM, EXIT_PAUSED = 0, 1, 2, 3
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
@@ -204,6 +207,19 @@ def _steer(speed, steer, steered, heading, command):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
+def _fly(k, params, team, craft, trajectory):
+    """Stage (4) of step k: a caller's directions in place of the steered agents' laws,
+    then the vehicle model moves every agent from its row k to row k + 1 (state.Team,
+    state.Craft and state.Trajectory records)."""
+    positions, turns = trajectory.positions, trajectory.turn_rate
+    held = positions.shape[0]
+    _steer(params.speed, team.steer, team.steered, team.heading, team.command)
+    move(positions[k % held], team.command, params, craft.psi, craft.omega,
+         craft.gusts[k % craft.gusts.shape[0]], positions[(k + 1) % held],
+         trajectory.heading[k % held], turns[k % turns.shape[0]], craft.forced)  # fmt: skip
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
 def run_steps(flat_state, k, first, k_end):
     """Run steps k .. k_end - 1 (step `steps` only switches phases) of the run whose
     state.flat(state) is flat_state, starting step k at phase-1 agent `first` (0: from the
@@ -215,7 +231,7 @@ def run_steps(flat_state, k, first, k_end):
     trajectory, craft = Trajectory(*f[8]), Craft(*f[9])
     positions, phase_log = trajectory.positions, trajectory.phase
     heading_log, turn_log = trajectory.heading, trajectory.turn_rate
-    psi, omega, gusts, forced = craft.psi, craft.omega, craft.gusts, craft.forced
+    psi = craft.psi
     phase, in_transit, rank, by_rank = team.phase, team.in_transit, team.rank, team.by_rank
     cells, distance, detected, last_cell = team.cells, team.distance, team.detected, team.last_cell
     attempted, failed, failed_cell = agents.attempted, agents.failed, agents.failed_cell
@@ -233,6 +249,10 @@ def run_steps(flat_state, k, first, k_end):
     rows, xs, cursor = log.rows, log.x, log.cursor
     best, ring, since, hits = detector.best, detector.ring, detector.since, detector.hits
     n, held = positions.shape[1], positions.shape[0]  # step k's row: k % held (recording)
+    if cursor[PAUSE] == PAUSED:  # a step paused after its laws resumes with its flight
+        cursor[PAUSE] = 0
+        _fly(k, params, team, craft, trajectory)
+        k += 1
     while k < k_end:
         cursor[STEP] = k
         p = positions[k % held]
@@ -279,10 +299,10 @@ def run_steps(flat_state, k, first, k_end):
         first = 0
         team_commands(p, params, phase, rank, by_rank, heading, target, command, wps, n_wps,
                       leg)  # (3) the laws: each agent's command  # fmt: skip
-        _steer(params.speed, team.steer, team.steered, heading, command)
-        move(p, command, params, psi, omega, gusts[k % gusts.shape[0]],
-             positions[(k + 1) % held], heading_log[k % held],
-             turn_log[k % turn_log.shape[0]], forced)  # (4) the vehicle model moves it  # fmt: skip
+        if cursor[PAUSE] == PAUSE_ASKED:  # the laws' commands, before they are flown
+            cursor[PAUSE] = PAUSED
+            return EXIT_PAUSED
+        _fly(k, params, team, craft, trajectory)  # (4) the vehicle model moves them
         k += 1
     cursor[STEP] = k
     return EXIT_DONE

@@ -38,6 +38,13 @@ def point_kernel(
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
+def turn_command_kernel(psi: float, psi_d: float, gain: float, omega_max: float) -> float:
+    """The heading controller's turn-rate command omega_c = clip(k_psi wrap(psi_d - psi),
+    -omega_max, omega_max) (rad/s, SPEC R17)."""
+    return min(omega_max, max(-omega_max, gain * wrap_kernel(psi_d - psi)))
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
 def turn_kernel(
     psi: float, omega: float, psi_d: float, gain: float, omega_max: float, lag: float,
     forced: float,
@@ -46,8 +53,10 @@ def turn_kernel(
     omega_c = clip(k_psi wrap(psi_d - psi), -omega_max, omega_max), or clip(forced, ...)
     when a caller commands the turn rate (forced not nan), followed through the
     first-order lag (lag = exp(-dt / tau), 0 for tau = 0), then clipped."""
-    wanted = gain * wrap_kernel(psi_d - psi) if forced != forced else forced
-    command = min(omega_max, max(-omega_max, wanted))
+    if forced != forced:
+        command = turn_command_kernel(psi, psi_d, gain, omega_max)
+    else:
+        command = min(omega_max, max(-omega_max, forced))
     rate = command + (omega - command) * lag
     return min(omega_max, max(-omega_max, rate))
 
