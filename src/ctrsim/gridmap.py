@@ -15,6 +15,7 @@ from numba import njit
 
 from .arrays import widened
 from .geometry import BLACK, GRAY, WHITE
+from .noise import CELL, uniform
 from .scenario import Scenario
 from .state import FINGERPRINT, N_DIFF, N_DIRTY, OVERFLOW, Maps, new_maps
 
@@ -81,12 +82,14 @@ def _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, sta
 @njit(cache=True, no_cfunc_wrapper=True)
 def _sense_static(
     truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m,
-    black, near, colour, plan, dirty, dirty_list, status,
+    black, near, colour, plan, dirty, dirty_list, status, miss, seed, k, agent,
 ):  # fmt: skip
     """Update static obstacle cells seen from (x, y); (qx, qy) is the previous position.
 
     SPEC R1: a cell is seen when its nearest point is within r of the agent. Cells seen
-    before and now out of range are forgotten unless remember (SPEC R2 "static").
+    before and now out of range are forgotten unless remember (SPEC R2 "static"). SPEC
+    R22: in step k, agent `agent` misses each cell in range with probability miss
+    (ctrsim.noise, from seed); a missed cell counts as out of range this step.
     """
     nx, ny = truth.shape
     lo_i = max(0, int(np.floor((min(x, qx) - r - x0) / res)) - 1)
@@ -103,6 +106,8 @@ def _sense_static(
             cy0 = y0 + j * res
             dy = max(cy0 - y, 0.0, y - (cy0 + res))
             want = dx * dx + dy * dy <= r2
+            if want and miss > 0.0 and uniform(seed, k, agent, CELL, i * ny + j) < miss:
+                want = False
             if remember and seen[i, j] == 1:
                 want = True
             if want != (seen[i, j] == 1):
@@ -125,11 +130,12 @@ def _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dir
 @njit(cache=True, no_cfunc_wrapper=True)
 def _sense(
     truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m, new_cells, old_cells,
-    black, near, colour, plan, dirty, dirty_list, status,
+    black, near, colour, plan, dirty, dirty_list, status, miss, seed, k, agent,
 ):  # fmt: skip
     """One step of sensing: static cells seen from (x, y), then the agent sources moved."""
     _sense_static(truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m,
-                  black, near, colour, plan, dirty, dirty_list, status)  # fmt: skip
+                  black, near, colour, plan, dirty, dirty_list, status, miss, seed, k,
+                  agent)  # fmt: skip
     _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, status)
 
 
@@ -157,15 +163,17 @@ def sync_plan(colour, plan, dirty, dirty_list, status):
 def sense_agent(
     i, x, y, new_cells, remember, truth, r_d, x0, y0, res, m,
     seen, black, near, colour, plan, dirty, dirty_list, status, sources, n_sources, last, has_last,
+    miss, seed, k,
 ):  # fmt: skip
-    """Agent i senses from (x, y) (R1): its static cells, then its agent sources replaced
-    by new_cells (rows (i, j)); the position and the sources are kept for next time. The
+    """Agent i senses from (x, y) (R1): its static cells (each missed in step k with
+    probability miss, SPEC R22, drawn from seed), then its agent sources replaced by
+    new_cells (rows (i, j)); the position and the sources are kept for next time. The
     arrays are the fields of a state.Maps of that name (row i is agent i's)."""
     qx, qy = (last[i, 0], last[i, 1]) if has_last[i] else (x, y)
-    k = n_sources[i]
+    n_old = n_sources[i]
     _sense(truth, seen[i], x, y, qx, qy, r_d, remember, x0, y0, res, m, new_cells,
-           sources[i, :k], black[i], near[i], colour[i], plan[i], dirty[i], dirty_list[i],
-           status[i])  # fmt: skip
+           sources[i, :n_old], black[i], near[i], colour[i], plan[i], dirty[i], dirty_list[i],
+           status[i], miss, seed, k, i)  # fmt: skip
     for r in range(new_cells.shape[0]):
         sources[i, r, 0] = new_cells[r, 0]
         sources[i, r, 1] = new_cells[r, 1]
@@ -203,7 +211,7 @@ class AgentMap:
         sense_agent(self.index, float(position[0]), float(position[1]), cells, remember,
                     m.truth, m.r_d, m.x0, m.y0, m.res, m.margin, m.seen, m.black, m.near,
                     m.colour, m.plan, m.dirty, m.dirty_list, m.status, m.sources, m.n_sources,
-                    m.last, m.has_last)  # fmt: skip
+                    m.last, m.has_last, 0.0, 0, 0)  # fmt: skip
 
     @property
     def fingerprint(self) -> int:

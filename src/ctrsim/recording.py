@@ -54,16 +54,18 @@ class Recorder:
         self.phase = np.empty((rows, s.n_agents), np.int8)
         self.heading = np.empty((rows, s.n_agents))
         self.turn = np.empty((rows if s.fixed_wing else 1, s.n_agents))  # fixed-wing only
+        self.own = s.sensing.own_position_noise > 0  # estimates kept (SPEC R22)
+        self.estimate = np.empty((rows if self.own else 1, s.n_agents, s.dim))
         self.filled = 0
         self.next = 0  # the first step not yet taken
         self.tally = Tally(s)
         self.block: tuple = (0, np.empty((0, s.n_agents, s.dim)), None, None)
 
     def take(self, positions: np.ndarray, phase: np.ndarray, heading: np.ndarray,
-             turn: np.ndarray, first: int) -> None:  # fmt: skip
+             turn: np.ndarray, first: int, estimate: np.ndarray | None = None) -> None:  # fmt: skip
         """Take the rows of steps first .. first + m - 1 (first is the next step due):
         positions (m, n, dim), phase, heading and turn rate (m, n; the turn rate of the
-        run's last step is nan)."""
+        run's last step is nan), and the own estimates (m, n, dim) when they are kept."""
         if first != self.next:
             raise ValueError(f"step {first} taken where step {self.next} is due")
         offset = -first % self.every  # the first row whose step is a multiple of every
@@ -72,6 +74,8 @@ class Recorder:
         arrays = [(self.positions, positions), (self.phase, phase), (self.heading, heading)]
         if self.s.fixed_wing:
             arrays.append((self.turn, turn))
+        if self.own:
+            arrays.append((self.estimate, estimate))
         for kept, taken in arrays:
             kept[self.filled : self.filled + m] = taken[rows]
         self.last = tuple(taken[-1].copy() for _, taken in arrays)
@@ -95,8 +99,10 @@ class Recorder:
         self._feed()
         last = self.next - 1
         if last % self.every:
-            for kept, value in zip((self.positions, self.phase, self.heading, self.turn),
-                                   self.last, strict=False):  # fmt: skip
+            kept_arrays = [self.positions, self.phase, self.heading]
+            kept_arrays += [self.turn] if self.s.fixed_wing else []
+            kept_arrays += [self.estimate] if self.own else []
+            for kept, value in zip(kept_arrays, self.last, strict=True):
                 kept[self.filled] = value
             self.filled += 1
         rows = slice(0, self.filled)
@@ -104,4 +110,5 @@ class Recorder:
                 "positions": self.positions[rows], "phase": self.phase[rows],
                 "heading": self.heading[rows],
                 "turn_rate": self.turn[: self.filled - 1] if self.s.fixed_wing else None,
+                "estimate": self.estimate[rows] if self.own else None,
                 "streamed": self.tally.figures()}  # fmt: skip

@@ -372,6 +372,9 @@ def simulate_reference(
 ) -> Result:
     """Run scenario with the reference engine (see the module's docstring); progress, if
     given, is called as progress(step, steps) every 100 steps."""
+    if scenario.noisy:
+        raise ValueError("the reference engine has no imperfect sensing (SPEC R22): run "
+                         "a scenario with [sensing] noise on the compiled engine")  # fmt: skip
     began = time.perf_counter()
     run = _ReferenceRun(scenario)
     for k in range(scenario.steps + 1):

@@ -53,6 +53,7 @@ class Result:
     streamed: dict[str, Any] | None = None  # metrics over every step (ctrsim.metrics.Tally)
     heading: np.ndarray | None = None  # (T, n) rad: the air heading flown from each step
     turn_rate: np.ndarray | None = None  # (T - 1, n) rad/s: fixed-wing only
+    estimate: np.ndarray | None = None  # (T, n, dim) m: own estimates (own_position_noise)
 
     @property
     def completed(self) -> bool:
@@ -74,8 +75,8 @@ class Result:
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         (out / "scenario.toml").write_text(self.scenario.to_toml(), encoding="utf-8")
-        extra = {k: v for k, v in (("heading", self.heading), ("turn_rate", self.turn_rate))
-                 if v is not None}  # fmt: skip
+        extra = {k: v for k, v in (("heading", self.heading), ("turn_rate", self.turn_rate),
+                                   ("estimate", self.estimate)) if v is not None}  # fmt: skip
         np.savez_compressed(
             out / "trajectory.npz",
             t=self.t,

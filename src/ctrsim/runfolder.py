@@ -18,7 +18,8 @@ from .scenario import Scenario, loads_scenario
 
 FILES = ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json")
 ARRAYS = ("t", "positions", "phase", "rank")
-OPTIONAL = ("heading", "turn_rate")  # written since the vehicle models (SPEC R16)
+OPTIONAL = ("heading", "turn_rate", "estimate")  # since the vehicle models (SPEC R16) and
+# imperfect sensing (R22)
 
 
 def _scenario(folder: Path) -> Scenario:
@@ -54,6 +55,8 @@ def _arrays(folder: Path, s: Scenario) -> dict[str, np.ndarray]:
         wants["heading"] = (arrays["heading"], (len(t), n))
     if "turn_rate" in arrays:
         wants["turn_rate"] = (arrays["turn_rate"], (max(len(t) - 1, 0), n))
+    if "estimate" in arrays:
+        wants["estimate"] = (arrays["estimate"], (len(t), n, dim))
     for key, (a, shape) in wants.items():
         if a.shape != shape or not np.issubdtype(a.dtype, np.number):
             raise RunFolderError(

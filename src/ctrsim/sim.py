@@ -142,8 +142,9 @@ class Run:
         rows = np.arange(rec.next, end) % ring
         trajectory = self.state.trajectory
         turn = trajectory.turn_rate[rows % len(trajectory.turn_rate)]
+        estimate = trajectory.estimate[rows % len(trajectory.estimate)]
         rec.take(trajectory.positions[rows], trajectory.phase[rows], trajectory.heading[rows],
-                 turn, rec.next)  # fmt: skip
+                 turn, rec.next, estimate)  # fmt: skip
 
     def result(self, last: int, wall_time: float) -> Result:
         """The Result of steps 0 .. last."""
@@ -153,7 +154,9 @@ class Run:
             fields = {"t": np.arange(last + 1) * s.sim.dt,  # s, t_k = k dt
                       "positions": trajectory.positions[: last + 1],
                       "phase": trajectory.phase[: last + 1],
-                      "heading": trajectory.heading[: last + 1], "turn_rate": turn}  # fmt: skip
+                      "heading": trajectory.heading[: last + 1], "turn_rate": turn,
+                      "estimate": trajectory.estimate[: last + 1]
+                      if s.sensing.own_position_noise > 0 else None}  # fmt: skip
         else:
             self.record(last + 1, now=True)
             fields = self.recorder.finish()
@@ -163,12 +166,15 @@ class Run:
     def stopped_at(self, last: int) -> None:
         """Step last is where the run stopped: its phases as they are, and, if the step
         did not get to move its agents, the headings they have (a step that moved them
-        wrote its heading already; the vehicles' state is then the next step's)."""
+        wrote its heading already; the vehicles' state is then the next step's); its own
+        estimates (R22) as nan, unknown."""
         trajectory, rows = self.state.trajectory, len(self.state.trajectory.phase)
         trajectory.phase[last % rows] = self.state.team.phase
         if int(self.state.log.cursor[STEP]) == last:
             trajectory.heading[last % rows] = self.state.craft.psi
         trajectory.turn_rate[last % len(trajectory.turn_rate)] = np.nan
+        if self.scenario.sensing.own_position_noise > 0:  # not drawn yet, or not known
+            trajectory.estimate[last % len(trajectory.estimate)] = np.nan
 
 
 ENGINES = ("compiled", "reference")

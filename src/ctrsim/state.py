@@ -67,6 +67,12 @@ class Params(NamedTuple):
     heading_gain: float  # k_psi, 1/s (fixed-wing, R17)
     omega_max: float  # rad/s (fixed-wing, R16)
     lag: float  # exp(-dt / tau), 0 for tau = 0 (fixed-wing, R16)
+    noisy: bool  # any imperfect sensing (SPEC R22): the step draws its noise
+    seed: int  # sim.seed, the noise's (ctrsim.noise)
+    position_noise: float  # m, sigma on the other agents' positions as sensed
+    own_noise: float  # m, sigma on an agent's estimate of its own position
+    miss: float  # probability of missing an obstacle cell within r_d, per step
+    agent_miss: float  # probability of missing a sensed agent, per step
 
 
 class Maps(NamedTuple):
@@ -129,6 +135,9 @@ class Team(NamedTuple):
     last_cell: np.ndarray  # (2,) int64: nx - 1, ny - 1
     steer: np.ndarray  # (n, 2) float64: a caller's unit planar direction for the step
     steered: np.ndarray  # (n,) bool: agents whose law steer replaces this step
+    views: np.ndarray  # (n, n, dim) float64, m: agent i's view of all positions (R22)
+    seen_cells: np.ndarray  # (n, 2) int64: the cells one agent senses the others in
+    missed: np.ndarray  # (n,) bool: the agents one agent misses this step
 
 
 class Detector(NamedTuple):
@@ -172,6 +181,8 @@ class Trajectory(NamedTuple):
     heading: np.ndarray  # (rows, n) float64, rad: the air heading flown from step k
     turn_rate: np.ndarray  # (rows, n) float64, rad/s: a fixed-wing's turn rate in step k
     # (one row, written and unused, for the point model)
+    estimate: np.ndarray  # (rows, n, dim) float64, m: each agent's estimate of its own
+    # position (R22; one row, unused, without own_position_noise)
 
 
 class Craft(NamedTuple):
@@ -229,7 +240,10 @@ def params_of(s: Scenario) -> Params:
         wp_reach=float(s.waypoint_reach), cross=s.fixed_wing, calm=s.calm,
         wind_x=float(s.wind.velocity[0]), wind_y=float(s.wind.velocity[1]),
         heading_gain=float(s.heading_gain) if s.fixed_wing else 0.0,
-        omega_max=float(s.max_turn_rate), lag=float(s.turn_lag),
+        omega_max=float(s.max_turn_rate), lag=float(s.turn_lag), noisy=s.noisy,
+        seed=int(sim.seed), position_noise=float(s.sensing.position_noise),
+        own_noise=float(s.sensing.own_position_noise), miss=float(s.sensing.miss_probability),
+        agent_miss=float(s.sensing.agent_miss_probability),
     )  # fmt: skip
 
 
@@ -307,7 +321,8 @@ def new_team(s: Scenario) -> Team:
         target=target, command=np.zeros((n, s.dim)), cells=np.zeros((n, 2), np.int64),
         distance=np.zeros(n), detected=np.zeros((most_sources(n), 2), np.int64),
         last_cell=np.array(s.world.shape, np.int64) - 1, steer=np.zeros((n, 2)),
-        steered=np.zeros(n, np.bool_),
+        steered=np.zeros(n, np.bool_), views=np.zeros((n if s.noisy else 1, n, s.dim)),
+        seen_cells=np.zeros((n, 2), np.int64), missed=np.zeros(n, np.bool_),
     )  # fmt: skip
 
 
@@ -344,7 +359,11 @@ def build(s: Scenario, memo: Memo) -> RunState:
         memo=memo,
         log=Log(np.zeros((log_rows, 5), np.int64), np.zeros(log_rows), np.zeros(4, np.int64)),
         trajectory=Trajectory(
-            positions, np.empty((rows, n), np.int8), np.empty((rows, n)), np.zeros((turns, n))
+            positions,
+            np.empty((rows, n), np.int8),
+            np.empty((rows, n)),
+            np.zeros((turns, n)),
+            np.zeros((rows if s.sensing.own_position_noise > 0 else 1, n, s.dim)),
         ),
         craft=new_craft(s, GUST_ROWS),
     )

@@ -28,6 +28,7 @@ from .control.phases import PHASE_FORMATION, PHASE_TRANSIT
 from .deadlock import MAX_GROWTH, detect
 from .events import DEADLOCK, NO_PATH, PHASE_SWITCH, REPLAN, RESOLUTION, log_event
 from .gridmap import sense_agent, sync_plan
+from .perception import perceive, sensed_cells
 from .planning import memo_reuse, plan_clear
 from .state import (
     AGENT,
@@ -66,13 +67,14 @@ def _locate(p, x0, y0, res, last_cell, target, cells, distance):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def detected_cells(p, i, r_d2, growth, cells, last_cell, out):
-    """Write into out the cells of the agents within r_d of agent i (R1: in space in 3D),
-    each as the (2 g + 1)^2 block of its R8 growth g clipped to the grid (cells: each
-    agent's cell); return the count."""
+def detected_cells(p, i, r_d2, growth, cells, last_cell, out, missed):
+    """Write into out the cells of the agents within r_d of agent i (R1: in space in 3D)
+    and not missed (missed (n,) bool, SPEC R22), each as the (2 g + 1)^2 block of its R8
+    growth g clipped to the grid (cells: each agent's cell as i places it); return the
+    count."""
     m = 0
     for j in range(p.shape[0]):
-        if j == i:
+        if j == i or missed[j]:
             continue
         d2 = 0.0
         for c in range(p.shape[1]):
@@ -230,7 +232,7 @@ def run_steps(flat_state, k, first, k_end):
     team, detector, memo, log = Team(*f[4]), Detector(*f[5]), Memo(*f[6]), Log(*f[7])
     trajectory, craft = Trajectory(*f[8]), Craft(*f[9])
     positions, phase_log = trajectory.positions, trajectory.phase
-    heading_log, turn_log = trajectory.heading, trajectory.turn_rate
+    heading_log, turn_log, estimate = trajectory.heading, trajectory.turn_rate, trajectory.estimate
     psi = craft.psi
     phase, in_transit, rank, by_rank = team.phase, team.in_transit, team.rank, team.by_rank
     cells, distance, detected, last_cell = team.cells, team.distance, team.detected, team.last_cell
@@ -260,6 +262,9 @@ def run_steps(flat_state, k, first, k_end):
             if cursor[N_LOG] + ROWS_PER_AGENT * n > rows.shape[0]:
                 return EXIT_ROOM
             _locate(p, maps.x0, maps.y0, maps.res, last_cell, target, cells, distance)
+            if params.noisy:  # each agent's view of the team (SPEC R22)
+                perceive(k, p, params, team.views, estimate[k % estimate.shape[0]], cells,
+                         maps.x0, maps.y0, maps.res, last_cell)  # fmt: skip
             _switch_phases(k, distance, params.switch_radius, phase, in_transit, rank, by_rank,
                            rows, xs, cursor)  # fmt: skip
             for i in range(n):  # not phase_log[k] = phase: seconds of compiling
@@ -276,11 +281,17 @@ def run_steps(flat_state, k, first, k_end):
         for i in range(first, n):  # (2) each phase-1 agent senses, then plans when due
             if not in_transit[i]:
                 continue
-            g = detected_cells(p, i, params.r_d2, growth, cells, last_cell, detected)
+            placed = cells
+            if params.noisy:
+                sensed_cells(k, i, team.views, params, maps.x0, maps.y0, maps.res, last_cell,
+                             team.seen_cells, team.missed)  # fmt: skip
+                placed = team.seen_cells
+            g = detected_cells(p, i, params.r_d2, growth, placed, last_cell, detected,
+                               team.missed)  # fmt: skip
             sense_agent(i, p[i, 0], p[i, 1], detected[:g], remember[i], truth, maps.r_d,
                         maps.x0, maps.y0, maps.res, maps.margin, seen, black, near, colour,
                         plan, dirty, dirty_list, status, sources, n_sources, last,
-                        has_last)  # fmt: skip
+                        has_last, params.miss, params.seed, k)  # fmt: skip
             ci, cj = cells[i, 0], cells[i, 1]
             changed = status[i, N_DIFF] > 0
             if not _needs_plan(i, ci, cj, params.on_conflict, attempted, failed, failed_cell,
@@ -298,7 +309,7 @@ def run_steps(flat_state, k, first, k_end):
                          kept_n_escape, kept_escape, rows, xs, cursor)  # fmt: skip
         first = 0
         team_commands(p, params, phase, rank, by_rank, heading, target, command, wps, n_wps,
-                      leg)  # (3) the laws: each agent's command  # fmt: skip
+                      leg, team.views)  # (3) the laws: each agent's command  # fmt: skip
         if cursor[PAUSE] == PAUSE_ASKED:  # the laws' commands, before they are flown
             cursor[PAUSE] = PAUSED
             return EXIT_PAUSED

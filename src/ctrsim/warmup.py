@@ -93,7 +93,7 @@ def compile_laws() -> None:
     team, plans = st.team, st.plans
     team_commands(st.trajectory.positions[0], st.params, team.phase, team.rank, team.by_rank,
                   team.heading, team.target, team.command, plans.wps, plans.n_wps,
-                  plans.leg)  # fmt: skip
+                  plans.leg, team.views)  # fmt: skip
 
 
 def compile_bookkeeping() -> None:
@@ -101,7 +101,7 @@ def compile_bookkeeping() -> None:
     _, st = probe()
     p, team, memo, maps = st.trajectory.positions[0], st.team, st.memo, st.maps
     detected_cells(p, 0, st.params.r_d2, st.agents.growth, team.cells, team.last_cell,
-                   team.detected)  # fmt: skip
+                   team.detected, team.missed)  # fmt: skip
     memo_reuse(memo.keys, memo.tags, memo.slots, memo.copies, memo.counts, 0, 0, 0,
                maps.colour[0])  # fmt: skip
     mark_planned(maps, 0)

@@ -28,17 +28,21 @@ def _formation_command(i, p, rank, by_rank, heading, target, params):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def team_commands(p, params, phase, rank, by_rank, heading, target, command, wps, n_wps, leg):
+def team_commands(p, params, phase, rank, by_rank, heading, target, command, wps, n_wps, leg,
+                  view):  # fmt: skip
     """Write every agent's desired velocity vbar u_d (m/s) for positions p (n, dim) into
     command (n, dim), and its law's unit planar direction into heading (n, 2: the memory
-    of SPEC R14's guards). The arrays are the fields of that name of a state.Team and a
-    state.Plans. The vehicle model then turns commands into motion."""
+    of SPEC R14's guards). Under imperfect sensing (params.noisy) agent i's law sees its
+    own view of the positions, view[i] (n, dim; ctrsim.perception). The arrays are the
+    fields of that name of a state.Team and a state.Plans. The vehicle model then turns
+    commands into motion."""
     for i in range(p.shape[0]):
+        q = view[i] if params.noisy else p
         if phase[i] == PHASE_TRANSIT:
-            vx, vy = transit_command(i, p, wps, n_wps, leg, target, heading, params)
+            vx, vy = transit_command(i, q, wps, n_wps, leg, target, heading, params)
             vz, hx, hy = 0.0, vx / params.speed, vy / params.speed
         else:
-            vx, vy, vz, hx, hy = _formation_command(i, p, rank, by_rank, heading, target, params)
+            vx, vy, vz, hx, hy = _formation_command(i, q, rank, by_rank, heading, target, params)
         command[i, 0] = vx
         command[i, 1] = vy
         if command.shape[1] == 3:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 from ..errors import ScenarioWarning
 from ..recording import RING_STEPS, kept_count
 from .reader import fmt_value as _fmt
-from .vehicle_checks import check_vehicle, warn_wind_circle
+from .vehicle_checks import check_sensing, check_vehicle, warn_wind_circle
 
 if TYPE_CHECKING:
     from .model import Scenario, Vec2
@@ -62,6 +62,7 @@ def _check_bounds(s: Scenario) -> list[str]:
         _check_law(s, p)
     if not bad & {"agents.speed", "formation.radius"}:
         check_vehicle(s, p)
+    check_sensing(s, p)
     _check_agents(s, p)
     if s.n_agents >= 2 and not bad & {"agents.rho", "formation.radius", "formation.eps_a"}:
         _check_placement(s, p, grid_ok)
@@ -160,7 +161,8 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
     elif grid_ok and sim.t_max > 0 and 1 <= sim.record_every <= MAX_STEPS:
         _check_memory(s, p)
     if not 0 <= sim.seed < 2**63:
-        p.append(f"sim.seed = {sim.seed} must lie in [0, 2^63) (the gusts' seed)")
+        p.append(f"sim.seed = {sim.seed} must lie in [0, 2^63) (the gusts' and the "
+                 "sensing noise's seed)")  # fmt: skip
     if not 1 <= sim.record_every <= MAX_STEPS:
         p.append(f"sim.record_every = {sim.record_every} must lie in [1, {MAX_STEPS}] (keep "
                  "every k-th step)")  # fmt: skip

@@ -13,7 +13,8 @@ from .checks import _check_bounds, _warn_obstacles_near_target
 from .reader import dump_toml
 
 G = 9.80665  # m/s^2, for vehicle.max_bank (SPEC R16)
-OPTIONAL_TABLES = ("vehicle", "wind")  # tables a file may leave out (and a sweep vary whole)
+OPTIONAL_TABLES = ("vehicle", "wind", "sensing")  # tables a file may leave out (and a sweep
+# vary whole)
 
 MEMORY_MODES = ("none", "static")  # SPEC R2
 REPLAN_POLICIES = ("on-change", "on-conflict")  # SPEC R6
@@ -92,6 +93,19 @@ class Vehicle:
 
 
 @dataclass(frozen=True)
+class Sensing:
+    """Imperfect sensing (SPEC R22): Gaussian sigmas (m, per axis and step) on the other
+    agents' positions as sensed and on an agent's estimate of its own, and the per-step
+    probabilities of missing an obstacle cell within r_d and of missing a sensed agent."""
+
+    position_noise: float = field(default=0.0, metadata=_kind("float", omit_default=True))
+    own_position_noise: float = field(default=0.0, metadata=_kind("float", omit_default=True))
+    miss_probability: float = field(default=0.0, metadata=_kind("float", omit_default=True))
+    agent_miss_probability: float = field(default=0.0,
+                                          metadata=_kind("float", omit_default=True))  # fmt: skip
+
+
+@dataclass(frozen=True)
 class Wind:
     """A constant wind (m/s, SPEC R18) and the sigma of per-step Gaussian gusts (m/s)."""
 
@@ -143,6 +157,7 @@ class Scenario:
     description: str = ""
     vehicle: Vehicle = Vehicle()
     wind: Wind = Wind()
+    sensing: Sensing = Sensing()
 
     @property
     def n_agents(self) -> int:
@@ -219,6 +234,13 @@ class Scenario:
         if given is None:
             return None
         return tuple(math.radians(h - 360.0 * math.ceil((h - 180.0) / 360.0)) for h in given)
+
+    @property
+    def noisy(self) -> bool:
+        """Any of R22's imperfections on: the engine then draws its noise (sim.seed)."""
+        n = self.sensing
+        return (n.position_noise, n.own_position_noise, n.miss_probability,
+                n.agent_miss_probability) != (0.0, 0.0, 0.0, 0.0)  # fmt: skip
 
     @property
     def calm(self) -> bool:

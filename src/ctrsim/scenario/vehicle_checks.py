@@ -1,5 +1,6 @@
-"""Validation of the vehicle model and the wind (SPEC R16-R18b), and the warning for a
-circle the fixed-wing cannot fly in the wind."""
+"""Validation of the optional tables: the vehicle model and the wind (SPEC R16-R18b),
+with the warning for a circle the fixed-wing cannot fly in the wind, and imperfect
+sensing (R22)."""
 
 from __future__ import annotations
 
@@ -110,3 +111,18 @@ def warn_wind_circle(s: Scenario) -> None:
             ScenarioWarning,
             stacklevel=3,
         )
+
+
+def check_sensing(s: Scenario, p: list[str]) -> None:
+    """R22: sigmas >= 0 (m), probabilities in [0, 1) (a sensor that always misses senses
+    nothing: the scheme's premise is gone)."""
+    n = s.sensing
+    for key in ("position_noise", "own_position_noise"):
+        value = getattr(n, key)
+        if value < 0:
+            p.append(f"sensing.{key} = {_fmt(value)} must be >= 0 (a sigma, m)")
+    for key in ("miss_probability", "agent_miss_probability"):
+        value = getattr(n, key)
+        if not 0 <= value < 1:
+            p.append(f"sensing.{key} = {_fmt(value)} must lie in [0, 1) (a probability "
+                     "per step)")  # fmt: skip
