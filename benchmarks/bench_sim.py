@@ -1,5 +1,6 @@
 """Simulation benchmark: bench-fig1 (both replan policies) against the reference engine,
-bench-fig1 with the phase-lock law and with fixed-wings against the paper's point model,
+bench-fig1 with the phase-lock law, with fixed-wings and with imperfect sensing against
+the paper's point model (targets: 1.3x for the laws and models, 1.2x for the noise),
 bench-swarm (20 agents, 1000 x 1000 cells), and the first run's numba compile cost.
 
 Run on demand: python benchmarks/bench_sim.py [--fig1 PATH] [--no-reference] [--no-swarm]
@@ -128,6 +129,11 @@ VARIANTS = {  # against the paper's law on the point model, in still air
     "fixed-wing R_min 3 m": {"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 3.0},
     "fixed-wing in wind 0.2 m/s": {"vehicle.model": "fixed-wing",
                                    "vehicle.min_turn_radius": 3.0, "wind.velocity": [0.2, 0.0]},
+    "sensing: all four noises": {"sensing.position_noise": 0.3, "sensing.own_position_noise": 0.3,
+                                 "sensing.miss_probability": 0.1,
+                                 "sensing.agent_miss_probability": 0.1},
+    "sensing: noisy positions": {"sensing.position_noise": 0.3, "sensing.own_position_noise": 0.3},
+    "sensing: missed cells 0.1": {"sensing.miss_probability": 0.1},
 }  # fmt: skip
 
 
@@ -156,7 +162,7 @@ def bench_variants(path: Path, repeats: int, rounds: int) -> None:
             print(f"bench-fig1{memory:7s} {name:27s} {r['wall']:7.3f} s, {r['fresh']:5d} A* "
                   f"plans, against the point model's {point['wall']:.3f} s, "
                   f"{point['fresh']:5d} A* plans: {r['wall'] / point['wall']:.3f}x "
-                  "(target <= 1.3x)")  # fmt: skip
+                  f"(target <= {1.2 if name.startswith('sensing') else 1.3}x)")  # fmt: skip
 
 
 def bench_swarm(baseline: Path | None, rounds: int) -> None:

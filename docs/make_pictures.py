@@ -72,7 +72,7 @@ def sweeps(tmp: Path, workers: int) -> None:
     """The deadlock-study and law-study reports, their tables and PNGs, into docs/."""
     from ctrsim.viz.sweep_report import write_sweep_report
 
-    for name in ("deadlock-study", "law-study"):
+    for name in ("deadlock-study", "law-study", "robustness-study"):
         out = tmp / name
         run_sweep(load_sweep(name), out, workers=workers, progress=None)
         write_sweep_report(out)

@@ -104,7 +104,9 @@ def test_grown_agent_occupies_a_block_of_cells() -> None:
 
     def sensed(p: np.ndarray) -> np.ndarray:
         return team.detected[
-            : detected_cells(p, 2, r_d2, growth, team.cells, team.last_cell, team.detected)
+            : detected_cells(
+                p, 2, r_d2, growth, team.cells, team.last_cell, team.detected, team.missed
+            )
         ]
 
     p = np.zeros((3, 2))  # agent 2 detects both others

@@ -111,3 +111,19 @@ def test_the_mean_time_bar_counts_the_runs_that_formed(folder) -> None:
     labels = sorted(t.get_text() for t in fig.axes[2].texts)
     want = sorted("n/a" if r["formed"] == 0 else f"n={r['formed']}" for r in table)
     assert labels == want and any(r["formed"] > 0 for r in table)
+
+
+def test_tables_that_read_alike_get_keyed_ticks_and_their_own_places() -> None:
+    """Grid tables whose values alone read the same ({position_noise = 0.1} and
+    {own_position_noise = 0.1}) get their keys in the ticks, and each row goes to its
+    own table's place, stored as JSON or not."""
+    from ctrsim.viz.sweep_report import _place, _ticks
+
+    options = [{}, {"position_noise": 0.1}, {"own_position_noise": 0.1}]
+    assert _ticks(options) == ["none", "position_noise 0.1", "own_position_noise 0.1"]
+    assert _ticks([{"model": "point"}, {"model": "fixed-wing", "min_turn_radius": 3.0}]) == [
+        "point",
+        "fixed-wing 3",
+    ]
+    assert _place(options, '{"own_position_noise": 0.1}') == 2
+    assert _place(options, {"position_noise": 0.1}) == 1

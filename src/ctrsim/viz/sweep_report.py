@@ -14,17 +14,41 @@ RATES = (("success_rate", "formation reached"), ("deadlock_rate", "runs with a d
          ("time_to_formation_mean", "mean time to formation [s]"))  # fmt: skip
 
 
-def _label(value: object) -> str:
-    """A grid value as a tick label: a table's values joined ("fixed-wing 3"), a stored
-    JSON table too, anything else as it is."""
-    if isinstance(value, str) and value.startswith("{"):
+def _value(value: object) -> object:
+    """A grid value as the sweep file gave it (a table or list stored as JSON read back)."""
+    if isinstance(value, str) and value[:1] in "{[":
         try:
-            value = json.loads(value)
+            return json.loads(value)
         except json.JSONDecodeError:
             return value
+    return value
+
+
+def _label(value: object, keyed: bool = False) -> str:
+    """A grid value as a tick label: a table's values joined ("fixed-wing 3"), with their
+    keys when keyed ("position_noise 0.1": values alone would be ambiguous), an empty
+    table as "none", anything else as it is."""
+    value = _value(value)
     if isinstance(value, dict):
-        return " ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value.values())
+        if not value:
+            return "none"
+        shown = {k: f"{v:g}" if isinstance(v, float) else str(v) for k, v in value.items()}
+        return (
+            "\n".join(f"{k} {v}" for k, v in shown.items()) if keyed else " ".join(shown.values())
+        )
     return str(value)
+
+
+def _ticks(options: list) -> list[str]:
+    """Tick labels of a key's values: short, unless two would read the same."""
+    short = [_label(v) for v in options]
+    return short if len(set(short)) == len(short) else [_label(v, keyed=True) for v in options]
+
+
+def _place(options: list, value: object) -> int:
+    """The index of a row's value among the key's values in the sweep file."""
+    wanted = json.dumps(_value(value), sort_keys=True)
+    return [json.dumps(v, sort_keys=True) for v in options].index(wanted)
 
 
 MAX_GROUPS = 12  # bars per value of a key: combinations of the other keys drawn apart
@@ -47,7 +71,7 @@ def _groups(grid: list, rows: list[dict], key: str) -> tuple[list[dict], list[st
     return summarise(grid, rows, [key, *others]), others, ""
 
 
-def _bars(ax, table: list[dict], key: str, others: list[str], values: list[str],
+def _bars(ax, table: list[dict], key: str, others: list[str], options: list,
           metric: str) -> float:  # fmt: skip
     """One panel: a bar per row of table at its value of key, side by side by its group
     (the other keys' values), 95 % intervals as error bars, n above the axis; returns
@@ -59,7 +83,7 @@ def _bars(ax, table: list[dict], key: str, others: list[str], values: list[str],
         [*highs, *(r[metric] or 0.0 for r in table), 1.0])  # fmt: skip
     for g, label in enumerate(labels):
         mine = [r for r in table if _group_label(r, others) == label]
-        x = np.array([values.index(_label(r[key])) for r in mine], float)
+        x = np.array([_place(options, r[key]) for r in mine], float)
         x += (g - (len(labels) - 1) / 2) * width
         y = np.array([r[metric] if r[metric] is not None else 0.0 for r in mine])
         ci = np.array([r[f"{metric}_ci"] or (v, v) for r, v in zip(mine, y, strict=True)])
@@ -84,12 +108,15 @@ def _dimension_figure(grid: list, rows: list[dict], key: str):
     from matplotlib.figure import Figure
 
     table, others, note = _groups(grid, rows, key)
-    values = [_label(v) for v in dict(grid)[key]]
+    options = list(dict(grid)[key])
+    values = _ticks(options)
     fig = Figure(figsize=(11.0, 3.6), dpi=100, layout="constrained")
     axes = fig.subplots(1, 3)
     for ax, (metric, title) in zip(axes, RATES, strict=True):
-        top = _bars(ax, table, key, others, values, metric)
-        ax.set_xticks(range(len(values)), values, rotation=20 if max(map(len, values)) > 8 else 0)
+        top = _bars(ax, table, key, others, options, metric)
+        tall = any("\n" in v for v in values)  # keyed tables: one line per key
+        ax.set_xticks(range(len(values)), values, fontsize=5 if tall else None,
+                      rotation=90 if tall else 20 if max(map(len, values)) > 8 else 0)  # fmt: skip
         ax.set_ylim(0.0, top)
         ax.set_title(title, fontsize=9)
         ax.set_xlabel(key)
