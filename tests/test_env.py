@@ -161,3 +161,41 @@ def test_render_draws_the_current_frame() -> None:
     assert (env.render() != first).any()
     env.close()
     assert parallel_env("pocket").render() is None
+
+
+def test_episodes_differ_after_a_seed_and_repeat_with_it() -> None:
+    """reset() without a seed draws a new noise seed from the env's generator: two
+    episodes after reset(seed=3) differ; reset(seed=3) repeats the first."""
+    noisy = with_overrides(
+        ctrsim.load_scenario("pocket"),
+        {"sensing.position_noise": 0.5, "sensing.own_position_noise": 0.5},
+    )
+    env = parallel_env(noisy, t_max=10.0)
+
+    def episode(seed=None):
+        env.reset(seed=seed)
+        while env.agents:
+            env.step({})
+        return env.sim.result().positions
+
+    a = episode(3)
+    b = episode()
+    assert not np.array_equal(a, b)
+    assert np.array_equal(episode(3), a)
+    with pytest.raises(ValueError, match="neighbours = 0 must be an integer >= 1"):
+        parallel_env("pocket", neighbours=0)
+
+
+def test_noisy_observations_are_the_agents_views() -> None:
+    """Under own-position noise an agent observes the target from where it believes it
+    is (its estimate, as the trajectory records it), not from where it is."""
+    noisy = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sensing.own_position_noise": 2.0})
+    env = parallel_env(noisy)
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        obs, *_ = env.step({})
+    believed = env.sim.state.views[0, 0, :2]
+    rel = np.asarray((150.0, 150.0)) - believed
+    assert math.hypot(*obs["uav_0"]["target"]) == pytest.approx(math.hypot(*rel))
+    true = np.asarray((150.0, 150.0)) - env.sim.state.positions[0, :2]
+    assert abs(math.hypot(*rel) - math.hypot(*true)) > 1e-3

@@ -182,3 +182,19 @@ def test_plot_agent_and_time_only_with_kind_map(tmp_path, capsys) -> None:
     capsys.readouterr()
     assert main(["plot", str(run), "--kind", "errors", "--agent", "1"]) == 1
     assert "--agent and --time are for --kind map, not --kind errors" in capsys.readouterr().err
+
+
+def test_changes_rebuild_the_maps_under_position_noise() -> None:
+    """Agents marked where noisy views put them (3 m sigma) may lie beyond the sensing
+    reach: the codes still rebuild every map."""
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"), {
+        "sensing.position_noise": 3.0, "sim.t_max": 60.0,
+        "agents.starts": [[10.0, 10.0], [22.0, 10.0], [10.0, 22.0]]})  # fmt: skip
+    result = ctrsim.simulate(s)
+    rows = list(range(0, len(result.t), 2))
+    maps = np.zeros((3, 200 * 200), np.uint8)
+    for (row, codes), (_, colour) in zip(map_changes(result, rows), agent_maps(result, rows),
+                                         strict=True):  # fmt: skip
+        for i, c in enumerate(codes):
+            maps[i, c // 16] = c % 4
+        assert np.array_equal(maps, colour.reshape(3, -1)), row

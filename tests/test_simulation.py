@@ -226,3 +226,58 @@ def test_map_patch_pads_outside_the_area_with_black() -> None:
     )
     with pytest.raises(ValueError, match="size = 4 must be an odd integer"):
         sim.map_patch(0, 4)
+
+
+def test_a_mid_run_result_is_a_snapshot_and_changes_nothing() -> None:
+    """result() in the middle of a run (record_every 7, own-position noise, paused after
+    the laws or not) leaves the run as simulate() gives it; its events are a copy; the
+    finished run's result() may be asked twice."""
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"), {
+        "sim.record_every": 7, "sim.t_max": 100.0, "sensing.own_position_noise": 0.2})  # fmt: skip
+    sim = Simulation(s)
+    sim.run(until=1.0)
+    early = sim.result()
+    count = len(early.events)
+    sim.law_commands()
+    paused = sim.result()
+    assert not np.isnan(paused.estimate[-1]).any(), "a paused step has drawn its estimate"
+    sim.run()
+    assert len(early.events) == count
+    free = ctrsim.simulate(s)
+    for r in (sim.result(), sim.result()):
+        _same(r, free)
+        assert np.array_equal(r.estimate, free.estimate)
+
+
+def test_a_rejected_command_is_not_flown() -> None:
+    """A step refused for one bad command sets none of them: the run goes on as without."""
+    s = with_overrides(ctrsim.load_scenario("fixed-wing-fig1"), {"sim.t_max": 30.0})
+    sim = Simulation(s)
+    with pytest.raises(ValueError):
+        sim.step({0: 0.0, 1: math.nan})
+    with pytest.raises(ValueError):
+        sim.step(turn_rates={2: 0.3, 5: 0.1})
+    sim.run()
+    _same(sim.result(), ctrsim.simulate(s))
+
+
+def test_in_3d_the_laws_commands_fly_as_the_laws() -> None:
+    """paper-fig3: each step commanded with its laws' own directions (climbing agents
+    included) flies as simulate() to rounding; after run() the laws are asked afresh."""
+    s = ctrsim.load_scenario("paper-fig3")
+    sim = Simulation(s)
+    while not sim.done:
+        sim.step(sim.law_commands())
+    assert np.abs(sim.result().positions - ctrsim.simulate(s).positions).max() < 1e-9
+    other = Simulation(s)
+    first = other.law_commands()
+    other.run(until=50.0)
+    assert other.law_commands() != first
+
+
+def test_until_must_be_a_finite_time() -> None:
+    """run(until) with nan, inf or text names until."""
+    sim = Simulation(ctrsim.load_scenario("pocket"))
+    for bad in (math.nan, math.inf, "3"):
+        with pytest.raises(ValueError, match=r"until = .* must be a finite time"):
+            sim.run(until=bad)

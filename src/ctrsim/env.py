@@ -58,7 +58,7 @@ class EnvOptions:
     def checked(self, s: Scenario) -> EnvOptions:
         """These options, each checked (a ValueError naming it, its value and the bound),
         with hold_time and t_max filled in from s."""
-        bounds = {"neighbours": self.neighbours >= 0, "patch": self.patch >= 1 and self.patch % 2,
+        bounds = {"neighbours": self.neighbours >= 1, "patch": self.patch >= 1 and self.patch % 2,
                   "progress_weight": self.progress_weight >= 0,
                   "formation_weight": self.formation_weight >= 0,
                   "obstacle_penalty": self.obstacle_penalty >= 0,
@@ -67,7 +67,9 @@ class EnvOptions:
         for name, ok in bounds.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not ok:
-                need = "an odd integer >= 1" if name == "patch" else "a number >= 0"
+                need = {"patch": "an odd integer >= 1", "neighbours": "an integer >= 1"}.get(
+                    name, "a number >= 0"
+                )
                 raise ValueError(f"{name} = {value!r} must be {need}")
         for name in ("hold_time", "t_max"):
             value = getattr(self, name)
@@ -108,7 +110,7 @@ class CtrsimParallelEnv(ParallelEnv):
         self.possible_agents = [f"uav_{i}" for i in range(n)]
         self.agents: list[str] = []
         self.sim: Simulation | None = None
-        self._seed: int | None = None
+        self._rng = np.random.default_rng(s.sim.seed)  # draws each episode's sim.seed
         self._bound = s.l_a - s.formation.eps_a
         self._truth = obstacle_grid(s) > 0  # the true obstacle cells (nx, ny)
 
@@ -137,21 +139,25 @@ class CtrsimParallelEnv(ParallelEnv):
             return spaces.Box(-1.0, 1.0, (1,), np.float64)
         return spaces.Box(-math.pi, math.pi, (1,), np.float64)
 
-    def reset(self, seed: int | None = None, options: dict | None = None):
-        """A new episode from the starts; seed sets sim.seed (the gusts'), kept for later
-        resets without one. Returns (observations, infos)."""
+    def reset(self, seed: int | None = None, options: dict | None = None
+              ) -> tuple[dict[str, dict], dict[str, dict]]:  # fmt: skip
+        """A new episode from the starts. Its sim.seed (the gusts' and the sensing
+        noise's) is drawn from the env's generator, which seed reseeds: the episodes
+        after a seeded reset differ from each other and repeat with the same seed
+        (Gymnasium's convention; before any seed the generator starts from the
+        scenario's sim.seed). Returns (observations, infos)."""
         if seed is not None:
-            self._seed = int(seed)
-        self.sim = Simulation(self.scenario, seed=self._seed)
+            self._rng = np.random.default_rng(int(seed))
+        self.sim = Simulation(self.scenario, seed=int(self._rng.integers(2**63)))
         self.agents = self.possible_agents[:]
         self._held = 0
         self._distance = self._distances(self.sim.state.positions)
         self._error = np.full(self.scenario.n_agents, np.nan)  # phase 2's, a step ago
-        state = self.sim.state
+        state = self._state()
         observations = {a: self._observe(i, state) for i, a in enumerate(self.agents)}
         return observations, {a: {"t": 0.0} for a in self.agents}
 
-    def step(self, actions: dict[str, Any]):
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         """One step with actions for some agents (the others follow their law).
         Returns observations, rewards, terminations, truncations, infos."""
         if self.sim is None or not self.agents:
@@ -171,12 +177,22 @@ class CtrsimParallelEnv(ParallelEnv):
         rewards, infos = self._rewards(state, held)
         over = self.sim.done
         agents = self.agents
-        observations = {a: self._observe(i, state) for i, a in enumerate(agents)}
+        view = self._state() if not (held or over) else state
+        observations = {a: self._observe(i, view) for i, a in enumerate(agents)}
         terminations = dict.fromkeys(agents, held)
         truncations = dict.fromkeys(agents, over and not held)
         if held or over:
             self.agents = []
         return observations, rewards, terminations, truncations, infos
+
+    def _state(self):
+        """The state to observe: under imperfect sensing the next step is first run up to
+        its laws (Simulation.law_commands), so that each agent's view of this moment is
+        drawn; it then flies in step()."""
+        assert self.sim is not None
+        if self.scenario.noisy and not self.sim.done:
+            self.sim.law_commands()
+        return self.sim.state
 
     def _index(self, agent: str) -> int:
         """The index of agent, or a ValueError naming it."""
@@ -234,14 +250,15 @@ class CtrsimParallelEnv(ParallelEnv):
         """Agent i's observation (observation_space) in state (a SimState)."""
         assert self.sim is not None
         s = self.scenario
-        p = state.positions
+        p = state.positions if state.views is None else state.views[i]  # what i believes
         psi = state.headings[i]
         if psi != psi:  # no heading yet: the direction it sets off in, to the target
             psi = math.atan2(*(np.asarray(s.target.position) - p[i, :2])[::-1])
         c, sn = math.cos(psi), math.sin(psi)
         frame = np.array([[c, sn], [-sn, c]])  # world -> the agent's frame
         offsets = p[:, :2] - p[i, :2]
-        seen = np.flatnonzero(np.linalg.norm(p - p[i], axis=1) <= s.agents.detection_radius)
+        true = state.positions  # who is sensed is physics (R1): the true distance
+        seen = np.flatnonzero(np.linalg.norm(true - true[i], axis=1) <= s.agents.detection_radius)
         seen = seen[seen != i]
         seen = seen[np.argsort(np.linalg.norm(offsets[seen], axis=1), kind="stable")]
         seen = seen[: self.options.neighbours]

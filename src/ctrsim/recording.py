@@ -94,21 +94,22 @@ class Recorder:
 
     def finish(self) -> dict[str, Any]:
         """The Result's fields of what was taken: t (T,), positions (T, n, dim), phase
-        (T, n), heading (T, n), turn_rate (T - 1, n; fixed-wing only, else None) and the
-        streamed figures; the last step taken is kept whatever its number."""
+        (T, n), heading (T, n), turn_rate (T - 1, n; fixed-wing only, else None),
+        estimate (T, n, dim; with own_position_noise, else None) and the streamed
+        figures; the last step taken is kept whatever its number. The Recorder is left
+        as it was (finish may be asked again, and more taken after)."""
         self._feed()
         last = self.next - 1
-        if last % self.every:
-            kept_arrays = [self.positions, self.phase, self.heading]
-            kept_arrays += [self.turn] if self.s.fixed_wing else []
-            kept_arrays += [self.estimate] if self.own else []
-            for kept, value in zip(kept_arrays, self.last, strict=True):
-                kept[self.filled] = value
-            self.filled += 1
-        rows = slice(0, self.filled)
-        return {"t": kept_steps(last, self.every) * self.s.sim.dt,
-                "positions": self.positions[rows], "phase": self.phase[rows],
-                "heading": self.heading[rows],
-                "turn_rate": self.turn[: self.filled - 1] if self.s.fixed_wing else None,
-                "estimate": self.estimate[rows] if self.own else None,
+        kept = [self.positions, self.phase, self.heading]
+        kept += [self.turn] if self.s.fixed_wing else []
+        kept += [self.estimate] if self.own else []
+        arrays = [a[: self.filled] for a in kept]
+        if last % self.every:  # the last step, off the stride: appended to copies
+            arrays = [np.concatenate([a, v[None]]) for a, v in zip(arrays, self.last, strict=True)]
+        positions, phase, heading = arrays[:3]
+        extra = arrays[3:]
+        turn = extra.pop(0)[:-1] if self.s.fixed_wing else None
+        return {"t": kept_steps(last, self.every) * self.s.sim.dt, "positions": positions,
+                "phase": phase, "heading": heading, "turn_rate": turn,
+                "estimate": extra[0] if self.own else None,
                 "streamed": self.tally.figures()}  # fmt: skip

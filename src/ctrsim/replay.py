@@ -14,6 +14,7 @@ from collections.abc import Iterator, Sequence
 
 import numpy as np
 
+from .deadlock import MAX_GROWTH
 from .errors import CtrsimError
 from .result import Result
 from .sim import Run
@@ -83,14 +84,18 @@ def agent_maps(result: Result, rows: Sequence[int]) -> Iterator[tuple[int, np.nd
 def _boxes(run: Run, k_from: int, k: int, s) -> np.ndarray | None:
     """Per agent, the cells [a0, a1) x [b0, b1) its map can have changed in by steps
     k_from + 1 .. k (shape (n, 4)): within sensing reach plus the gray margin of where
-    it was in steps k_from .. k (an agent forgets and un-marks only what it sensed the
-    step before, SPEC R1-R3); None when the ring no longer holds those steps."""
+    it was in steps k_from .. k, and the largest R8 growth of the agents it marks (an
+    agent forgets and un-marks only what it sensed the step before, SPEC R1-R3); None
+    (diff the whole maps) when the ring no longer holds those steps, or when noisy views
+    may mark the others anywhere (R22 position_noise)."""
     positions = run.state.trajectory.positions
     held = positions.shape[0]
     if k - k_from + 1 > held:
         return None
     path = positions[np.arange(k_from, k + 1) % held, :, :2]  # (steps, n, 2)
-    pad = s.sensing_reach + (s.margin_cells + 1) * s.world.resolution
+    if s.sensing.position_noise > 0:  # the others are marked where the views put them
+        return None
+    pad = s.sensing_reach + (s.margin_cells + MAX_GROWTH + 1) * s.world.resolution
     x0, y0 = s.world.origin
     nx, ny = s.world.shape
     low = np.floor((path.min(axis=0) - pad - (x0, y0)) / s.world.resolution)

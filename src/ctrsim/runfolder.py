@@ -33,8 +33,8 @@ def _scenario(folder: Path) -> Scenario:
 
 
 def _arrays(folder: Path, s: Scenario) -> dict[str, np.ndarray]:
-    """The arrays of trajectory.npz (heading and turn_rate where written), their shapes
-    checked against the scenario."""
+    """The arrays of trajectory.npz (heading, turn_rate and estimate where written),
+    their shapes checked against the scenario."""
     path = folder / "trajectory.npz"
     try:
         with np.load(path, allow_pickle=False) as data:

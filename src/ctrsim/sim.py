@@ -9,6 +9,7 @@ emptied.
 from __future__ import annotations
 
 import contextlib
+import copy
 import time
 from collections.abc import Callable
 
@@ -139,29 +140,57 @@ class Run:
         ring = self.state.trajectory.positions.shape[0]
         if not now and end + CHUNK < rec.next + ring:
             return
-        rows = np.arange(rec.next, end) % ring
-        trajectory = self.state.trajectory
-        turn = trajectory.turn_rate[rows % len(trajectory.turn_rate)]
-        estimate = trajectory.estimate[rows % len(trajectory.estimate)]
-        rec.take(trajectory.positions[rows], trajectory.phase[rows], trajectory.heading[rows],
-                 turn, rec.next, estimate)  # fmt: skip
+        positions, phase, heading, turn, estimate = self._rows(rec.next, end)
+        rec.take(positions, phase, heading, turn, rec.next, estimate)
 
-    def result(self, last: int, wall_time: float) -> Result:
-        """The Result of steps 0 .. last."""
-        trajectory, s = self.state.trajectory, self.scenario
-        if self.recorder is None:
-            turn = trajectory.turn_rate[:last] if s.fixed_wing else None
-            fields = {"t": np.arange(last + 1) * s.sim.dt,  # s, t_k = k dt
-                      "positions": trajectory.positions[: last + 1],
+    def _rows(self, first: int, end: int, paused: bool | None = None) -> tuple:
+        """Copies of the trajectory's rows of steps first .. end - 1: positions, phase,
+        heading, turn rate, estimate. With paused given, the last row is step end - 1 as
+        it stands (a snapshot): its phases as they are, and the heading, turn rate and
+        own estimate it has not recorded yet (the step has not flown; its estimate is
+        drawn unless paused is False) as the held heading, nan and nan."""
+        trajectory = self.state.trajectory
+        rows = np.arange(first, end) % trajectory.positions.shape[0]
+        parts = (trajectory.positions[rows], trajectory.phase[rows], trajectory.heading[rows],
+                 trajectory.turn_rate[rows % len(trajectory.turn_rate)],
+                 trajectory.estimate[rows % len(trajectory.estimate)])  # fmt: skip
+        if paused is not None and end > first:
+            _, phase, heading, turn, estimate = parts
+            phase[-1] = self.state.team.phase
+            heading[-1] = self.state.craft.psi
+            turn[-1] = np.nan
+            if not paused:
+                estimate[-1] = np.nan
+        return parts
+
+    def result(self, last: int, wall_time: float, paused: bool | None = None) -> Result:
+        """The Result of steps 0 .. last. With paused given, a snapshot of a run in
+        progress at step last (paused: that step waits after its laws): copies, with its
+        last row as _rows gives it; the run goes on unchanged."""
+        s = self.scenario
+        own = s.sensing.own_position_noise > 0
+        if self.recorder is not None:
+            rec = self.recorder if paused is None else copy.deepcopy(self.recorder)
+            if rec.next <= last:
+                positions, phase, heading, turn, estimate = self._rows(rec.next, last + 1, paused)
+                rec.take(positions, phase, heading, turn, rec.next, estimate)
+            fields = rec.finish()
+        elif paused is None:
+            trajectory = self.state.trajectory
+            fields = {"positions": trajectory.positions[: last + 1],
                       "phase": trajectory.phase[: last + 1],
-                      "heading": trajectory.heading[: last + 1], "turn_rate": turn,
-                      "estimate": trajectory.estimate[: last + 1]
-                      if s.sensing.own_position_noise > 0 else None}  # fmt: skip
+                      "heading": trajectory.heading[: last + 1],
+                      "turn_rate": trajectory.turn_rate[:last] if s.fixed_wing else None,
+                      "estimate": trajectory.estimate[: last + 1] if own else None}  # fmt: skip
         else:
-            self.record(last + 1, now=True)
-            fields = self.recorder.finish()
-        return Result(scenario=s, rank=self.state.team.rank.copy(), events=self.events,
-                      wall_time=wall_time, timings=self.timings, **fields)  # fmt: skip
+            positions, phase, heading, turn, estimate = self._rows(0, last + 1, paused)
+            fields = {"positions": positions, "phase": phase, "heading": heading,
+                      "turn_rate": turn[:last] if s.fixed_wing else None,
+                      "estimate": estimate if own else None}  # fmt: skip
+        fields.setdefault("t", np.arange(last + 1) * s.sim.dt)  # s, t_k = k dt
+        events = self.events if paused is None else list(self.events)
+        return Result(scenario=s, rank=self.state.team.rank.copy(), events=events,
+                      wall_time=wall_time, timings=dict(self.timings), **fields)  # fmt: skip
 
     def stopped_at(self, last: int) -> None:
         """Step last is where the run stopped: its phases as they are, and, if the step

@@ -37,7 +37,10 @@ class SimState:
     step k and t = k dt (s); positions (n, dim, m); headings (n,, rad CCW from +x, nan
     before the first step of an agent without a given heading); phases (n,, 1 or 2);
     ranks (n,, 0 until an agent enters B(p_g, D)); plans: per agent the waypoints (m, 2,
-    m) still ahead of it, empty in phase 2 or before its first plan.
+    m) still ahead of it, empty in phase 2 or before its first plan; views (n, n, dim, m):
+    under imperfect sensing (R22), once the next step is paused after its laws
+    (Simulation.law_commands), each agent's view of the positions it flies from, else
+    None.
     """
 
     step: int
@@ -47,6 +50,7 @@ class SimState:
     phases: np.ndarray
     ranks: np.ndarray
     plans: tuple[np.ndarray, ...]
+    views: np.ndarray | None = None
 
 
 def _is_number(value: Any) -> bool:
@@ -130,14 +134,15 @@ class Simulation:
                 run.advance(stop)
                 run.record(stop)
                 self._k = run.k = stop
+                self._laws = None  # a paused step has flown
+            if self._k == steps:  # step `steps` only switches phases: the run has ended
+                run.blow(steps + 1)
+                run.advance(steps + 1)
+                run.record(steps + 1)
+                self._last = steps
         except (Exception, KeyboardInterrupt) as exc:
             self._fail(exc)
             raise
-        if self._k == steps:  # step `steps` only switches phases: the run has ended
-            run.blow(steps + 1)
-            run.advance(steps + 1)
-            run.record(steps + 1)
-            self._last = steps
 
     def _fail(self, exc: BaseException) -> None:
         """Record exc as the run's error event and end the run at the step it reached."""
@@ -166,10 +171,10 @@ class Simulation:
         self._check_open()
         team, craft = self._run.state.team, self._run.state.craft
         n = self.scenario.n_agents
+        directions, rates = {}, {}  # all checked before any is set
         for agent in commands or {}:
             self._check_agent("commands", agent, n)
-            team.steer[agent] = _direction(agent, commands[agent])
-            team.steered[agent] = True
+            directions[agent] = _direction(agent, commands[agent])
         for agent, rate in (turn_rates or {}).items():
             self._check_agent("turn_rates", agent, n)
             if not self.scenario.fixed_wing:
@@ -178,7 +183,12 @@ class Simulation:
             if not _is_number(rate) or not math.isfinite(rate):
                 raise ValueError(f"turn_rates[{agent}] = {rate!r} must be a finite number "
                                  "(rad/s)")  # fmt: skip
-            craft.forced[agent] = float(rate)
+            rates[agent] = float(rate)
+        for agent, u in directions.items():
+            team.steer[agent] = u
+            team.steered[agent] = True
+        for agent, rate in rates.items():
+            craft.forced[agent] = rate
         try:
             self._advance(self._k + 1)
         finally:
@@ -207,9 +217,12 @@ class Simulation:
                 self._fail(exc)
                 raise
             assert cursor[PAUSE] == PAUSED, "a step before t_max reaches its laws"
-            heading = run.state.team.heading
-            self._laws = {i: (float(heading[i, 0]), float(heading[i, 1]))
-                          for i in range(self.scenario.n_agents)}  # fmt: skip
+            command, heading = run.state.team.command, run.state.team.heading
+            self._laws = {}
+            for i in range(self.scenario.n_agents):  # the planar direction of the command
+                h = math.hypot(command[i, 0], command[i, 1])  # (in 3D below vbar: a climb)
+                u = (command[i, 0] / h, command[i, 1] / h) if h > 0 else tuple(heading[i])
+                self._laws[i] = (float(u[0]), float(u[1]))
         return dict(self._laws)
 
     def law_turn_rates(self) -> dict[int, float]:
@@ -220,12 +233,14 @@ class Simulation:
             raise ValueError("law_turn_rates: the point model turns at once (it has none)")
         from .vehicles.kernels import heading_kernel, turn_command_kernel
 
-        laws, s = self.law_commands(), self.scenario
+        self.law_commands()  # the next step, paused after its laws
+        s = self.scenario
         craft, command = self._run.state.craft, self._run.state.team.command
         (wx, wy), out = s.wind.velocity, {}
-        for i, (ux, uy) in laws.items():
-            airspeed = math.hypot(command[i, 0], command[i, 1])
-            psi_d = heading_kernel(ux, uy, airspeed, wx, wy)
+        for i in range(s.n_agents):  # psi_d as fixed_wing_kernel takes it from the command
+            cx, cy = command[i, 0], command[i, 1]
+            airspeed = math.hypot(cx, cy)
+            psi_d = heading_kernel(cx / airspeed, cy / airspeed, airspeed, wx, wy)
             psi = craft.psi[i] if craft.psi[i] == craft.psi[i] else psi_d  # none yet: psi_d
             out[i] = turn_command_kernel(psi, psi_d, s.heading_gain, s.max_turn_rate)
         return out
@@ -245,6 +260,8 @@ class Simulation:
         CHUNK); return the state then."""
         self._check_open()
         steps = self.scenario.steps
+        if until is not None and not (_is_number(until) and math.isfinite(until)):
+            raise ValueError(f"until = {until!r} must be a finite time (s) or None")
         end = steps if until is None else min(steps, math.ceil(until / self.scenario.sim.dt - 1e-9))
         if end < self._k:
             raise ValueError(f"until = {until:g} s lies before the time reached, {self.t:g} s")
@@ -271,9 +288,10 @@ class Simulation:
             else np.zeros((0, 2))
             for i in range(self.scenario.n_agents)
         )  # fmt: skip
+        views = st.team.views.copy() if self.scenario.noisy and self._laws is not None else None
         return SimState(step=k, t=self.t, positions=positions.copy(),
                         headings=st.craft.psi.copy(), phases=st.team.phase.copy(),
-                        ranks=st.team.rank.copy(), plans=ahead)  # fmt: skip
+                        ranks=st.team.rank.copy(), plans=ahead, views=views)  # fmt: skip
 
     def agent_map(self, agent: int) -> np.ndarray:
         """Agent's own map now (R1-R3, memory as configured): a copy, shape (nx, ny),
@@ -305,9 +323,12 @@ class Simulation:
         return out
 
     def result(self) -> Result:
-        """The Result of the steps done so far (all of them once the run has ended): the
-        last row's phases are those reached, its heading the one the agents hold."""
-        if self._last is None:
-            self._run.stopped_at(self._k)  # rows the next step overwrites when it runs
-        last = self._last if self._last is not None else self._k
-        return self._run.result(last, time.perf_counter() - self._began)
+        """The Result of the steps done so far (all of them once the run has ended). A
+        Result of a run in progress is a snapshot (copies; the run goes on unchanged):
+        its last row's phases are those reached, its heading the one the agents hold,
+        its turn rate nan, and its own estimate nan unless the step is paused after its
+        laws (law_commands), which drew it."""
+        wall = time.perf_counter() - self._began
+        if self._last is not None:
+            return self._run.result(self._last, wall)
+        return self._run.result(self._k, wall, paused=self._laws is not None)

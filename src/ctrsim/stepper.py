@@ -198,12 +198,15 @@ def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, w
 @njit(cache=True, no_cfunc_wrapper=True)
 def _steer(speed, steer, steered, heading, command):
     """A caller's directions (ctrsim.Simulation.step) in place of the steered agents'
-    laws: command vbar u (m/s) in the plane, the climb law's vz kept in 3D; the law's
-    memory of its last direction (R14) becomes u."""
+    laws: the planar command along u at the law's own horizontal speed (vbar in 2D; in
+    3D what the climb law leaves of it, its vz kept; speed vbar if the law's is 0); the
+    law's memory of its last direction (R14) becomes u."""
     for i in range(steered.shape[0]):
         if steered[i]:
-            command[i, 0] = speed * steer[i, 0]
-            command[i, 1] = speed * steer[i, 1]
+            h = math.hypot(command[i, 0], command[i, 1])
+            h = h if h > 0.0 else speed
+            command[i, 0] = h * steer[i, 0]
+            command[i, 1] = h * steer[i, 1]
             heading[i, 0] = steer[i, 0]
             heading[i, 1] = steer[i, 1]
 
@@ -225,8 +228,8 @@ def _fly(k, params, team, craft, trajectory):
 def run_steps(flat_state, k, first, k_end):
     """Run steps k .. k_end - 1 (step `steps` only switches phases) of the run whose
     state.flat(state) is flat_state, starting step k at phase-1 agent `first` (0: from the
-    top); return EXIT_DONE, EXIT_REPLAN or EXIT_ROOM with the loop's place in
-    state.log.cursor."""
+    top); return EXIT_DONE, EXIT_REPLAN, EXIT_ROOM or EXIT_PAUSED (a step paused after
+    its laws, Simulation.law_commands) with the loop's place in state.log.cursor."""
     f = flat_state  # the records again, in RunState's order (see state.flat)
     params, maps, agents, plans = Params(*f[0]), Maps(*f[1]), Agents(*f[2]), Plans(*f[3])
     team, detector, memo, log = Team(*f[4]), Detector(*f[5]), Memo(*f[6]), Log(*f[7])

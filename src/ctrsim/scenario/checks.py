@@ -188,12 +188,15 @@ def run_bytes(s: Scenario) -> dict[str, int]:
     table) and a fixed part. Measured against tracemalloc
     and the arrays mapped lazily in tests/test_limits.py."""
     n, (nx, ny) = s.n_agents, s.world.shape
-    row = n * (s.dim * 8 + 9 + 8 * s.fixed_wing) + 8  # positions, phase, heading, turn, t
+    own = s.sensing.own_position_noise > 0  # the own estimates are recorded too (R22)
+    row = n * (s.dim * 8 * (1 + own) + 9 + 8 * s.fixed_wing) + 8  # positions, phase, heading,
+    # turn rate, estimate, t
     rows = kept_count(s.steps, s.sim.record_every)
     if s.sim.record_every > 1:
         rows += min(s.steps + 1, RING_STEPS + 1)
     return {"trajectory": rows * row, "maps": n * nx * ny * 8, "grid": nx * ny * 112,
-            "sensing": 1300 * n * n, "memo": 36 << 20, "fixed": 8 << 20}  # fmt: skip
+            "sensing": 1300 * n * n + (n * n * s.dim * 8 if s.noisy else 0),
+            "memo": 36 << 20, "fixed": 8 << 20}  # fmt: skip
 
 
 def _check_memory(s: Scenario, p: list[str]) -> None:
