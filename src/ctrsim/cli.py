@@ -12,6 +12,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__
+from .cli_export import add_export_command
 from .errors import CtrsimError, ScenarioError, ScenarioWarning
 from .scenario import builtin_names, load_scenario, with_overrides
 from .sweep.spec import SweepError
@@ -361,6 +362,7 @@ def build_parser() -> argparse.ArgumentParser:
     # one helper per group of commands, in the order that --help lists them
     for add in (_add_run, _add_run_folder_commands, _add_sweep_commands, _add_scenario_commands):
         add(sub)
+    add_export_command(sub, _command, _run_dir)
     return parser
 
 

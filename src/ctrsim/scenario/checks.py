@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 from ..errors import ScenarioWarning
 from ..recording import RING_STEPS, kept_count
 from .reader import fmt_value as _fmt
-from .vehicle_checks import check_sensing, check_vehicle, warn_wind_circle
+from .vehicle_checks import check_geo_origin, check_sensing, check_vehicle, warn_wind_circle
 
 if TYPE_CHECKING:
     from .model import Scenario, Vec2
@@ -63,6 +63,7 @@ def _check_bounds(s: Scenario) -> list[str]:
     if not bad & {"agents.speed", "formation.radius"}:
         check_vehicle(s, p)
     check_sensing(s, p)
+    check_geo_origin(s, p)
     _check_agents(s, p)
     if s.n_agents >= 2 and not bad & {"agents.rho", "formation.radius", "formation.eps_a"}:
         _check_placement(s, p, grid_ok)

@@ -36,6 +36,9 @@ class World:
     origin: Vec2 = field(metadata=_kind("vec2"))
     size: Vec2 = field(metadata=_kind("vec2"))
     resolution: float = field(metadata=_kind("float"))
+    # [lat, lon, alt]: degrees, degrees, m above the ellipsoid, of the local ENU frame's
+    # origin (SPEC R23); None: the area is not placed on the Earth
+    geo_origin: tuple[float, ...] | None = field(default=None, metadata=_kind("floats"))
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -1,6 +1,6 @@
 """Validation of the optional tables: the vehicle model and the wind (SPEC R16-R18b),
 with the warning for a circle the fixed-wing cannot fly in the wind, and imperfect
-sensing (R22)."""
+sensing (R22), and the area's place on the Earth (R23)."""
 
 from __future__ import annotations
 
@@ -126,3 +126,19 @@ def check_sensing(s: Scenario, p: list[str]) -> None:
         if not 0 <= value < 1:
             p.append(f"sensing.{key} = {_fmt(value)} must lie in [0, 1) (a probability "
                      "per step)")  # fmt: skip
+
+
+def check_geo_origin(s: Scenario, p: list[str]) -> None:
+    """R23: world.geo_origin is [lat, lon, alt] with lat in [-90, 90] and lon in
+    [-180, 180] degrees (the altitude in m above the ellipsoid)."""
+    g = s.world.geo_origin
+    if g is None:
+        return
+    if len(g) != 3:
+        p.append(f"world.geo_origin = {_fmt(g)} must be [lat, lon, alt] (3 numbers: degrees, "
+                 "degrees, m above the ellipsoid)")  # fmt: skip
+        return
+    if not -90.0 <= g[0] <= 90.0:
+        p.append(f"world.geo_origin[0] = {_fmt(g[0])} (the latitude) must lie in [-90, 90]")
+    if not -180.0 <= g[1] <= 180.0:
+        p.append(f"world.geo_origin[1] = {_fmt(g[1])} (the longitude) must lie in [-180, 180]")

@@ -1,0 +1,119 @@
+"""A run on the Earth (SPEC R23): the local ENU frame placed by world.geo_origin, and the
+run exported as GeoJSON (RFC 7946) for any GIS tool. Conversions use pymap3d (the `geo`
+extra).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import CtrsimError
+from .result import Result
+from .scenario import Scenario
+from .viz.style import MAX_PATH_POINTS, drawn_rows
+
+__all__ = ["CIRCLE_VERTICES", "geodetic", "run_geojson", "write_geojson"]
+
+CIRCLE_VERTICES = 72  # the formation circle as a polygon of this many vertices
+COORDINATE_DECIMALS = 8  # degrees: about 1 mm
+
+
+def _pymap3d() -> Any:
+    """The pymap3d module, or the install hint."""
+    try:
+        import pymap3d
+    except ImportError:
+        raise CtrsimError('geographic coordinates need the geo extra: pip install "ctrsim[geo]"'
+                          ) from None  # fmt: skip
+    return pymap3d
+
+
+def origin_of(s: Scenario, origin: tuple[float, float, float] | None = None
+              ) -> tuple[float, float, float]:  # fmt: skip
+    """The geodetic origin (lat, lon in degrees, alt in m) of s's ENU frame: origin, or
+    world.geo_origin; a CtrsimError when neither is given."""
+    given = origin if origin is not None else s.world.geo_origin
+    if given is None:
+        raise CtrsimError(
+            f"{s.name}: world.geo_origin is not set, so the run has no place on the Earth; "
+            "set it in the scenario or give --origin LAT,LON,ALT"
+        )
+    return float(given[0]), float(given[1]), float(given[2])
+
+
+def geodetic(
+    s: Scenario,
+    east: np.ndarray,
+    north: np.ndarray,
+    up: np.ndarray | float = 0.0,
+    origin: tuple[float, float, float] | None = None,
+) -> tuple[np.ndarray, ...]:
+    """ENU coordinates of s (m, arrays of one shape) as (lat, lon, alt): degrees,
+    degrees, m above the ellipsoid (SPEC R23, WGS84)."""
+    lat0, lon0, h0 = origin_of(s, origin)
+    lat, lon, alt = _pymap3d().enu2geodetic(np.asarray(east, float), np.asarray(north, float),
+                                            np.asarray(up, float), lat0, lon0, h0)  # fmt: skip
+    return np.asarray(lat), np.asarray(lon), np.asarray(alt)
+
+
+def _ring(s: Scenario, xy: np.ndarray, origin) -> list[list[float]]:
+    """A closed counter-clockwise ring of ENU points (m, shape (m, 2)) as [lon, lat]."""
+    x, y = xy[:, 0], xy[:, 1]
+    if float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)) < 0:  # RFC 7946: CCW exterior
+        xy = xy[::-1]
+    lat, lon, _ = geodetic(s, xy[:, 0], xy[:, 1], 0.0, origin)
+    ring = [[round(float(a), COORDINATE_DECIMALS), round(float(b), COORDINATE_DECIMALS)]
+            for a, b in zip(lon, lat, strict=True)]  # fmt: skip
+    return [*ring, ring[0]]
+
+
+def _feature(geometry: dict[str, Any], **properties: Any) -> dict[str, Any]:
+    return {"type": "Feature", "geometry": geometry, "properties": properties}
+
+
+def run_geojson(result: Result, origin: tuple[float, float, float] | None = None) -> dict:
+    """The run as a GeoJSON FeatureCollection in WGS84 [lon, lat(, alt)] order:
+    obstacles and no-fly zones (Polygons), the target (Point), the formation circle
+    C(p_g, L_g) (a Polygon of CIRCLE_VERTICES vertices), and each agent's flown path (a
+    LineString, at most MAX_PATH_POINTS + 1 vertices, with `times` in s per vertex)."""
+    s = result.scenario
+    features = []
+    for k, o in enumerate(s.obstacles):
+        (x, y), (w, h) = o.corner, o.size
+        corners = np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]])
+        features.append(_feature({"type": "Polygon", "coordinates": [_ring(s, corners, origin)]},
+                                 kind=o.kind, index=k))  # fmt: skip
+    g = np.asarray(s.target.position, float)
+    lat, lon, _ = geodetic(s, g[:1], g[1:2], 0.0, origin)
+    point = [round(float(lon[0]), COORDINATE_DECIMALS), round(float(lat[0]), COORDINATE_DECIMALS)]
+    features.append(_feature({"type": "Point", "coordinates": point}, kind="target"))
+    angles = np.linspace(0.0, 2.0 * math.pi, CIRCLE_VERTICES, endpoint=False)
+    circle = g + s.formation.radius * np.column_stack([np.cos(angles), np.sin(angles)])
+    features.append(_feature({"type": "Polygon", "coordinates": [_ring(s, circle, origin)]},
+                             kind="formation circle", radius_m=s.formation.radius))  # fmt: skip
+    take = drawn_rows(len(result.t), MAX_PATH_POINTS)
+    for i in range(s.n_agents):
+        p = result.positions[take, i]
+        up = p[:, 2] if p.shape[1] == 3 else 0.0
+        lat, lon, alt = geodetic(s, p[:, 0], p[:, 1], up, origin)
+        columns = [lon, lat] + ([alt] if p.shape[1] == 3 else [])
+        line = np.round(np.column_stack(columns), COORDINATE_DECIMALS).tolist()
+        features.append(_feature({"type": "LineString", "coordinates": line}, kind="path",
+                                 agent=i, rank=int(result.rank[i]),
+                                 times=np.round(result.t[take], 6).tolist()))  # fmt: skip
+    lat0, lon0, h0 = origin_of(s, origin)
+    return {"type": "FeatureCollection", "name": s.name, "features": features,
+            "properties": {"geo_origin": [lat0, lon0, h0], "frame": "ENU (SPEC R23)"}}  # fmt: skip
+
+
+def write_geojson(result: Result, out: str | Path,
+                  origin: tuple[float, float, float] | None = None) -> Path:  # fmt: skip
+    """Write run_geojson(result, origin) to out (.geojson); return out."""
+    path = Path(out)
+    path.write_text(json.dumps(run_geojson(result, origin)) + "\n", encoding="utf-8")
+    return path

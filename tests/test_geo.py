@@ -1,0 +1,109 @@
+"""A run on the Earth (SPEC R23): world.geo_origin and the GeoJSON export."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import ctrsim
+from ctrsim.cli import main
+from ctrsim.scenario import with_overrides
+
+ORIGIN = [47.397, 8.546, 488.0]
+
+
+def test_geo_origin_is_checked() -> None:
+    """[lat, lon, alt] with the latitude and longitude in range, each problem named."""
+    base = ctrsim.load_scenario("pocket")
+    assert with_overrides(base, {"world.geo_origin": ORIGIN}).world.geo_origin == tuple(ORIGIN)
+    with pytest.raises(ctrsim.ScenarioError, match=r"world.geo_origin\[0\] = 91 \(the latitude\)"):
+        with_overrides(base, {"world.geo_origin": [91.0, 8.0, 0.0]})
+    with pytest.raises(ctrsim.ScenarioError, match=r"must be \[lat, lon, alt\]"):
+        with_overrides(base, {"world.geo_origin": [47.0, 8.0]})
+
+
+def test_without_the_extra_the_export_says_how_to_install_it() -> None:
+    code = ("import sys; sys.modules['pymap3d'] = None\n"
+            "import ctrsim; from ctrsim.geo import run_geojson\n"
+            "from ctrsim.scenario import with_overrides\n"
+            "s = with_overrides(ctrsim.load_scenario('pocket'), {'sim.t_max': 1.0,"
+            " 'world.geo_origin': [47.0, 8.0, 0.0]})\n"
+            "run_geojson(ctrsim.simulate(s))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert 'pip install "ctrsim[geo]"' in out.stderr
+
+
+pymap3d = pytest.importorskip("pymap3d", reason='the geo extra: pip install "ctrsim[geo]"')
+
+
+def _enu(lon: float, lat: float, alt: float = ORIGIN[2]) -> np.ndarray:
+    """A GeoJSON position back in the ENU frame (2D positions: at the origin's height)."""
+    return np.array(pymap3d.geodetic2enu(lat, lon, alt, *ORIGIN))
+
+
+def _ccw(ring: list) -> bool:
+    xy = np.asarray(ring)[:-1]
+    return float(np.sum(xy[:, 0] * np.roll(xy[:, 1], -1) - np.roll(xy[:, 0], -1) * xy[:, 1])) > 0
+
+
+@pytest.mark.parametrize("name", ["paper-fig1", "paper-fig3"])
+def test_geojson_is_valid_and_in_lon_lat_order(tmp_path, name) -> None:
+    """ctrsim export --geojson: a FeatureCollection with a polygon per obstacle (closed,
+    counter-clockwise, its corners back at the obstacle's within 1 cm), the target as a
+    Point, the formation circle, and a LineString per agent with a time per vertex;
+    coordinates [lon, lat] (plus the altitude in 3D) convert back to ENU."""
+    run = tmp_path / "run"
+    assert main(["run", name, "--out", str(run), "--set", "sim.t_max=100",
+                 "--set", f"world.geo_origin={ORIGIN}"]) == 0  # fmt: skip
+    out = tmp_path / "run.geojson"
+    assert main(["export", str(run), "--geojson", str(out)]) == 0
+    data = json.loads(out.read_text())
+    s = ctrsim.Result.load(run).scenario
+    kinds = [f["properties"]["kind"] for f in data["features"]]
+    assert data["type"] == "FeatureCollection"
+    assert kinds.count("path") == s.n_agents and kinds.count("target") == 1
+    assert sum(k in ("obstacle", "no-fly") for k in kinds) == len(s.obstacles)
+    for f in data["features"]:
+        g = f["geometry"]
+        if g["type"] == "Polygon":
+            ring = g["coordinates"][0]
+            assert ring[0] == ring[-1] and len(ring) >= 4 and _ccw(ring)
+        if f["properties"]["kind"] in ("obstacle", "no-fly"):
+            o = s.obstacles[f["properties"]["index"]]
+            corners = {(o.corner[0] + dx, o.corner[1] + dy) for dx in (0, o.size[0])
+                       for dy in (0, o.size[1])}  # fmt: skip
+            back = {tuple(np.round(_enu(*v)[:2], 2)) for v in f["geometry"]["coordinates"][0]}
+            assert back == {tuple(np.round(c, 2)) for c in corners}
+    target = next(f for f in data["features"] if f["properties"]["kind"] == "target")
+    assert np.allclose(_enu(*target["geometry"]["coordinates"])[:2], s.target.position, atol=1e-2)
+    circle = next(f for f in data["features"] if f["properties"]["kind"] == "formation circle")
+    radii = [
+        np.hypot(*(_enu(*v)[:2] - s.target.position)) for v in circle["geometry"]["coordinates"][0]
+    ]
+    assert np.allclose(radii, s.formation.radius, atol=1e-2)
+    result = ctrsim.Result.load(run)
+    for f in (f for f in data["features"] if f["properties"]["kind"] == "path"):
+        line, times = f["geometry"]["coordinates"], f["properties"]["times"]
+        assert len(line) == len(times) == len(result.t) and np.all(np.diff(times) > 0)
+        assert len(line[0]) == s.dim
+        first = _enu(*line[0])
+        assert np.allclose(first[: s.dim], result.positions[0, f["properties"]["agent"]], atol=1e-2)
+
+
+def test_export_needs_an_origin(tmp_path, capsys) -> None:
+    """Without world.geo_origin the export says how to give one; --origin places it; a
+    malformed --origin is a usage error."""
+    run = tmp_path / "run"
+    assert main(["run", "pocket", "--out", str(run), "--set", "sim.t_max=5"]) == 0
+    capsys.readouterr()
+    assert main(["export", str(run), "--geojson", str(tmp_path / "a.geojson")]) == 1
+    assert "world.geo_origin is not set" in capsys.readouterr().err
+    assert main(["export", str(run), "--geojson", str(tmp_path / "a.geojson"),
+                 "--origin", "47.4,8.5,400"]) == 0  # fmt: skip
+    with pytest.raises(SystemExit) as info:
+        main(["export", str(run), "--geojson", "x", "--origin", "47.4,8.5"])
+    assert info.value.code == 2
