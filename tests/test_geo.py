@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import subprocess
 import sys
@@ -107,3 +108,62 @@ def test_export_needs_an_origin(tmp_path, capsys) -> None:
     with pytest.raises(SystemExit) as info:
         main(["export", str(run), "--geojson", "x", "--origin", "47.4,8.5"])
     assert info.value.code == 2
+
+
+def _distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Each point's distance (m) to the polyline through line's points."""
+    best = np.full(len(points), np.inf)
+    for a, b in itertools.pairwise(line):
+        seg = b - a
+        t = np.clip((points - a) @ seg / max(seg @ seg, 1e-300), 0.0, 1.0)[:, None]
+        best = np.minimum(best, np.linalg.norm(points - (a + t * seg), axis=1))
+    return best
+
+
+@pytest.mark.parametrize("name", ["paper-fig1", "paper-fig3"])
+def test_qgc_plans_follow_the_path_and_loiter_on_the_circle(tmp_path, name) -> None:
+    """ctrsim export --qgc: one .plan per agent in QGroundControl's format, home at the
+    agent's start, waypoints keeping its phase-1 path within the tolerance, an unlimited
+    loiter of radius -L_g (counter-clockwise) at the target, the obstacles as exclusion
+    polygons."""
+    run = tmp_path / "run"
+    assert main(["run", name, "--out", str(run), "--set", f"world.geo_origin={ORIGIN}"]) == 0
+    plans = tmp_path / "plans"
+    assert main(["export", str(run), "--qgc", str(plans), "--tolerance", "0.5"]) == 0
+    result = ctrsim.Result.load(run)
+    s = result.scenario
+    assert sorted(p.name for p in plans.iterdir()) == [f"agent-{i}.plan" for i in range(3)]
+    for i in range(3):
+        plan = json.loads((plans / f"agent-{i}.plan").read_text())
+        assert plan["fileType"] == "Plan" and plan["version"] == 1
+        mission = plan["mission"]
+        home = mission["plannedHomePosition"]
+        start = _enu(home[1], home[0], home[2])
+        assert np.allclose(start[: s.dim], result.positions[0, i], atol=1e-2)
+        items = mission["items"]
+        assert all(it["type"] == "SimpleItem" and it["frame"] == 3 for it in items)
+        assert [it["command"] for it in items] == [16] * (len(items) - 1) + [17]
+        loiter = items[-1]["params"]
+        assert loiter[2] == -s.formation.radius
+        assert np.allclose(_enu(loiter[5], loiter[4])[:2], s.target.position, atol=1e-2)
+        legs = [_enu(it["params"][5], it["params"][4])[:2] for it in items[:-1]]
+        route = np.array([_enu(home[1], home[0])[:2], *legs])
+        flown = result.positions[result.phase[:, i] == 1, i, :2]
+        assert len(route) < len(flown) / 20
+        assert _distance_to_polyline(flown, route).max() <= 0.5 + 1e-2
+        fences = plan["geoFence"]["polygons"]
+        assert len(fences) == len(s.obstacles) and not any(f["inclusion"] for f in fences)
+        assert plan["rallyPoints"]["points"] == []
+
+
+def test_simplified_keeps_the_corners_only() -> None:
+    """A straight run of points keeps its ends; an L keeps its corner; a tolerance <= 0
+    is refused."""
+    from ctrsim.qgc import simplified
+
+    line = np.column_stack([np.linspace(0, 10, 50), np.zeros(50)])
+    assert simplified(line, 0.1).tolist() == [0, 49]
+    ell = np.vstack([line, np.column_stack([np.full(20, 10.0), np.linspace(0.5, 10, 20)])])
+    assert simplified(ell, 0.1).tolist() == [0, 49, 69]
+    with pytest.raises(ValueError, match="tolerance = 0 m must be > 0"):
+        simplified(line, 0.0)
