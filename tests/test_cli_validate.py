@@ -319,3 +319,19 @@ def test_a_sweep_points_problems_are_indented_under_it(tmp_path, capsys):
     assert all(ln.startswith("      - ") for ln in lines if ln not in points)
     assert lines[1] == "      - formation.eps_g = -1 must be > 0"
     assert len(lines) == 3 + 1 + 3 + 3
+
+
+def test_validate_prints_the_sensing_and_the_place_on_the_earth(tmp_path, capsys):
+    """A noisy scenario placed on the Earth: validate says both, with units."""
+    import ctrsim
+    from ctrsim.scenario import with_overrides
+
+    s = with_overrides(ctrsim.load_scenario("pocket"), {
+        "sensing.position_noise": 0.3, "sensing.miss_probability": 0.1,
+        "world.geo_origin": [47.4, 8.5, 400.0]})  # fmt: skip
+    path = tmp_path / "s.toml"
+    path.write_text(s.to_toml())
+    assert main(["validate", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "sensing: position noise 0.3 m, own position noise 0 m, missed cells 0.1" in out
+    assert "on the Earth: origin at 47.4 deg N, 8.5 deg E, 400 m" in out

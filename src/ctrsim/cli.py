@@ -167,6 +167,13 @@ def cmd_validate(args: argparse.Namespace) -> int:
         f"{printable(s.name)}: valid ({s.n_agents} agents, grid {nx} x {ny}, "
         f"l = {s.side:.4g}, l_a = {s.l_a:.4g}, D = {s.switch_radius:.4g}, {s.steps} steps)"
     )
+    if s.noisy:  # SPEC R22
+        n = s.sensing
+        print(f"  sensing: position noise {n.position_noise:g} m, own position noise "
+              f"{n.own_position_noise:g} m, missed cells {n.miss_probability:g}, missed "
+              f"agents {n.agent_miss_probability:g} per step (seed {s.sim.seed})")  # fmt: skip
+    if (g := s.world.geo_origin) is not None:  # SPEC R23
+        print(f"  on the Earth: origin at {g[0]:g} deg N, {g[1]:g} deg E, {g[2]:g} m")
     return EXIT_OK
 
 
