@@ -54,7 +54,7 @@ class Recorder:
         self.phase = np.empty((rows, s.n_agents), np.int8)
         self.heading = np.empty((rows, s.n_agents))
         self.turn = np.empty((rows if s.fixed_wing else 1, s.n_agents))  # fixed-wing only
-        self.own = s.sensing.own_position_noise > 0  # estimates kept (SPEC R22)
+        self.own = s.records_estimate  # estimates kept (SPEC R22)
         self.estimate = np.empty((rows if self.own else 1, s.n_agents, s.dim))
         self.filled = 0
         self.next = 0  # the first step not yet taken

@@ -156,19 +156,27 @@ class Run:
                  trajectory.estimate[rows % len(trajectory.estimate)])  # fmt: skip
         if paused is not None and end > first:
             _, phase, heading, turn, estimate = parts
-            phase[-1] = self.state.team.phase
-            heading[-1] = self.state.craft.psi
-            turn[-1] = np.nan
-            if not paused:
-                estimate[-1] = np.nan
+            self._mark_last(phase[-1], heading[-1], turn[-1], estimate[-1], False, paused)
         return parts
+
+    def _mark_last(self, phase: np.ndarray, heading: np.ndarray, turn: np.ndarray,
+                   estimate: np.ndarray, flown: bool, drawn: bool) -> None:  # fmt: skip
+        """The row (n,) of the step a run stopped at or stands at: its phases as they
+        are, the heading the agents hold unless the step flew (and wrote its own), no
+        turn rate (nan), and the own estimates nan unless the step drew them."""
+        phase[:] = self.state.team.phase
+        if not flown:
+            heading[:] = self.state.craft.psi
+        turn[:] = np.nan
+        if self.scenario.records_estimate and not drawn:
+            estimate[:] = np.nan
 
     def result(self, last: int, wall_time: float, paused: bool | None = None) -> Result:
         """The Result of steps 0 .. last. With paused given, a snapshot of a run in
         progress at step last (paused: that step waits after its laws): copies, with its
         last row as _rows gives it; the run goes on unchanged."""
         s = self.scenario
-        own = s.sensing.own_position_noise > 0
+        own = s.records_estimate
         if self.recorder is not None:
             rec = self.recorder if paused is None else copy.deepcopy(self.recorder)
             if rec.next <= last:
@@ -193,17 +201,14 @@ class Run:
                       wall_time=wall_time, timings=dict(self.timings), **fields)  # fmt: skip
 
     def stopped_at(self, last: int) -> None:
-        """Step last is where the run stopped: its phases as they are, and, if the step
-        did not get to move its agents, the headings they have (a step that moved them
-        wrote its heading already; the vehicles' state is then the next step's); its own
-        estimates (R22) as nan, unknown."""
-        trajectory, rows = self.state.trajectory, len(self.state.trajectory.phase)
-        trajectory.phase[last % rows] = self.state.team.phase
-        if int(self.state.log.cursor[STEP]) == last:
-            trajectory.heading[last % rows] = self.state.craft.psi
-        trajectory.turn_rate[last % len(trajectory.turn_rate)] = np.nan
-        if self.scenario.sensing.own_position_noise > 0:  # not drawn yet, or not known
-            trajectory.estimate[last % len(trajectory.estimate)] = np.nan
+        """Step last is where the run stopped: its row marked as _mark_last does (the
+        step flew if the step loop got past it; its estimates are not known)."""
+        trajectory = self.state.trajectory
+        rows = trajectory.positions.shape[0]
+        self._mark_last(trajectory.phase[last % rows], trajectory.heading[last % rows],
+                        trajectory.turn_rate[last % len(trajectory.turn_rate)],
+                        trajectory.estimate[last % len(trajectory.estimate)],
+                        int(self.state.log.cursor[STEP]) != last, False)  # fmt: skip
 
 
 ENGINES = ("compiled", "reference")

@@ -363,7 +363,7 @@ def build(s: Scenario, memo: Memo) -> RunState:
             np.empty((rows, n), np.int8),
             np.empty((rows, n)),
             np.zeros((turns, n)),
-            np.zeros((rows if s.sensing.own_position_noise > 0 else 1, n, s.dim)),
+            np.zeros((rows if s.records_estimate else 1, n, s.dim)),
         ),
         craft=new_craft(s, GUST_ROWS),
     )

@@ -189,7 +189,7 @@ def run_bytes(s: Scenario) -> dict[str, int]:
     table) and a fixed part. Measured against tracemalloc
     and the arrays mapped lazily in tests/test_limits.py."""
     n, (nx, ny) = s.n_agents, s.world.shape
-    own = s.sensing.own_position_noise > 0  # the own estimates are recorded too (R22)
+    own = s.records_estimate  # the own estimates are recorded too (R22)
     row = n * (s.dim * 8 * (1 + own) + 9 + 8 * s.fixed_wing) + 8  # positions, phase, heading,
     # turn rate, estimate, t
     rows = kept_count(s.steps, s.sim.record_every)

@@ -14,11 +14,8 @@ from .model import (
     Formation,
     Obstacle,
     Scenario,
-    Sensing,
     Sim,
     Target,
-    Vehicle,
-    Wind,
     World,
 )
 from .reader import _Reader, did_you_mean, packaged_names, read_toml_source
@@ -49,9 +46,8 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
     if not isinstance(description, str):
         reader.problems.append(f"description = {description!r} must be a string")
     sections = {key: reader.table(cls, key, data.get(key)) for key, cls in _SECTIONS.items()}
-    vehicle = reader.table(Vehicle, "vehicle", data.get("vehicle", {}))  # optional tables
-    wind = reader.table(Wind, "wind", data.get("wind", {}))
-    sensing = reader.table(Sensing, "sensing", data.get("sensing", {}))
+    optional = {key: reader.table(cls, key, data.get(key, {}))
+                for key, cls in OPTIONAL_TABLES.items()}  # fmt: skip
     raw_obstacles = data.get("obstacles", [])
     if not isinstance(raw_obstacles, list):
         reader.problems.append("obstacles must be an array of tables [[obstacles]]")
@@ -61,8 +57,7 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
     )
     scenario = Scenario(name=name if isinstance(name, str) and name else "unnamed",
                         description=description if isinstance(description, str) else "",
-                        obstacles=obstacles, vehicle=vehicle, wind=wind, sensing=sensing,
-                        **sections)  # fmt: skip
+                        obstacles=obstacles, **optional, **sections)  # fmt: skip
     # bounds of everything that could be read; those involving an unreadable key are moot
     problems = reader.problems + [
         p for p in _check_bounds(scenario) if not any(key in p for key in reader.failed)

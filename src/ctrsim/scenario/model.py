@@ -13,8 +13,6 @@ from .checks import _check_bounds, _warn_obstacles_near_target
 from .reader import dump_toml
 
 G = 9.80665  # m/s^2, for vehicle.max_bank (SPEC R16)
-OPTIONAL_TABLES = ("vehicle", "wind", "sensing")  # tables a file may leave out (and a sweep
-# vary whole)
 
 MEMORY_MODES = ("none", "static")  # SPEC R2
 REPLAN_POLICIES = ("on-change", "on-conflict")  # SPEC R6
@@ -146,6 +144,10 @@ class Sim:
     seed: int = field(default=0, metadata=_kind("integer", omit_default=True))  # gusts
 
 
+# the tables a file may leave out (and a sweep vary whole), and the class of each
+OPTIONAL_TABLES: dict[str, type] = {"vehicle": Vehicle, "wind": Wind, "sensing": Sensing}
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A whole scenario as read from its TOML file; derived values are properties."""
@@ -244,6 +246,11 @@ class Scenario:
         n = self.sensing
         return (n.position_noise, n.own_position_noise, n.miss_probability,
                 n.agent_miss_probability) != (0.0, 0.0, 0.0, 0.0)  # fmt: skip
+
+    @property
+    def records_estimate(self) -> bool:
+        """Each agent's own position estimate is recorded (own_position_noise > 0, R22)."""
+        return self.sensing.own_position_noise > 0
 
     @property
     def calm(self) -> bool:
