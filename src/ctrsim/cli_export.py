@@ -10,15 +10,22 @@ from pathlib import Path
 
 def _origin(text: str) -> tuple[float, float, float]:
     """argparse type: LAT,LON,ALT (degrees, degrees, m above the ellipsoid)."""
+    from .scenario.vehicle_checks import origin_problems
+
     try:
-        lat, lon, alt = (float(v) for v in text.split(","))
+        values = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} must be LAT,LON,ALT (degrees, degrees, m), e.g. 47.397,8.546,488"
-        ) from None
-    if not (-90 <= lat <= 90 and -180 <= lon <= 180):
-        raise argparse.ArgumentTypeError(f"{text!r}: lat must lie in [-90, 90], lon in [-180, 180]")
-    return lat, lon, alt
+        values = ()
+    problems = (
+        origin_problems(values, "--origin")
+        if values
+        else [
+            f"--origin = {text!r} must be LAT,LON,ALT (degrees, degrees, m), e.g. 47.397,8.546,488"
+        ]
+    )
+    if problems:
+        raise argparse.ArgumentTypeError("; ".join(problems))
+    return values[0], values[1], values[2]
 
 
 def cmd_export(args: argparse.Namespace) -> int:

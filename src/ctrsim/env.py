@@ -25,7 +25,7 @@ try:
 except ImportError as exc:  # the rl extra
     raise ImportError(f'ctrsim.env needs the rl extra: pip install "ctrsim[rl]" ({exc})') from None
 
-from .metrics import formation_ok, neighbour_pairs, radius_errors, side_errors
+from .metrics import formation_ok, in_obstacle, neighbour_pairs, radius_errors, side_errors
 from .scenario import Scenario, load_scenario, with_overrides
 from .scenario.reader import did_you_mean
 from .simulation import Simulation
@@ -112,7 +112,7 @@ class CtrsimParallelEnv(ParallelEnv):
         self.sim: Simulation | None = None
         self._rng = np.random.default_rng(s.sim.seed)  # draws each episode's sim.seed
         self._bound = s.l_a - s.formation.eps_a
-        self._truth = obstacle_grid(s) > 0  # the true obstacle cells (nx, ny)
+        self._grid = obstacle_grid(s)  # the true obstacle cells (nx, ny)
 
     @functools.cache  # noqa: B019 (one env, a few agents: the same object)
     def observation_space(self, agent: str) -> spaces.Dict:
@@ -153,7 +153,7 @@ class CtrsimParallelEnv(ParallelEnv):
         self._held = 0
         self._distance = self._distances(self.sim.state.positions)
         self._error = np.full(self.scenario.n_agents, np.nan)  # phase 2's, a step ago
-        state = self._state()
+        state = self._state(self.sim.state)
         observations = {a: self._observe(i, state) for i, a in enumerate(self.agents)}
         return observations, {a: {"t": 0.0} for a in self.agents}
 
@@ -177,7 +177,7 @@ class CtrsimParallelEnv(ParallelEnv):
         rewards, infos = self._rewards(state, held)
         over = self.sim.done
         agents = self.agents
-        view = self._state() if not (held or over) else state
+        view = self._state(state) if not (held or over) else state
         observations = {a: self._observe(i, view) for i, a in enumerate(agents)}
         terminations = dict.fromkeys(agents, held)
         truncations = dict.fromkeys(agents, over and not held)
@@ -185,13 +185,14 @@ class CtrsimParallelEnv(ParallelEnv):
             self.agents = []
         return observations, rewards, terminations, truncations, infos
 
-    def _state(self):
-        """The state to observe: under imperfect sensing the next step is first run up to
-        its laws (Simulation.law_commands), so that each agent's view of this moment is
-        drawn; it then flies in step()."""
+    def _state(self, state):
+        """The state to observe, state as it is; under imperfect sensing the next step is
+        first run up to its laws (Simulation.law_commands), so that each agent's view of
+        this moment is drawn (it then flies in step()), and the state taken again."""
         assert self.sim is not None
-        if self.scenario.noisy and not self.sim.done:
-            self.sim.law_commands()
+        if not self.scenario.noisy or self.sim.done:
+            return state
+        self.sim.law_commands()
         return self.sim.state
 
     def _index(self, agent: str) -> int:
@@ -225,7 +226,7 @@ class CtrsimParallelEnv(ParallelEnv):
         self._error = now
         gaps = np.linalg.norm(p[:, None] - p[None], axis=-1) + np.diag(np.full(len(p), np.inf))
         near = gaps.min(axis=1) < self._bound
-        inside = self._inside(p)
+        inside = in_obstacle(s, self._grid, p)
         rewards, infos = {}, {}
         for i, agent in enumerate(self.agents):
             terms = {"progress": o.progress_weight * float(progress[i]),
@@ -236,15 +237,6 @@ class CtrsimParallelEnv(ParallelEnv):
             rewards[agent] = float(sum(terms.values()))
             infos[agent] = {"t": state.t, "terms": terms}
         return rewards, infos
-
-    def _inside(self, p: np.ndarray) -> np.ndarray:
-        """Is each agent in a true obstacle cell (n,) bool."""
-        s = self.scenario
-        cell = np.floor((p[:, :2] - s.world.origin) / s.world.resolution).astype(np.int64)
-        ok = ((cell >= 0) & (cell < s.world.shape)).all(axis=1)
-        out = np.zeros(len(p), bool)
-        out[ok] = self._truth[cell[ok, 0], cell[ok, 1]]
-        return out
 
     def _observe(self, i: int, state) -> dict[str, Any]:
         """Agent i's observation (observation_space) in state (a SimState)."""

@@ -17,10 +17,22 @@ from .result import Result
 from .scenario import Scenario
 from .viz.style import MAX_PATH_POINTS, drawn_rows
 
-__all__ = ["CIRCLE_VERTICES", "geodetic", "run_geojson", "write_geojson"]
+__all__ = ["CIRCLE_VERTICES", "corners", "degrees", "geodetic", "run_geojson", "write_geojson"]
 
 CIRCLE_VERTICES = 72  # the formation circle as a polygon of this many vertices
 COORDINATE_DECIMALS = 8  # degrees: about 1 mm
+
+
+def degrees(v: float) -> float:
+    """A coordinate (degrees) rounded as the exported files carry it (about 1 mm)."""
+    return round(float(v), COORDINATE_DECIMALS)
+
+
+def corners(o: Any) -> np.ndarray:
+    """The four corners of an obstacle rectangle (4, 2), m, counter-clockwise from its
+    corner."""
+    (x, y), (w, h) = o.corner, o.size
+    return np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]])
 
 
 def _pymap3d() -> Any:
@@ -67,8 +79,7 @@ def _ring(s: Scenario, xy: np.ndarray, origin) -> list[list[float]]:
     if float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)) < 0:  # RFC 7946: CCW exterior
         xy = xy[::-1]
     lat, lon, _ = geodetic(s, xy[:, 0], xy[:, 1], 0.0, origin)
-    ring = [[round(float(a), COORDINATE_DECIMALS), round(float(b), COORDINATE_DECIMALS)]
-            for a, b in zip(lon, lat, strict=True)]  # fmt: skip
+    ring = [[degrees(a), degrees(b)] for a, b in zip(lon, lat, strict=True)]
     return [*ring, ring[0]]
 
 
@@ -84,13 +95,11 @@ def run_geojson(result: Result, origin: tuple[float, float, float] | None = None
     s = result.scenario
     features = []
     for k, o in enumerate(s.obstacles):
-        (x, y), (w, h) = o.corner, o.size
-        corners = np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]])
-        features.append(_feature({"type": "Polygon", "coordinates": [_ring(s, corners, origin)]},
+        features.append(_feature({"type": "Polygon", "coordinates": [_ring(s, corners(o), origin)]},
                                  kind=o.kind, index=k))  # fmt: skip
     g = np.asarray(s.target.position, float)
     lat, lon, _ = geodetic(s, g[:1], g[1:2], 0.0, origin)
-    point = [round(float(lon[0]), COORDINATE_DECIMALS), round(float(lat[0]), COORDINATE_DECIMALS)]
+    point = [degrees(lon[0]), degrees(lat[0])]
     features.append(_feature({"type": "Point", "coordinates": point}, kind="target"))
     angles = np.linspace(0.0, 2.0 * math.pi, CIRCLE_VERTICES, endpoint=False)
     circle = g + s.formation.radius * np.column_stack([np.cos(angles), np.sin(angles)])

@@ -265,8 +265,9 @@ def _obstacle_clearance(scenario: Scenario, positions: np.ndarray) -> float:
     return best
 
 
-def _steps_inside(scenario: Scenario, grid: np.ndarray, positions: np.ndarray) -> int:
-    """Number of these steps in which some agent is in a true obstacle cell of grid."""
+def in_obstacle(scenario: Scenario, grid: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """Is each position (..., dim, m) in a true obstacle cell of grid (world.obstacle_grid):
+    a bool array of shape positions.shape[:-1]."""
     res = scenario.world.resolution
     x0, y0 = scenario.world.origin
     i = np.floor((positions[..., 0] - x0) / res).astype(np.int64)
@@ -274,7 +275,12 @@ def _steps_inside(scenario: Scenario, grid: np.ndarray, positions: np.ndarray) -
     inside = (i >= 0) & (i < grid.shape[0]) & (j >= 0) & (j < grid.shape[1])
     hit = np.zeros(i.shape, bool)
     hit[inside] = grid[i[inside], j[inside]] == 1
-    return int(hit.any(axis=-1).sum())
+    return hit
+
+
+def _steps_inside(scenario: Scenario, grid: np.ndarray, positions: np.ndarray) -> int:
+    """Number of these steps in which some agent is in a true obstacle cell of grid."""
+    return int(in_obstacle(scenario, grid, positions).any(axis=-1).sum())
 
 
 def slot_order_ok(s: Scenario, final: np.ndarray, rank: np.ndarray) -> bool:

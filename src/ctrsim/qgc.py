@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .geo import COORDINATE_DECIMALS, geodetic
+from .geo import corners, degrees, geodetic
 from .result import Result
 
 __all__ = ["agent_plan", "simplified", "write_plans"]
@@ -48,11 +48,6 @@ def simplified(path: np.ndarray, tolerance: float) -> np.ndarray:
     return np.flatnonzero(keep)
 
 
-def _deg(v: float) -> float:
-    """A coordinate (degrees) rounded as the files carry it (about 1 mm)."""
-    return round(float(v), COORDINATE_DECIMALS)
-
-
 def _item(n: int, command: int, params: list[Any]) -> dict[str, Any]:
     return {"type": "SimpleItem", "autoContinue": True, "command": command, "doJumpId": n,
             "frame": FRAME_GLOBAL_RELATIVE_ALT, "params": params}  # fmt: skip
@@ -78,7 +73,7 @@ def agent_plan(result: Result, agent: int, tolerance: float = 0.5, altitude: flo
     lat, lon, alt = geodetic(s, p[:, 0], p[:, 1], up, origin)
     home_up = float(up[0])
     heights = up - home_up if s.dim == 3 else np.full(len(p), altitude)
-    r = _deg
+    r = degrees
     legs = zip(lat[1:], lon[1:], heights[1:], strict=True)
     items = [_item(k + 1, NAV_WAYPOINT, [0, 0, 0, None, r(a), r(b), round(float(h), 3)])
              for k, (a, b, h) in enumerate(legs)]  # fmt: skip
@@ -90,9 +85,8 @@ def agent_plan(result: Result, agent: int, tolerance: float = 0.5, altitude: flo
                         round(float(loiter_h), 3)]))  # fmt: skip
     fences = []
     for o in s.obstacles:
-        (x, y), (w, h) = o.corner, o.size
-        corners = np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]])
-        clat, clon, _ = geodetic(s, corners[:, 0], corners[:, 1], 0.0, origin)
+        c = corners(o)
+        clat, clon, _ = geodetic(s, c[:, 0], c[:, 1], 0.0, origin)
         polygon = [[r(a), r(b)] for a, b in zip(clat, clon, strict=True)]
         fences.append({"inclusion": False, "version": 1, "polygon": polygon})
     return {

@@ -128,17 +128,21 @@ def check_sensing(s: Scenario, p: list[str]) -> None:
                      "per step)")  # fmt: skip
 
 
-def check_geo_origin(s: Scenario, p: list[str]) -> None:
-    """R23: world.geo_origin is [lat, lon, alt] with lat in [-90, 90] and lon in
-    [-180, 180] degrees (the altitude in m above the ellipsoid)."""
-    g = s.world.geo_origin
-    if g is None:
-        return
+def origin_problems(g: tuple[float, ...], key: str) -> list[str]:
+    """The problems of a geodetic origin g given as key: [lat, lon, alt] with lat in
+    [-90, 90] and lon in [-180, 180] degrees (alt: m above the ellipsoid)."""
     if len(g) != 3:
-        p.append(f"world.geo_origin = {_fmt(g)} must be [lat, lon, alt] (3 numbers: degrees, "
-                 "degrees, m above the ellipsoid)")  # fmt: skip
-        return
+        return [f"{key} = {_fmt(g)} must be [lat, lon, alt] (3 numbers: degrees, degrees, "
+                "m above the ellipsoid)"]  # fmt: skip
+    p = []
     if not -90.0 <= g[0] <= 90.0:
-        p.append(f"world.geo_origin[0] = {_fmt(g[0])} (the latitude) must lie in [-90, 90]")
+        p.append(f"{key}[0] = {_fmt(g[0])} (the latitude) must lie in [-90, 90]")
     if not -180.0 <= g[1] <= 180.0:
-        p.append(f"world.geo_origin[1] = {_fmt(g[1])} (the longitude) must lie in [-180, 180]")
+        p.append(f"{key}[1] = {_fmt(g[1])} (the longitude) must lie in [-180, 180]")
+    return p
+
+
+def check_geo_origin(s: Scenario, p: list[str]) -> None:
+    """R23: world.geo_origin, if given, is a geodetic origin (origin_problems)."""
+    if s.world.geo_origin is not None:
+        p += origin_problems(s.world.geo_origin, "world.geo_origin")
