@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import builtins
 import json
 import subprocess
 import sys
@@ -74,14 +73,7 @@ def test_bad_arguments_are_clear_errors(short_run, tmp_path) -> None:
 
 def test_mp4_without_extra_gives_install_hint(short_run, tmp_path, monkeypatch) -> None:
     """MP4 needs the video extra; without it the error says how to install it."""
-    real_import = builtins.__import__
-
-    def no_ffmpeg(name, *args, **kwargs):
-        if name == "imageio_ffmpeg":
-            raise ImportError(name)
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_ffmpeg)
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import imageio_ffmpeg fails
     with pytest.raises(ctrsim.CtrsimError, match=r'pip install "ctrsim\[video\]"'):
         animate(short_run, tmp_path / "a.mp4", progress=None)
     assert not (tmp_path / "a.mp4").exists()

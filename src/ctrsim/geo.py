@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from .errors import CtrsimError
+from .extras import require
 from .result import Result
 from .scenario import Scenario
 from .viz.style import MAX_PATH_POINTS, drawn_rows
@@ -35,14 +36,9 @@ def corners(o: Any) -> np.ndarray:
     return np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]])
 
 
-def _pymap3d() -> Any:
+def pymap3d() -> Any:
     """The pymap3d module, or the install hint."""
-    try:
-        import pymap3d
-    except ImportError:
-        raise CtrsimError('geographic coordinates need the geo extra: pip install "ctrsim[geo]"'
-                          ) from None  # fmt: skip
-    return pymap3d
+    return require("pymap3d", "geo", "geographic coordinates")
 
 
 def origin_of(s: Scenario, origin: tuple[float, float, float] | None = None
@@ -68,7 +64,7 @@ def geodetic(
     """ENU coordinates of s (m, arrays of one shape) as (lat, lon, alt): degrees,
     degrees, m above the ellipsoid (SPEC R23, WGS84)."""
     lat0, lon0, h0 = origin_of(s, origin)
-    lat, lon, alt = _pymap3d().enu2geodetic(np.asarray(east, float), np.asarray(north, float),
+    lat, lon, alt = pymap3d().enu2geodetic(np.asarray(east, float), np.asarray(north, float),
                                             np.asarray(up, float), lat0, lon0, h0)  # fmt: skip
     return np.asarray(lat), np.asarray(lon), np.asarray(alt)
 

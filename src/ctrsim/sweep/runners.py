@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import CtrsimError
+from ..extras import require
 from ..processes import end_with_parent
 from ..progress import show_progress
 from ..warmup import available_cores, ensure_compiled
@@ -124,12 +125,9 @@ def _process_pool(specs: list[RunSpec], workers: int) -> Iterator[dict[str, Any]
 
 def _dask_modules():
     """dask.config and the distributed names used here, or the install hint."""
-    try:
-        import dask.config
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError:
-        raise CtrsimError('--dask needs the dask extra: pip install "ctrsim[dask]"') from None
-    return dask.config, Client, LocalCluster, as_completed
+    distributed = require("distributed", "dask", "--dask")
+    config = require("dask.config", "dask", "--dask")
+    return config, distributed.Client, distributed.LocalCluster, distributed.as_completed
 
 
 # A local cluster runs GIL-holding, CPU-bound tasks on as many cores: dask's own periodic

@@ -8,7 +8,7 @@ from types import ModuleType
 
 import numpy as np
 
-from ..errors import CtrsimError
+from ..extras import require
 
 TRANSPARENT = 255  # the palette index that keeps the previous frame's pixel
 
@@ -69,13 +69,7 @@ class GifWriter:
 
 def ffmpeg() -> ModuleType:
     """The imageio_ffmpeg module, or an error with the install hint."""
-    try:
-        import imageio_ffmpeg
-    except ImportError:
-        raise CtrsimError(
-            'MP4 output needs imageio-ffmpeg: pip install "ctrsim[video]" (or write a .gif)'
-        ) from None
-    return imageio_ffmpeg
+    return require("imageio_ffmpeg", "video", "MP4 output (or write a .gif)")
 
 
 class Mp4Writer:
