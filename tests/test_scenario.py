@@ -768,7 +768,7 @@ def test_obstacle_outside_switch_radius_does_not_warn():
 
 
 def test_warning_names_each_close_obstacle():
-    """Two obstacles near the target give one warning each."""
+    """Two obstacles near the target give one warning that names both (and not the far one)."""
     data = tomllib.loads(BASE_TOML)
     data["obstacles"] = [
         {"corner": [70.0, 60.0], "size": [5.0, 5.0]},
@@ -778,9 +778,8 @@ def test_warning_names_each_close_obstacle():
     with pytest.warns(ctrsim.ScenarioWarning) as record:
         ctrsim.loads_scenario(dump_toml(data))
     messages = [str(w.message) for w in record if issubclass(w.category, ctrsim.ScenarioWarning)]
-    assert len(messages) == 2
-    assert any("obstacles[0]" in m for m in messages)
-    assert any("obstacles[2]" in m for m in messages)
+    assert len(messages) == 1
+    assert "obstacles[0], obstacles[2] inflated by rho meet B(p_g" in messages[0]
 
 
 @pytest.mark.parametrize("name", ctrsim.builtin_names())

@@ -381,14 +381,20 @@ def _warn_obstacles_near_target(s: Scenario) -> None:
         )
     warn_wind_circle(s)
     D = s.switch_radius
+    near = []
     for k, o in enumerate(s.obstacles):
         xmin, ymin, xmax, ymax = o.inflated(s.agents.rho)
         dx = max(xmin - gx, 0.0, gx - xmax)
         dy = max(ymin - gy, 0.0, gy - ymax)
         if math.hypot(dx, dy) <= D:
-            warnings.warn(
-                f"{s.name}: obstacles[{k}] inflated by rho meets B(p_g, D = {D:g}); "
-                "phase 2 does not avoid obstacles (SPEC R14)",
-                ScenarioWarning,
-                stacklevel=3,
-            )
+            near.append(f"obstacles[{k}]")
+    if near:  # one warning: a geographic polygon is many rectangles
+        which = (
+            ", ".join(near) if len(near) <= 4 else f"{', '.join(near[:3])} and {len(near) - 3} more"
+        )
+        warnings.warn(
+            f"{s.name}: {which} inflated by rho {'meet' if len(near) > 1 else 'meets'} "
+            f"B(p_g, D = {D:g}); phase 2 does not avoid obstacles (SPEC R14)",
+            ScenarioWarning,
+            stacklevel=3,
+        )

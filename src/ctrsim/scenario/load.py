@@ -7,7 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ScenarioError
-from .checks import _check_bounds, _warn_obstacles_near_target
+from . import geo_obstacles
+from .checks import MAX_CELLS, _check_bounds, _warn_obstacles_near_target
 from .model import (
     OPTIONAL_TABLES,
     Agents,
@@ -19,6 +20,7 @@ from .model import (
     World,
 )
 from .reader import _Reader, did_you_mean, packaged_names, read_toml_source
+from .vehicle_checks import origin_problems
 
 _SECTIONS: dict[str, type] = {
     "world": World,
@@ -52,9 +54,10 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
     if not isinstance(raw_obstacles, list):
         reader.problems.append("obstacles must be an array of tables [[obstacles]]")
         raw_obstacles = []
-    obstacles = tuple(
-        reader.table(Obstacle, f"obstacles[{k}]", o) for k, o in enumerate(raw_obstacles)
-    )
+    world = sections["world"] if _usable(sections["world"], reader.failed) else None
+    base = Path(source).parent if source and Path(source).is_file() else Path.cwd()
+    tables = geo_obstacles.expand(raw_obstacles, world, base, reader.problems)
+    obstacles = tuple(reader.table(Obstacle, name, o) for name, o in tables)
     scenario = Scenario(name=name if isinstance(name, str) and name else "unnamed",
                         description=description if isinstance(description, str) else "",
                         obstacles=obstacles, **optional, **sections)  # fmt: skip
@@ -66,6 +69,16 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
         raise ScenarioError(problems, source)
     _warn_obstacles_near_target(scenario)
     return scenario
+
+
+def _usable(w: World, failed: list[str]) -> bool:
+    """Whether world was read whole and spans a bounded grid on a valid geo_origin (the
+    geographic obstacles need it; its problems are reported by the bounds checks)."""
+    if any(key.startswith("world.") for key in failed) or w.resolution <= 0:
+        return False
+    if min(w.size) <= 0 or w.shape[0] * w.shape[1] > MAX_CELLS:
+        return False
+    return w.geo_origin is None or not origin_problems(w.geo_origin, "world.geo_origin")
 
 
 def builtin_names() -> list[str]:

@@ -1,0 +1,228 @@
+"""Obstacles given on the Earth (SPEC R23): corner_geo rectangles and GeoJSON polygon
+files, rasterised conservatively to the grid when the scenario is read."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from matplotlib.path import Path as MplPath
+
+import ctrsim
+from ctrsim.cli import main
+from ctrsim.scenario import dump_toml, with_overrides
+from ctrsim.scenario.geo_obstacles import rectangles
+from ctrsim.world import obstacle_grid
+
+ORIGIN = [47.397, 8.546, 488.0]
+
+
+@given(arrays(bool, st.tuples(st.integers(1, 12), st.integers(1, 12))))
+@settings(max_examples=200, deadline=None)
+def test_rectangles_cover_exactly_the_cells(mask) -> None:
+    """The rectangles tile the True cells: each True cell once, no False cell."""
+    count = np.zeros(mask.shape, int)
+    for i, j, ni, nj in rectangles(mask):
+        assert ni > 0 and nj > 0
+        count[i : i + ni, j : j + nj] += 1
+    assert np.array_equal(count, mask.astype(int))
+
+
+def test_without_the_extra_a_geographic_obstacle_says_how_to_install_it(tmp_path) -> None:
+    data = _data(ORIGIN, [{"corner_geo": [47.3975, 8.547], "size": [10.0, 10.0]}])
+    path = tmp_path / "s.toml"
+    path.write_text(dump_toml(data))
+    code = ("import sys; sys.modules['shapely'] = None\n"
+            f"import ctrsim; ctrsim.load_scenario({str(path)!r})")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    hint = 'obstacles in geographic coordinates needs the geo extra: pip install "ctrsim[geo]"'
+    assert f"obstacles[0]: {hint}" in out.stderr
+
+
+pymap3d = pytest.importorskip("pymap3d", reason='the geo extra: pip install "ctrsim[geo]"')
+pytest.importorskip("shapely", reason='the geo extra: pip install "ctrsim[geo]"')
+
+
+def _data(origin, obstacles) -> dict:
+    """paper-fig1 as TOML data, with world.geo_origin and the given obstacle tables."""
+    data = ctrsim.load_scenario("paper-fig1").to_dict()
+    data["world"]["geo_origin"] = origin
+    data["obstacles"] = obstacles
+    return data
+
+
+def _latlon(x: float, y: float) -> list[float]:
+    """An ENU point (m, at the origin's height) as [lat, lon], unrounded."""
+    lat, lon, _ = pymap3d.enu2geodetic(x, y, 0.0, *ORIGIN)
+    return [float(lat), float(lon)]
+
+
+def _lonlat_ring(xy) -> list[list[float]]:
+    ring = [_latlon(x, y)[::-1] for x, y in xy]
+    return [*ring, ring[0]]
+
+
+def _load(tmp_path: Path, obstacles, features=None) -> ctrsim.Scenario:
+    if features is not None:
+        (tmp_path / "zones.geojson").write_text(
+            json.dumps({"type": "FeatureCollection", "features": features}))  # fmt: skip
+    path = tmp_path / "s.toml"
+    path.write_text(dump_toml(_data(ORIGIN, obstacles)))
+    return ctrsim.load_scenario(path)
+
+
+def test_corner_geo_on_the_grid_is_that_rectangle(tmp_path) -> None:
+    """A corner_geo that is an ENU grid corner gives exactly the plain rectangle."""
+    s = _load(
+        tmp_path, [{"corner_geo": _latlon(40.0, 60.0), "size": [30.0, 20.0], "kind": "no-fly"}]
+    )
+    assert [(o.corner, o.size, o.kind) for o in s.obstacles] == [
+        ((40.0, 60.0), (30.0, 20.0), "no-fly")
+    ]
+
+
+def test_corner_geo_off_the_grid_grows_to_every_cell_it_touches(tmp_path) -> None:
+    """Off the grid by 0.4 m, the rectangle claims the partly covered cells too."""
+    s = _load(tmp_path, [{"corner_geo": _latlon(40.4, 60.4), "size": [30.0, 20.0]}])
+    assert [(o.corner, o.size) for o in s.obstacles] == [((40.0, 60.0), (31.0, 21.0))]
+
+
+def _met(ring_xy: np.ndarray, cells: np.ndarray, res: float, samples: int) -> np.ndarray:
+    """The oracle: for cells (k, 2) indices, whether a sample point of the cell's
+    interior (samples x samples of them) lies inside the polygon."""
+    u = (np.arange(samples) + 0.5) / samples
+    a, b = np.meshgrid(u, u, indexing="ij")
+    x = (cells[:, 0, None] + a.ravel()) * res
+    y = (cells[:, 1, None] + b.ravel()) * res
+    inside = MplPath(ring_xy).contains_points(np.column_stack([x.ravel(), y.ravel()]))
+    return inside.reshape(len(cells), -1).any(axis=1)
+
+
+def test_polygon_claims_every_cell_it_touches_and_no_other(tmp_path) -> None:
+    """A skewed pentagon: every cell with part of the polygon in it is an obstacle
+    cell (conservative), and every obstacle cell has part of the polygon in it."""
+    ring = np.array([[50.3, 40.7], [120.2, 55.1], [131.7, 102.9], [88.4, 140.6], [47.9, 96.2]])
+    feature = {"type": "Feature", "properties": {},
+               "geometry": {"type": "Polygon", "coordinates": [_lonlat_ring(ring)]}}  # fmt: skip
+    with pytest.warns(ctrsim.ScenarioWarning, match=r"obstacles\[\d+\], .* and \d+ more inflated"):
+        s = _load(tmp_path, [{"geojson": "zones.geojson"}], [feature])  # reaches B(p_g, D)
+    grid = obstacle_grid(s).astype(bool)
+    cells = np.argwhere(np.ones(grid.shape, bool))
+    oracle = np.zeros(grid.shape, bool)
+    oracle[tuple(cells.T)] = _met(ring, cells, s.world.resolution, 8)
+    assert np.all(grid[oracle]), "a touched cell was missed"
+    extra = np.argwhere(grid & ~oracle)  # cells the coarse sampling missed: slivers
+    assert np.all(_met(ring, extra, s.world.resolution, 400)), "a cell the polygon misses"
+    assert grid.sum() > 3000
+
+
+def test_holes_multipolygons_and_feature_kinds(tmp_path) -> None:
+    """A hole stays free; a MultiPolygon gives each part; a feature's kind wins."""
+    outer = _lonlat_ring([(20, 20), (80, 20), (80, 80), (20, 80)])
+    hole = _lonlat_ring([(40, 40), (40, 60), (60, 60), (60, 40)])
+    parts = [[_lonlat_ring([(100, 20), (110, 20), (110, 30), (100, 30)])],
+             [_lonlat_ring([(100, 60), (110, 60), (110, 70), (100, 70)])]]  # fmt: skip
+    features = [
+        {"type": "Feature", "properties": {"kind": "no-fly"},
+         "geometry": {"type": "Polygon", "coordinates": [outer, hole]}},
+        {"type": "Feature", "properties": None,
+         "geometry": {"type": "MultiPolygon", "coordinates": parts}},
+    ]  # fmt: skip
+    s = _load(tmp_path, [{"geojson": "zones.geojson", "kind": "obstacle"}], features)
+    grid = obstacle_grid(s)
+    assert grid[20:80, 20:80].sum() == 60 * 60 - 20 * 20 and grid[45, 50] == 0
+    assert (
+        grid[100:110, 20:30].all() and grid[100:110, 60:70].all() and grid[100:110, 35].sum() == 0
+    )
+    kinds = {o.kind for o in s.obstacles if o.corner[0] < 90}
+    assert kinds == {"no-fly"} and {o.kind for o in s.obstacles if o.corner[0] >= 100} == {
+        "obstacle"
+    }
+
+
+def test_an_exported_run_reads_back_as_its_obstacles(tmp_path) -> None:
+    """ctrsim export --geojson, then the file as a scenario's obstacles: the same grid
+    (the target, circle and paths are left out; the 8-decimal rounding claims no cell)."""
+    run, zones = tmp_path / "run", tmp_path / "zones.geojson"
+    assert main(["run", "paper-fig1", "--out", str(run), "--set", "sim.t_max=5",
+                 "--set", f"world.geo_origin={ORIGIN}"]) == 0  # fmt: skip
+    assert main(["export", str(run), "--geojson", str(zones)]) == 0
+    first = ctrsim.load_scenario("paper-fig1")
+    back = _load(tmp_path, [{"geojson": str(zones)}])
+    assert np.array_equal(obstacle_grid(back), obstacle_grid(first))
+    assert sorted(o.kind for o in back.obstacles) == sorted(o.kind for o in first.obstacles)
+
+
+def test_a_run_folder_keeps_the_rectangles(tmp_path) -> None:
+    """The run folder's scenario.toml holds the rasterised rectangles, so it loads
+    without the GeoJSON file (or the geo extra) and gives the same obstacles."""
+    features = [
+        {
+            "type": "Feature",
+            "properties": {},
+            "geometry": {
+                "type": "Polygon",
+                "coordinates": [_lonlat_ring([(60.5, 70.2), (90.1, 75.0), (70.3, 99.9)])],
+            },
+        }
+    ]
+    s = _load(tmp_path, [{"geojson": "zones.geojson"}], features)
+    (tmp_path / "zones.geojson").unlink()
+    ctrsim.simulate(with_overrides(s, {"sim.t_max": 2.0})).save(tmp_path / "run")
+    saved = ctrsim.load_scenario(tmp_path / "run" / "scenario.toml")
+    assert saved.obstacles == s.obstacles and len(s.obstacles) > 1
+
+
+def _one(kind: str, coordinates) -> list[dict]:
+    """A GeoJSON feature list of one geometry."""
+    return [{"type": "Feature", "properties": {},
+             "geometry": {"type": kind, "coordinates": coordinates}}]  # fmt: skip
+
+
+FILE = {"geojson": "zones.geojson"}
+BOWTIE = [_lonlat_ring([(10, 10), (50, 50), (50, 10), (10, 50)])]
+
+
+@pytest.mark.parametrize(
+    ("obstacle", "features", "message"),
+    [
+        ({"corner_geo": _latlon(190.0, 60.0), "size": [30.0, 20.0]}, None,
+         r"obstacles\[0\]: reaches 20 m beyond the area's east edge "
+         r"\(the area is \[0, 200\] x \[0, 200\]"),
+        ({"corner_geo": [47.4, 8.5]}, None,
+         r"obstacles\[0\]: corner_geo = \[lat, lon\] \(degrees\) needs size"),
+        ({"corner_geo": [95.0, 8.5], "size": [1.0, 1.0]}, None,
+         r"must be \[lat, lon\] in \[-90, 90\]"),
+        ({**FILE, "size": [1.0, 1.0]}, None, "give either corner_geo"),
+        ({**FILE, "kind": "wall"}, [], r"obstacles\[0\].kind = 'wall' must be one of"),
+        ({"geojson": "missing.geojson"}, None,
+         r"obstacles\[0\].geojson: cannot read .*missing.geojson"),
+        (FILE, _one("Point", [8.5, 47.4]), r"feature 0: a 'Point', but obstacles must be Polygons"),
+        (FILE, _one("Polygon", BOWTIE), r"feature 0 polygon 0: not a valid polygon \(Self-inter"),
+        (FILE, _one("Polygon", [[[8.5, 47.4], [8.6, 47.4], [8.6, 47.5]]]),
+         r"ring 0: a ring must be an array of at least 4 positions"),
+        (FILE, _one("Polygon", [[[8.5, 47.4], [8.6, 47.4], [8.6, 97.5], [8.5, 47.4]]]),
+         r"position 2 = \[8.6, 97.5\] is no \[lon, lat\]"),
+        (FILE, _one("Polygon", [[[8.5, 47.4], [8.6, 47.4], [8.6, 47.5], [8.5, 47.5]]]),
+         r"a ring must end at its first position"),
+    ],
+)  # fmt: skip
+def test_bad_geographic_obstacles_are_named(tmp_path, obstacle, features, message) -> None:
+    with pytest.raises(ctrsim.ScenarioError, match=message):
+        _load(tmp_path, [obstacle], features)
+
+
+def test_geographic_obstacles_need_the_origin(tmp_path) -> None:
+    data = _data(None, [{"corner_geo": [47.4, 8.5], "size": [1.0, 1.0]}])
+    del data["world"]["geo_origin"]
+    with pytest.raises(
+        ctrsim.ScenarioError, match=r"obstacles\[0\]: geographic coordinates need world.geo_origin"
+    ):
+        ctrsim.scenario.scenario_from_dict(data)
