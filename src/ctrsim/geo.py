@@ -18,10 +18,26 @@ from .result import Result
 from .scenario import Scenario
 from .viz.style import MAX_PATH_POINTS, drawn_rows
 
-__all__ = ["CIRCLE_VERTICES", "corners", "degrees", "geodetic", "run_geojson", "write_geojson"]
+__all__ = [
+    "CIRCLE_VERTICES",
+    "corners",
+    "degrees",
+    "geodetic",
+    "local",
+    "ned",
+    "run_geojson",
+    "write_geojson",
+]
 
 CIRCLE_VERTICES = 72  # the formation circle as a polygon of this many vertices
 COORDINATE_DECIMALS = 8  # degrees: about 1 mm
+
+
+def ned(v: np.ndarray) -> np.ndarray:
+    """A vector between the ENU frame and MAVLink's local NED frame, either way (SPEC
+    R23): (x_n, y_n, z_n) = (y, x, -z); v of shape (3,) or (m, 3), m or m/s."""
+    v = np.asarray(v, dtype=np.float64)
+    return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
 
 
 def degrees(v: float) -> float:
@@ -67,6 +83,16 @@ def geodetic(
     lat, lon, alt = pymap3d().enu2geodetic(np.asarray(east, float), np.asarray(north, float),
                                             np.asarray(up, float), lat0, lon0, h0)  # fmt: skip
     return np.asarray(lat), np.asarray(lon), np.asarray(alt)
+
+
+def local(lat: np.ndarray, lon: np.ndarray, alt: np.ndarray | float,
+          origin: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Geodetic points (degrees, degrees, m; arrays of one shape) as ENU east, north, up
+    (m) about origin = (lat, lon, alt) (SPEC R23, WGS84)."""
+    lat = np.asarray(lat, float)
+    e, n, u = pymap3d().geodetic2enu(lat, np.asarray(lon, float), np.broadcast_to(alt, lat.shape),
+                                     *origin)  # fmt: skip
+    return np.asarray(e), np.asarray(n), np.asarray(u)
 
 
 def _ring(s: Scenario, xy: np.ndarray, origin) -> list[list[float]]:

@@ -225,6 +225,42 @@ class Simulation:
                 self._laws[i] = (float(u[0]), float(u[1]))
         return dict(self._laws)
 
+    def law_velocities(self) -> np.ndarray:
+        """The velocity each agent's law commands in the next step, vbar u_d (and in 3D
+        the climb), shape (n, dim), m/s in the scenario's frame: what the MAVLink bridge
+        sends as velocity setpoints (SPEC R24). Pauses the next step after its laws, as
+        law_commands does."""
+        self.law_commands()
+        return self._run.state.team.command.copy()
+
+    def place(self, positions: Any, headings: Any = None) -> None:
+        """Put the agents at positions (n, dim, m) for the next step, in place of where
+        the vehicle model took them: the positions vehicles report (the MAVLink bridge
+        and the replay of a flight, SPEC R24). The step senses, plans and is recorded
+        there. headings (n,, rad CCW from +x; nan: keep) replace the headings held.
+        Needs sim.record_every = 1, and a step not paused after its laws."""
+        self._check_open()
+        s = self.scenario
+        if s.sim.record_every != 1:
+            raise ValueError(f"place: sim.record_every = {s.sim.record_every} must be 1 (every "
+                             "placed position is recorded)")  # fmt: skip
+        if self._laws is not None:
+            raise ValueError("place: the next step's laws are computed already (law_commands);"
+                             " place the agents before asking for them")  # fmt: skip
+        p = np.asarray(positions, dtype=np.float64)
+        if p.shape != (s.n_agents, s.dim) or not np.isfinite(p).all():
+            raise ValueError(f"place: positions of shape {p.shape} must be finite, of shape "
+                             f"({s.n_agents}, {s.dim}) (m)")  # fmt: skip
+        trajectory = self._run.state.trajectory.positions
+        trajectory[self._k % trajectory.shape[0]] = p
+        if headings is not None:
+            h = np.asarray(headings, dtype=np.float64)
+            if h.shape != (s.n_agents,):
+                raise ValueError(f"place: headings of shape {h.shape} must be ({s.n_agents},)")
+            psi = self._run.state.craft.psi
+            given = np.isfinite(h)
+            psi[given] = np.arctan2(np.sin(h[given]), np.cos(h[given]))
+
     def law_turn_rates(self) -> dict[int, float]:
         """For a fixed-wing: the turn rate (rad/s) its heading controller commands in the
         next step to follow its law's direction (SPEC R17), before the turn lag; the

@@ -49,9 +49,10 @@ class _Grid:
     def enu(self, lat: np.ndarray, lon: np.ndarray) -> np.ndarray:
         """Geodetic points (degrees, shape (m,)) on the origin's ellipsoid height as ENU
         east, north (m, shape (m, 2))."""
-        pymap3d = require("pymap3d", "geo", "obstacles in geographic coordinates")
-        e, n, _ = pymap3d.geodetic2enu(lat, lon, np.full_like(lat, self.geo_origin[2]),
-                                       *self.geo_origin)  # fmt: skip
+        from ..geo import local  # ctrsim.geo reads scenarios: imported once they are
+
+        require("pymap3d", "geo", "obstacles in geographic coordinates")
+        e, n, _ = local(lat, lon, self.geo_origin[2], self.geo_origin)
         return np.column_stack([np.atleast_1d(e), np.atleast_1d(n)])
 
     def cells(self, shape: Any) -> np.ndarray:
