@@ -13,6 +13,8 @@ from pathlib import Path
 
 from . import __version__
 from .cli_export import add_export_command
+from .cli_fly import add_fly_commands
+from .cli_output import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, writable, write_run
 from .errors import CtrsimError, ScenarioError, ScenarioWarning
 from .scenario import builtin_names, load_scenario, with_overrides
 from .sweep.spec import SweepError
@@ -26,62 +28,18 @@ from .terminal import (
 )
 from .viz.series import KINDS
 
-EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
-
-
-def _summary(result, metrics: dict, out: Path) -> str:
-    """The run summary: the scenario, a verdict on each question (ctrsim.verdict), the folder."""
-    from .verdict import verdicts
-
-    lines = [("scenario", printable(result.scenario.name)), *verdicts(result, metrics),
-             ("output", str(out))]  # fmt: skip
-    return "\n".join(f"{label:<17} {text}" for label, text in lines)
-
 
 def cmd_run(args: argparse.Namespace) -> int:
     """ctrsim run: simulate, write the run folder and the figure, print a summary."""
     from .sim import simulate
-    from .viz.plot import save_figures
 
     scenario = load_scenario(args.scenario)
     if args.set:
         scenario = with_overrides(scenario, parse_set(args.set))
     out = Path(args.out) if args.out else Path("runs") / folder_name(scenario.name)
-    try:  # fail before simulating, not after
-        out.mkdir(parents=True, exist_ok=True)
-        (out / ".ctrsim-write-test").touch()
-        (out / ".ctrsim-write-test").unlink()
-    except OSError as exc:
-        print(f"ctrsim: cannot write the run folder {out}: {exc.strerror}", file=sys.stderr)
+    if not writable(out):  # fail before simulating, not after
         return EXIT_FAILED
-    result = simulate(scenario)
-    result.save(out)
-    metrics = result.metrics()
-    try:
-        save_figures(result, out)
-    except Exception as exc:  # the run folder is written; a figure problem is reported
-        print(f"ctrsim: could not draw the figure: {exc!r}", file=sys.stderr)
-        return EXIT_FAILED
-    print(_summary(result, metrics, out))
-    if args.animate:
-        from .viz.animate import animate
-
-        animate(result, out / "animation.gif")
-        print(f"animation         {out / 'animation.gif'}")
-    if args.report:
-        from .viz.report import write_report
-
-        print(f"report            {write_report(out)}")
-    if not result.completed:
-        errors = result.events_of("error")
-        if any(e.detail.get("interrupted") for e in errors):  # Ctrl-C: the folder holds
-            print(f"interrupted at t = {errors[0].time:g}; the steps so far are in {out}",
-                  file=sys.stderr)  # fmt: skip
-            return EXIT_INTERRUPTED
-        for e in errors:
-            print(f"error at t = {e.time:g}: {e.detail['message']}", file=sys.stderr)
-        return EXIT_FAILED
-    return EXIT_OK
+    return write_run(simulate(scenario), out, args.animate, args.report)
 
 
 def _load_run(run_dir: str):
@@ -370,6 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     for add in (_add_run, _add_run_folder_commands, _add_sweep_commands, _add_scenario_commands):
         add(sub)
     add_export_command(sub, _command, _run_dir)
+    add_fly_commands(sub, _command)
     return parser
 
 

@@ -57,6 +57,13 @@ def formation_ok(
     return r_ok & s_ok
 
 
+def held_rows(s: Scenario) -> float:
+    """The recorded rows in a row in formation that count as the formation reached:
+    those of hold_time, both ends included (inf when hold_time is inf)."""
+    hold = s.hold_time / s.sim.dt
+    return math.ceil(hold - 1e-9) + 1 if math.isfinite(hold) else math.inf
+
+
 def wrapped(angles: np.ndarray) -> np.ndarray:
     """Angles (rad, any shape) wrapped into [-pi, pi) (numpy; ctrsim.angles.wrap_kernel
     is the compiled form, into (-pi, pi], for the step)."""
@@ -78,8 +85,8 @@ class Tally:
 
     def __init__(self, s: Scenario) -> None:
         self.s = s
-        hold = s.hold_time / s.sim.dt  # steps; beyond the run (or inf): never held long enough
-        self.need = math.ceil(hold - 1e-9) + 1 if hold <= s.steps + 1 else None
+        need = held_rows(s)  # beyond the run (or inf): never held long enough
+        self.need = need if need <= s.steps + 2 else None
         self.grid = obstacle_grid(s)
         self.rows = 0  # steps taken so far
         self.streak = 0  # steps in formation at the end of what was taken

@@ -5,7 +5,9 @@ on the same platform (SPEC R15 and the seeding of R18), so the maps of any step 
 the compiled step's own, recomputed at the cost of running the steps once more (0.1 s
 for paper-fig1's 8,000 steps). The positions the replay reaches are checked, at every
 step it yields, against the recorded ones: a folder written by another version of
-ctrsim, or edited, is refused rather than shown with maps it never had.
+ctrsim, or edited, is refused rather than shown with maps it never had. A flight's
+folder (ctrsim fly, SPEC R24) is replayed from its reported positions, placed step by
+step as the bridge placed them.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ def _replay(result: Result, rows: Sequence[int]) -> Iterator[tuple[int, int, Run
 
     steps = recorded_steps(result)
     s = result.scenario
+    flight = bool(result.events_of("flight"))  # ctrsim fly: positions reported, not flown
     sim = Simulation(s)
     run = sim._run
     held = run.state.trajectory.positions.shape[0]
@@ -49,14 +52,18 @@ def _replay(result: Result, rows: Sequence[int]) -> Iterator[tuple[int, int, Run
         last = r
         k = int(steps[r])
         try:  # step k senses at p_k, plans and moves: its map is the row's map
-            if not sim.done:
+            if flight:  # every step from the position its vehicle reported
+                while not sim.done and sim.steps_done <= min(k, len(steps) - 1):
+                    sim.place(result.positions[sim.steps_done])
+                    sim.step()
+            elif not sim.done:
                 sim.run(until=min(k + 1, s.steps) * s.sim.dt)
         except (Exception, KeyboardInterrupt) as exc:
             raise ReplayError(f"{s.name}: replaying the run raised {exc!r} before t = "
                               f"{result.t[r]:g} s, so its agents' maps cannot be "
                               "shown") from None  # fmt: skip
         replayed = run.state.trajectory.positions[k % held]
-        if sim.state.step < min(k + 1, s.steps) or not np.array_equal(
+        if (sim.state.step < min(k + 1, s.steps) and not flight) or not np.array_equal(
             replayed, result.positions[r]
         ):
             raise ReplayError(

@@ -119,6 +119,16 @@ class Simulation:
         return self._last is not None
 
     @property
+    def steps_done(self) -> int:
+        """The steps done: the next step's index k (t = k dt)."""
+        return self._k
+
+    @property
+    def paused(self) -> bool:
+        """True while the next step waits after its laws (law_commands asked for them)."""
+        return self._laws is not None
+
+    @property
     def t(self) -> float:
         """The time reached (s)."""
         return self._k * self.scenario.sim.dt

@@ -1,0 +1,166 @@
+"""`ctrsim fly` and `ctrsim fake-vehicle`: the scheme over MAVLink (SPEC R24), and a
+small MAVLink vehicle to fly it against (the mavlink extra)."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+
+from .vehicles import MODELS
+
+
+def _vehicle(text: str) -> tuple[int, str]:
+    """argparse type: I=CONNECTION."""
+    index, sep, address = text.partition("=")
+    if not sep or not index.strip().isdigit() or not address:
+        raise argparse.ArgumentTypeError(
+            f"--vehicle {text!r} must be I=CONNECTION, e.g. 0=udpin:0.0.0.0:14550"
+        )
+    return int(index), address
+
+
+def cmd_fly(args: argparse.Namespace) -> int:
+    """ctrsim fly: fly a scenario with MAVLink vehicles and write the run folder."""
+    from .cli_output import EXIT_FAILED, EXIT_INTERRUPTED, writable, write_run
+    from .mavlink import FlightOptions, fly
+    from .scenario import load_scenario, with_overrides
+    from .terminal import folder_name, parse_set
+
+    scenario = load_scenario(args.scenario)
+    if args.set:
+        scenario = with_overrides(scenario, parse_set(args.set))
+    vehicles: dict[int, str] = {}
+    for index, address in args.vehicle:
+        if index in vehicles:
+            raise ValueError(f"--vehicle {index}=... is given twice")
+        vehicles[index] = address
+    options = FlightOptions(rate=args.rate, timeout=args.timeout, speedup=args.speedup,
+                            position=args.position, arm=args.arm, mode=args.mode,
+                            wait=args.wait, until_formed=args.until_formed)  # fmt: skip
+    out = Path(args.out) if args.out else Path("flights") / folder_name(scenario.name)
+    if not writable(out):
+        return EXIT_FAILED
+    result = fly(scenario, vehicles, options)
+    code = write_run(result, out, report=args.report)
+    for e in result.events_of("lost"):
+        print(f"vehicle {e.agent} lost at t = {e.time:g} s ({e.detail['connection']})")
+    (end,) = result.events_of("flight_end")
+    print(f"flight ended      {end.detail['reason']} at t = {end.time:g} s")
+    return EXIT_INTERRUPTED if end.detail["reason"] == "interrupted" else code
+
+
+def cmd_fake_vehicle(args: argparse.Namespace) -> int:
+    """ctrsim fake-vehicle: one agent of a scenario as a MAVLink vehicle."""
+    from .fake_vehicle import FakeOptions, FakeVehicle
+    from .scenario import load_scenario
+
+    options = FakeOptions(rate=args.rate, speedup=args.speedup, system_id=args.system_id,
+                          global_position=args.global_position)  # fmt: skip
+    vehicle = FakeVehicle(load_scenario(args.scenario), args.agent, args.connect, args.model,
+                          options)  # fmt: skip
+    vehicle.run(args.duration)
+    return 0
+
+
+def _add_fly(sub, command: Callable) -> None:
+    fly = command(
+        sub, cmd_fly,
+        "fly", help="fly a scenario with MAVLink vehicles (the mavlink extra)",
+        description="Fly SCENARIO with one MAVLink vehicle per agent (SPEC R24): each "
+        "agent's controller, the one ctrsim run simulates, is fed by its vehicle's "
+        "reported position and sends it velocity setpoints (SET_POSITION_TARGET_LOCAL_NED, "
+        "MAV_FRAME_LOCAL_NED, type_mask 3527) at --rate; obstacles are sensed from the "
+        "scenario's map around the reported positions. The flight starts where the "
+        "vehicles are and ends at sim.t_max, when the formation has held (--until-formed), "
+        "when every vehicle is lost or on Ctrl-C; it writes a run folder of the reported "
+        "positions. It never arms a vehicle or changes its mode unless asked (--arm, "
+        '--mode). Needs pip install "ctrsim[mavlink]".',
+    )  # fmt: skip
+    fly.add_argument("scenario", metavar="SCENARIO", help="built-in name or path to a .toml file")
+    fly.add_argument("--vehicle", metavar="I=CONN", type=_vehicle, action="append", default=[],
+                     required=True, help="agent I's vehicle, a pymavlink connection string "
+                     "(udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT, /dev/ttyACM0); "
+                     "one per agent")  # fmt: skip
+    fly.add_argument("--rate", type=float, default=10.0, metavar="HZ",
+                     help="setpoints per second of vehicle time, the controller's step "
+                     "sim.dt = 1 / HZ (default 10; PX4 offboard needs more than 2)")  # fmt: skip
+    fly.add_argument("--timeout", type=float, default=1.0, metavar="S",
+                     help="a vehicle silent for more than S s is lost (default 1)")  # fmt: skip
+    fly.add_argument("--speedup", type=float, default=1.0, metavar="K",
+                     help="the vehicles' clocks run K times faster than real time (fake "
+                     "vehicles with --speedup K, a SITL's speed factor; default 1)")  # fmt: skip
+    _add_autopilot_options(fly)
+    fly.add_argument("--wait", type=float, default=30.0, metavar="S",
+                     help="wait up to S s (wall) for every vehicle's first position")  # fmt: skip
+    fly.add_argument("--until-formed", action="store_true",
+                     help="end once the formation has held for sim.hold_time")  # fmt: skip
+    fly.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                     help="override a scenario key (as ctrsim run --set)")  # fmt: skip
+    fly.add_argument("--out", metavar="DIR", help="the run folder (default: flights/<name>)")
+    fly.add_argument("--report", action="store_true", help="also write report.html into DIR")
+
+
+def _add_autopilot_options(fly: argparse.ArgumentParser) -> None:
+    """ctrsim fly's options on what the autopilots report and are asked to do."""
+    fly.add_argument("--position", choices=("local", "global"), default="local",
+                     help="LOCAL_POSITION_NED, its origin at the scenario's origin (default), "
+                     "or GLOBAL_POSITION_INT through world.geo_origin")  # fmt: skip
+    fly.add_argument("--arm", action="store_true",
+                     help="arm each vehicle once setpoints have streamed for 1 s")  # fmt: skip
+    fly.add_argument("--mode", choices=("OFFBOARD", "GUIDED"),
+                     help="ask each vehicle for this mode (PX4: OFFBOARD, ArduPilot: GUIDED) "
+                     "once setpoints have streamed for 1 s")  # fmt: skip
+
+
+def add_fly_commands(sub, command: Callable) -> None:
+    """ctrsim fly and fake-vehicle, added to the subcommands sub (command: cli's helper)."""
+    _add_fly(sub, command)
+    fake = command(
+        sub, cmd_fake_vehicle,
+        "fake-vehicle", help="one agent of a scenario as a MAVLink vehicle (tests, demos)",
+        description="Fly agent I of SCENARIO from its start as a MAVLink vehicle: HEARTBEAT "
+        "(PX4), LOCAL_POSITION_NED (its NED origin at the scenario's origin) each step, "
+        "velocity setpoints obeyed with the vehicle model of SPEC section 8, K times faster "
+        "than real time. Without setpoints it hovers (point) or circles (fixed-wing). Runs "
+        'until Ctrl-C or --duration. Needs pip install "ctrsim[mavlink]".',
+    )  # fmt: skip
+    fake.add_argument("scenario", metavar="SCENARIO", help="built-in name or path to a .toml file")
+    fake.add_argument("--agent", type=int, default=0, metavar="I", help="the agent (default 0)")
+    fake.add_argument(
+        "--connect",
+        required=True,
+        metavar="CONN",
+        help="a pymavlink connection string, e.g. udpout:127.0.0.1:14550",
+    )
+    fake.add_argument("--model", choices=MODELS, help="the vehicle model (default: the "
+                      "scenario's vehicle.model)")  # fmt: skip
+    fake.add_argument(
+        "--speedup",
+        type=float,
+        default=1.0,
+        metavar="K",
+        help="run K times faster than real time (default 1)",
+    )
+    fake.add_argument(
+        "--rate",
+        type=float,
+        default=25.0,
+        metavar="HZ",
+        help="physics steps and position messages per second of vehicle time",
+    )
+    fake.add_argument(
+        "--system-id", type=int, default=1, metavar="N", help="its MAVLink system id (default 1)"
+    )
+    fake.add_argument(
+        "--global",
+        dest="global_position",
+        action="store_true",
+        help="also send GLOBAL_POSITION_INT (world.geo_origin, the geo extra)",
+    )
+    fake.add_argument(
+        "--duration",
+        type=float,
+        metavar="S",
+        help="stop after S s of vehicle time (default: run until Ctrl-C)",
+    )

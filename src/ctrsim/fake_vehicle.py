@@ -1,0 +1,183 @@
+"""A small MAVLink vehicle for tests and demos (`ctrsim fake-vehicle`, SPEC R24).
+
+It flies one agent of a scenario from its start with the vehicle model of SPEC section 8
+(the point model's velocity is the setpoint, its speed at most vbar; the fixed-wing
+flies at vbar and turns towards the setpoint's direction through the same heading
+controller and turn limit as the simulator, ctrsim.vehicles.kernels), K times faster
+than real time if asked. It sends HEARTBEAT (as a PX4 vehicle), LOCAL_POSITION_NED (its
+NED origin at the scenario's origin) and, if asked, GLOBAL_POSITION_INT through
+world.geo_origin, each physics step; it obeys SET_POSITION_TARGET_LOCAL_NED velocity
+setpoints in MAV_FRAME_LOCAL_NED addressed to it, and acknowledges MAV_CMD_DO_SET_MODE and
+MAV_CMD_COMPONENT_ARM_DISARM (it obeys setpoints whether armed or not). Without a
+setpoint for setpoint_timeout s it holds: the point model hovers, the fixed-wing
+circles counter-clockwise at its tightest turn.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geo import geodetic, ned
+from .mavlink import MAV_FRAME_LOCAL_NED, mavutil
+from .scenario import Scenario, with_overrides
+from .vehicles.kernels import fixed_wing_kernel
+
+__all__ = ["FakeOptions", "FakeVehicle"]
+
+USES_VELOCITY = 0b111000  # type_mask bits that would ignore vx, vy, vz
+
+
+@dataclass(frozen=True)
+class FakeOptions:
+    """Physics and position messages at rate Hz (vehicle time), the vehicle clock
+    speedup times the wall clock's, its MAVLink system id, how long (s) a setpoint is
+    obeyed, and GLOBAL_POSITION_INT as well (world.geo_origin, the geo extra)."""
+
+    rate: float = 25.0
+    speedup: float = 1.0
+    system_id: int = 1
+    setpoint_timeout: float = 0.5
+    global_position: bool = False
+
+
+class FakeVehicle:
+    """Agent `agent` of scenario as a MAVLink vehicle on connection `connect` (a
+    pymavlink connection string); model, if given, replaces vehicle.model."""
+
+    def __init__(self, scenario: Scenario, agent: int, connect: str,
+                 model: str | None = None, options: FakeOptions | None = None) -> None:  # fmt: skip
+        s = scenario
+        if model is not None and model != s.vehicle.model:
+            s = with_overrides(s, {"vehicle.model": model})
+        if not 0 <= agent < s.n_agents:
+            raise ValueError(f"--agent = {agent}: {s.name} has agents 0 .. {s.n_agents - 1}")
+        self.s, self.agent = s, agent
+        self.options = options or FakeOptions()
+        if not self.options.rate > 0 or not self.options.speedup > 0:
+            raise ValueError(f"--rate = {self.options.rate:g} and --speedup = "
+                             f"{self.options.speedup:g} must be > 0")  # fmt: skip
+        if self.options.global_position and s.world.geo_origin is None:
+            raise ValueError(f"--global: {s.name} has no world.geo_origin")
+        mu = mavutil()
+        self.mav = mu.mavlink
+        self.conn = mu.mavlink_connection(connect, source_system=self.options.system_id,
+                                          source_component=1)  # fmt: skip
+        self.p = np.zeros(3)
+        self.p[: s.dim] = s.start_positions[agent]
+        self.v = np.zeros(3)
+        given = s.initial_headings
+        self.psi = given[agent] if given is not None else math.nan
+        self.omega = 0.0
+        self.t = 0.0  # s of vehicle time
+        self.setpoint: np.ndarray | None = None
+        self.setpoint_at = -math.inf
+        self.armed, self.custom_mode = False, 0
+
+    def _receive(self) -> None:
+        """Setpoints and commands addressed to this vehicle."""
+        m, me = self.mav, self.options.system_id
+        while (msg := self.conn.recv_match(blocking=False)) is not None:
+            kind = msg.get_type()
+            if kind == "SET_POSITION_TARGET_LOCAL_NED" and msg.target_system in (0, me):
+                if (
+                    msg.coordinate_frame == MAV_FRAME_LOCAL_NED
+                    and not msg.type_mask & USES_VELOCITY
+                ):
+                    self.setpoint = ned(np.array([msg.vx, msg.vy, msg.vz]))
+                    self.setpoint_at = self.t
+            elif kind == "COMMAND_LONG" and msg.target_system in (0, me):
+                result = m.MAV_RESULT_ACCEPTED
+                if msg.command == m.MAV_CMD_COMPONENT_ARM_DISARM:
+                    self.armed = msg.param1 == 1
+                elif msg.command == m.MAV_CMD_DO_SET_MODE:
+                    self.custom_mode = int(msg.param2) << 16 | int(msg.param3) << 24
+                else:
+                    result = m.MAV_RESULT_UNSUPPORTED
+                self.conn.mav.command_ack_send(msg.command, result)
+
+    def _fly(self, dt: float) -> None:
+        """One physics step of dt s towards the setpoint, or holding without one."""
+        s, v = self.s, self.setpoint
+        fresh = v is not None and self.t - self.setpoint_at <= self.options.setpoint_timeout
+        climb = 0.0
+        if fresh and s.dim == 3:
+            climb = float(np.clip(v[2], -s.agents.climb_speed, s.agents.climb_speed))
+        if not s.fixed_wing:  # the point model: velocity = the setpoint (SPEC R16)
+            planar = np.zeros(2) if not fresh else v[:2]
+            speed = math.hypot(*planar)
+            if speed > s.agents.speed:
+                planar = planar * (s.agents.speed / speed)
+            self.v = np.array([planar[0], planar[1], climb])
+            moved = self.v * dt
+        else:
+            moved = self._fixed_wing(dt, v if fresh else None)
+            self.v = np.array([s.agents.speed * math.cos(self.psi),
+                               s.agents.speed * math.sin(self.psi), climb])  # fmt: skip
+            moved[2] = climb * dt
+        self.p = self.p + moved
+        self.t += dt
+
+    def _fixed_wing(self, dt: float, setpoint: np.ndarray | None) -> np.ndarray:
+        """The fixed-wing step (SPEC R16-R17, the simulator's kernel): towards the
+        setpoint's direction, or a counter-clockwise circle at omega_max without one;
+        the displacement (3,) m along the arc (z left 0)."""
+        s, speed = self.s, self.s.agents.speed
+        tau = s.vehicle.turn_time_constant
+        lag = math.exp(-dt / tau) if tau else 0.0
+        planar = None if setpoint is None else setpoint[:2]
+        if planar is None or math.hypot(*planar) == 0.0:
+            psi = 0.0 if self.psi != self.psi else self.psi
+            c, forced = (speed * math.cos(psi), speed * math.sin(psi)), s.max_turn_rate
+        else:
+            c, forced = tuple(planar * (speed / math.hypot(*planar))), math.nan
+        dx, dy, _, self.omega, self.psi = fixed_wing_kernel(
+            c[0], c[1], self.psi, self.omega, 0.0, 0.0, 0.0, 0.0, s.heading_gain,
+            s.max_turn_rate, lag, dt, forced)  # fmt: skip
+        return np.array([dx, dy, 0.0])
+
+    def _send(self, heartbeat: bool) -> None:
+        """LOCAL_POSITION_NED (and GLOBAL_POSITION_INT), and a HEARTBEAT if due."""
+        m, ms = self.mav, int(self.t * 1000) & 0xFFFFFFFF
+        if heartbeat:
+            kind = m.MAV_TYPE_FIXED_WING if self.s.fixed_wing else m.MAV_TYPE_QUADROTOR
+            base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
+                m.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)  # fmt: skip
+            self.conn.mav.heartbeat_send(kind, m.MAV_AUTOPILOT_PX4, base, self.custom_mode,
+                                         m.MAV_STATE_ACTIVE)  # fmt: skip
+        pn, vn = ned(self.p), ned(self.v)
+        self.conn.mav.local_position_ned_send(ms, *pn, *vn)
+        if self.options.global_position:
+            lat, lon, alt = geodetic(self.s, self.p[:1], self.p[1:2], self.p[2:3])
+            hdg = math.degrees(math.atan2(self.v[0], self.v[1])) % 360.0
+            cm = (round(c * 100) for c in vn)
+            self.conn.mav.global_position_int_send(
+                ms, round(lat[0] * 1e7), round(lon[0] * 1e7), round(alt[0] * 1e3),
+                round(self.p[2] * 1e3), *cm, round(hdg * 100))  # fmt: skip
+
+    def run(self, duration: float | None = None) -> None:
+        """Fly for duration s of vehicle time (None: until Ctrl-C, which ends quietly),
+        one physics step and position message per 1 / rate s, then close."""
+        dt = 1.0 / self.options.rate
+        period = dt / self.options.speedup
+        due, beat = time.monotonic(), -math.inf
+        try:
+            while duration is None or self.t < duration - 1e-9:
+                self._receive()
+                self._fly(dt)
+                self._send(heartbeat=self.t - beat >= 1.0)
+                if self.t - beat >= 1.0:
+                    beat = self.t
+                due += period
+                delay = due - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                else:
+                    due = time.monotonic()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            self.conn.close()

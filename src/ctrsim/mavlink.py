@@ -1,0 +1,365 @@
+"""The MAVLink bridge (SPEC R24): the scheme flown by autopilots that speak MAVLink.
+
+Each tick (rate Hz of vehicle time) the bridge reads what every vehicle reported,
+places the agents there (Simulation.place), lets each agent's own law compute its
+command from its own map, plan and sensed neighbours (Simulation.law_velocities: the
+controllers are the ones simulate() runs, one per vehicle, decentralized as the scheme
+is), sends each vehicle its velocity as SET_POSITION_TARGET_LOCAL_NED (frame
+MAV_FRAME_LOCAL_NED, type_mask VELOCITY_ONLY), and steps the run, so obstacles are
+sensed from the scenario's map around the reported positions (hardware in the loop
+with simulated sensing). The run it records is the reported positions, step by step.
+
+A vehicle that has reported nothing for longer than the timeout is lost: a `lost` event,
+no more setpoints to it (its autopilot's failsafe takes over), and its agent stays where
+it was last seen, for the others to avoid. pymavlink is the `mavlink` extra.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from .errors import CtrsimError
+from .extras import require
+from .geo import local, ned
+from .metrics import formation_ok, held_rows
+from .result import Event, Result
+from .scenario import Scenario, with_overrides
+
+__all__ = ["MAV_FRAME_LOCAL_NED", "VELOCITY_ONLY", "FlightOptions", "fly", "mavutil"]
+
+MAV_FRAME_LOCAL_NED = 1  # SET_POSITION_TARGET_LOCAL_NED.coordinate_frame (SPEC R24)
+# type_mask: ignore x, y, z (1, 2, 4), the accelerations (64, 128, 256), yaw (1024) and
+# yaw rate (2048); use vx, vy, vz
+VELOCITY_ONLY = 3527
+BRIDGE_SYSTEM, BRIDGE_COMPONENT = 255, 191  # a ground station's id; MAV_COMP_ID_ONBOARD_COMPUTER
+POSITIONS = {"local": "LOCAL_POSITION_NED", "global": "GLOBAL_POSITION_INT"}
+MODES = ("OFFBOARD", "GUIDED")  # PX4's offboard mode, ArduPilot's
+MODE_AFTER = 1.0  # s (vehicle time) of setpoints before the mode is asked: PX4 refuses
+# OFFBOARD without a setpoint stream
+HEARTBEAT_PERIOD = 1.0  # s (vehicle time)
+
+
+def mavutil() -> ModuleType:
+    """pymavlink's mavutil, or the install hint."""
+    return require("pymavlink.mavutil", "mavlink", "the MAVLink bridge")
+
+
+@dataclass(frozen=True)
+class FlightOptions:
+    """How the bridge flies: setpoints at rate Hz and vehicles lost after timeout s
+    (both in vehicle time), vehicle clocks speedup times the wall clock's (a fake vehicle
+    or a SITL run faster than real time), positions from LOCAL_POSITION_NED ("local",
+    its NED origin at the scenario's origin) or GLOBAL_POSITION_INT ("global", through
+    world.geo_origin), arming and a mode change only when asked, up to wait s (wall) for
+    every vehicle's first position, and an end once the formation has held for
+    hold_time when until_formed."""
+
+    rate: float = 10.0
+    timeout: float = 1.0
+    speedup: float = 1.0
+    position: str = "local"
+    arm: bool = False
+    mode: str | None = None
+    wait: float = 30.0
+    until_formed: bool = False
+
+    def problems(self) -> list[str]:
+        """What is wrong with these options, each naming the option and its bound."""
+        p = [f"--{key} = {v!r} must be a finite number > 0"
+             for key, v in (("rate", self.rate), ("timeout", self.timeout),
+                            ("speedup", self.speedup), ("wait", self.wait))
+             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0)]  # fmt: skip
+        if not p and self.timeout < 1.0 / self.rate:
+            p.append(f"--timeout = {self.timeout:g} s must be at least one setpoint period "
+                     f"(1 / --rate = {1.0 / self.rate:g} s)")  # fmt: skip
+        if self.position not in POSITIONS:
+            p.append(f"--position = {self.position!r} must be one of {', '.join(POSITIONS)}")
+        if self.mode is not None and self.mode not in MODES:
+            p.append(f"--mode = {self.mode!r} must be OFFBOARD (PX4) or GUIDED (ArduPilot)")
+        return p
+
+
+class Link:
+    """One vehicle: its MAVLink connection, what it last reported, and whether it is
+    lost. Positions are kept in the scenario's ENU frame, (3,) m."""
+
+    def __init__(self, agent: int, address: str, options: FlightOptions,
+                 origin: tuple[float, ...] | None) -> None:  # fmt: skip
+        self.agent, self.address, self.options, self.origin = agent, address, options, origin
+        try:
+            self.conn = mavutil().mavlink_connection(address, source_system=BRIDGE_SYSTEM,
+                                                     source_component=BRIDGE_COMPONENT)  # fmt: skip
+        except Exception as exc:  # pymavlink raises what the socket or device raised
+            raise CtrsimError(f"--vehicle {agent}={address}: cannot open ({exc})") from None
+        self.position: np.ndarray | None = None
+        self.velocity = np.zeros(3)
+        self.seen = math.nan  # time.monotonic() of the last position
+        self.target = (1, 1)  # system, component: the sender of the positions
+        self.heartbeat: Any = None
+        self.lost = False
+        self.acks: list[Any] = []
+
+    def poll(self) -> None:
+        """Read every message waiting: positions (of the chosen kind), the vehicle's
+        HEARTBEAT and COMMAND_ACKs."""
+        wanted = POSITIONS[self.options.position]
+        while (msg := self.conn.recv_match(blocking=False)) is not None:
+            kind = msg.get_type()
+            if kind == wanted:
+                self._position(msg)
+                self.target = (msg.get_srcSystem(), msg.get_srcComponent())
+                self.seen = time.monotonic()
+            elif kind == "HEARTBEAT" and msg.get_srcSystem() == self.target[0]:
+                self.heartbeat = msg
+            elif kind == "COMMAND_ACK":
+                self.acks.append(msg)
+
+    def _position(self, msg: Any) -> None:
+        """The position and velocity of a LOCAL_POSITION_NED or GLOBAL_POSITION_INT."""
+        if msg.get_type() == "LOCAL_POSITION_NED":  # NED to ENU (SPEC R23)
+            self.position = ned(np.array([msg.x, msg.y, msg.z]))
+            self.velocity = ned(np.array([msg.vx, msg.vy, msg.vz]))
+            return
+        e, n, u = local(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3, self.origin)
+        self.position = np.array([float(e), float(n), float(u)])
+        self.velocity = ned(np.array([msg.vx, msg.vy, msg.vz]) * 0.01)  # cm/s NED
+
+    def age(self, now: float) -> float:
+        """Seconds (vehicle time) since the last position."""
+        return (now - self.seen) * self.options.speedup
+
+    def send_velocity(self, t: float, velocity: np.ndarray) -> None:
+        """A velocity setpoint (ENU, (3,) m/s) as SET_POSITION_TARGET_LOCAL_NED."""
+        vn, ve, vd = ned(velocity)
+        self.conn.mav.set_position_target_local_ned_send(
+            int(t * 1000) & 0xFFFFFFFF, *self.target, MAV_FRAME_LOCAL_NED, VELOCITY_ONLY,
+            0.0, 0.0, 0.0, vn, ve, vd, 0.0, 0.0, 0.0, 0.0, 0.0)  # fmt: skip
+
+    def command(self, command: int, *params: float) -> None:
+        """A COMMAND_LONG to the vehicle (seven params, the rest 0)."""
+        values = (list(params) + [0.0] * 7)[:7]
+        self.conn.mav.command_long_send(*self.target, command, 0, *values)
+
+    def heartbeat_out(self) -> None:
+        """The bridge's own HEARTBEAT (an onboard controller, no autopilot)."""
+        m = mavutil().mavlink
+        self.conn.mav.heartbeat_send(m.MAV_TYPE_ONBOARD_CONTROLLER, m.MAV_AUTOPILOT_INVALID,
+                                     0, 0, m.MAV_STATE_ACTIVE)  # fmt: skip
+
+
+def mode_params(link: Link, mode: str) -> tuple[float, float, float]:
+    """MAV_CMD_DO_SET_MODE's params 1-3 for mode on link's autopilot (from its
+    HEARTBEAT); a CtrsimError when the autopilot has no such mode."""
+    mu, hb = mavutil(), link.heartbeat
+    px4 = hb.autopilot == mu.mavlink.MAV_AUTOPILOT_PX4
+    if mode == "OFFBOARD" and px4:
+        return tuple(float(v) for v in mu.px4_map["OFFBOARD"])  # type: ignore[return-value]
+    if mode == "GUIDED" and not px4:
+        names = mu.mode_mapping_byname(hb.type) or {}
+        if "GUIDED" in names:
+            return float(mu.mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(names["GUIDED"]), 0.0
+    raise CtrsimError(f"--mode {mode}: vehicle {link.agent} ({link.address}) is "
+                      f"{'PX4' if px4 else f'autopilot {hb.autopilot}, type {hb.type}'}, which has "
+                      f"no such mode ({'OFFBOARD' if px4 else 'GUIDED'} is its own)")  # fmt: skip
+
+
+def _open(s: Scenario, vehicles: Mapping[int, str], options: FlightOptions) -> dict[int, Link]:
+    """A Link to the vehicle of every agent of s (vehicles maps each agent to a
+    pymavlink connection string, e.g. udpin:0.0.0.0:14550)."""
+    n = s.n_agents
+    unknown = sorted(set(vehicles) - set(range(n)))
+    missing = [i for i in range(n) if i not in vehicles]
+    if unknown or missing:
+        raise CtrsimError(f"{s.name} has agents 0 .. {n - 1}, each needs its --vehicle I=CONN"
+                          + (f"; no vehicle for {missing}" if missing else "")
+                          + (f"; no agent {unknown}" if unknown else ""))  # fmt: skip
+    origin = s.world.geo_origin
+    if options.position == "global" and origin is None:
+        raise CtrsimError(f"--position global: {s.name} has no world.geo_origin to place "
+                          "GLOBAL_POSITION_INT in its frame")  # fmt: skip
+    links: dict[int, Link] = {}
+    try:
+        for i in range(n):
+            links[i] = Link(i, vehicles[i], options, origin)
+    except BaseException:
+        _close(links)
+        raise
+    return links
+
+
+def _close(links: Mapping[int, Link]) -> None:
+    for link in links.values():
+        link.conn.close()
+
+
+def _wait(links: Mapping[int, Link], options: FlightOptions) -> None:
+    """Until every vehicle has reported a position (and, with a mode to ask, its
+    HEARTBEAT, checked for the mode); the bridge's HEARTBEAT once a second meanwhile."""
+    end, beat = time.monotonic() + options.wait, -math.inf
+    while True:
+        for link in links.values():
+            link.poll()
+        waiting = [lk for lk in links.values()
+                   if lk.position is None or (options.mode and lk.heartbeat is None)]  # fmt: skip
+        if not waiting:
+            break
+        now = time.monotonic()
+        if now > end:
+            what = POSITIONS[options.position] + (" and HEARTBEAT" if options.mode else "")
+            silent = ", ".join(f"{lk.agent} ({lk.address})" for lk in waiting)
+            raise CtrsimError(f"no {what} within --wait {options.wait:g} s from vehicle {silent}")
+        if now - beat >= 1.0:  # some autopilots stream only to a ground station they hear
+            beat = now
+            for link in links.values():
+                link.heartbeat_out()
+        time.sleep(0.005)
+    if options.mode:
+        for link in links.values():
+            mode_params(link, options.mode)
+
+
+def _started(s: Scenario, links: Mapping[int, Link], options: FlightOptions) -> Scenario:
+    """s starting where the vehicles are, one step per setpoint (sim.dt = 1 / rate),
+    every step recorded."""
+    p = np.array([links[i].position for i in range(s.n_agents)])
+    overrides: dict[str, Any] = {"sim.dt": 1.0 / options.rate, "sim.record_every": 1,
+                                 "agents.starts": p[:, :2].tolist()}  # fmt: skip
+    if s.dim == 3:
+        overrides["agents.altitudes"] = p[:, 2].tolist()
+    return with_overrides(s, overrides)
+
+
+class _Flight:
+    """The flight in progress: the Simulation the reports drive and the bridge's events."""
+
+    def __init__(self, s: Scenario, links: Mapping[int, Link], options: FlightOptions) -> None:
+        from .simulation import Simulation
+
+        self.s, self.links, self.options = s, links, options
+        self.sim = Simulation(s)
+        self.events = [Event(0.0, -1, "flight", {
+            "vehicles": {str(i): lk.address for i, lk in links.items()},
+            "rate": options.rate, "timeout": options.timeout, "speedup": options.speedup,
+            "position": POSITIONS[options.position], "arm": options.arm,
+            "mode": options.mode})]  # fmt: skip
+        self.asked = False
+        self.held = 0
+        self.beat = -math.inf
+
+    def _active(self) -> list[Link]:
+        return [link for link in self.links.values() if not link.lost]
+
+    def _poll(self) -> None:
+        """Read the vehicles; a vehicle silent beyond the timeout is lost."""
+        now, t = time.monotonic(), self.sim.t
+        names = mavutil().mavlink.enums
+        for link in self._active():
+            link.poll()
+            for ack in link.acks:
+                self.events.append(Event(t, link.agent, "command_ack", {
+                    "command": names["MAV_CMD"][ack.command].name,
+                    "result": names["MAV_RESULT"][ack.result].name}))  # fmt: skip
+            link.acks.clear()
+            if link.age(now) > self.options.timeout:
+                link.lost = True
+                self.events.append(Event(t, link.agent, "lost", {
+                    "connection": link.address, "silent_for": round(link.age(now), 3),
+                    "last_position": link.position[: self.s.dim].tolist()}))  # fmt: skip
+
+    def _place(self) -> np.ndarray:
+        """Place every agent at its vehicle's last report; return the positions."""
+        p = np.array([self.links[i].position[: self.s.dim] for i in range(self.s.n_agents)])
+        v = np.array([self.links[i].velocity for i in range(self.s.n_agents)])
+        moving = np.hypot(v[:, 0], v[:, 1]) > 0.1 * self.s.agents.speed
+        self.sim.place(p, np.where(moving, np.arctan2(v[:, 1], v[:, 0]), np.nan))
+        return p
+
+    def _ask(self, t: float) -> None:
+        """The mode and arming, once MODE_AFTER s of setpoints have streamed (PX4)."""
+        m = mavutil().mavlink
+        self.asked = True
+        for link in self._active():
+            if self.options.mode:
+                link.command(m.MAV_CMD_DO_SET_MODE, *mode_params(link, self.options.mode))
+            if self.options.arm:
+                link.command(m.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+            self.events.append(Event(t, link.agent, "commanded", {
+                "mode": self.options.mode, "arm": self.options.arm}))  # fmt: skip
+
+    def tick(self) -> str | None:
+        """One setpoint period: read, place, command, step; the reason to end, or None."""
+        self._poll()
+        active = self._active()
+        if not active:
+            return "every vehicle lost"
+        p, t = self._place(), self.sim.t
+        if self.options.until_formed:
+            self.held = self.held + 1 if formation_ok(self.s, p[None])[0] else 0
+            if self.held >= held_rows(self.s):  # as the metrics count it
+                return "formed"
+        velocities = self.sim.law_velocities()
+        for link in active:
+            v = np.zeros(3)
+            v[: self.s.dim] = velocities[link.agent]
+            link.send_velocity(t, v)
+        if not self.asked and (self.options.mode or self.options.arm) and t >= MODE_AFTER:
+            self._ask(t)
+        if t - self.beat >= HEARTBEAT_PERIOD:
+            self.beat = t
+            for link in active:
+                link.heartbeat_out()
+        self.sim.step()
+        return None
+
+    def run(self) -> Result:
+        """Tick at rate until t_max, the formation held (until_formed), every vehicle
+        lost or Ctrl-C; the Result of the reported positions, with the bridge's events."""
+        period = 1.0 / (self.options.rate * self.options.speedup)
+        reason, due = "t_max", time.monotonic()
+        try:
+            while self.sim.steps_done < self.s.steps - 1:
+                stop = self.tick()
+                if stop is not None:
+                    reason = stop
+                    break
+                due += period
+                delay = due - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+                else:  # behind: the next tick now, no burst to catch up
+                    due = time.monotonic()
+        except KeyboardInterrupt:
+            reason = "interrupted"
+        if not self.sim.paused and reason != "formed":
+            self._place()  # the last row: the last reports
+        self.events.append(Event(self.sim.t, -1, "flight_end", {"reason": reason}))
+        result = self.sim.result()
+        result.events = sorted(result.events + self.events, key=lambda e: e.time)
+        return result
+
+
+def fly(scenario: Scenario, vehicles: Mapping[int, str],
+        options: FlightOptions | None = None) -> Result:  # fmt: skip
+    """Fly scenario with MAVLink vehicles (SPEC R24): vehicles maps every agent index to
+    a pymavlink connection string (udpin:HOST:PORT, udpout:..., tcp:..., a serial
+    device). Starts where the vehicles are once each has reported, and returns the run
+    of their reported positions (t (T,), positions (T, n, dim), m), its events with the
+    bridge's: flight, lost, commanded, command_ack, flight_end. Raises CtrsimError for
+    bad options or a vehicle that never reports."""
+    options = options or FlightOptions()
+    problems = options.problems()
+    if problems:
+        raise CtrsimError("; ".join(problems))
+    links = _open(scenario, vehicles, options)
+    try:
+        _wait(links, options)
+        return _Flight(_started(scenario, links, options), links, options).run()
+    finally:
+        _close(links)
