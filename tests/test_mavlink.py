@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import signal
 import socket
 import subprocess
 import sys
@@ -30,7 +29,7 @@ def test_without_the_extra_fly_says_how_to_install_it(tmp_path) -> None:
 
 
 mavutil = pytest.importorskip("pymavlink.mavutil", reason='pip install "ctrsim[mavlink]"')
-from ctrsim.fake_vehicle import FakeVehicle  # noqa: E402
+from ctrsim.fake_vehicle import FakeVehicle, Fleet  # noqa: E402
 from ctrsim.mavlink import FlightOptions, fly  # noqa: E402
 from ctrsim.viz.report import map_layer  # noqa: E402
 from ctrsim.warmup import ensure_compiled  # noqa: E402
@@ -257,37 +256,15 @@ def test_the_fake_fixed_wing_turns_within_its_limit() -> None:
     v.conn.close()
 
 
-def _fakes(s_name: str, ports: list[int], speedup: float, extra=()) -> list[subprocess.Popen]:
-    return [subprocess.Popen([sys.executable, "-m", "ctrsim", "fake-vehicle", s_name,
-                              "--agent", str(i), "--connect", f"udpout:127.0.0.1:{port}",
-                              "--speedup", str(speedup), "--system-id", str(i + 1), *extra])
-            for i, port in enumerate(ports)]  # fmt: skip
-
-
-def _end(procs: list[subprocess.Popen]) -> None:
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs:
-        p.wait(timeout=10)
-
-
 @pytest.mark.slow
 def test_fly_paper_fig1_against_three_fake_vehicles(tmp_path) -> None:
-    """ctrsim fly paper-fig1 against three fake vehicles at 10x real time: formation
+    """ctrsim fly paper-fig1 --fake-vehicles: three fake vehicles at 10x real time, formation
     with the ranks ctrsim run gives, no step inside an obstacle, and a run folder that
     every plot and the report read (its maps replayed from the reported positions)."""
     ensure_compiled()  # the kernels are in numba's cache before the clocks start
-    ports = _ports(3)
-    procs = _fakes("paper-fig1", ports, 10)
     out = tmp_path / "flight"
-    try:
-        args = ["fly", "paper-fig1", "--speedup", "10", "--until-formed", "--out", str(out),
-                "--report"] + [a for i, p in enumerate(ports)
-                               for a in ("--vehicle", f"{i}=udpin:127.0.0.1:{p}")]  # fmt: skip
-        assert main(args) == 0
-    finally:
-        _end(procs)
+    assert main(["fly", "paper-fig1", "--fake-vehicles", "--speedup", "10", "--until-formed",
+                 "--out", str(out), "--report"]) == 0  # fmt: skip
     flight = ctrsim.Result.load(out)
     metrics = flight.metrics()
     simulated = ctrsim.simulate(ctrsim.load_scenario("paper-fig1"))
@@ -306,17 +283,16 @@ def test_a_killed_vehicle_is_lost_and_the_others_go_on() -> None:
     """Vehicle 1 killed (SIGKILL) mid-flight: one lost event, its agent stays where it
     was last seen, the other two keep flying to t_max."""
     ensure_compiled()  # the kernels are in numba's cache before the clocks start
-    ports = _ports(3)
-    procs = _fakes("paper-fig1", ports, 20)
     s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 200.0})
-    killer = threading.Timer(6.0, procs[1].kill)  # the flight runs about 10 s of wall time
-    killer.start()
-    try:
-        vehicles = {i: f"udpin:127.0.0.1:{p}" for i, p in enumerate(ports)}
-        result = fly(s, vehicles, FlightOptions(speedup=20, wait=20))
-    finally:
-        killer.cancel()
-        _end(procs)
+    with Fleet(s, speedup=20) as fleet:  # separate processes, each its own UDP port
+        assert len(set(fleet.vehicles.values())) == 3
+        killer = threading.Timer(6.0, fleet.processes[1].kill)  # the flight takes ~10 s
+        killer.start()
+        try:
+            result = fly(s, fleet.vehicles, FlightOptions(speedup=20, wait=20))
+        finally:
+            killer.cancel()
+    assert all(p.poll() is not None for p in fleet.processes)  # none outlives the fleet
     (lost,) = result.events_of("lost")
     k = round(lost.time / result.scenario.sim.dt)
     p = result.positions

@@ -35,13 +35,21 @@ def cmd_fly(args: argparse.Namespace) -> int:
         if index in vehicles:
             raise ValueError(f"--vehicle {index}=... is given twice")
         vehicles[index] = address
+    if bool(vehicles) == args.fake_vehicles:
+        raise ValueError("ctrsim fly needs --vehicle I=CONN for every agent, or --fake-vehicles")
     options = FlightOptions(rate=args.rate, timeout=args.timeout, speedup=args.speedup,
                             position=args.position, arm=args.arm, mode=args.mode,
                             wait=args.wait, until_formed=args.until_formed)  # fmt: skip
     out = Path(args.out) if args.out else Path("flights") / folder_name(scenario.name)
     if not writable(out):
         return EXIT_FAILED
-    result = fly(scenario, vehicles, options)
+    if args.fake_vehicles:
+        from .fake_vehicle import Fleet
+
+        with Fleet(scenario, args.speedup) as fleet:
+            result = fly(scenario, fleet.vehicles, options)
+    else:
+        result = fly(scenario, vehicles, options)
     code = write_run(result, out, report=args.report)
     for e in result.events_of("lost"):
         print(f"vehicle {e.agent} lost at t = {e.time:g} s ({e.detail['connection']})")
@@ -78,8 +86,11 @@ def _add_fly(sub, command: Callable) -> None:
         '--mode). Needs pip install "ctrsim[mavlink]".',
     )  # fmt: skip
     fly.add_argument("scenario", metavar="SCENARIO", help="built-in name or path to a .toml file")
+    fly.add_argument("--fake-vehicles", action="store_true",
+                     help="fly against one ctrsim fake-vehicle per agent, started on "
+                     "127.0.0.1 at --speedup and ended with the flight (a demo)")  # fmt: skip
     fly.add_argument("--vehicle", metavar="I=CONN", type=_vehicle, action="append", default=[],
-                     required=True, help="agent I's vehicle, a pymavlink connection string "
+                     help="agent I's vehicle, a pymavlink connection string "
                      "(udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT, /dev/ttyACM0); "
                      "one per agent")  # fmt: skip
     fly.add_argument("--rate", type=float, default=10.0, metavar="HZ",

@@ -16,17 +16,24 @@ circles counter-clockwise at its tightest turn.
 from __future__ import annotations
 
 import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from .geo import geodetic, ned
 from .mavlink import MAV_FRAME_LOCAL_NED, mavutil
-from .scenario import Scenario, with_overrides
+from .scenario import Scenario, dump_toml, with_overrides
 from .vehicles.kernels import fixed_wing_kernel
 
-__all__ = ["FakeOptions", "FakeVehicle"]
+__all__ = ["FakeOptions", "FakeVehicle", "Fleet"]
 
 USES_VELOCITY = 0b111000  # type_mask bits that would ignore vx, vy, vz
 
@@ -181,3 +188,59 @@ class FakeVehicle:
             pass
         finally:
             self.conn.close()
+
+
+class Fleet:
+    """One `ctrsim fake-vehicle` process per agent of scenario on 127.0.0.1, started on
+    entering and ended (Ctrl-C, then kill after END_WAIT s) on leaving: vehicles maps
+    each agent to the connection the bridge listens on, processes holds the processes.
+    They end with this process even if it is killed (ctrsim.processes)."""
+
+    END_WAIT = 5.0
+
+    def __init__(self, scenario: Scenario, speedup: float = 1.0, model: str | None = None) -> None:
+        self.s, self.speedup, self.model = scenario, speedup, model
+        self.vehicles: dict[int, str] = {}
+        self.processes: list[subprocess.Popen] = []
+
+    def __enter__(self) -> Fleet:
+        self._dir = tempfile.TemporaryDirectory(prefix="ctrsim-fleet-")
+        path = Path(self._dir.name) / "scenario.toml"
+        path.write_text(dump_toml(self.s.to_dict()), encoding="utf-8")
+        socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(self.s.n_agents)]
+        for sock in socks:  # ports free now, for the bridge to listen on
+            sock.bind(("127.0.0.1", 0))
+        ports = [sock.getsockname()[1] for sock in socks]
+        for sock in socks:
+            sock.close()
+        try:
+            for i, port in enumerate(ports):
+                self.processes.append(self._start(path, i, port))
+                self.vehicles[i] = f"udpin:127.0.0.1:{port}"
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
+
+    def _start(self, path: Path, agent: int, port: int) -> subprocess.Popen:
+        """The fake vehicle of agent, sending to port on 127.0.0.1."""
+        argv = ["fake-vehicle", str(path), "--agent", str(agent), "--connect",
+                f"udpout:127.0.0.1:{port}", "--speedup", repr(self.speedup),
+                "--system-id", str(agent + 1)]  # fmt: skip
+        if self.model is not None:
+            argv += ["--model", self.model]
+        code = (f"from ctrsim.processes import end_with_parent; end_with_parent({os.getpid()})\n"
+                f"from ctrsim.cli import main; raise SystemExit(main({argv!r}))")  # fmt: skip
+        return subprocess.Popen([sys.executable, "-c", code])
+
+    def __exit__(self, *exc: object) -> None:
+        for p in self.processes:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in self.processes:
+            try:
+                p.wait(timeout=self.END_WAIT)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        self._dir.cleanup()
