@@ -281,3 +281,42 @@ def test_until_must_be_a_finite_time() -> None:
     for bad in (math.nan, math.inf, "3"):
         with pytest.raises(ValueError, match=r"until = .* must be a finite time"):
             sim.run(until=bad)
+
+
+def test_place_moves_the_agents_for_the_next_step() -> None:
+    """place(): the step senses and is recorded at the placed positions, the headings
+    replace those held; placing where the vehicle model took them changes nothing."""
+    s = ctrsim.load_scenario("paper-fig1")
+    sim, twin = ctrsim.Simulation(s), ctrsim.Simulation(s)
+    for _ in range(5):
+        sim.place(sim.state.positions)  # where they are: the run stays simulate()'s
+        sim.step()
+        twin.step()
+    assert np.array_equal(sim.result().positions, twin.result().positions)
+    moved = sim.state.positions + [[30.0, 0.0], [0.0, -20.0], [5.0, 5.0]]
+    sim.place(moved, headings=[0.0, np.nan, 7.0])
+    assert np.array_equal(sim.state.positions, moved) and sim.steps_done == 5
+    assert sim.state.headings[0] == 0.0 and sim.state.headings[2] == pytest.approx(7.0 - 2 * np.pi)
+    velocities = sim.law_velocities()
+    assert sim.paused and velocities.shape == (3, 2)
+    assert np.allclose(np.hypot(*velocities.T), s.agents.speed)
+    sim.step()
+    assert np.array_equal(sim.result().positions[5], moved)
+    assert np.allclose(sim.result().positions[6], moved + velocities * s.sim.dt)
+
+
+def test_place_refuses_what_it_cannot_record() -> None:
+    s = ctrsim.load_scenario("paper-fig1")
+    sim = ctrsim.Simulation(s)
+    with pytest.raises(
+        ValueError, match=r"positions of shape \(3, 3\) must be finite, of shape \(3, 2\)"
+    ):
+        sim.place(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match=r"must be finite"):
+        sim.place(np.full((3, 2), np.nan))
+    sim.law_commands()
+    with pytest.raises(ValueError, match=r"laws are computed already"):
+        sim.place(sim.state.positions)
+    every = ctrsim.Simulation(with_overrides(s, {"sim.record_every": 10}))
+    with pytest.raises(ValueError, match=r"sim.record_every = 10 must be 1"):
+        every.place(every.state.positions)
