@@ -226,3 +226,17 @@ def test_geographic_obstacles_need_the_origin(tmp_path) -> None:
         ctrsim.ScenarioError, match=r"obstacles\[0\]: geographic coordinates need world.geo_origin"
     ):
         ctrsim.scenario.scenario_from_dict(data)
+
+
+@pytest.mark.parametrize(("key", "value"), [("resolution", 0.0), ("resolution", 1e-300),
+                                            ("size", [float("inf"), 200.0])])  # fmt: skip
+def test_an_unusable_world_reports_its_own_problem_only(key, value) -> None:
+    """Geographic obstacles on a world that spans no grid: the world's problem is named,
+    and the obstacles are left unrasterised, with no problem (or traceback) of theirs."""
+    data = _data(ORIGIN, [{"corner_geo": [47.3975, 8.5465], "size": [10.0, 10.0]}])
+    data["world"][key] = value
+    with pytest.raises(ctrsim.ScenarioError) as err:
+        ctrsim.scenario.scenario_from_dict(data)
+    problems = err.value.problems
+    assert any(p.startswith(f"world.{key}") for p in problems), problems
+    assert not any("obstacles" in p for p in problems), problems

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -74,9 +75,12 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
 def _usable(w: World, failed: list[str]) -> bool:
     """Whether world was read whole and spans a bounded grid on a valid geo_origin (the
     geographic obstacles need it; its problems are reported by the bounds checks)."""
-    if any(key.startswith("world.") for key in failed) or w.resolution <= 0:
+    if any(key.startswith("world.") for key in failed) or not w.resolution > 0:
         return False
-    if min(w.size) <= 0 or w.shape[0] * w.shape[1] > MAX_CELLS:
+    cells = (w.size[0] / w.resolution) * (w.size[1] / w.resolution)
+    if not (min(w.size) > 0 and math.isfinite(cells) and cells <= MAX_CELLS):
+        return False
+    if not all(math.isfinite(v) for v in w.origin):
         return False
     return w.geo_origin is None or not origin_problems(w.geo_origin, "world.geo_origin")
 
