@@ -17,15 +17,18 @@ from ctrsim.cli import main
 from ctrsim.scenario import with_overrides
 
 
-def test_without_the_extra_fly_says_how_to_install_it(tmp_path) -> None:
+@pytest.mark.parametrize("how", [["--fake-vehicles"], ["--vehicle", "0=udpin:127.0.0.1:1"]])
+def test_without_the_extra_fly_says_how_to_install_it(tmp_path, how) -> None:
+    """No pymavlink: the install hint, before any vehicle or process is started."""
     code = ("import sys; sys.modules['pymavlink'] = None\n"
             "from ctrsim.cli import main\n"
-            f"sys.exit(main(['fly', 'paper-fig1', '--out', {str(tmp_path)!r}, '--vehicle', "
-            "'0=udpin:127.0.0.1:1', '--vehicle', '1=udpin:127.0.0.1:2', '--vehicle', "
-            "'2=udpin:127.0.0.1:3']))")  # fmt: skip
+            f"sys.exit(main(['fly', 'paper-fig1', '--out', {str(tmp_path)!r}, *{how!r}]))"
+            )  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert out.returncode == 1
-    assert 'the MAVLink bridge needs the mavlink extra: pip install "ctrsim[mavlink]"' in out.stderr
+    assert out.returncode == 1 and "Traceback" not in out.stderr
+    assert out.stderr.strip() == (
+        'ctrsim: the MAVLink bridge needs the mavlink extra: pip install "ctrsim[mavlink]"'
+    )
 
 
 mavutil = pytest.importorskip("pymavlink.mavutil", reason='pip install "ctrsim[mavlink]"')

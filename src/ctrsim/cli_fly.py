@@ -23,10 +23,11 @@ def _vehicle(text: str) -> tuple[int, str]:
 def cmd_fly(args: argparse.Namespace) -> int:
     """ctrsim fly: fly a scenario with MAVLink vehicles and write the run folder."""
     from .cli_output import EXIT_FAILED, EXIT_INTERRUPTED, writable, write_run
-    from .mavlink import FlightOptions, fly
+    from .mavlink import FlightOptions, fly, mavutil
     from .scenario import load_scenario, with_overrides
     from .terminal import folder_name, parse_set
 
+    mavutil()  # the install hint before anything starts
     scenario = load_scenario(args.scenario)
     if args.set:
         scenario = with_overrides(scenario, parse_set(args.set))

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -192,7 +191,7 @@ class FakeVehicle:
 
 class Fleet:
     """One `ctrsim fake-vehicle` process per agent of scenario on 127.0.0.1, started on
-    entering and ended (Ctrl-C, then kill after END_WAIT s) on leaving: vehicles maps
+    entering and ended (SIGTERM, then SIGKILL after END_WAIT s) on leaving: vehicles maps
     each agent to the connection the bridge listens on, processes holds the processes.
     They end with this process even if it is killed (ctrsim.processes)."""
 
@@ -236,7 +235,7 @@ class Fleet:
     def __exit__(self, *exc: object) -> None:
         for p in self.processes:
             if p.poll() is None:
-                p.send_signal(signal.SIGINT)
+                p.terminate()
         for p in self.processes:
             try:
                 p.wait(timeout=self.END_WAIT)

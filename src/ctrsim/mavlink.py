@@ -93,9 +93,10 @@ class Link:
     def __init__(self, agent: int, address: str, options: FlightOptions,
                  origin: tuple[float, ...] | None) -> None:  # fmt: skip
         self.agent, self.address, self.options, self.origin = agent, address, options, origin
+        mu = mavutil()
         try:
-            self.conn = mavutil().mavlink_connection(address, source_system=BRIDGE_SYSTEM,
-                                                     source_component=BRIDGE_COMPONENT)  # fmt: skip
+            self.conn = mu.mavlink_connection(address, source_system=BRIDGE_SYSTEM,
+                                              source_component=BRIDGE_COMPONENT)  # fmt: skip
         except Exception as exc:  # pymavlink raises what the socket or device raised
             raise CtrsimError(f"--vehicle {agent}={address}: cannot open ({exc})") from None
         self.position: np.ndarray | None = None
@@ -353,6 +354,7 @@ def fly(scenario: Scenario, vehicles: Mapping[int, str],
     of their reported positions (t (T,), positions (T, n, dim), m), its events with the
     bridge's: flight, lost, commanded, command_ack, flight_end. Raises CtrsimError for
     bad options or a vehicle that never reports."""
+    mavutil()  # the install hint first
     options = options or FlightOptions()
     problems = options.problems()
     if problems:
