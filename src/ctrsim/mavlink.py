@@ -109,15 +109,19 @@ class Link:
 
     def poll(self) -> None:
         """Read every message waiting: positions (of the chosen kind), the vehicle's
-        HEARTBEAT and COMMAND_ACKs."""
+        HEARTBEAT and COMMAND_ACKs. The vehicle is the system whose position came
+        first; what other systems on the connection send is ignored."""
         wanted = POSITIONS[self.options.position]
         while (msg := self.conn.recv_match(blocking=False)) is not None:
+            source = (msg.get_srcSystem(), msg.get_srcComponent())
+            if self.position is not None and source[0] != self.target[0]:
+                continue
             kind = msg.get_type()
             if kind == wanted:
                 self._position(msg)
-                self.target = (msg.get_srcSystem(), msg.get_srcComponent())
+                self.target = source
                 self.seen = time.monotonic()
-            elif kind == "HEARTBEAT" and msg.get_srcSystem() == self.target[0]:
+            elif kind == "HEARTBEAT" and self.position is not None:
                 self.heartbeat = msg
             elif kind == "COMMAND_ACK":
                 self.acks.append(msg)
