@@ -44,6 +44,7 @@ def test_without_the_extra_a_geographic_obstacle_says_how_to_install_it(tmp_path
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     hint = 'obstacles in geographic coordinates needs the geo extra: pip install "ctrsim[geo]"'
     assert f"obstacles[0]: {hint}" in out.stderr
+    assert "ScenarioError: 1 problem(s)" in out.stderr  # the loader's error, not another
 
 
 pymap3d = pytest.importorskip("pymap3d", reason='the geo extra: pip install "ctrsim[geo]"')
@@ -212,6 +213,10 @@ BOWTIE = [_lonlat_ring([(10, 10), (50, 50), (50, 10), (10, 50)])]
          r"position 2 = \[8.6, 97.5\] is no \[lon, lat\]"),
         (FILE, _one("Polygon", [[[8.5, 47.4], [8.6, 47.4], [8.6, 47.5], [8.5, 47.5]]]),
          r"a ring must end at its first position"),
+        (FILE, _one("Polygon", [[["8.5", 47.4], [8.6, 47.4], [8.6, 47.5], ["8.5", 47.4]]]),
+         r"every position must be \[lon, lat\] or \[lon, lat, alt\], finite numbers"),
+        ({"corner_geo": [47.4, 8.5], "size": [float("nan"), 10.0]}, None, "finite numbers"),
+        ({"corner_geo": [47.4, 8.5], "size": [True, True]}, None, "finite numbers"),
     ],
 )  # fmt: skip
 def test_bad_geographic_obstacles_are_named(tmp_path, obstacle, features, message) -> None:
@@ -240,3 +245,21 @@ def test_an_unusable_world_reports_its_own_problem_only(key, value) -> None:
     problems = err.value.problems
     assert any(p.startswith("world") for p in problems), problems
     assert not any("obstacles" in p for p in problems), problems
+
+
+def test_a_polygon_too_thin_to_claim_a_cell_is_said(tmp_path) -> None:
+    """A sliver along a grid line reaches less than GEO_SNAP into any cell: a warning."""
+    sliver = _lonlat_ring([(40.0, 40.0), (60.0, 40.0), (60.0, 40.004), (40.0, 40.004)])
+    with pytest.warns(
+        ctrsim.ScenarioWarning, match=r"obstacles\[0\]: the geographic obstacle covers no"
+    ):
+        s = _load(tmp_path, [FILE], _one("Polygon", [sliver]))
+    assert s.obstacles == ()
+
+
+def test_deeply_nested_geojson_is_refused(tmp_path) -> None:
+    (tmp_path / "deep.geojson").write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(
+        ctrsim.ScenarioError, match=r"obstacles\[0\].geojson: cannot read .*Recursion"
+    ):
+        _load(tmp_path, [{"geojson": "deep.geojson"}])

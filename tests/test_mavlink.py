@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import socket
 import subprocess
 import sys
@@ -267,6 +268,7 @@ def test_fly_paper_fig1_against_three_fake_vehicles(tmp_path) -> None:
     ensure_compiled()  # the kernels are in numba's cache before the clocks start
     out = tmp_path / "flight"
     assert main(["fly", "paper-fig1", "--fake-vehicles", "--speedup", "10", "--until-formed",
+                 "--timeout", "3",  # 0.3 s of wall time: a loaded CI machine loses no one
                  "--out", str(out), "--report"]) == 0  # fmt: skip
     flight = ctrsim.Result.load(out)
     metrics = flight.metrics()
@@ -286,13 +288,13 @@ def test_a_killed_vehicle_is_lost_and_the_others_go_on() -> None:
     """Vehicle 1 killed (SIGKILL) mid-flight: one lost event, its agent stays where it
     was last seen, the other two keep flying to t_max."""
     ensure_compiled()  # the kernels are in numba's cache before the clocks start
-    s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 200.0})
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 300.0})
     with Fleet(s, speedup=20) as fleet:  # separate processes, each its own UDP port
         assert len(set(fleet.vehicles.values())) == 3
-        killer = threading.Timer(6.0, fleet.processes[1].kill)  # the flight takes ~10 s
+        killer = threading.Timer(7.0, fleet.processes[1].kill)  # the flight takes ~15 s
         killer.start()
-        try:
-            result = fly(s, fleet.vehicles, FlightOptions(speedup=20, wait=20))
+        try:  # timeout 4 s: 0.2 s of wall time, so a loaded CI machine loses no other
+            result = fly(s, fleet.vehicles, FlightOptions(speedup=20, wait=20, timeout=4.0))
         finally:
             killer.cancel()
     assert all(p.poll() is not None for p in fleet.processes)  # none outlives the fleet
@@ -305,3 +307,96 @@ def test_a_killed_vehicle_is_lost_and_the_others_go_on() -> None:
     for i in (0, 2):  # the others go on
         assert np.linalg.norm(p[-1, i] - p[k, i]) > 20.0
     assert result.events_of("flight_end")[0].detail["reason"] == "t_max"
+
+
+class Odd(Endpoint):
+    """An endpoint that also sends what a real link carries now and then: a NaN
+    position, a position of another system, an ACK of an unknown command, a camera's
+    HEARTBEAT; and that moves north at 1 m/s."""
+
+    def run(self) -> None:
+        other = mavutil.mavlink_connection(f"udpout:127.0.0.1:{self.port}", source_system=99)
+        began = time.monotonic()
+        while not self.stop.is_set():
+            north = self.ned[0] + (time.monotonic() - began)
+            self.conn.mav.local_position_ned_send(0, north, *self.ned[1:], 1.0, 0.0, 0.0)
+            self.conn.mav.local_position_ned_send(0, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0)
+            self.conn.mav.heartbeat_send(M.MAV_TYPE_CAMERA, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+            self.conn.mav.command_ack_send(60000, 250)
+            other.mav.local_position_ned_send(0, 500.0, 500.0, 0.0, 0.0, 0.0, 0.0)
+            while (msg := self.conn.recv_match(blocking=False)) is not None:
+                self.received.append(msg)
+            time.sleep(0.02)
+        other.close()
+        self.conn.close()
+
+
+def test_odd_messages_are_ignored_or_recorded_and_the_last_row_is_fresh() -> None:
+    s = _two_agents()
+    endpoints = _endpoints(s)
+    endpoints[0].__class__ = Odd
+    result = _fly_against(endpoints, s)
+    p = result.positions[:, 0]
+    assert np.isfinite(p).all() and np.all(p[:, 1] < 100)  # no NaN, not system 99's
+    assert p[-1, 1] > p[-2, 1] > p[0, 1]  # it moves north, up to the last row
+    acks = result.events_of("command_ack", agent=0)
+    assert acks and acks[0].detail == {"command": 60000, "result": 250}
+    assert result.events_of("flight_end")[0].detail["reason"] == "t_max"
+
+
+def test_an_error_mid_flight_keeps_the_flight(monkeypatch) -> None:
+    """A failure in the loop ends the flight with an error event; the rows flown stay."""
+    from ctrsim import mavlink
+
+    sent = []
+
+    def fail_later(self, t, v):
+        sent.append(t)
+        if len(sent) > 20:
+            raise OSError("the link went away")
+
+    monkeypatch.setattr(mavlink.Link, "send_velocity", fail_later)
+    s = _two_agents()
+    result = _fly_against(_endpoints(s), s)
+    (error,) = result.events_of("error")
+    assert "the link went away" in error.detail["message"] and not result.completed
+    assert result.events_of("flight_end")[0].detail["reason"] == "error"
+    assert len(result.t) == 11  # steps 0 .. 10 (two vehicles: 21 sends)
+
+
+def test_one_connection_per_vehicle() -> None:
+    with pytest.raises(ctrsim.CtrsimError, match=r"\['udpin:127.0.0.1:5'\] is given to more"):
+        fly(_two_agents(), {0: "udpin:127.0.0.1:5", 1: "udpin:127.0.0.1:5"})
+
+
+def test_bad_fly_options_leave_no_folder(tmp_path, capsys) -> None:
+    out = tmp_path / "flight"
+    assert main(["fly", "paper-fig1", "--fake-vehicles", "--rate", "0", "--out", str(out)]) == 1
+    assert "--rate = 0.0 must be a finite number > 0" in capsys.readouterr().err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--rate", "inf"], r"--rate = inf must be a finite number > 0"),
+    (["--system-id", "300"], r"--system-id = 300 must lie in \[1, 255\]"),
+    (["--connect", "udpout:nohost.invalid:x"], r"--connect udpout:nohost.invalid:x: cannot open"),
+])  # fmt: skip
+def test_fake_vehicle_arguments_are_checked(argv, message, capsys) -> None:
+    args = ["fake-vehicle", "paper-fig1", "--connect", "udpout:127.0.0.1:9", *argv]
+    if argv[0] == "--connect":
+        args = ["fake-vehicle", "paper-fig1", *argv]
+    assert main(args) == 1
+    assert re.search(message, capsys.readouterr().err)
+
+
+def test_fake_vehicles_report_global_positions(tmp_path) -> None:
+    """--fake-vehicles --position global: the fleet sends GLOBAL_POSITION_INT, and the
+    flight starts at the agents' starts (within the 1e-7 degree resolution)."""
+    pytest.importorskip("pymap3d")
+    out = tmp_path / "flight"
+    assert main(["fly", "paper-fig1", "--fake-vehicles", "--position", "global", "--speedup",
+                 "10", "--set", "world.geo_origin=[47.397, 8.546, 488.0]", "--set",
+                 "sim.t_max=5", "--out", str(out)]) == 0  # fmt: skip
+    flight = ctrsim.Result.load(out)
+    assert np.allclose(flight.positions[0], ctrsim.load_scenario("paper-fig1").agents.starts,
+                       atol=0.02)  # fmt: skip

@@ -4,6 +4,7 @@ small MAVLink vehicle to fly it against (the mavlink extra)."""
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -23,7 +24,7 @@ def _vehicle(text: str) -> tuple[int, str]:
 def cmd_fly(args: argparse.Namespace) -> int:
     """ctrsim fly: fly a scenario with MAVLink vehicles and write the run folder."""
     from .cli_output import EXIT_FAILED, EXIT_INTERRUPTED, writable, write_run
-    from .mavlink import FlightOptions, fly, mavutil
+    from .mavlink import FlightOptions, mavutil
     from .scenario import load_scenario, with_overrides
     from .terminal import folder_name, parse_set
 
@@ -41,22 +42,39 @@ def cmd_fly(args: argparse.Namespace) -> int:
     options = FlightOptions(rate=args.rate, timeout=args.timeout, speedup=args.speedup,
                             position=args.position, arm=args.arm, mode=args.mode,
                             wait=args.wait, until_formed=args.until_formed)  # fmt: skip
+    if options.problems():  # before a folder is made or a process started
+        raise ValueError("; ".join(options.problems()))
     out = Path(args.out) if args.out else Path("flights") / folder_name(scenario.name)
+    made = not out.exists()
     if not writable(out):
         return EXIT_FAILED
-    if args.fake_vehicles:
-        from .fake_vehicle import Fleet
-
-        with Fleet(scenario, args.speedup) as fleet:
-            result = fly(scenario, fleet.vehicles, options)
-    else:
-        result = fly(scenario, vehicles, options)
+    try:
+        result = _fly(scenario, vehicles, options, args.fake_vehicles)
+    except BaseException as exc:
+        if made and not any(out.iterdir()):  # nothing flown: no empty folder left behind
+            out.rmdir()
+        if isinstance(exc, KeyboardInterrupt):  # (in flight, Ctrl-C ends the flight)
+            print("ctrsim fly: interrupted before the flight started", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        raise
     code = write_run(result, out, report=args.report)
     for e in result.events_of("lost"):
         print(f"vehicle {e.agent} lost at t = {e.time:g} s ({e.detail['connection']})")
     (end,) = result.events_of("flight_end")
     print(f"flight ended      {end.detail['reason']} at t = {end.time:g} s")
     return EXIT_INTERRUPTED if end.detail["reason"] == "interrupted" else code
+
+
+def _fly(scenario, vehicles: dict[int, str], options, fake_vehicles: bool):
+    """fly() with the given vehicles, or with a Fleet of fake ones."""
+    from .mavlink import fly
+
+    if not fake_vehicles:
+        return fly(scenario, vehicles, options)
+    from .fake_vehicle import Fleet
+
+    with Fleet(scenario, options.speedup, global_position=options.position == "global") as fleet:
+        return fly(scenario, fleet.vehicles, options)
 
 
 def cmd_fake_vehicle(args: argparse.Namespace) -> int:

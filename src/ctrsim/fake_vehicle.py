@@ -62,16 +62,22 @@ class FakeVehicle:
         if not 0 <= agent < s.n_agents:
             raise ValueError(f"--agent = {agent}: {s.name} has agents 0 .. {s.n_agents - 1}")
         self.s, self.agent = s, agent
-        self.options = options or FakeOptions()
-        if not self.options.rate > 0 or not self.options.speedup > 0:
-            raise ValueError(f"--rate = {self.options.rate:g} and --speedup = "
-                             f"{self.options.speedup:g} must be > 0")  # fmt: skip
-        if self.options.global_position and s.world.geo_origin is None:
+        self.options = o = options or FakeOptions()
+        for key, v in (("rate", o.rate), ("speedup", o.speedup),
+                       ("setpoint-timeout", o.setpoint_timeout)):  # fmt: skip
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"--{key} = {v!r} must be a finite number > 0")
+        if not 1 <= o.system_id <= 255:
+            raise ValueError(f"--system-id = {o.system_id} must lie in [1, 255] (MAVLink)")
+        if o.global_position and s.world.geo_origin is None:
             raise ValueError(f"--global: {s.name} has no world.geo_origin")
         mu = mavutil()
         self.mav = mu.mavlink
-        self.conn = mu.mavlink_connection(connect, source_system=self.options.system_id,
-                                          source_component=1)  # fmt: skip
+        try:
+            self.conn = mu.mavlink_connection(connect, source_system=o.system_id,
+                                              source_component=1)  # fmt: skip
+        except Exception as exc:  # pymavlink raises what the socket or device raised
+            raise ValueError(f"--connect {connect}: cannot open ({exc})") from None
         self.p = np.zeros(3)
         self.p[: s.dim] = s.start_positions[agent]
         self.v = np.zeros(3)
@@ -197,8 +203,10 @@ class Fleet:
 
     END_WAIT = 5.0
 
-    def __init__(self, scenario: Scenario, speedup: float = 1.0, model: str | None = None) -> None:
+    def __init__(self, scenario: Scenario, speedup: float = 1.0, model: str | None = None,
+                 global_position: bool = False) -> None:  # fmt: skip
         self.s, self.speedup, self.model = scenario, speedup, model
+        self.global_position = global_position  # GLOBAL_POSITION_INT as well
         self.vehicles: dict[int, str] = {}
         self.processes: list[subprocess.Popen] = []
 
@@ -228,6 +236,8 @@ class Fleet:
                 "--system-id", str(agent + 1)]  # fmt: skip
         if self.model is not None:
             argv += ["--model", self.model]
+        if self.global_position:
+            argv.append("--global")
         code = (f"from ctrsim.processes import end_with_parent; end_with_parent({os.getpid()})\n"
                 f"from ctrsim.cli import main; raise SystemExit(main({argv!r}))")  # fmt: skip
         return subprocess.Popen([sys.executable, "-c", code])

@@ -117,24 +117,35 @@ class Link:
             if self.position is not None and source[0] != self.target[0]:
                 continue
             kind = msg.get_type()
-            if kind == wanted:
-                self._position(msg)
+            if kind == wanted and self._position(msg):
                 self.target = source
                 self.seen = time.monotonic()
-            elif kind == "HEARTBEAT" and self.position is not None:
+            elif (
+                kind == "HEARTBEAT"
+                and self.position is not None
+                and msg.autopilot != (mavutil().mavlink.MAV_AUTOPILOT_INVALID)
+            ):  # the autopilot's, not a camera's or a companion computer's
                 self.heartbeat = msg
             elif kind == "COMMAND_ACK":
                 self.acks.append(msg)
 
-    def _position(self, msg: Any) -> None:
-        """The position and velocity of a LOCAL_POSITION_NED or GLOBAL_POSITION_INT."""
+    def _position(self, msg: Any) -> bool:
+        """Take the position and velocity of a LOCAL_POSITION_NED or GLOBAL_POSITION_INT;
+        False (nothing taken) for one that is no position: not finite, or lat = lon = 0
+        (ArduPilot's before a GPS fix)."""
         if msg.get_type() == "LOCAL_POSITION_NED":  # NED to ENU (SPEC R23)
-            self.position = ned(np.array([msg.x, msg.y, msg.z]))
-            self.velocity = ned(np.array([msg.vx, msg.vy, msg.vz]))
-            return
-        e, n, u = local(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3, self.origin)
-        self.position = np.array([float(e), float(n), float(u)])
-        self.velocity = ned(np.array([msg.vx, msg.vy, msg.vz]) * 0.01)  # cm/s NED
+            p = ned(np.array([msg.x, msg.y, msg.z]))
+            v = ned(np.array([msg.vx, msg.vy, msg.vz]))
+        elif msg.lat == 0 and msg.lon == 0:
+            return False
+        else:  # 1e-7 degrees, mm above mean sea level (see the README on the datum)
+            e, n, u = local(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3, self.origin)
+            p = np.array([float(e), float(n), float(u)])
+            v = ned(np.array([msg.vx, msg.vy, msg.vz]) * 0.01)  # cm/s
+        if not (np.isfinite(p).all() and np.isfinite(v).all()):
+            return False
+        self.position, self.velocity = p, v
+        return True
 
     def age(self, now: float) -> float:
         """Seconds (vehicle time) since the last position."""
@@ -185,6 +196,10 @@ def _open(s: Scenario, vehicles: Mapping[int, str], options: FlightOptions) -> d
         raise CtrsimError(f"{s.name} has agents 0 .. {n - 1}, each needs its --vehicle I=CONN"
                           + (f"; no vehicle for {missing}" if missing else "")
                           + (f"; no agent {unknown}" if unknown else ""))  # fmt: skip
+    shared = sorted({a for a in vehicles.values() if list(vehicles.values()).count(a) > 1})
+    if shared:
+        raise CtrsimError(f"--vehicle: each vehicle needs its own connection; {shared} is "
+                          "given to more than one agent")  # fmt: skip
     origin = s.world.geo_origin
     if options.position == "global" and origin is None:
         raise CtrsimError(f"--position global: {s.name} has no world.geo_origin to place "
@@ -268,9 +283,13 @@ class _Flight:
         for link in self._active():
             link.poll()
             for ack in link.acks:
+                command, result = (
+                    names["MAV_CMD"].get(ack.command),
+                    names["MAV_RESULT"].get(ack.result),
+                )
                 self.events.append(Event(t, link.agent, "command_ack", {
-                    "command": names["MAV_CMD"][ack.command].name,
-                    "result": names["MAV_RESULT"][ack.result].name}))  # fmt: skip
+                    "command": command.name if command else ack.command,
+                    "result": result.name if result else ack.result}))  # fmt: skip
             link.acks.clear()
             if link.age(now) > self.options.timeout:
                 link.lost = True
@@ -342,8 +361,14 @@ class _Flight:
                     due = time.monotonic()
         except KeyboardInterrupt:
             reason = "interrupted"
-        if not self.sim.paused and reason != "formed":
-            self._place()  # the last row: the last reports
+        except Exception as exc:  # the flight so far is kept, the error recorded
+            reason = "error"
+            if not self.sim.done:  # (an error inside a step is recorded by the run)
+                self.events.append(Event(self.sim.t, -1, "error", {"message": repr(exc)}))
+        if not (self.sim.done or self.sim.paused or reason in ("formed", "error")):
+            for link in self._active():  # the last row: the last reports
+                link.poll()
+            self._place()
         self.events.append(Event(self.sim.t, -1, "flight_end", {"reason": reason}))
         result = self.sim.result()
         result.events = sorted(result.events + self.events, key=lambda e: e.time)

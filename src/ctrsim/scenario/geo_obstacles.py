@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import CtrsimError
+from ..errors import CtrsimError, ScenarioWarning
 from ..extras import require
 from .model import OBSTACLE_KINDS, World
 
@@ -111,18 +112,23 @@ def rectangles(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
     return sorted(out)
 
 
+def _is_number(v: Any) -> bool:
+    """A finite JSON or TOML number (not a bool, not a string)."""
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
 def _positions(coords: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
     """A GeoJSON ring's positions [lon, lat(, alt)] as (lat, lon) arrays, checked."""
     if not isinstance(coords, list) or len(coords) < 4:
         raise CtrsimError(f"{where}: a ring must be an array of at least 4 positions")
-    try:
-        lonlat = np.array([[float(p[0]), float(p[1])] for p in coords], float)
-    except (TypeError, ValueError, IndexError, KeyError):
-        raise CtrsimError(f"{where}: every position must be [lon, lat] or [lon, lat, alt] "
-                          "numbers") from None  # fmt: skip
+    if not all(isinstance(p, list) and 2 <= len(p) <= 3 and all(map(_is_number, p))
+               for p in coords):  # fmt: skip
+        raise CtrsimError(f"{where}: every position must be [lon, lat] or [lon, lat, alt], "
+                          "finite numbers")  # fmt: skip
+    lonlat = np.array([[p[0], p[1]] for p in coords], float)
     lon, lat = lonlat[:, 0], lonlat[:, 1]
-    if not np.all(np.isfinite(lonlat)) or np.any(np.abs(lat) > 90) or np.any(np.abs(lon) > 180):
-        k = int(np.argmax(~np.isfinite(lonlat).all(1) | (np.abs(lat) > 90) | (np.abs(lon) > 180)))
+    if np.any(np.abs(lat) > 90) or np.any(np.abs(lon) > 180):
+        k = int(np.argmax((np.abs(lat) > 90) | (np.abs(lon) > 180)))
         raise CtrsimError(f"{where}: position {k} = [{lon[k]:g}, {lat[k]:g}] is no [lon, lat] "
                           "with lon in [-180, 180] and lat in [-90, 90] degrees")  # fmt: skip
     if not np.array_equal(lonlat[0], lonlat[-1]):
@@ -172,9 +178,9 @@ def _shapes(grid: _Grid, raw: dict[str, Any], where: str, base: Path) -> list[tu
     if "corner_geo" in raw:
         corner, size = raw["corner_geo"], raw.get("size")
         ok = isinstance(corner, list) and len(corner) == 2 and isinstance(size, list)
-        if not ok or len(size) != 2 or not all(isinstance(v, int | float) for v in corner + size):
+        if not ok or len(size) != 2 or not all(_is_number(v) for v in corner + size):
             raise CtrsimError(f"{where}: corner_geo = [lat, lon] (degrees) needs size = "
-                              "[east, north] (m)")  # fmt: skip
+                              "[east, north] (m), finite numbers")  # fmt: skip
         if not (-90 <= corner[0] <= 90 and -180 <= corner[1] <= 180) or min(size) <= 0:
             raise CtrsimError(f"{where}: corner_geo = {corner} must be [lat, lon] in "
                               f"[-90, 90] x [-180, 180] and size = {size} > 0")  # fmt: skip
@@ -186,8 +192,8 @@ def _shapes(grid: _Grid, raw: dict[str, Any], where: str, base: Path) -> list[tu
     path = path if path.is_absolute() else base / path
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CtrsimError(f"{where}.geojson: cannot read {path} ({exc})") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise CtrsimError(f"{where}.geojson: cannot read {path} ({exc!r})") from None
     shapes = []
     for at, geometry, own in _features(data, f"{where} ({path.name})", kind):
         polygons = (geometry.get("coordinates") if geometry["type"] == "MultiPolygon"
@@ -217,6 +223,10 @@ def expand(raw_obstacles: list[Any], world: World | None, base: Path, problems: 
                 said = str(exc)
                 problems.append(said if said.startswith(where) else f"{where}: {said}")
                 continue
+            if not tables:
+                warnings.warn(f"{where}: the geographic obstacle covers no grid cell (a "
+                              f"polygon must reach {GEO_SNAP} m into a cell to claim it)",
+                              ScenarioWarning, stacklevel=4)  # fmt: skip
             out += [(f"{where} rectangle {m}", t) for m, t in enumerate(tables)]
     return out
 
