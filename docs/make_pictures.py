@@ -1,5 +1,6 @@
-"""Regenerate the README's pictures in docs/ from the built-in scenarios (and, with
---sweeps, the two sweep reports), so every picture is what the current code draws.
+"""Regenerate the README's pictures in docs/ from the built-in scenarios and
+docs/on-the-map (which needs the geo extra), and with --sweeps the sweep reports, so
+every picture is what the current code draws.
 
 Run on demand: python docs/make_pictures.py [--sweeps] [--workers N]. The report's
 screenshot needs the browser extra and /usr/bin/chromium; without them it is skipped
@@ -21,13 +22,14 @@ from ctrsim.viz.plot import save_figures
 from ctrsim.viz.report import write_report
 
 DOCS = Path(__file__).resolve().parent
-RUNS = {  # picture name: (built-in, overrides)
+RUNS = {  # picture name: (built-in or scenario file, overrides)
     "paper-fig1": ("paper-fig1", {}),
     "paper-fig2": ("paper-fig2", {}),
     "pocket-none": ("pocket", {}),
     "pocket-static": ("pocket", {"sim.memory": "static"}),
     "ring-6": ("ring-6", {}),
     "paper-fig3": ("paper-fig3", {}),
+    "on-the-map": (str(DOCS / "on-the-map" / "on-the-map.toml"), {}),
 }
 
 

@@ -263,3 +263,27 @@ def test_deeply_nested_geojson_is_refused(tmp_path) -> None:
         ctrsim.ScenarioError, match=r"obstacles\[0\].geojson: cannot read .*Recursion"
     ):
         _load(tmp_path, [{"geojson": "deep.geojson"}])
+
+
+EXAMPLE = Path(__file__).parent.parent / "docs" / "on-the-map" / "on-the-map.toml"
+
+
+def test_the_example_on_the_map_reads_as_the_readme_says() -> None:
+    """docs/on-the-map: corner_geo gives paper-fig1's rectangles exactly, the GeoJSON
+    file a no-fly zone of many rectangles whose drawn outline is the union's boundary."""
+    import shapely
+
+    from ctrsim.viz.style import no_fly_outline
+
+    s = ctrsim.load_scenario(EXAMPLE)
+    fig1 = ctrsim.load_scenario("paper-fig1")
+    assert s.obstacles[:2] == fig1.obstacles[:2] and s.obstacles[-1] == fig1.obstacles[-1]
+    no_fly = [o for o in s.obstacles if o.kind == "no-fly"]
+    assert len(no_fly) > 5 and len(s.obstacles) == 3 + len(no_fly)
+    outline = no_fly_outline(s)
+    drawn = float(np.sum(np.linalg.norm(outline[:, 1] - outline[:, 0], axis=1)))
+    union = shapely.union_all([shapely.box(o.corner[0], o.corner[1], o.corner[0] + o.size[0],
+                                           o.corner[1] + o.size[1]) for o in no_fly])  # fmt: skip
+    assert drawn == pytest.approx(union.boundary.length)
+    one = no_fly_outline(fig1)  # paper-fig1's no-fly zone: one 50 x 15 m rectangle
+    assert float(np.sum(np.linalg.norm(one[:, 1] - one[:, 0], axis=1))) == 2 * (50 + 15)

@@ -15,7 +15,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..progress import show_progress
-from .style import FADED, NO_FLY_STYLE, agent_colour, draw_wind, title_name
+from .style import (
+    FADED,
+    NO_FLY_EDGE,
+    NO_FLY_STYLE,
+    agent_colour,
+    draw_wind,
+    no_fly_outline,
+    title_name,
+)
 from .writers import GifWriter, Mp4Writer, ffmpeg
 
 if TYPE_CHECKING:
@@ -90,6 +98,7 @@ class _Frames:
         for o in s.obstacles:
             style = NO_FLY_STYLE if o.kind == "no-fly" else {"facecolor": "black"}
             ax.add_patch(Rectangle(o.corner, *o.size, alpha=alpha, **style))
+        ax.add_collection(LineCollection(no_fly_outline(s), colors=NO_FLY_EDGE, alpha=alpha))
         self.agent, self.map, self.maps = agent, None, None
         if agent is not None:
             (nx, ny), res = s.world.shape, s.world.resolution

@@ -10,10 +10,12 @@ import numpy as np
 
 from .style import (
     MAX_PATH_POINTS,
+    NO_FLY_EDGE,
     NO_FLY_STYLE,
     agent_style,
     draw_wind,
     drawn_rows,
+    no_fly_outline,
     title_name,
 )
 
@@ -31,6 +33,7 @@ def _ordinal(k: int) -> str:
 
 def _draw_obstacles(ax, s: Scenario) -> None:
     """Each obstacle's gray margin (inflated by rho), then the obstacle or no-fly zone."""
+    from matplotlib.collections import LineCollection
     from matplotlib.patches import Rectangle
 
     rho = s.agents.rho
@@ -49,17 +52,15 @@ def _draw_obstacles(ax, s: Scenario) -> None:
             )
         )
         labelled.add("margin")
-        if o.kind == "no-fly":
-            style = {**NO_FLY_STYLE, "linewidth": 1.2}
-        else:
-            style = {"facecolor": "black", "edgecolor": "black"}
+        style = NO_FLY_STYLE if o.kind == "no-fly" else {"facecolor": "black", "edgecolor": "black"}
+        ax.add_patch(Rectangle(o.corner, *o.size, zorder=2, **style))
         label = "no-fly zone" if o.kind == "no-fly" else "obstacle"
-        ax.add_patch(
-            Rectangle(
-                o.corner, *o.size, zorder=2, label=None if label in labelled else label, **style
-            )
-        )
-        labelled.add(label)
+        if label not in labelled:  # the legend's swatch, with the no-fly zones' outline
+            swatch = {**style, "edgecolor": NO_FLY_EDGE} if o.kind == "no-fly" else style
+            ax.add_patch(Rectangle(o.corner, 0, 0, label=label, linewidth=1.2, **swatch))
+            labelled.add(label)
+    ax.add_collection(LineCollection(no_fly_outline(s), colors=NO_FLY_EDGE, linewidths=1.2,
+                                     zorder=2.1))  # fmt: skip
 
 
 def _draw_paths(ax, result: Result) -> None:

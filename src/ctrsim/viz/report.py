@@ -21,7 +21,7 @@ import numpy as np
 
 from ..result import Event, Result
 from .series import kinds_of, series_figure
-from .style import FADED, agent_colour
+from .style import FADED, agent_colour, no_fly_outline
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -133,6 +133,7 @@ def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
         "origin": list(s.world.origin),
         "size": list(s.world.size),
         "obstacles": [[*o.corner, *o.size, o.kind] for o in s.obstacles],
+        "no_fly_outline": no_fly_outline(s).tolist(),
         "rho": s.agents.rho,
         "target": list(s.target.position),
         "radius": s.formation.radius,

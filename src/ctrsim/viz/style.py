@@ -3,9 +3,14 @@ and the scenario name as a figure shows it."""
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..terminal import printable
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
 
 MAX_TITLE_NAME = 60  # characters of a scenario name a figure's title shows
 MAX_PATH_POINTS = 20_000  # samples of an agent's path a figure draws
@@ -14,7 +19,30 @@ FADED = 0.2  # the true scene's opacity under an agent's own map (animation and 
 AGENT_COLOURS = ("tab:blue", "tab:green", "tab:red", "tab:purple", "tab:orange", "tab:brown",
                  "tab:pink", "tab:olive", "tab:cyan", "tab:gray")  # fmt: skip
 LINE_STYLES = ("-", "--", ":", "-.")
-NO_FLY_STYLE = {"facecolor": "0.15", "hatch": "xx", "edgecolor": "tab:red"}  # a Rectangle's
+# a no-fly rectangle's face (no edge: adjacent ones, as a rasterised polygon gives, merge)
+# and the outline drawn around the union of them (no_fly_outline)
+NO_FLY_STYLE = {"facecolor": "0.15", "hatch": "xx", "edgecolor": "none"}
+NO_FLY_EDGE = "tab:red"
+
+
+def no_fly_outline(s: Scenario) -> np.ndarray:
+    """The boundary of the union of s's no-fly zones, as segments (m, 2, 2) in m: the
+    cell edges between a no-fly cell and any other, so a zone rasterised from a polygon
+    into many rectangles is outlined once."""
+    nx, ny = s.world.shape
+    res, (x0, y0) = s.world.resolution, s.world.origin
+    mask = np.zeros((nx + 2, ny + 2), bool)  # a frame of free cells around the grid
+    for o in s.obstacles:
+        if o.kind == "no-fly":
+            i, j = round((o.corner[0] - x0) / res) + 1, round((o.corner[1] - y0) / res) + 1
+            mask[i : i + round(o.size[0] / res), j : j + round(o.size[1] / res)] = True
+    i, j = np.nonzero(mask[1:] != mask[:-1])  # the edge x = x0 + i res, y in cell j - 1
+    vertical = np.stack([np.column_stack([x0 + i * res, y0 + (j - 1) * res]),
+                         np.column_stack([x0 + i * res, y0 + j * res])], axis=1)  # fmt: skip
+    i, j = np.nonzero(mask[:, 1:] != mask[:, :-1])  # the edge y = y0 + j res, x in cell i - 1
+    horizontal = np.stack([np.column_stack([x0 + (i - 1) * res, y0 + j * res]),
+                           np.column_stack([x0 + i * res, y0 + j * res])], axis=1)  # fmt: skip
+    return np.concatenate([vertical, horizontal]).astype(float)
 
 
 def agent_colour(i: int) -> str:
