@@ -261,7 +261,7 @@ def test_the_fake_fixed_wing_turns_within_its_limit() -> None:
 
 
 @pytest.mark.slow
-def test_fly_paper_fig1_against_three_fake_vehicles(tmp_path) -> None:
+def test_fly_paper_fig1_against_three_fake_vehicles(tmp_path, capsys) -> None:
     """ctrsim fly paper-fig1 --fake-vehicles: three fake vehicles at 10x real time, formation
     with the ranks ctrsim run gives, no step inside an obstacle, and a run folder that
     every plot and the report read (its maps replayed from the reported positions)."""
@@ -270,6 +270,7 @@ def test_fly_paper_fig1_against_three_fake_vehicles(tmp_path) -> None:
     assert main(["fly", "paper-fig1", "--fake-vehicles", "--speedup", "10", "--until-formed",
                  "--timeout", "3",  # 0.3 s of wall time: a loaded CI machine loses no one
                  "--out", str(out), "--report"]) == 0  # fmt: skip
+    assert re.search(r"time +\d+ steps, [\d.]+ s flown", capsys.readouterr().out)
     flight = ctrsim.Result.load(out)
     metrics = flight.metrics()
     simulated = ctrsim.simulate(ctrsim.load_scenario("paper-fig1"))
@@ -278,7 +279,8 @@ def test_fly_paper_fig1_against_three_fake_vehicles(tmp_path) -> None:
     assert metrics["steps_inside_obstacle"] == 0
     assert not flight.events_of("lost")
     assert flight.events_of("flight_end")[0].detail["reason"] == "formed"
-    assert (out / "report.html").is_file() and (out / "trajectory.png").is_file()
+    assert "<h1>ctrsim fly: paper-fig1</h1>" in (out / "report.html").read_text()
+    assert (out / "trajectory.png").is_file()
     layer = map_layer(flight, np.arange(0, len(flight.t), 50))
     assert layer["note"] == "" and all(len(a["codes"]) > 0 for a in layer["agents"])
 

@@ -86,7 +86,8 @@ def verdicts(result: Result, metrics: dict[str, Any] | None = None) -> list[tupl
                      f"{m['deadlocks']} deadlocks"),
         ("ranks", ", ".join(f"agent {i}: {r or 'never entered'}"
                             for i, r in enumerate(m["ranks"]))),
-        ("time", f"{m['steps']} steps, {m['sim_time']:g} s simulated, "
+        ("time", f"{m['steps']} steps, {m['sim_time']:g} s "
+                 f"{'flown' if result.events_of('flight') else 'simulated'}, "
                  f"{m['wall_time']:.2f} s wall"),
     ]  # fmt: skip
     return lines

@@ -264,6 +264,7 @@ def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
         template,
         {
             "TITLE": html.escape(f"ctrsim report: {s.name}"),
+            "KIND": "fly" if result.events_of("flight") else "run",  # ctrsim fly's folder
             "NAME": html.escape(s.name),
             "DESCRIPTION": html.escape(s.description),
             "SUMMARY": html.escape(
