@@ -42,7 +42,7 @@ def test_without_the_extra_a_geographic_obstacle_says_how_to_install_it(tmp_path
     code = ("import sys; sys.modules['shapely'] = None\n"
             f"import ctrsim; ctrsim.load_scenario({str(path)!r})")  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    hint = 'obstacles in geographic coordinates needs the geo extra: pip install "ctrsim[geo]"'
+    hint = 'an obstacle in geographic coordinates needs the geo extra: pip install "ctrsim[geo]"'
     assert f"obstacles[0]: {hint}" in out.stderr
     assert "ScenarioError: 1 problem(s)" in out.stderr  # the loader's error, not another
 

@@ -54,7 +54,7 @@ def corners(o: Any) -> np.ndarray:
 
 def pymap3d() -> Any:
     """The pymap3d module, or the install hint."""
-    return require("pymap3d", "geo", "geographic coordinates")
+    return require("pymap3d", "geo", "converting geographic coordinates")
 
 
 def origin_of(s: Scenario, origin: tuple[float, float, float] | None = None

@@ -31,6 +31,7 @@ GEO_SNAP = 0.01
 GEO_KEYS = ("corner_geo", "geojson")
 CHUNK_CELLS = 65_536  # cells tested against a polygon at once (one shapely box each)
 SKIPPED_KINDS = ("target", "formation circle", "path")  # ctrsim export's other features
+PURPOSE = "an obstacle in geographic coordinates"  # what needs the geo extra
 
 
 def is_geographic(raw: Any) -> bool:
@@ -52,13 +53,13 @@ class _Grid:
         east, north (m, shape (m, 2))."""
         from ..geo import local  # ctrsim.geo reads scenarios: imported once they are
 
-        require("pymap3d", "geo", "obstacles in geographic coordinates")
+        require("pymap3d", "geo", PURPOSE)
         e, n, _ = local(lat, lon, self.geo_origin[2], self.geo_origin)
         return np.column_stack([np.atleast_1d(e), np.atleast_1d(n)])
 
     def cells(self, shape: Any) -> np.ndarray:
         """The (nx, ny) bool mask of the cells whose interior shape overlaps (GEO_SNAP)."""
-        shapely = require("shapely", "geo", "obstacles in geographic coordinates")
+        shapely = require("shapely", "geo", PURPOSE)
         mask = np.zeros((self.nx, self.ny), bool)
         xmin, ymin, xmax, ymax = shape.bounds
         i0 = max(0, math.floor((xmin - self.x0) / self.res))
@@ -138,7 +139,7 @@ def _positions(coords: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _polygon(grid: _Grid, rings: Any, where: str) -> Any:
     """A GeoJSON Polygon's rings as a shapely Polygon in ENU (m), checked for validity."""
-    shapely = require("shapely", "geo", "obstacles in geographic coordinates")
+    shapely = require("shapely", "geo", PURPOSE)
     if not isinstance(rings, list) or not rings:
         raise CtrsimError(f"{where}: a Polygon's coordinates must be an array of rings")
     enu = [grid.enu(*_positions(r, f"{where} ring {k}")) for k, r in enumerate(rings)]
@@ -174,7 +175,7 @@ def _features(data: Any, where: str, kind: str) -> list[tuple[str, Any, str]]:
 def _shapes(grid: _Grid, raw: dict[str, Any], where: str, base: Path) -> list[tuple[Any, str]]:
     """The ENU shapes one geographic [[obstacles]] table gives, each with its kind."""
     kind = raw.get("kind", "obstacle")
-    shapely = require("shapely", "geo", "obstacles in geographic coordinates")
+    shapely = require("shapely", "geo", PURPOSE)
     if "corner_geo" in raw:
         corner, size = raw["corner_geo"], raw.get("size")
         ok = isinstance(corner, list) and len(corner) == 2 and isinstance(size, list)
