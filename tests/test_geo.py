@@ -67,14 +67,17 @@ def test_geojson_is_valid_and_in_lon_lat_order(tmp_path, name) -> None:
     kinds = [f["properties"]["kind"] for f in data["features"]]
     assert data["type"] == "FeatureCollection"
     assert kinds.count("path") == s.n_agents and kinds.count("target") == 1
-    assert sum(k in ("obstacle", "no-fly") for k in kinds) == len(s.obstacles)
+    assert sum(k in ("obstacle", "no-fly") for k in kinds) == len(s.obstacles)  # apart
+    covered = [k for f in data["features"] for k in f["properties"].get("indices", [])]
+    assert sorted(covered) == list(range(len(s.obstacles)))
     for f in data["features"]:
         g = f["geometry"]
         if g["type"] == "Polygon":
             ring = g["coordinates"][0]
             assert ring[0] == ring[-1] and len(ring) >= 4 and _ccw(ring)
         if f["properties"]["kind"] in ("obstacle", "no-fly"):
-            o = s.obstacles[f["properties"]["index"]]
+            (k,) = f["properties"]["indices"]
+            o = s.obstacles[k]
             corners = {(o.corner[0] + dx, o.corner[1] + dy) for dx in (0, o.size[0])
                        for dy in (0, o.size[1])}  # fmt: skip
             back = {tuple(np.round(_enu(*v)[:2], 2)) for v in f["geometry"]["coordinates"][0]}
@@ -153,6 +156,7 @@ def test_qgc_plans_follow_the_path_and_loiter_on_the_circle(tmp_path, name) -> N
         assert _distance_to_polyline(flown, route).max() <= 0.5 + 1e-2
         fences = plan["geoFence"]["polygons"]
         assert len(fences) == len(s.obstacles) and not any(f["inclusion"] for f in fences)
+        assert all(len(f["polygon"]) == 4 for f in fences)  # the obstacles stand apart
         assert plan["rallyPoints"]["points"] == []
 
 

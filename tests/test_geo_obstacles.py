@@ -3,6 +3,7 @@ files, rasterised conservatively to the grid when the scenario is read."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -22,6 +23,7 @@ from ctrsim.scenario.geo_obstacles import rectangles
 from ctrsim.world import obstacle_grid
 
 ORIGIN = [47.397, 8.546, 488.0]
+EXAMPLE = Path(__file__).parent.parent / "docs" / "on-the-map" / "on-the-map.toml"
 
 
 @given(arrays(bool, st.tuples(st.integers(1, 12), st.integers(1, 12))))
@@ -148,17 +150,28 @@ def test_holes_multipolygons_and_feature_kinds(tmp_path) -> None:
     }
 
 
-def test_an_exported_run_reads_back_as_its_obstacles(tmp_path) -> None:
-    """ctrsim export --geojson, then the file as a scenario's obstacles: the same grid
-    (the target, circle and paths are left out; the 8-decimal rounding claims no cell)."""
+@pytest.mark.parametrize("name", ["paper-fig1", "on-the-map"])
+def test_an_exported_run_reads_back_as_its_obstacles(tmp_path, name) -> None:
+    """ctrsim export --geojson, then the file as a scenario's obstacles: the same grid,
+    kind by kind (the target, circle and paths are left out; the 8-decimal rounding
+    claims no cell). on-the-map's no-fly zone, many rectangles, is one polygon."""
+    scenario = str(EXAMPLE) if name == "on-the-map" else name
     run, zones = tmp_path / "run", tmp_path / "zones.geojson"
-    assert main(["run", "paper-fig1", "--out", str(run), "--set", "sim.t_max=5",
+    assert main(["run", scenario, "--out", str(run), "--set", "sim.t_max=5",
                  "--set", f"world.geo_origin={ORIGIN}"]) == 0  # fmt: skip
     assert main(["export", str(run), "--geojson", str(zones)]) == 0
-    first = ctrsim.load_scenario("paper-fig1")
+    first = ctrsim.Result.load(run).scenario
+    polygons = [f for f in json.loads(zones.read_text())["features"]
+                if f["properties"]["kind"] in ("obstacle", "no-fly")]  # fmt: skip
+    assert len(polygons) == 4  # three obstacles and one no-fly zone, each one polygon
     back = _load(tmp_path, [{"geojson": str(zones)}])
-    assert np.array_equal(obstacle_grid(back), obstacle_grid(first))
-    assert sorted(o.kind for o in back.obstacles) == sorted(o.kind for o in first.obstacles)
+    for kind in ("obstacle", "no-fly"):
+        assert np.array_equal(obstacle_grid(_only(back, kind)), obstacle_grid(_only(first, kind)))
+
+
+def _only(s: ctrsim.Scenario, kind: str) -> ctrsim.Scenario:
+    """s with the obstacles of one kind only."""
+    return dataclasses.replace(s, obstacles=tuple(o for o in s.obstacles if o.kind == kind))
 
 
 def test_a_run_folder_keeps_the_rectangles(tmp_path) -> None:
@@ -265,9 +278,6 @@ def test_deeply_nested_geojson_is_refused(tmp_path) -> None:
         _load(tmp_path, [{"geojson": "deep.geojson"}])
 
 
-EXAMPLE = Path(__file__).parent.parent / "docs" / "on-the-map" / "on-the-map.toml"
-
-
 def test_the_example_on_the_map_reads_as_the_readme_says() -> None:
     """docs/on-the-map: corner_geo gives paper-fig1's rectangles exactly, the GeoJSON
     file a no-fly zone of many rectangles whose drawn outline is the union's boundary."""
@@ -287,3 +297,20 @@ def test_the_example_on_the_map_reads_as_the_readme_says() -> None:
     assert drawn == pytest.approx(union.boundary.length)
     one = no_fly_outline(fig1)  # paper-fig1's no-fly zone: one 50 x 15 m rectangle
     assert float(np.sum(np.linalg.norm(one[:, 1] - one[:, 0], axis=1))) == 2 * (50 + 15)
+
+
+def test_a_rasterised_zone_is_one_geofence(tmp_path) -> None:
+    """ctrsim export --qgc of on-the-map: four exclusion polygons, the no-fly zone one of
+    them, its vertices on the grid's corners round the zone's cells (within 1 cm)."""
+    run, plans = tmp_path / "run", tmp_path / "plans"
+    assert main(["run", str(EXAMPLE), "--out", str(run), "--set", "sim.t_max=5"]) == 0
+    assert main(["export", str(run), "--qgc", str(plans)]) == 0
+    s = ctrsim.Result.load(run).scenario
+    fences = json.loads((plans / "agent-0.plan").read_text())["geoFence"]["polygons"]
+    assert len(fences) == 4 and sorted(len(f["polygon"]) for f in fences)[:3] == [4, 4, 4]
+    zone = max(fences, key=lambda f: len(f["polygon"]))["polygon"]
+    lat, lon = np.array(zone).T
+    e, n, _ = pymap3d.geodetic2enu(lat, lon, s.world.geo_origin[2], *s.world.geo_origin)
+    assert np.allclose(e, np.round(e), atol=0.01) and np.allclose(n, np.round(n), atol=0.01)
+    cells = [o for o in s.obstacles if o.kind == "no-fly"]
+    assert min(e) == pytest.approx(min(o.corner[0] for o in cells), abs=0.01)

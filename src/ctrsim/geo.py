@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -20,11 +21,12 @@ from .viz.style import MAX_PATH_POINTS, drawn_rows
 
 __all__ = [
     "CIRCLE_VERTICES",
-    "corners",
+    "Region",
     "degrees",
     "geodetic",
     "local",
     "ned",
+    "regions",
     "run_geojson",
     "write_geojson",
 ]
@@ -45,11 +47,37 @@ def degrees(v: float) -> float:
     return round(float(v), COORDINATE_DECIMALS)
 
 
-def corners(o: Any) -> np.ndarray:
-    """The four corners of an obstacle rectangle (4, 2), m, counter-clockwise from its
-    corner."""
-    (x, y), (w, h) = o.corner, o.size
-    return np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]])
+@dataclass(frozen=True)
+class Region:
+    """A connected part of the union of one kind's obstacle rectangles (m, ENU): its
+    exterior ring (m, 2) counter-clockwise and its holes (k, 2) each, open (no repeated
+    first vertex, no collinear vertex), and the indices of the rectangles it covers."""
+
+    kind: str
+    exterior: np.ndarray
+    holes: tuple[np.ndarray, ...]
+    indices: tuple[int, ...]
+
+
+def regions(s: Scenario) -> list[Region]:
+    """s's obstacles and no-fly zones as the exporters write them: the union of each
+    kind's rectangles split into connected polygons, so a zone given as a polygon (and
+    rasterised into many rectangles) is one polygon again (shapely, the geo extra)."""
+    shapely = require("shapely", "geo", "exporting obstacles")
+    out = []
+    for kind in dict.fromkeys(o.kind for o in s.obstacles):
+        mine = [(k, o) for k, o in enumerate(s.obstacles) if o.kind == kind]
+        boxes = [shapely.box(o.corner[0], o.corner[1], o.corner[0] + o.size[0],
+                             o.corner[1] + o.size[1]) for _, o in mine]  # fmt: skip
+        union = shapely.simplify(shapely.union_all(boxes), 0.0)  # drops collinear vertices
+        for part in shapely.get_parts(union):
+            part = shapely.orient_polygons(part)  # exterior CCW, holes CW
+            covered = tuple(k for (k, _), b in zip(mine, boxes, strict=True)
+                            if shapely.contains(part, shapely.point_on_surface(b)))  # fmt: skip
+            out.append(Region(kind, np.asarray(part.exterior.coords)[:-1],
+                              tuple(np.asarray(r.coords)[:-1] for r in part.interiors),
+                              covered))  # fmt: skip
+    return sorted(out, key=lambda r: r.indices)
 
 
 def pymap3d() -> Any:
@@ -95,10 +123,11 @@ def local(lat: np.ndarray, lon: np.ndarray, alt: np.ndarray | float,
     return np.asarray(e), np.asarray(n), np.asarray(u)
 
 
-def _ring(s: Scenario, xy: np.ndarray, origin) -> list[list[float]]:
-    """A closed counter-clockwise ring of ENU points (m, shape (m, 2)) as [lon, lat]."""
+def _ring(s: Scenario, xy: np.ndarray, origin, hole: bool = False) -> list[list[float]]:
+    """A closed ring of ENU points (m, shape (m, 2)) as [lon, lat]: counter-clockwise,
+    or clockwise for a hole (RFC 7946)."""
     x, y = xy[:, 0], xy[:, 1]
-    if float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)) < 0:  # RFC 7946: CCW exterior
+    if (float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)) < 0) != hole:
         xy = xy[::-1]
     lat, lon, _ = geodetic(s, xy[:, 0], xy[:, 1], 0.0, origin)
     ring = [[degrees(a), degrees(b)] for a, b in zip(lon, lat, strict=True)]
@@ -111,14 +140,15 @@ def _feature(geometry: dict[str, Any], **properties: Any) -> dict[str, Any]:
 
 def run_geojson(result: Result, origin: tuple[float, float, float] | None = None) -> dict:
     """The run as a GeoJSON FeatureCollection in WGS84 [lon, lat(, alt)] order:
-    obstacles and no-fly zones (Polygons), the target (Point), the formation circle
+    obstacles and no-fly zones (Polygons, one per region), the target (Point), the formation circle
     C(p_g, L_g) (a Polygon of CIRCLE_VERTICES vertices), and each agent's flown path (a
     LineString, at most MAX_PATH_POINTS + 1 vertices, with `times` in s per vertex)."""
     s = result.scenario
     features = []
-    for k, o in enumerate(s.obstacles):
-        features.append(_feature({"type": "Polygon", "coordinates": [_ring(s, corners(o), origin)]},
-                                 kind=o.kind, index=k))  # fmt: skip
+    for r in regions(s):
+        rings = [_ring(s, r.exterior, origin)] + [_ring(s, h, origin, hole=True) for h in r.holes]
+        features.append(_feature({"type": "Polygon", "coordinates": rings}, kind=r.kind,
+                                 indices=list(r.indices)))  # fmt: skip
     g = np.asarray(s.target.position, float)
     lat, lon, _ = geodetic(s, g[:1], g[1:2], 0.0, origin)
     point = [degrees(lon[0]), degrees(lat[0])]

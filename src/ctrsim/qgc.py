@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .geo import corners, degrees, geodetic
+from .geo import degrees, geodetic, regions
 from .result import Result
 
 __all__ = ["agent_plan", "simplified", "write_plans"]
@@ -84,8 +84,8 @@ def agent_plan(result: Result, agent: int, tolerance: float = 0.5, altitude: flo
                        [0, 0, -s.formation.radius, None, r(glat[0]), r(glon[0]),
                         round(float(loiter_h), 3)]))  # fmt: skip
     fences = []
-    for o in s.obstacles:
-        c = corners(o)
+    for region in regions(s):  # a fence has no holes: an exterior excludes what it rings
+        c = region.exterior
         clat, clon, _ = geodetic(s, c[:, 0], c[:, 1], 0.0, origin)
         polygon = [[r(a), r(b)] for a, b in zip(clat, clon, strict=True)]
         fences.append({"inclusion": False, "version": 1, "polygon": polygon})
