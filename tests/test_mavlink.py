@@ -313,8 +313,8 @@ def test_a_killed_vehicle_is_lost_and_the_others_go_on() -> None:
 
 class Odd(Endpoint):
     """An endpoint that also sends what a real link carries now and then: a NaN
-    position, a position of another system, an ACK of an unknown command, a camera's
-    HEARTBEAT; and that moves north at 1 m/s."""
+    position, an ACK of an unknown command, a camera's HEARTBEAT, and once the bridge
+    has its position, the position of another system; and that moves north at 1 m/s."""
 
     def run(self) -> None:
         other = mavutil.mavlink_connection(f"udpout:127.0.0.1:{self.port}", source_system=99)
@@ -325,7 +325,8 @@ class Odd(Endpoint):
             self.conn.mav.local_position_ned_send(0, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0)
             self.conn.mav.heartbeat_send(M.MAV_TYPE_CAMERA, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
             self.conn.mav.command_ack_send(60000, 250)
-            other.mav.local_position_ned_send(0, 500.0, 500.0, 0.0, 0.0, 0.0, 0.0)
+            if self.received:  # once the bridge flies (its first position is this one's)
+                other.mav.local_position_ned_send(0, 500.0, 500.0, 0.0, 0.0, 0.0, 0.0)
             while (msg := self.conn.recv_match(blocking=False)) is not None:
                 self.received.append(msg)
             time.sleep(0.02)

@@ -172,23 +172,28 @@ class FakeVehicle:
 
     def run(self, duration: float | None = None) -> None:
         """Fly for duration s of vehicle time (None: until Ctrl-C, which ends quietly),
-        one physics step and position message per 1 / rate s, then close."""
+        then close. The vehicle's clock is the wall clock times speedup, as a vehicle's
+        is: behind it (a busy machine), it takes the physics steps it missed, up to one
+        second's worth, before it sends its position again."""
         dt = 1.0 / self.options.rate
-        period = dt / self.options.speedup
-        due, beat = time.monotonic(), -math.inf
+        most = max(1, round(self.options.rate))  # steps of catching up at a time
+        began, beat = time.monotonic(), -math.inf
         try:
             while duration is None or self.t < duration - 1e-9:
                 self._receive()
-                self._fly(dt)
+                now = (time.monotonic() - began) * self.options.speedup
+                for _ in range(most):
+                    if self.t + dt > now + 1e-9:
+                        break
+                    self._fly(dt)
+                else:  # more than a second behind: the clock slips, not the physics
+                    began = time.monotonic() - self.t / self.options.speedup
                 self._send(heartbeat=self.t - beat >= 1.0)
                 if self.t - beat >= 1.0:
                     beat = self.t
-                due += period
-                delay = due - time.monotonic()
+                delay = began + (self.t + dt) / self.options.speedup - time.monotonic()
                 if delay > 0:
                     time.sleep(delay)
-                else:
-                    due = time.monotonic()
         except KeyboardInterrupt:
             pass
         finally:
