@@ -267,18 +267,22 @@ def test_fly_paper_fig1_against_three_fake_vehicles(tmp_path, capsys) -> None:
     every plot and the report read (its maps replayed from the reported positions)."""
     ensure_compiled()  # the kernels are in numba's cache before the clocks start
     out = tmp_path / "flight"
-    assert main(["fly", "paper-fig1", "--fake-vehicles", "--speedup", "10", "--until-formed",
+    code = main(["fly", "paper-fig1", "--fake-vehicles", "--speedup", "10", "--until-formed",
                  "--timeout", "3",  # 0.3 s of wall time: a loaded CI machine loses no one
-                 "--out", str(out), "--report"]) == 0  # fmt: skip
-    assert re.search(r"time +\d+ steps, [\d.]+ s flown", capsys.readouterr().out)
+                 "--out", str(out), "--report"])  # fmt: skip
+    printed = capsys.readouterr()
+    assert code == 0, printed
+    assert re.search(r"time +\d+ steps, [\d.]+ s flown", printed.out), printed
     flight = ctrsim.Result.load(out)
     metrics = flight.metrics()
     simulated = ctrsim.simulate(ctrsim.load_scenario("paper-fig1"))
-    assert metrics["formation_reached"] and metrics["slot_order_ok"]
-    assert flight.rank.tolist() == simulated.rank.tolist()
-    assert metrics["steps_inside_obstacle"] == 0
-    assert not flight.events_of("lost")
-    assert flight.events_of("flight_end")[0].detail["reason"] == "formed"
+    said = {"metrics": metrics, "bridge": [e for e in flight.events if e.kind in (
+        "lost", "error", "flight_end", "phase_switch")]}  # fmt: skip
+    assert metrics["formation_reached"] and metrics["slot_order_ok"], said
+    assert flight.rank.tolist() == simulated.rank.tolist(), said
+    assert metrics["steps_inside_obstacle"] == 0, said
+    assert not flight.events_of("lost"), said
+    assert flight.events_of("flight_end")[0].detail["reason"] == "formed", said
     assert "<h1>ctrsim fly: paper-fig1</h1>" in (out / "report.html").read_text()
     assert (out / "trajectory.png").is_file()
     layer = map_layer(flight, np.arange(0, len(flight.t), 50))
