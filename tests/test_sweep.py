@@ -368,17 +368,14 @@ def test_ctrl_c_of_a_dask_sweep_is_quiet_and_keeps_what_finished(tmp_path) -> No
     tracebacks (the workers ignore SIGINT; the client closes them)."""
     pytest.importorskip("distributed", reason="the dask extra is not installed")
     out = tmp_path / "dl"
-    # 1,600 runs: far more than finish while the interrupt is handled (the 120 of
-    # deadlock-study, about 3 s of work, sometimes all finished first in CI)
-    path = _write(tmp_path, GENERATED.replace("runs_per_point = 2", "runs_per_point = 400"))
-    cmd = [sys.executable, "-m", "ctrsim", "sweep", str(path), "--out", str(out),
+    cmd = [sys.executable, "-m", "ctrsim", "sweep", "deadlock-study", "--out", str(out),
            "--dask", "local", "--workers", "2"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # fmt: skip
     stored = _wait_for_rows(out, proc, 1)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    total = load_sweep(path).total
+    total = load_sweep("deadlock-study").total
     assert stored >= 1 and len(read_rows(out)[1]) < total, "interrupted part-way"
     assert proc.returncode == 130
     assert "Traceback" not in err
