@@ -177,6 +177,11 @@ def test_dask_batches_shrink_and_cover_every_run_once() -> None:
     assert [len(b) for b in batches(list(range(3)), 4)] == [1, 1, 1]
 
 
+def _default_sigint() -> None:
+    """In a child before it runs: SIGINT's default action (Ctrl-C ends it)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _wait_for_rows(out, proc: subprocess.Popen, n: int) -> int:
     """Wait (at most 120 s) until a sweep process has stored n runs or ended; the count."""
     db = out / "results.sqlite"
@@ -370,8 +375,10 @@ def test_ctrl_c_of_a_dask_sweep_is_quiet_and_keeps_what_finished(tmp_path) -> No
     out = tmp_path / "dl"
     cmd = [sys.executable, "-m", "ctrsim", "sweep", "deadlock-study", "--out", str(out),
            "--dask", "local", "--workers", "2"]  # fmt: skip
+    # SIGINT as a terminal's program has it: a test run started in the background by a
+    # shell without job control ignores SIGINT, and its children inherit that
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # fmt: skip
+                            start_new_session=True, preexec_fn=_default_sigint)  # fmt: skip
     stored = _wait_for_rows(out, proc, 1)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
