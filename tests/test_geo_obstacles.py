@@ -3,7 +3,6 @@ files, rasterised conservatively to the grid when the scenario is read."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import subprocess
 import sys
@@ -166,12 +165,7 @@ def test_an_exported_run_reads_back_as_its_obstacles(tmp_path, name) -> None:
     assert len(polygons) == 4  # three obstacles and one no-fly zone, each one polygon
     back = _load(tmp_path, [{"geojson": str(zones)}])
     for kind in ("obstacle", "no-fly"):
-        assert np.array_equal(obstacle_grid(_only(back, kind)), obstacle_grid(_only(first, kind)))
-
-
-def _only(s: ctrsim.Scenario, kind: str) -> ctrsim.Scenario:
-    """s with the obstacles of one kind only."""
-    return dataclasses.replace(s, obstacles=tuple(o for o in s.obstacles if o.kind == kind))
+        assert np.array_equal(obstacle_grid(back, (kind,)), obstacle_grid(first, (kind,)))
 
 
 def test_a_run_folder_keeps_the_rectangles(tmp_path) -> None:

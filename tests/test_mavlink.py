@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import re
-import socket
 import subprocess
 import sys
 import threading
@@ -33,23 +32,12 @@ def test_without_the_extra_fly_says_how_to_install_it(tmp_path, how) -> None:
 
 
 mavutil = pytest.importorskip("pymavlink.mavutil", reason='pip install "ctrsim[mavlink]"')
-from ctrsim.fake_vehicle import FakeVehicle, Fleet  # noqa: E402
+from ctrsim.fake_vehicle import FakeVehicle, Fleet, free_udp_ports  # noqa: E402
 from ctrsim.mavlink import FlightOptions, fly  # noqa: E402
 from ctrsim.viz.report import map_layer  # noqa: E402
 from ctrsim.warmup import ensure_compiled  # noqa: E402
 
 M = mavutil.mavlink
-
-
-def _ports(k: int) -> list[int]:
-    """k UDP ports free on 127.0.0.1 now."""
-    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(k)]
-    for s in socks:
-        s.bind(("127.0.0.1", 0))
-    ports = [s.getsockname()[1] for s in socks]
-    for s in socks:
-        s.close()
-    return ports
 
 
 class Endpoint(threading.Thread):
@@ -113,7 +101,7 @@ def _endpoints(s: ctrsim.Scenario, positions=None) -> list[Endpoint]:
     """An endpoint at each agent's start (systems 7, 8, ...); positions, if given, the
     GLOBAL_POSITION_INT fields (lat, lon in 1e-7 degrees, alt in mm) of each."""
     out = []
-    for i, port in enumerate(_ports(s.n_agents)):
+    for i, port in enumerate(free_udp_ports(s.n_agents)):
         p = np.zeros(3)
         p[: s.dim] = s.start_positions[i]
         e = Endpoint(port, (p[1], p[0], -p[2]), system=7 + i,
@@ -208,7 +196,7 @@ def test_bad_options_and_silent_vehicles_are_named() -> None:
         fly(s, {0: "udpin:127.0.0.1:1"}, FlightOptions(timeout=0.05))
     with pytest.raises(ctrsim.CtrsimError, match=r"no vehicle for \[0\]; no agent \[3\]"):
         fly(s, {1: "udpin:127.0.0.1:1", 3: "udpin:127.0.0.1:2"})
-    ports = _ports(2)
+    ports = free_udp_ports(2)
     with pytest.raises(ctrsim.CtrsimError, match=r"no LOCAL_POSITION_NED within --wait 0.3 s "
                        rf"from vehicle 0 \(udpin:127.0.0.1:{ports[0]}\), 1 "):  # fmt: skip
         fly(s, {i: f"udpin:127.0.0.1:{p}" for i, p in enumerate(ports)}, FlightOptions(wait=0.3))
@@ -224,7 +212,7 @@ class _Quiet:
     """A fake vehicle's connection to nowhere: what it sends is dropped."""
 
     def __init__(self, s: ctrsim.Scenario, agent: int = 0, model=None) -> None:
-        port = _ports(1)[0]
+        port = free_udp_ports(1)[0]
         self.v = FakeVehicle(s, agent, f"udpout:127.0.0.1:{port}", model)
 
 

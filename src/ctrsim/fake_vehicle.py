@@ -30,9 +30,10 @@ import numpy as np
 from .geo import geodetic, ned
 from .mavlink import MAV_FRAME_LOCAL_NED, mavutil
 from .scenario import Scenario, dump_toml, with_overrides
+from .values import not_positive
 from .vehicles.kernels import fixed_wing_kernel
 
-__all__ = ["FakeOptions", "FakeVehicle", "Fleet"]
+__all__ = ["FakeOptions", "FakeVehicle", "Fleet", "free_udp_ports"]
 
 USES_VELOCITY = 0b111000  # type_mask bits that would ignore vx, vy, vz
 
@@ -63,10 +64,10 @@ class FakeVehicle:
             raise ValueError(f"--agent = {agent}: {s.name} has agents 0 .. {s.n_agents - 1}")
         self.s, self.agent = s, agent
         self.options = o = options or FakeOptions()
-        for key, v in (("rate", o.rate), ("speedup", o.speedup),
-                       ("setpoint-timeout", o.setpoint_timeout)):  # fmt: skip
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ValueError(f"--{key} = {v!r} must be a finite number > 0")
+        problems = not_positive((("rate", o.rate), ("speedup", o.speedup),
+                                 ("setpoint-timeout", o.setpoint_timeout)))  # fmt: skip
+        if problems:
+            raise ValueError("; ".join(problems))
         if not 1 <= o.system_id <= 255:
             raise ValueError(f"--system-id = {o.system_id} must lie in [1, 255] (MAVLink)")
         if o.global_position and s.world.geo_origin is None:
@@ -200,6 +201,19 @@ class FakeVehicle:
             self.conn.close()
 
 
+def free_udp_ports(k: int) -> list[int]:
+    """k distinct UDP ports free on 127.0.0.1 now (the system's choice; another process
+    may take one before it is bound again)."""
+    socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(k)]
+    try:
+        for sock in socks:
+            sock.bind(("127.0.0.1", 0))
+        return [sock.getsockname()[1] for sock in socks]
+    finally:
+        for sock in socks:
+            sock.close()
+
+
 class Fleet:
     """One `ctrsim fake-vehicle` process per agent of scenario on 127.0.0.1, started on
     entering and ended (SIGTERM, then SIGKILL after END_WAIT s) on leaving: vehicles maps
@@ -219,12 +233,7 @@ class Fleet:
         self._dir = tempfile.TemporaryDirectory(prefix="ctrsim-fleet-")
         path = Path(self._dir.name) / "scenario.toml"
         path.write_text(dump_toml(self.s.to_dict()), encoding="utf-8")
-        socks = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(self.s.n_agents)]
-        for sock in socks:  # ports free now, for the bridge to listen on
-            sock.bind(("127.0.0.1", 0))
-        ports = [sock.getsockname()[1] for sock in socks]
-        for sock in socks:
-            sock.close()
+        ports = free_udp_ports(self.s.n_agents)  # for the bridge to listen on
         try:
             for i, port in enumerate(ports):
                 self.processes.append(self._start(path, i, port))

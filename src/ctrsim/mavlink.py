@@ -31,6 +31,7 @@ from .geo import local, ned
 from .metrics import formation_ok, held_rows
 from .result import Event, Result
 from .scenario import Scenario, with_overrides
+from .values import not_positive
 
 __all__ = ["MAV_FRAME_LOCAL_NED", "VELOCITY_ONLY", "FlightOptions", "fly", "mavutil"]
 
@@ -72,10 +73,8 @@ class FlightOptions:
 
     def problems(self) -> list[str]:
         """What is wrong with these options, each naming the option and its bound."""
-        p = [f"--{key} = {v!r} must be a finite number > 0"
-             for key, v in (("rate", self.rate), ("timeout", self.timeout),
-                            ("speedup", self.speedup), ("wait", self.wait))
-             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0)]  # fmt: skip
+        p = not_positive((("rate", self.rate), ("timeout", self.timeout),
+                          ("speedup", self.speedup), ("wait", self.wait)))  # fmt: skip
         if not p and self.timeout < 1.0 / self.rate:
             p.append(f"--timeout = {self.timeout:g} s must be at least one setpoint period "
                      f"(1 / --rate = {1.0 / self.rate:g} s)")  # fmt: skip

@@ -15,6 +15,7 @@ import numpy as np
 from .errors import RunFolderError, ScenarioError
 from .metrics import STREAMED
 from .scenario import Scenario, loads_scenario
+from .values import is_finite_number
 
 FILES = ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json")
 ARRAYS = ("t", "positions", "phase", "rank")
@@ -97,10 +98,6 @@ def _events(folder: Path) -> list[dict[str, Any]]:
     return [_event(path, k + 1, line) for k, line in enumerate(lines) if line.strip()]
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _metrics(folder: Path, s: Scenario) -> dict[str, Any]:
     """wall_time (s), and with sim.record_every > 1 the figures over every step that the
     recorded steps cannot give again (metrics.STREAMED), from metrics.json."""
@@ -110,20 +107,20 @@ def _metrics(folder: Path, s: Scenario) -> dict[str, Any]:
     except (UnicodeDecodeError, json.JSONDecodeError):
         raise RunFolderError(f"{path}: not JSON") from None
     wall = metrics.get("wall_time") if isinstance(metrics, dict) else None
-    if not _is_number(wall):
+    if not is_finite_number(wall):
         raise RunFolderError(f"{path}: needs an object with a finite number 'wall_time'")
     if s.sim.record_every == 1:
         return {"wall_time": float(wall)}
     streamed = {k: metrics.get(k) for k in STREAMED}
     lengths = streamed["path_length"]
-    ok = (all(_is_number(streamed[k]) for k in ("min_interagent_distance", "steps"))
+    ok = (all(is_finite_number(streamed[k]) for k in ("min_interagent_distance", "steps"))
           and isinstance(streamed["steps_inside_obstacle"], int)
-          and all(streamed[k] is None or _is_number(streamed[k])
+          and all(streamed[k] is None or is_finite_number(streamed[k])
                   for k in ("time_to_formation", "formation_time_1pct", "min_obstacle_clearance",
                             "max_turn_rate", "turn_saturation_fraction", "ground_speed_min",
                             "ground_speed_max"))
           and isinstance(lengths, list) and len(lengths) == s.n_agents
-          and all(map(_is_number, lengths)))  # fmt: skip
+          and all(map(is_finite_number, lengths)))  # fmt: skip
     if not ok:
         raise RunFolderError(
             f"{path}: a run recorded every {s.sim.record_every} steps needs "

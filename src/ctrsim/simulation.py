@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .angles import wrap_kernel
 from .errors import RunMemoryError
 from .geometry import BLACK
 from .result import Event, Result
@@ -268,8 +269,8 @@ class Simulation:
             if h.shape != (s.n_agents,):
                 raise ValueError(f"place: headings of shape {h.shape} must be ({s.n_agents},)")
             psi = self._run.state.craft.psi
-            given = np.isfinite(h)
-            psi[given] = np.arctan2(np.sin(h[given]), np.cos(h[given]))
+            for i in np.flatnonzero(np.isfinite(h)):  # wrapped as the step wraps headings
+                psi[i] = wrap_kernel(float(h[i]))
 
     def law_turn_rates(self) -> dict[int, float]:
         """For a fixed-wing: the turn rate (rad/s) its heading controller commands in the

@@ -10,13 +10,16 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 
-def obstacle_grid(scenario: Scenario) -> np.ndarray:
-    """True obstacle cells (obstacles and no-fly zones) as a uint8 grid indexed [i, j]."""
+def obstacle_grid(scenario: Scenario, kinds: tuple[str, ...] | None = None) -> np.ndarray:
+    """True obstacle cells (obstacles and no-fly zones, or only those of kinds) as a
+    uint8 grid indexed [i, j]."""
     nx, ny = scenario.world.shape
     grid = np.zeros((nx, ny), np.uint8)
     res = scenario.world.resolution
     x0, y0 = scenario.world.origin
     for o in scenario.obstacles:
+        if kinds is not None and o.kind not in kinds:
+            continue
         i0 = round((o.corner[0] - x0) / res)
         j0 = round((o.corner[1] - y0) / res)
         grid[i0 : i0 + round(o.size[0] / res), j0 : j0 + round(o.size[1] / res)] = 1

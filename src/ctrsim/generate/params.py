@@ -6,11 +6,12 @@ import dataclasses
 import difflib
 import math
 from dataclasses import dataclass
-from numbers import Integral, Real
+from numbers import Integral
 from typing import Any
 
 from ..errors import ScenarioError
 from ..scenario import MAX_AGENTS, Sim, Vec2
+from ..values import is_finite_number
 
 SOURCE = "random_scenario"
 
@@ -72,12 +73,8 @@ _POSITIVE = ("resolution", "radius", "eps_g", "rho", "min_start_spacing", "start
              "target_border", "eps_a")  # fmt: skip
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, Real) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _is_pair(v: Any) -> bool:
-    return isinstance(v, tuple | list) and len(v) == 2 and all(_is_number(x) for x in v)
+    return isinstance(v, tuple | list) and len(v) == 2 and all(is_finite_number(x) for x in v)
 
 
 def _check_params(p: GeneratorParams) -> list[str]:
@@ -87,7 +84,7 @@ def _check_params(p: GeneratorParams) -> list[str]:
         out.append(f"generator.name = {p.name!r} must be a non-empty string")
     for key in (*_NUMBERS, *_OPTIONAL_NUMBERS):
         v = getattr(p, key)
-        if not _is_number(v) and not (v is None and key in _OPTIONAL_NUMBERS):
+        if not is_finite_number(v) and not (v is None and key in _OPTIONAL_NUMBERS):
             out.append(f"generator.{key} = {v!r} must be a finite number")
     for key in _PAIRS:
         if not _is_pair(getattr(p, key)):

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import CtrsimError, ScenarioWarning
 from ..extras import require
+from ..values import is_finite_number
 from .model import OBSTACLE_KINDS, World
 
 # m: a polygon must reach this far into a cell to claim it. Coordinates at 8 decimals of
@@ -113,16 +114,11 @@ def rectangles(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
     return sorted(out)
 
 
-def _is_number(v: Any) -> bool:
-    """A finite JSON or TOML number (not a bool, not a string)."""
-    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def _positions(coords: Any, where: str) -> tuple[np.ndarray, np.ndarray]:
     """A GeoJSON ring's positions [lon, lat(, alt)] as (lat, lon) arrays, checked."""
     if not isinstance(coords, list) or len(coords) < 4:
         raise CtrsimError(f"{where}: a ring must be an array of at least 4 positions")
-    if not all(isinstance(p, list) and 2 <= len(p) <= 3 and all(map(_is_number, p))
+    if not all(isinstance(p, list) and 2 <= len(p) <= 3 and all(map(is_finite_number, p))
                for p in coords):  # fmt: skip
         raise CtrsimError(f"{where}: every position must be [lon, lat] or [lon, lat, alt], "
                           "finite numbers")  # fmt: skip
@@ -179,7 +175,7 @@ def _shapes(grid: _Grid, raw: dict[str, Any], where: str, base: Path) -> list[tu
     if "corner_geo" in raw:
         corner, size = raw["corner_geo"], raw.get("size")
         ok = isinstance(corner, list) and len(corner) == 2 and isinstance(size, list)
-        if not ok or len(size) != 2 or not all(_is_number(v) for v in corner + size):
+        if not ok or len(size) != 2 or not all(is_finite_number(v) for v in corner + size):
             raise CtrsimError(f"{where}: corner_geo = [lat, lon] (degrees) needs size = "
                               "[east, north] (m), finite numbers")  # fmt: skip
         if not (-90 <= corner[0] <= 90 and -180 <= corner[1] <= 180) or min(size) <= 0:

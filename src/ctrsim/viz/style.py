@@ -29,13 +29,10 @@ def no_fly_outline(s: Scenario) -> np.ndarray:
     """The boundary of the union of s's no-fly zones, as segments (m, 2, 2) in m: the
     cell edges between a no-fly cell and any other, so a zone rasterised from a polygon
     into many rectangles is outlined once."""
-    nx, ny = s.world.shape
+    from ..world import obstacle_grid
+
     res, (x0, y0) = s.world.resolution, s.world.origin
-    mask = np.zeros((nx + 2, ny + 2), bool)  # a frame of free cells around the grid
-    for o in s.obstacles:
-        if o.kind == "no-fly":
-            i, j = round((o.corner[0] - x0) / res) + 1, round((o.corner[1] - y0) / res) + 1
-            mask[i : i + round(o.size[0] / res), j : j + round(o.size[1] / res)] = True
+    mask = np.pad(obstacle_grid(s, ("no-fly",)).astype(bool), 1)  # a frame of free cells
     i, j = np.nonzero(mask[1:] != mask[:-1])  # the edge x = x0 + i res, y in cell j - 1
     vertical = np.stack([np.column_stack([x0 + i * res, y0 + (j - 1) * res]),
                          np.column_stack([x0 + i * res, y0 + j * res])], axis=1)  # fmt: skip
