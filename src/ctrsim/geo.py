@@ -123,12 +123,9 @@ def local(lat: np.ndarray, lon: np.ndarray, alt: np.ndarray | float,
     return np.asarray(e), np.asarray(n), np.asarray(u)
 
 
-def _ring(s: Scenario, xy: np.ndarray, origin, hole: bool = False) -> list[list[float]]:
-    """A closed ring of ENU points (m, shape (m, 2)) as [lon, lat]: counter-clockwise,
-    or clockwise for a hole (RFC 7946)."""
-    x, y = xy[:, 0], xy[:, 1]
-    if (float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)) < 0) != hole:
-        xy = xy[::-1]
+def _ring(s: Scenario, xy: np.ndarray, origin) -> list[list[float]]:
+    """A ring of ENU points (m, shape (m, 2), open, oriented as RFC 7946 asks: regions
+    and the circle are built so) as closed [lon, lat]."""
     lat, lon, _ = geodetic(s, xy[:, 0], xy[:, 1], 0.0, origin)
     ring = [[degrees(a), degrees(b)] for a, b in zip(lon, lat, strict=True)]
     return [*ring, ring[0]]
@@ -146,7 +143,7 @@ def run_geojson(result: Result, origin: tuple[float, float, float] | None = None
     s = result.scenario
     features = []
     for r in regions(s):
-        rings = [_ring(s, r.exterior, origin)] + [_ring(s, h, origin, hole=True) for h in r.holes]
+        rings = [_ring(s, r.exterior, origin)] + [_ring(s, h, origin) for h in r.holes]
         features.append(_feature({"type": "Polygon", "coordinates": rings}, kind=r.kind,
                                  indices=list(r.indices)))  # fmt: skip
     g = np.asarray(s.target.position, float)

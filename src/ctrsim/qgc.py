@@ -14,7 +14,7 @@ import numpy as np
 from .geo import degrees, geodetic, regions
 from .result import Result
 
-__all__ = ["agent_plan", "simplified", "write_plans"]
+__all__ = ["agent_plan", "fences", "simplified", "write_plans"]
 
 NAV_WAYPOINT, NAV_LOITER_UNLIM = 16, 17  # MAV_CMD
 FRAME_GLOBAL_RELATIVE_ALT = 3  # MAV_FRAME: altitudes relative to the home position
@@ -53,13 +53,28 @@ def _item(n: int, command: int, params: list[Any]) -> dict[str, Any]:
             "frame": FRAME_GLOBAL_RELATIVE_ALT, "params": params}  # fmt: skip
 
 
+def fences(result: Result, origin: tuple[float, float, float] | None = None) -> list[dict]:
+    """The obstacles and no-fly zones as QGroundControl geofence polygons, inclusion
+    false, one per region (geo.regions); a fence has no holes: an exterior excludes what
+    it rings."""
+    s, out = result.scenario, []
+    for region in regions(s):
+        c = region.exterior
+        clat, clon, _ = geodetic(s, c[:, 0], c[:, 1], 0.0, origin)
+        polygon = [[degrees(a), degrees(b)] for a, b in zip(clat, clon, strict=True)]
+        out.append({"inclusion": False, "version": 1, "polygon": polygon})
+    return out
+
+
 def agent_plan(result: Result, agent: int, tolerance: float = 0.5, altitude: float = 30.0,
-               origin: tuple[float, float, float] | None = None) -> dict[str, Any]:  # fmt: skip
+               origin: tuple[float, float, float] | None = None,
+               fence: list[dict] | None = None) -> dict[str, Any]:  # fmt: skip
     """Agent's QGroundControl plan: plannedHomePosition at its start, its path in phase 1
     as MAV_CMD_NAV_WAYPOINT items (simplified within tolerance, m), then
     MAV_CMD_NAV_LOITER_UNLIM at the target with radius -L_g (negative: counter-clockwise,
     as the scheme circles); altitudes (m above home) are the run's z in 3D, else
-    altitude; the obstacles and no-fly zones are geofence polygons with inclusion false."""
+    altitude; the obstacles and no-fly zones are geofence polygons with inclusion false
+    (fence: fences(result, origin), computed when not given)."""
     s = result.scenario
     n = s.n_agents
     if not 0 <= agent < n:
@@ -83,12 +98,7 @@ def agent_plan(result: Result, agent: int, tolerance: float = 0.5, altitude: flo
     items.append(_item(len(items) + 1, NAV_LOITER_UNLIM,
                        [0, 0, -s.formation.radius, None, r(glat[0]), r(glon[0]),
                         round(float(loiter_h), 3)]))  # fmt: skip
-    fences = []
-    for region in regions(s):  # a fence has no holes: an exterior excludes what it rings
-        c = region.exterior
-        clat, clon, _ = geodetic(s, c[:, 0], c[:, 1], 0.0, origin)
-        polygon = [[r(a), r(b)] for a, b in zip(clat, clon, strict=True)]
-        fences.append({"inclusion": False, "version": 1, "polygon": polygon})
+    fence = fences(result, origin) if fence is None else fence
     return {
         "fileType": "Plan", "version": 1, "groundStation": "ctrsim",
         "mission": {"version": 2, "firmwareType": FIRMWARE_PX4,
@@ -97,7 +107,7 @@ def agent_plan(result: Result, agent: int, tolerance: float = 0.5, altitude: flo
                     "globalPlanAltitudeMode": 1,
                     "plannedHomePosition": [r(lat[0]), r(lon[0]), round(float(alt[0]), 3)],
                     "items": items},
-        "geoFence": {"version": 2, "circles": [], "polygons": fences},
+        "geoFence": {"version": 2, "circles": [], "polygons": fence},
         "rallyPoints": {"version": 2, "points": []},
     }  # fmt: skip
 
@@ -108,9 +118,9 @@ def write_plans(result: Result, directory: str | Path, tolerance: float = 0.5,
     """Write agent_plan for every agent as directory/agent-<i>.plan; return the paths."""
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
-    paths = []
+    paths, fence = [], fences(result, origin)  # the same for every agent
     for i in range(result.scenario.n_agents):
-        plan = agent_plan(result, i, tolerance, altitude, origin)
+        plan = agent_plan(result, i, tolerance, altitude, origin, fence)
         path = out / f"agent-{i}.plan"
         path.write_text(json.dumps(plan, indent=2) + "\n", encoding="utf-8")
         paths.append(path)
