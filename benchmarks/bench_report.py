@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import ctrsim
-from ctrsim.replay import map_changes
+from ctrsim.results.replay import map_changes
 from ctrsim.scenario import with_overrides
 from ctrsim.viz.report import frame_indices, write_report
 

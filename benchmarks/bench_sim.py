@@ -38,11 +38,11 @@ import ctrsim
 from ctrsim.scenario import with_overrides
 s = with_overrides(ctrsim.load_scenario(sys.argv[1]), json.loads(sys.argv[2]))
 fresh = [0]  # plans made by A* (the others came from the plan memo)
-replan = ctrsim.sim.Run._replan
+replan = ctrsim.engine.run.Run._replan
 def counted(run, i):
     fresh[0] += 1
     replan(run, i)
-ctrsim.sim.Run._replan = counted
+ctrsim.engine.run.Run._replan = counted
 ctrsim.simulate(s)
 walls = []
 fresh[0] = 0

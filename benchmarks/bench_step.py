@@ -13,7 +13,7 @@ import argparse
 import time
 
 import ctrsim
-from ctrsim.simulation import Simulation
+from ctrsim.engine.simulation import Simulation
 
 
 def _best(repeats: int, fn) -> float:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ctrsim.sim import simulate
+from ctrsim.engine.simulate import simulate
 from ctrsim.sweep import build_scenario, run_seed, run_sweep, sweep_from_dict
 
 

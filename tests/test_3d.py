@@ -98,7 +98,7 @@ def test_3d_keys_need_altitudes_and_bounds() -> None:
 
 def test_3d_run_writes_both_figures(tmp_path) -> None:
     """ctrsim run on a 3D scenario writes the top view and the 3D view."""
-    from ctrsim.cli import main
+    from ctrsim.cli.main import main
 
     assert main(["run", "paper-fig3", "--out", str(tmp_path), "--set", "sim.t_max=20"]) == 0
     assert (tmp_path / "trajectory.png").stat().st_size > 0

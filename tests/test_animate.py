@@ -11,7 +11,7 @@ import pytest
 from PIL import Image
 
 import ctrsim
-from ctrsim.cli import main
+from ctrsim.cli.main import main
 from ctrsim.scenario import with_overrides
 from ctrsim.viz.animate import animate, formed_end, frame_times, render_frames
 from ctrsim.viz.writers import GifWriter, _palette

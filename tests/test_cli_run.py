@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim.cli import main
+from ctrsim.cli.main import main
 
 RUN_FILES = ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json", "trajectory.png")
 METRIC_KEYS = {
@@ -88,9 +88,9 @@ def test_console_script_runs_main_job(tmp_path) -> None:
 def test_ctrl_c_during_run_exits_130_and_keeps_the_steps(tmp_path, capsys, monkeypatch):
     """A KeyboardInterrupt in the middle of the run: exit 130, and the run folder holds
     the steps computed so far."""
-    import ctrsim.sim
+    import ctrsim.engine.run
 
-    advance, calls = ctrsim.sim.Run.advance, []
+    advance, calls = ctrsim.engine.run.Run.advance, []
 
     def interrupted(self, k_end):
         calls.append(k_end)
@@ -98,7 +98,7 @@ def test_ctrl_c_during_run_exits_130_and_keeps_the_steps(tmp_path, capsys, monke
             raise KeyboardInterrupt
         advance(self, k_end)
 
-    monkeypatch.setattr(ctrsim.sim.Run, "advance", interrupted)
+    monkeypatch.setattr(ctrsim.engine.run.Run, "advance", interrupted)
     out = tmp_path / "run"
     assert main(["run", "paper-fig1", "--out", str(out), "--set", "sim.t_max=50"]) == 130
     done = calls[2]  # the steps of the three chunks before the interrupted one

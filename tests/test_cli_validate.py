@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 import ctrsim
-from ctrsim.cli import main
+from ctrsim.cli.main import main
 from texts import BASE_TOML
 
 VALID_TOML = BASE_TOML.replace('name = "base"', 'name = "cli-base"')

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim.deadlock import MAX_GROWTH, detect
+from ctrsim.engine.deadlock import MAX_GROWTH, detect
+from ctrsim.engine.state import new_detector
 from ctrsim.scenario import with_overrides
-from ctrsim.state import new_detector
 
 
 class DeadlockDetector:
@@ -94,8 +94,8 @@ def test_window_is_validated() -> None:
 
 def test_grown_agent_occupies_a_block_of_cells() -> None:
     """R8 resolution: others see a grown agent as a (2g+1)^2 block of cells, clipped to the grid."""
-    from ctrsim.sim import Run
-    from ctrsim.stepper import detected_cells
+    from ctrsim.engine.run import Run
+    from ctrsim.engine.stepper import detected_cells
 
     st = Run(ctrsim.load_scenario("pocket")).state
     growth, team = st.agents.growth, st.team

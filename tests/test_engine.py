@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim import registry, stepper
+from ctrsim import registry
+from ctrsim.engine import stepper
+from ctrsim.engine.run import Run
+from ctrsim.engine.state import Params, RunState, params_of
 from ctrsim.scenario import with_overrides
-from ctrsim.sim import Run
-from ctrsim.state import Params, RunState, params_of
 
 
 def test_law_and_model_keys_take_the_registry_names() -> None:
@@ -63,7 +64,7 @@ def test_the_plant_moves_each_agent_by_its_command() -> None:
     the positions moved by dt times the commands the laws wrote, of norm vbar."""
     s = ctrsim.load_scenario("paper-fig1")
     run = Run(s)
-    ctrsim.warmup.ensure_compiled()
+    ctrsim.engine.warmup.ensure_compiled()
     positions, command = run.state.trajectory.positions, run.state.team.command
     for k in range(0, 3000, 300):
         run.advance(k + 1)

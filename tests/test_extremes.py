@@ -8,7 +8,7 @@ import warnings
 import pytest
 
 import ctrsim
-from ctrsim.cli import main
+from ctrsim.cli.main import main
 from ctrsim.scenario import with_overrides
 
 REFUSED = {

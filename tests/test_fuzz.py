@@ -26,7 +26,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import ctrsim
-from ctrsim.cli import main
+from ctrsim.cli.main import main
 from ctrsim.scenario import builtin_names, with_overrides
 from ctrsim.scenario.reader import dump_toml, read_toml_source
 

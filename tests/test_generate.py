@@ -18,7 +18,7 @@ from ctrsim.generate import GeneratorParams, random_scenario
 from ctrsim.geometry import cell_of
 from ctrsim.planning import astar
 from ctrsim.scenario import Sim
-from ctrsim.world import obstacle_grid
+from ctrsim.scenario.world import obstacle_grid
 
 
 def _generate(seed: int, **params: Any) -> ctrsim.Scenario:

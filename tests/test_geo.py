@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim.cli import main
+from ctrsim.cli.main import main
 from ctrsim.scenario import with_overrides
 
 ORIGIN = [47.397, 8.546, 488.0]
@@ -29,7 +29,7 @@ def test_geo_origin_is_checked() -> None:
 
 def test_without_the_extra_the_export_says_how_to_install_it() -> None:
     code = ("import sys; sys.modules['pymap3d'] = None\n"
-            "import ctrsim; from ctrsim.geo import run_geojson\n"
+            "import ctrsim; from ctrsim.geo.geojson import run_geojson\n"
             "from ctrsim.scenario import with_overrides\n"
             "s = with_overrides(ctrsim.load_scenario('pocket'), {'sim.t_max': 1.0,"
             " 'world.geo_origin': [47.0, 8.0, 0.0]})\n"
@@ -163,7 +163,7 @@ def test_qgc_plans_follow_the_path_and_loiter_on_the_circle(tmp_path, name) -> N
 def test_simplified_keeps_the_corners_only() -> None:
     """A straight run of points keeps its ends; an L keeps its corner; a tolerance <= 0
     is refused."""
-    from ctrsim.qgc import simplified
+    from ctrsim.geo.qgc import simplified
 
     line = np.column_stack([np.linspace(0, 10, 50), np.zeros(50)])
     assert simplified(line, 0.1).tolist() == [0, 49]

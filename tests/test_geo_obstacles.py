@@ -16,10 +16,10 @@ from hypothesis.extra.numpy import arrays
 from matplotlib.path import Path as MplPath
 
 import ctrsim
-from ctrsim.cli import main
+from ctrsim.cli.main import main
 from ctrsim.scenario import dump_toml, with_overrides
 from ctrsim.scenario.geo_obstacles import rectangles
-from ctrsim.world import obstacle_grid
+from ctrsim.scenario.world import obstacle_grid
 
 ORIGIN = [47.397, 8.546, 488.0]
 EXAMPLE = Path(__file__).parent.parent / "docs" / "on-the-map" / "on-the-map.toml"

@@ -7,9 +7,9 @@ import pytest
 from scipy import ndimage
 
 from ctrsim import Scenario, loads_scenario
+from ctrsim.engine.gridmap import AgentMap
 from ctrsim.geometry import BLACK, GRAY, WHITE
-from ctrsim.gridmap import AgentMap
-from ctrsim.world import obstacle_grid
+from ctrsim.scenario.world import obstacle_grid
 
 Rect = tuple[float, float, float, float]  # corner x, corner y, size x, size y
 
@@ -332,7 +332,7 @@ def test_fingerprint_is_a_function_of_the_colours(memory: str) -> None:
     """Along a random walk the incremental fingerprint always equals the XOR of every
     cell's share computed from the colours afresh, so equal maps have equal values
     whatever happened in between; different maps almost always differ."""
-    from ctrsim.gridmap import _cell_hash
+    from ctrsim.engine.gridmap import _cell_hash
 
     s = make_scenario(1.2, 2.5, memory)
     amap = AgentMap(obstacle_grid(s), s)

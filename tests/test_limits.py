@@ -17,9 +17,9 @@ import pytest
 
 import ctrsim
 from ctrsim import RunFolderError
+from ctrsim.engine.run import Run
 from ctrsim.scenario import MAX_BYTES, with_overrides
 from ctrsim.scenario.checks import run_bytes
-from ctrsim.sim import Run
 from ctrsim.viz.plot import trajectory_figure
 from ctrsim.viz.style import MAX_TITLE_NAME, title_name
 
@@ -194,7 +194,7 @@ def test_a_huge_detection_radius_is_drawn_no_larger_than_the_area_needs() -> Non
 SHORT_OF_MEMORY = """
 import resource, ctrsim
 from ctrsim.scenario import with_overrides
-from ctrsim.warmup import ensure_compiled
+from ctrsim.engine.warmup import ensure_compiled
 ensure_compiled()
 s = with_overrides(ctrsim.load_scenario("paper-fig1"),
                    {"world.size": [4000.0, 4000.0], "sim.t_max": 20.0})

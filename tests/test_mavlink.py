@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim.cli import main
+from ctrsim.cli.main import main
 from ctrsim.scenario import with_overrides
 
 
@@ -21,7 +21,7 @@ from ctrsim.scenario import with_overrides
 def test_without_the_extra_fly_says_how_to_install_it(tmp_path, how) -> None:
     """No pymavlink: the install hint, before any vehicle or process is started."""
     code = ("import sys; sys.modules['pymavlink'] = None\n"
-            "from ctrsim.cli import main\n"
+            "from ctrsim.cli.main import main\n"
             f"sys.exit(main(['fly', 'paper-fig1', '--out', {str(tmp_path)!r}, *{how!r}]))"
             )  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -32,10 +32,10 @@ def test_without_the_extra_fly_says_how_to_install_it(tmp_path, how) -> None:
 
 
 mavutil = pytest.importorskip("pymavlink.mavutil", reason='pip install "ctrsim[mavlink]"')
-from ctrsim.fake_vehicle import FakeVehicle, Fleet, free_udp_ports  # noqa: E402
-from ctrsim.mavlink import FlightOptions, fly  # noqa: E402
+from ctrsim.bridge.fake_vehicle import FakeVehicle, Fleet, free_udp_ports  # noqa: E402
+from ctrsim.bridge.mavlink import FlightOptions, fly  # noqa: E402
+from ctrsim.engine.warmup import ensure_compiled  # noqa: E402
 from ctrsim.viz.report import map_layer  # noqa: E402
-from ctrsim.warmup import ensure_compiled  # noqa: E402
 
 M = mavutil.mavlink
 
@@ -341,7 +341,7 @@ def test_odd_messages_are_ignored_or_recorded_and_the_last_row_is_fresh() -> Non
 
 def test_an_error_mid_flight_keeps_the_flight(monkeypatch) -> None:
     """A failure in the loop ends the flight with an error event; the rows flown stay."""
-    from ctrsim import mavlink
+    from ctrsim.bridge import mavlink
 
     sent = []
 

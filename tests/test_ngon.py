@@ -85,7 +85,7 @@ def test_eps_a_bound_names_n_and_l() -> None:
 
 def test_side_error_uses_angular_neighbours() -> None:
     """For n > 3 the side error compares neighbours around the circle, not every pair."""
-    from ctrsim.metrics import side_errors
+    from ctrsim.results.metrics import side_errors
 
     square = np.array([[[10.0, 0.0], [0.0, 10.0], [-10.0, 0.0], [0.0, -10.0]]])
     errors = side_errors(square[:, [2, 0, 3, 1]], np.zeros(2), 10.0 * math.sqrt(2))

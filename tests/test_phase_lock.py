@@ -10,7 +10,7 @@ import pytest
 import ctrsim
 from ctrsim.angles import wrap_kernel
 from ctrsim.control.phase_lock import circle_radius_kernel
-from ctrsim.metrics import Tally, slot_order_ok
+from ctrsim.results.metrics import Tally, slot_order_ok
 from ctrsim.scenario import with_overrides
 from test_ngon import random_polygon_scenario
 

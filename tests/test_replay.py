@@ -1,4 +1,4 @@
-"""The agents' own maps, recomputed by replaying a run (ctrsim.replay), and what shows them:
+"""The agents' own maps, recomputed by replaying a run (ctrsim.results.replay), and what shows them:
 the report's map layer data, `ctrsim plot --kind map`, `ctrsim animate --agent`."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim.cli import main
+from ctrsim.cli.main import main
 from ctrsim.geometry import BLACK
-from ctrsim.replay import ReplayError, agent_maps, map_changes, recorded_steps
+from ctrsim.results.replay import ReplayError, agent_maps, map_changes, recorded_steps
 from ctrsim.scenario import with_overrides
 from ctrsim.viz.report import map_layer
 

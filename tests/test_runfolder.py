@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim.cli import main
+from ctrsim.cli.main import main
 from ctrsim.scenario import with_overrides
 
 

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 import ctrsim
+from ctrsim.engine.simulation import Simulation
 from ctrsim.geometry import BLACK
-from ctrsim.replay import agent_maps
+from ctrsim.results.replay import agent_maps
 from ctrsim.scenario import with_overrides
-from ctrsim.simulation import Simulation
 from ctrsim.sweep import load_sweep, read_rows, run_sweep
 
 ALL = {"sensing.position_noise": 0.3, "sensing.own_position_noise": 0.3,
@@ -146,7 +146,7 @@ def test_missed_cells_follow_their_probability() -> None:
     r_d of it: each is missed with probability q in each step."""
     r = _run("paper-fig1", **{"sensing.miss_probability": 0.3, "sim.t_max": 150.0})
     s = r.scenario
-    from ctrsim.world import obstacle_grid
+    from ctrsim.scenario.world import obstacle_grid
 
     truth = obstacle_grid(s) > 0
     ci, cj = np.meshgrid(np.arange(200), np.arange(200), indexing="ij")

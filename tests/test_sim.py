@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim.metrics import radius_errors, side_errors
+from ctrsim.results.metrics import radius_errors, side_errors
 from ctrsim.scenario import with_overrides
 
 pytestmark = pytest.mark.slow

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import ctrsim
+from ctrsim.engine.simulation import Simulation
 from ctrsim.geometry import BLACK
 from ctrsim.scenario import with_overrides
-from ctrsim.simulation import Simulation
 
 
 def _same(a: ctrsim.Result, b: ctrsim.Result) -> None:
@@ -154,7 +154,7 @@ def test_seed_sets_the_gusts() -> None:
 def test_a_failing_step_is_an_error_event_and_ends_the_run(monkeypatch) -> None:
     """An exception inside a step reaches the caller, after it is recorded: the run has
     ended, its Result holds the steps before it and an error event."""
-    import ctrsim.sim
+    import ctrsim.engine.run
 
     sim = Simulation(ctrsim.load_scenario("pocket"))
     sim.run(until=3.0)
@@ -162,7 +162,7 @@ def test_a_failing_step_is_an_error_event_and_ends_the_run(monkeypatch) -> None:
     def broken(self, k_end):
         raise FloatingPointError("planted")
 
-    monkeypatch.setattr(ctrsim.sim.Run, "advance", broken)
+    monkeypatch.setattr(ctrsim.engine.run.Run, "advance", broken)
     with pytest.raises(FloatingPointError, match="planted"):
         sim.step()
     assert sim.done

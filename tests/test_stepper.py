@@ -1,4 +1,4 @@
-"""The compiled step (ctrsim.stepper): its exits to Python and its reuse of plans give
+"""The compiled step (ctrsim.engine.stepper): its exits to Python and its reuse of plans give
 the same runs as the reference engine."""
 
 from __future__ import annotations
@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim import sim, stepper
+from ctrsim.engine import run as sim
+from ctrsim.engine import stepper
+from ctrsim.engine.state import ROWS_PER_AGENT, Log, new_plans
+from ctrsim.oracle.engine import ReferencePlanner
 from ctrsim.planning import PlanMemo, Planner
-from ctrsim.reference import ReferencePlanner
 from ctrsim.scenario import with_overrides
-from ctrsim.state import ROWS_PER_AGENT, Log, new_plans
 
 
 def run(s: ctrsim.Scenario) -> ctrsim.Result:

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import ctrsim
-import ctrsim.sim
-from ctrsim.cli import main
+import ctrsim.engine.simulate
+from ctrsim.cli.main import main
 from ctrsim.sweep import (
     SweepError,
     build_scenario,
@@ -202,7 +202,7 @@ def _wait_for_rows(out, proc: subprocess.Popen, n: int) -> int:
 # its fourth run starts: kill -9 mid-sweep at a known point, however fast runs are
 KILLED_AT_FOURTH_RUN = """
 import os, signal, sys
-import ctrsim.sim as sim, ctrsim.sweep as sweep
+import ctrsim.engine.simulate as sim, ctrsim.sweep as sweep
 real, calls = sim.simulate, []
 def simulate(*args, **kwargs):
     calls.append(1)
@@ -234,14 +234,14 @@ def test_resume_after_kill_minus_9(tmp_path) -> None:
 
 def test_failing_run_is_recorded_and_sweep_goes_on(tmp_path, monkeypatch) -> None:
     """A run that raises becomes a row with status error and its message; others finish."""
-    real = ctrsim.sim.simulate
+    real = ctrsim.engine.simulate.simulate
 
     def flaky(scenario, *args, **kwargs):
         if scenario.sim.t_max == 40.0 and scenario.sim.memory == "static":
             raise RuntimeError("planted failure")
         return real(scenario, *args, **kwargs)
 
-    monkeypatch.setattr(ctrsim.sim, "simulate", flaky)
+    monkeypatch.setattr(ctrsim.engine.simulate, "simulate", flaky)
     run_sweep(load_sweep(_write(tmp_path, SMALL)), tmp_path / "out", workers=1, progress=None)
     rows = read_rows(tmp_path / "out")[1]
     failed = [r for r in rows if r["status"] == "error"]
@@ -304,7 +304,7 @@ def test_builtin_deadlock_study_is_valid() -> None:
 
 def test_ctrl_c_stops_the_sweep_and_resume_completes(tmp_path, monkeypatch) -> None:
     """Ctrl-C in a run stops the sweep (nothing stored for that run); re-running finishes."""
-    real = ctrsim.sim.simulate
+    real = ctrsim.engine.simulate.simulate
     calls = []
 
     def interrupted(scenario, *args, **kwargs):
@@ -318,12 +318,12 @@ def test_ctrl_c_stops_the_sweep_and_resume_completes(tmp_path, monkeypatch) -> N
             return real(scenario, progress=stop)
         return real(scenario, *args, **kwargs)
 
-    monkeypatch.setattr(ctrsim.sim, "simulate", interrupted)
+    monkeypatch.setattr(ctrsim.engine.simulate, "simulate", interrupted)
     path = _write(tmp_path, SMALL)
     with pytest.raises(KeyboardInterrupt):
         run_sweep(load_sweep(path), tmp_path / "out", workers=1, progress=None)
     assert [r["run_id"] for r in read_rows(tmp_path / "out")[1]] == [0, 1]
-    monkeypatch.setattr(ctrsim.sim, "simulate", real)
+    monkeypatch.setattr(ctrsim.engine.simulate, "simulate", real)
     run_sweep(load_sweep(path), tmp_path / "out", workers=1, progress=None)
     rows = read_rows(tmp_path / "out")[1]
     assert len(rows) == 8 and all(r["status"] == "ok" for r in rows)
@@ -460,7 +460,7 @@ def test_a_read_only_store_is_refused_before_any_run(tmp_path, monkeypatch) -> N
         return real(f"file:{database}?mode=ro", *args, uri=True, **kwargs)
 
     runs = []
-    monkeypatch.setattr(ctrsim.sim, "simulate", lambda *a, **k: runs.append(1))
+    monkeypatch.setattr(ctrsim.engine.simulate, "simulate", lambda *a, **k: runs.append(1))
     monkeypatch.setattr(sqlite3, "connect", read_only)
     with pytest.raises(SweepError, match=r"results\.sqlite cannot be written"):
         run_sweep(load_sweep(path), out, workers=1, progress=None)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from ctrsim.cli import main
+from ctrsim.cli.main import main
 from ctrsim.terminal import folder_name, printable
 from texts import BASE_TOML
 

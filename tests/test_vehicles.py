@@ -249,8 +249,8 @@ def test_a_stopped_fixed_wing_run_keeps_the_heading_of_its_last_step() -> None:
 def test_a_ctrl_c_inside_a_take_neither_loses_nor_repeats_steps(where: str, monkeypatch) -> None:
     """A KeyboardInterrupt as the recorder hands a block to the Tally (before or after
     the Tally took it): the figures at the end are those of a clean run."""
-    from ctrsim.metrics import Tally
-    from ctrsim.recording import Recorder
+    from ctrsim.engine.recording import Recorder
+    from ctrsim.results.metrics import Tally
 
     s = fig1(**{"sim.record_every": 10, "sim.t_max": 300.0})
     clean = ctrsim.simulate(s)

@@ -1,10 +1,10 @@
-"""The verdicts of a run (ctrsim.verdict): what the summary and the report say of it."""
+"""The verdicts of a run (ctrsim.results.verdict): what the summary and the report say of it."""
 
 from __future__ import annotations
 
 import ctrsim
+from ctrsim.results.verdict import verdicts
 from ctrsim.scenario import with_overrides
-from ctrsim.verdict import verdicts
 
 
 def _lines(name: str, overrides: dict, metrics: dict | None = None) -> dict[str, list[str]]:

@@ -1,4 +1,4 @@
-"""The first-run compile (ctrsim.warmup): complete, cached under the key a run uses, in
+"""The first-run compile (ctrsim.engine.warmup): complete, cached under the key a run uses, in
 two processes that share no kernel under two signatures, and leaving no process behind."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from ctrsim import warmup
+from ctrsim.engine import warmup
 
 pytestmark = pytest.mark.slow
 
@@ -25,7 +25,7 @@ CHILD = """
 import json, os, sys
 from numba.core import event
 import ctrsim
-from ctrsim import warmup
+from ctrsim.engine import warmup
 from ctrsim.scenario import with_overrides
 depth, compiled, recording = [0], [], [True]
 class Listener(event.Listener):
@@ -84,7 +84,7 @@ def test_first_run_fills_the_cache_so_builtins_then_compile_nothing(tmp_path: Pa
     this process the step; it says so once on stderr; no process is left behind."""
     first, err = report(child("ensure", tmp_path))
     top = {name for name, _ in first["compiled"]}
-    assert "ctrsim.stepper.run_steps" in top
+    assert "ctrsim.engine.stepper.run_steps" in top
     if warmup.available_cores() > 1:
         assert "ctrsim.planning.plan._make_plan" not in top  # the helper's, loaded here
     assert err.count("compiling the numba kernels once") == 1
@@ -221,7 +221,7 @@ def test_helpers_off_compile_everything_here(
 
 KILLED_PARENT = """
 import os, signal, sys
-from ctrsim.warmup import _start_helper
+from ctrsim.engine.warmup import _start_helper
 helper = _start_helper("import time; time.sleep(120)")
 print(helper.pid, flush=True)
 os.kill(os.getpid(), signal.SIGKILL)

@@ -25,11 +25,11 @@ try:
 except ImportError as exc:  # the rl extra
     raise ImportError(f'ctrsim.env needs the rl extra: pip install "ctrsim[rl]" ({exc})') from None
 
-from .metrics import formation_ok, in_obstacle, neighbour_pairs, radius_errors, side_errors
+from .engine.simulation import Simulation
+from .results.metrics import formation_ok, in_obstacle, neighbour_pairs, radius_errors, side_errors
 from .scenario import Scenario, load_scenario, with_overrides
 from .scenario.reader import did_you_mean
-from .simulation import Simulation
-from .world import obstacle_grid
+from .scenario.world import obstacle_grid
 
 __all__ = ["CtrsimParallelEnv", "EnvOptions", "paper_policy", "parallel_env"]
 

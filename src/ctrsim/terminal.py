@@ -1,5 +1,5 @@
-"""Text from scenario files made safe for a terminal and for a file system, and the
-command line's own value parsers."""
+"""Text from scenario files made safe for a terminal and for a file system, the command
+line's own value parsers, and the one-line progress bar of the long-running commands."""
 
 from __future__ import annotations
 
@@ -73,3 +73,17 @@ def parse_set(items: list[str]) -> dict[str, object]:
         except (tomllib.TOMLDecodeError, RecursionError):
             out[key.strip()] = raw
     return out
+
+
+def show_progress(
+    done: int, total: int, label: str = "", suffix: str = "", width: int = 30
+) -> None:
+    """Redraw `label [####....] done/total suffix` in place and end the line when done,
+    on a terminal only: a log file or a pipe gets no stream of carriage returns."""
+    if not sys.stderr.isatty():
+        return
+    filled = width * done // max(total, 1)
+    end = "\n" if done >= total else ""
+    sys.stderr.write(f"\r{label}[{'#' * filled}{'.' * (width - filled)}] {done}/{total}"
+                     f"{suffix}{end}")  # fmt: skip
+    sys.stderr.flush()

@@ -33,7 +33,7 @@ def team_commands(p, params, phase, rank, by_rank, heading, target, command, wps
     """Write every agent's desired velocity vbar u_d (m/s) for positions p (n, dim) into
     command (n, dim), and its law's unit planar direction into heading (n, 2: the memory
     of SPEC R14's guards). Under imperfect sensing (params.noisy) agent i's law sees its
-    own view of the positions, view[i] (n, dim; ctrsim.perception). The arrays are the
+    own view of the positions, view[i] (n, dim; ctrsim.engine.perception). The arrays are the
     fields of that name of a state.Team and a state.Plans. The vehicle model then turns
     commands into motion."""
     for i in range(p.shape[0]):

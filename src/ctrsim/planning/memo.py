@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..state import KEEP, copy_bytes, new_memo
+from ..engine.state import KEEP, copy_bytes, new_memo
 from .plan import Plan, Planner
 
 EMPTY, SEEN, KEPT = 0, 1, 2  # PlanMemo table entries: free; key seen once; copy kept

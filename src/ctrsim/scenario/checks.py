@@ -6,8 +6,8 @@ import math
 import warnings
 from typing import TYPE_CHECKING
 
+from ..engine.recording import RING_STEPS, kept_count
 from ..errors import ScenarioWarning
-from ..recording import RING_STEPS, kept_count
 from .reader import fmt_value as _fmt
 from .vehicle_checks import check_geo_origin, check_sensing, check_vehicle, warn_wind_circle
 

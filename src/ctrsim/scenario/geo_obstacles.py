@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import CtrsimError, ScenarioWarning
 from ..extras import require
+from ..geo.frames import local
 from ..values import is_finite_number
 from .model import OBSTACLE_KINDS, World
 
@@ -52,8 +53,6 @@ class _Grid:
     def enu(self, lat: np.ndarray, lon: np.ndarray) -> np.ndarray:
         """Geodetic points (degrees, shape (m,)) on the origin's ellipsoid height as ENU
         east, north (m, shape (m, 2))."""
-        from ..geo import local  # ctrsim.geo reads scenarios: imported once they are
-
         require("pymap3d", "geo", PURPOSE)
         e, n, _ = local(lat, lon, self.geo_origin[2], self.geo_origin)
         return np.column_stack([np.atleast_1d(e), np.atleast_1d(n)])

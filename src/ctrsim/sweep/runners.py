@@ -15,11 +15,11 @@ from typing import Any
 
 import numpy as np
 
+from ..engine.processes import end_with_parent
+from ..engine.warmup import available_cores, ensure_compiled
 from ..errors import CtrsimError
 from ..extras import require
-from ..processes import end_with_parent
-from ..progress import show_progress
-from ..warmup import available_cores, ensure_compiled
+from ..terminal import show_progress
 from .spec import Sweep, SweepError, build_scenario, run_seed
 from .store import Store
 
@@ -40,7 +40,7 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
 
     A failure is a row with status "error"; only Ctrl-C (KeyboardInterrupt) propagates.
     """
-    from ..sim import simulate
+    from ..engine.simulate import simulate
 
     point = spec.sweep.points[spec.point]
     seq = run_seed(spec.sweep, spec.point, spec.rep)

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..progress import show_progress
+from ..terminal import show_progress
 from .style import (
     FADED,
     NO_FLY_EDGE,
@@ -27,7 +27,7 @@ from .style import (
 from .writers import GifWriter, Mp4Writer, ffmpeg
 
 if TYPE_CHECKING:
-    from ..result import Result
+    from ..results.result import Result
 
 TRAIL_SECONDS = 40.0  # simulated seconds of fading trail behind each agent
 
@@ -76,7 +76,7 @@ MAP_RGBA = np.array([[1, 1, 1, 0], [0.59, 0.59, 0.59, 1], [0, 0, 0, 1]])  # whit
 
 class _Frames:
     """Draws the frames of one run on a single reused figure; with agent = i, agent i's
-    own map at each frame (ctrsim.replay, the true scene faded under it)."""
+    own map at each frame (ctrsim.results.replay, the true scene faded under it)."""
 
     def __init__(self, result: Result, dpi: int, agent: int | None = None) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -179,7 +179,7 @@ class _Frames:
     def show_map(self, rows: np.ndarray) -> None:
         """Replay the run for the agent's map at these rows (increasing), the rows the
         frames to be drawn fall on."""
-        from ..replay import agent_maps
+        from ..results.replay import agent_maps
 
         self.maps = agent_maps(self.r, np.unique(rows).tolist())
         self.map_row = -1
@@ -313,7 +313,7 @@ def animate(
     until_formed: bool = False,
 ) -> Path:
     """Write an animation of result to out (.gif, or .mp4 with the video extra); return out.
-    With agent = i, each frame shows agent i's own map (ctrsim.replay); with
+    With agent = i, each frame shows agent i's own map (ctrsim.results.replay); with
     until_formed, it ends once the formation has held (formed_end)."""
     out = Path(out)
     suffix = out.suffix.lower()

@@ -22,7 +22,7 @@ from .style import (
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from ..result import Result
+    from ..results.result import Result
     from ..scenario import Scenario
 
 

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..result import Event, Result
+from ..results.result import Event, Result
 from .series import kinds_of, series_figure
 from .style import FADED, agent_colour, no_fly_outline
 
@@ -70,11 +70,11 @@ def _rounded(values: np.ndarray, decimals: int = DECIMALS) -> list:
 def map_layer(result: Result, take: np.ndarray,
               max_changes: int = MAX_MAP_CHANGES) -> dict[str, Any]:  # fmt: skip
     """Every agent's own map at the frames `take` (recorded rows), as the page steps it:
-    per agent the codes of ctrsim.replay.map_changes of all frames in one list, and
+    per agent the codes of ctrsim.results.replay.map_changes of all frames in one list, and
     where each frame's codes start (frames + 1 offsets). The maps are recomputed by
     replaying the run, not stored; when that fails, or the changes pass max_changes,
     the layer is left out and `note` says why."""
-    from ..replay import ReplayError, map_changes  # numba: only when a report is drawn
+    from ..results.replay import ReplayError, map_changes  # numba: only when a report is drawn
 
     s = result.scenario
     layer: dict[str, Any] = {
@@ -175,8 +175,8 @@ def format_metric(value: Any) -> str:
 
 
 def _metrics_table(metrics: dict[str, Any]) -> str:
-    """The rows of the metrics table as HTML: name, value, unit (ctrsim.metrics.UNITS)."""
-    from ..metrics import UNITS
+    """The rows of the metrics table as HTML: name, value, unit (ctrsim.results.metrics.UNITS)."""
+    from ..results.metrics import UNITS
 
     return "\n".join(
         f'<tr data-key="{html.escape(key)}"><th>{html.escape(key)}</th>'
@@ -238,8 +238,8 @@ def event_list(result: Result, most: int = MAX_EVENTS) -> dict[str, Any]:
 
 
 def _verdicts(result: Result, metrics: dict[str, Any]) -> str:
-    """The verdicts of ctrsim.verdict as the rows of the header's table."""
-    from ..verdict import verdicts
+    """The verdicts of ctrsim.results.verdict as the rows of the header's table."""
+    from ..results.verdict import verdicts
 
     return "\n".join(
         f"<tr><th>{html.escape(label)}</th><td>{html.escape(text)}</td></tr>"

@@ -7,13 +7,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..metrics import radius_errors, side_errors
+from ..results.metrics import radius_errors, side_errors
 from .style import agent_colour, agent_style, drawn_rows, title_name
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from ..result import Result
+    from ..results.result import Result
 
 KINDS = ("errors", "distances", "phases", "turn-rate", "altitude")  # fixed-wing only; 3D only
 PHASE_BINS = 200  # the phases plot counts replans in at most this many time bins

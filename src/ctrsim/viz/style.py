@@ -29,7 +29,7 @@ def no_fly_outline(s: Scenario) -> np.ndarray:
     """The boundary of the union of s's no-fly zones, as segments (m, 2, 2) in m: the
     cell edges between a no-fly cell and any other, so a zone rasterised from a polygon
     into many rectangles is outlined once."""
-    from ..world import obstacle_grid
+    from ..scenario.world import obstacle_grid
 
     res, (x0, y0) = s.world.resolution, s.world.origin
     mask = np.pad(obstacle_grid(s, ("no-fly",)).astype(bool), 1)  # a frame of free cells

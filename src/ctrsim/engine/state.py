@@ -1,8 +1,8 @@
 """The state of a run, as named records of arrays, built in one place from a Scenario.
 
-The compiled step (ctrsim.stepper) reads these records by field name; numba types each
+The compiled step (ctrsim.engine.stepper) reads these records by field name; numba types each
 NamedTuple from its fields, so what a compile needs is derived from a state
-(numba.typeof, see ctrsim.warmup). Every array is C-contiguous; positions are (n, dim)
+(numba.typeof, see ctrsim.engine.warmup). Every array is C-contiguous; positions are (n, dim)
 per step, cells (i, j) rows, grids indexed [agent, i, j].
 
 Records: Params (the scalars), Maps (every agent's map Psi_i, stacked), Agents (each
@@ -18,13 +18,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..control.phases import PHASE_TRANSIT
+from ..registry import LAWS, MODELS
+from ..scenario import Scenario
+from ..scenario.world import obstacle_grid
 from .arrays import lazy_zeros
-from .control.phases import PHASE_TRANSIT
 from .deadlock import MAX_GROWTH
 from .recording import GUST_ROWS, ring_rows
-from .registry import LAWS, MODELS
-from .scenario import Scenario
-from .world import obstacle_grid
 
 DIRTY_CAPACITY = 1 << 16  # cells an agent's map lists as changed since its last plan
 N_DIRTY, N_DIFF, OVERFLOW, FINGERPRINT = range(4)  # columns of Maps.status
@@ -68,7 +68,7 @@ class Params(NamedTuple):
     omega_max: float  # rad/s (fixed-wing, R16)
     lag: float  # exp(-dt / tau), 0 for tau = 0 (fixed-wing, R16)
     noisy: bool  # any imperfect sensing (SPEC R22): the step draws its noise
-    seed: int  # sim.seed, the noise's (ctrsim.noise)
+    seed: int  # sim.seed, the noise's (ctrsim.engine.noise)
     position_noise: float  # m, sigma on the other agents' positions as sensed
     own_noise: float  # m, sigma on an agent's estimate of its own position
     miss: float  # probability of missing an obstacle cell within r_d, per step
@@ -76,7 +76,7 @@ class Params(NamedTuple):
 
 
 class Maps(NamedTuple):
-    """Every agent's coloured map (SPEC R1-R3), row a for agent a (see ctrsim.gridmap)."""
+    """Every agent's coloured map (SPEC R1-R3), row a for agent a (see ctrsim.engine.gridmap)."""
 
     truth: np.ndarray  # (nx, ny) uint8: the true obstacle cells
     r_d: float  # m
@@ -141,7 +141,7 @@ class Team(NamedTuple):
 
 
 class Detector(NamedTuple):
-    """The cyclic-behaviour detector of SPEC R8 (see ctrsim.deadlock)."""
+    """The cyclic-behaviour detector of SPEC R8 (see ctrsim.engine.deadlock)."""
 
     best: np.ndarray  # (n,) float64: best distance to p_g so far
     ring: np.ndarray  # (window + 1, n) float64: best of the last window steps
@@ -165,7 +165,7 @@ class Memo(NamedTuple):
 
 
 class Log(NamedTuple):
-    """Events as rows (step, agent, kind, a, b) with one float each; see ctrsim.events."""
+    """Events as rows (step, agent, kind, a, b) with one float each; see ctrsim.engine.events."""
 
     rows: np.ndarray  # (capacity, 5) int64
     x: np.ndarray  # (capacity,) float64
@@ -174,7 +174,7 @@ class Log(NamedTuple):
 
 class Trajectory(NamedTuple):
     """What a run records, step k in row k % rows: every step (rows = steps + 1), or a
-    ring the recorder empties (sim.record_every > 1, ctrsim.recording)."""
+    ring the recorder empties (sim.record_every > 1, ctrsim.engine.recording)."""
 
     positions: np.ndarray  # (rows, n, dim) float64, m
     phase: np.ndarray  # (rows, n) int8
@@ -338,7 +338,7 @@ def build(s: Scenario, memo: Memo) -> RunState:
     """The state of scenario s at t = 0 (starts recorded, nothing sensed), with memo."""
     n = s.n_agents
     params = params_of(s)
-    rows = ring_rows(s)  # every step, or a ring of them (ctrsim.recording)
+    rows = ring_rows(s)  # every step, or a ring of them (ctrsim.engine.recording)
     turns = rows if s.fixed_wing else 1  # the point model's turn rates are not kept
     positions = np.empty((rows, n, s.dim))
     positions[0] = s.start_positions

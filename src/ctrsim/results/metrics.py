@@ -7,11 +7,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .world import obstacle_grid
+from ..scenario.world import obstacle_grid
 
 if TYPE_CHECKING:
+    from ..scenario import Scenario
     from .result import Result
-    from .scenario import Scenario
 
 
 def radius_errors(positions: np.ndarray, target: np.ndarray, radius: float) -> np.ndarray:

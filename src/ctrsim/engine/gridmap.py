@@ -13,10 +13,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..geometry import BLACK, GRAY, WHITE
+from ..scenario import Scenario
 from .arrays import widened
-from .geometry import BLACK, GRAY, WHITE
 from .noise import CELL, uniform
-from .scenario import Scenario
 from .state import FINGERPRINT, N_DIFF, N_DIRTY, OVERFLOW, Maps, new_maps
 
 __all__ = ["AgentMap", "mark_planned", "sense_agent", "sync_plan"]
@@ -89,7 +89,7 @@ def _sense_static(
     SPEC R1: a cell is seen when its nearest point is within r of the agent. Cells seen
     before and now out of range are forgotten unless remember (SPEC R2 "static"). SPEC
     R22: in step k, agent `agent` misses each cell in range with probability miss
-    (ctrsim.noise, from seed); a missed cell counts as out of range this step.
+    (ctrsim.engine.noise, from seed); a missed cell counts as out of range this step.
     """
     nx, ny = truth.shape
     lo_i = max(0, int(np.floor((min(x, qx) - r - x0) / res)) - 1)

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .scenario import Scenario
+from ..scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,7 @@ class Result:
     events: list[Event]
     wall_time: float = 0.0
     timings: dict[str, float] = field(default_factory=dict, compare=False)  # s per stage
-    streamed: dict[str, Any] | None = None  # metrics over every step (ctrsim.metrics.Tally)
+    streamed: dict[str, Any] | None = None  # metrics over every step (ctrsim.results.metrics.Tally)
     heading: np.ndarray | None = None  # (T, n) rad: the air heading flown from each step
     turn_rate: np.ndarray | None = None  # (T - 1, n) rad/s: fixed-wing only
     estimate: np.ndarray | None = None  # (T, n, dim) m: own estimates (own_position_noise)
@@ -61,7 +61,7 @@ class Result:
         return not any(e.kind == "error" for e in self.events)
 
     def metrics(self) -> dict[str, Any]:
-        """The metrics of section 5 of the core issue (see ctrsim.metrics)."""
+        """The metrics of section 5 of the core issue (see ctrsim.results.metrics)."""
         from .metrics import compute_metrics
 
         return compute_metrics(self)

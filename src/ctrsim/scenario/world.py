@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .scenario import Scenario
+    from . import Scenario
 
 
 def obstacle_grid(scenario: Scenario, kinds: tuple[str, ...] | None = None) -> np.ndarray:

@@ -27,11 +27,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .geo import geodetic, ned
+from ..geo.frames import geodetic, ned
+from ..scenario import Scenario, dump_toml, with_overrides
+from ..values import not_positive
+from ..vehicles.kernels import fixed_wing_kernel
 from .mavlink import MAV_FRAME_LOCAL_NED, mavutil
-from .scenario import Scenario, dump_toml, with_overrides
-from .values import not_positive
-from .vehicles.kernels import fixed_wing_kernel
 
 __all__ = ["FakeOptions", "FakeVehicle", "Fleet", "free_udp_ports"]
 
@@ -218,7 +218,7 @@ class Fleet:
     """One `ctrsim fake-vehicle` process per agent of scenario on 127.0.0.1, started on
     entering and ended (SIGTERM, then SIGKILL after END_WAIT s) on leaving: vehicles maps
     each agent to the connection the bridge listens on, processes holds the processes.
-    They end with this process even if it is killed (ctrsim.processes)."""
+    They end with this process even if it is killed (ctrsim.engine.processes)."""
 
     END_WAIT = 5.0
 
@@ -252,8 +252,9 @@ class Fleet:
             argv += ["--model", self.model]
         if self.global_position:
             argv.append("--global")
-        code = (f"from ctrsim.processes import end_with_parent; end_with_parent({os.getpid()})\n"
-                f"from ctrsim.cli import main; raise SystemExit(main({argv!r}))")  # fmt: skip
+        code = (f"from ctrsim.engine.processes import end_with_parent\n"
+                f"end_with_parent({os.getpid()})\n"
+                f"from ctrsim.cli.main import main; raise SystemExit(main({argv!r}))")  # fmt: skip
         return subprocess.Popen([sys.executable, "-c", code])
 
     def __exit__(self, *exc: object) -> None:

@@ -6,14 +6,15 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .terminal import printable
+from ..terminal import printable
 
 EXIT_OK, EXIT_FAILED, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 def _summary(result, metrics: dict, out: Path) -> str:
-    """The run summary: the scenario, a verdict on each question (ctrsim.verdict), the folder."""
-    from .verdict import verdicts
+    """The run summary: the scenario, a verdict on each question (ctrsim.results.verdict),
+    the folder."""
+    from ..results.verdict import verdicts
 
     lines = [("scenario", printable(result.scenario.name)), *verdicts(result, metrics),
              ("output", str(out))]  # fmt: skip
@@ -35,7 +36,7 @@ def writable(out: Path) -> bool:
 def write_run(result, out: Path, animate: bool = False, report: bool = False) -> int:
     """Write result's run folder with its figure (and animation, report), print the
     summary; the exit code (ctrsim run's and ctrsim fly's)."""
-    from .viz.plot import save_figures
+    from ..viz.plot import save_figures
 
     result.save(out)
     metrics = result.metrics()
@@ -46,12 +47,12 @@ def write_run(result, out: Path, animate: bool = False, report: bool = False) ->
         return EXIT_FAILED
     print(_summary(result, metrics, out))
     if animate:
-        from .viz.animate import animate as write_animation
+        from ..viz.animate import animate as write_animation
 
         write_animation(result, out / "animation.gif")
         print(f"animation         {out / 'animation.gif'}")
     if report:
-        from .viz.report import write_report
+        from ..viz.report import write_report
 
         print(f"report            {write_report(out)}")
     if not result.completed:

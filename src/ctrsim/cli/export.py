@@ -10,7 +10,7 @@ from pathlib import Path
 
 def _origin(text: str) -> tuple[float, float, float]:
     """argparse type: LAT,LON,ALT (degrees, degrees, m above the ellipsoid)."""
-    from .scenario.vehicle_checks import origin_problems
+    from ..scenario.vehicle_checks import origin_problems
 
     try:
         values = tuple(float(v) for v in text.split(","))
@@ -30,9 +30,9 @@ def _origin(text: str) -> tuple[float, float, float]:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """ctrsim export: write the run folder as GeoJSON and/or QGroundControl plans."""
-    from .geo import write_geojson
-    from .qgc import write_plans
-    from .result import Result
+    from ..geo.geojson import write_geojson
+    from ..geo.qgc import write_plans
+    from ..results.result import Result
 
     if args.geojson is None and args.qgc is None:
         raise ValueError("ctrsim export needs --geojson FILE or --qgc DIR (or both)")

@@ -1,4 +1,4 @@
-"""Parts of the reference engine (ctrsim.reference), in plain Python from the compiled
+"""Parts of the reference engine (ctrsim.oracle.engine), in plain Python from the compiled
 scalar kernels of their parts: libm's hypot and atan2 as the compiled engine computes
 them, the phase-lock follower (SPEC R20, in 3D R5-3D) and the vehicle models (R16-R18)."""
 
@@ -10,12 +10,12 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from .control.altitude import climb_kernel
-from .control.formation import GUARD, avoidance_kernel, leader_kernel
-from .control.phase_lock import circle_radius_kernel
-from .control.transit import passed_kernel, transit_kernel
-from .scenario import Scenario
-from .vehicles.kernels import fixed_wing_kernel, point_kernel
+from ..control.altitude import climb_kernel
+from ..control.formation import GUARD, avoidance_kernel, leader_kernel
+from ..control.phase_lock import circle_radius_kernel
+from ..control.transit import passed_kernel, transit_kernel
+from ..scenario import Scenario
+from ..vehicles.kernels import fixed_wing_kernel, point_kernel
 
 
 @njit(cache=True, no_cfunc_wrapper=True)

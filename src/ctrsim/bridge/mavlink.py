@@ -25,13 +25,13 @@ from typing import Any
 
 import numpy as np
 
-from .errors import CtrsimError
-from .extras import require
-from .geo import local, ned
-from .metrics import formation_ok, held_rows
-from .result import Event, Result
-from .scenario import Scenario, with_overrides
-from .values import not_positive
+from ..errors import CtrsimError
+from ..extras import require
+from ..geo.frames import local, ned
+from ..results.metrics import formation_ok, held_rows
+from ..results.result import Event, Result
+from ..scenario import Scenario, with_overrides
+from ..values import not_positive
 
 __all__ = ["MAV_FRAME_LOCAL_NED", "VELOCITY_ONLY", "FlightOptions", "fly", "mavutil"]
 
@@ -259,7 +259,7 @@ class _Flight:
     """The flight in progress: the Simulation the reports drive and the bridge's events."""
 
     def __init__(self, s: Scenario, links: Mapping[int, Link], options: FlightOptions) -> None:
-        from .simulation import Simulation
+        from ..engine.simulation import Simulation
 
         self.s, self.links, self.options = s, links, options
         self.sim = Simulation(s)

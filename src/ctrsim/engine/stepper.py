@@ -6,8 +6,8 @@ check; (2) the controller: each phase-1 agent senses (R1-R3) and, when R6 says a
 due, takes a plan the memo holds (an equal map, the same cell); (3) the laws (R19: the
 run's law) write each agent's desired velocity; (4) the plant, the run's vehicle model,
 moves the agents. A due plan the memo does not hold returns EXIT_REPLAN with the agent
-in the log's cursor: the caller plans in Python (ctrsim.sim) and resumes the same step
-from the next agent. Events go to the integer log (ctrsim.events) that the caller turns
+in the log's cursor: the caller plans in Python (ctrsim.engine.run) and resumes the same step
+from the next agent. Events go to the integer log (ctrsim.engine.events) that the caller turns
 into Event objects at every return; EXIT_ROOM asks it to empty the log.
 
 run_steps reads the records' fields by name once per call and hands the stages the
@@ -23,13 +23,14 @@ import math
 
 from numba import njit
 
-from .control.laws import team_commands
-from .control.phases import PHASE_FORMATION, PHASE_TRANSIT
+from ..control.laws import team_commands
+from ..control.phases import PHASE_FORMATION, PHASE_TRANSIT
+from ..planning import memo_reuse, plan_clear
+from ..vehicles import move
 from .deadlock import MAX_GROWTH, detect
 from .events import DEADLOCK, NO_PATH, PHASE_SWITCH, REPLAN, RESOLUTION, log_event
 from .gridmap import sense_agent, sync_plan
 from .perception import perceive, sensed_cells
-from .planning import memo_reuse, plan_clear
 from .state import (
     AGENT,
     FINGERPRINT,
@@ -51,7 +52,6 @@ from .state import (
     Team,
     Trajectory,
 )
-from .vehicles import move
 
 EXIT_DONE, EXIT_REPLAN, EXIT_ROOM, EXIT_PAUSED = 0, 1, 2, 3
 

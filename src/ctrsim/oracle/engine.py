@@ -3,7 +3,7 @@
 `simulate(scenario, engine="reference")` runs simulate_reference: a Python loop over
 the steps of R15, a plain-Python A* (heapq), maps recoloured whole at every step with
 numpy, a fresh plan whenever R6 asks for one (no reuse), the R8 detector in lists. It
-shares no step rule with the compiled engine (ctrsim.stepper) and must give the same
+shares no step rule with the compiled engine (ctrsim.engine.stepper) and must give the same
 trajectories, phases, ranks and events bit for bit (the tests compare them); the
 benchmarks time it to measure the speed-up.
 
@@ -23,19 +23,19 @@ from collections.abc import Callable
 import numpy as np
 from scipy import ndimage
 
-from .control.altitude import altitude_kernel
-from .control.formation import GUARD, follower_kernel, leader_kernel, slot_kernel
-from .deadlock import MAX_GROWTH
-from .events import deadlock, no_path, phase_switch, replanned, resolution
-from .geometry import BLACK, GRAY, WHITE, cell_centre
-from .planning import Plan, plan_clear
-from .planning.plan import planning_world
-from .planning.waypoints import prune
-from .recording import Recorder
-from .reference_laws import _hypot, phase_lock_follower, plant, transit
-from .result import Event, Result
-from .scenario import Scenario
-from .world import obstacle_grid
+from ..control.altitude import altitude_kernel
+from ..control.formation import GUARD, follower_kernel, leader_kernel, slot_kernel
+from ..engine.deadlock import MAX_GROWTH
+from ..engine.events import deadlock, no_path, phase_switch, replanned, resolution
+from ..engine.recording import Recorder
+from ..geometry import BLACK, GRAY, WHITE, cell_centre
+from ..planning import Plan, plan_clear
+from ..planning.plan import planning_world
+from ..planning.waypoints import prune
+from ..results.result import Event, Result
+from ..scenario import Scenario
+from ..scenario.world import obstacle_grid
+from .laws import _hypot, phase_lock_follower, plant, transit
 
 SQRT2 = math.sqrt(2.0)
 _MOVES = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
@@ -360,7 +360,7 @@ class _ReferenceRun:
         return altitude_kernel(vx, vy, px, py, p[i, 2], gx, gy, f.altitude, f.eps_z, speed, climb)
 
     def phase_lock(self, i: int, p: np.ndarray) -> tuple[float, ...]:
-        """A follower's velocity by the phase-lock law (ctrsim.reference_laws)."""
+        """A follower's velocity by the phase-lock law (ctrsim.oracle.laws)."""
         order = sorted(range(self.n), key=lambda j: (self.rank[j] == 0, self.rank[j], j))
         v, self.heading[i] = phase_lock_follower(self.s, p, i, self.rank[i], order,
                                                  self.heading[i])  # fmt: skip

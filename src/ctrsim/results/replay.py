@@ -16,10 +16,10 @@ from collections.abc import Iterator, Sequence
 
 import numpy as np
 
-from .deadlock import MAX_GROWTH
-from .errors import CtrsimError
+from ..engine.deadlock import MAX_GROWTH
+from ..engine.run import Run
+from ..errors import CtrsimError
 from .result import Result
-from .sim import Run
 
 __all__ = ["ReplayError", "agent_maps", "map_changes", "recorded_steps"]
 
@@ -37,7 +37,7 @@ def _replay(result: Result, rows: Sequence[int]) -> Iterator[tuple[int, int, Run
     """Run result's scenario again (a Simulation: gusts drawn as the run drew them);
     yield (row, step k, the Run) once step k of each row is done, after checking the
     positions it reached (ReplayError if they differ, or if replaying raises)."""
-    from .simulation import Simulation
+    from ..engine.simulation import Simulation
 
     steps = recorded_steps(result)
     s = result.scenario

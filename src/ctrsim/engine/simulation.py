@@ -16,13 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from .angles import wrap_kernel
-from .errors import RunMemoryError
-from .geometry import BLACK
-from .result import Event, Result
-from .scenario import Scenario, with_overrides
-from .scenario.checks import run_bytes
-from .sim import CHUNK, Run
+from ..angles import wrap_kernel
+from ..errors import RunMemoryError
+from ..geometry import BLACK
+from ..results.result import Event, Result
+from ..scenario import Scenario, with_overrides
+from ..scenario.checks import run_bytes
+from .run import CHUNK, Run
 from .state import PAUSE, PAUSE_ASKED, PAUSED
 from .warmup import ensure_compiled
 
@@ -278,7 +278,7 @@ class Simulation:
         command step(turn_rates=...) takes."""
         if not self.scenario.fixed_wing:
             raise ValueError("law_turn_rates: the point model turns at once (it has none)")
-        from .vehicles.kernels import heading_kernel, turn_command_kernel
+        from ..vehicles.kernels import heading_kernel, turn_command_kernel
 
         self.law_commands()  # the next step, paused after its laws
         s = self.scenario

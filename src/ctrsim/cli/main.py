@@ -11,14 +11,11 @@ import time
 import warnings
 from pathlib import Path
 
-from . import __version__
-from .cli_export import add_export_command
-from .cli_fly import add_fly_commands
-from .cli_output import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, writable, write_run
-from .errors import CtrsimError, ScenarioError, ScenarioWarning
-from .scenario import builtin_names, load_scenario, with_overrides
-from .sweep.spec import SweepError
-from .terminal import (
+from .. import __version__
+from ..errors import CtrsimError, ScenarioError, ScenarioWarning
+from ..scenario import builtin_names, load_scenario, with_overrides
+from ..sweep.spec import SweepError
+from ..terminal import (
     folder_name,
     parse_set,
     positive_int,
@@ -26,12 +23,15 @@ from .terminal import (
     printable,
     show_warning,
 )
-from .viz.series import KINDS
+from ..viz.series import KINDS
+from .export import add_export_command
+from .fly import add_fly_commands
+from .output import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, writable, write_run
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     """ctrsim run: simulate, write the run folder and the figure, print a summary."""
-    from .sim import simulate
+    from ..engine.simulate import simulate
 
     scenario = load_scenario(args.scenario)
     if args.set:
@@ -44,14 +44,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def _load_run(run_dir: str):
     """A run folder as a Result, or a clear error."""
-    from .result import Result
+    from ..results.result import Result
 
     return Result.load(run_dir)
 
 
 def cmd_animate(args: argparse.Namespace) -> int:
     """ctrsim animate: write an animation of a run folder."""
-    from .viz.animate import animate
+    from ..viz.animate import animate
 
     result = _load_run(args.run_dir)
     out = Path(args.out) if args.out else Path(args.run_dir) / "animation.gif"
@@ -63,8 +63,8 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     """ctrsim plot: write one time-series figure, or an agent's map, of a run folder."""
-    from .viz.animate import save_map
-    from .viz.series import save_series
+    from ..viz.animate import save_map
+    from ..viz.series import save_series
 
     result = _load_run(args.run_dir)
     out = Path(args.out) if args.out else Path(args.run_dir) / f"{args.kind}.png"
@@ -82,7 +82,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def cmd_report(args: argparse.Namespace) -> int:
     """ctrsim report: write the self-contained HTML report of a run folder."""
-    from .viz.report import write_report
+    from ..viz.report import write_report
 
     _load_run(args.run_dir)  # a clear error for a folder that is not a run
     print(f"report written to {write_report(args.run_dir, args.out)}")
@@ -91,7 +91,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """ctrsim sweep: run (or resume) a sweep into DIR/results.sqlite."""
-    from .sweep import format_table, load_sweep, read_rows, run_sweep, summarise
+    from ..sweep import format_table, load_sweep, read_rows, run_sweep, summarise
 
     sweep = load_sweep(args.sweep)
     ran, skipped = run_sweep(sweep, args.out, workers=args.workers, dask=args.dask,
@@ -107,7 +107,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_sweep_report(args: argparse.Namespace) -> int:
     """ctrsim sweep-report: plots and a markdown table of a sweep folder."""
-    from .viz.sweep_report import write_sweep_report
+    from ..viz.sweep_report import write_sweep_report
 
     print(f"report written to {write_sweep_report(args.dir, csv_out=args.csv)}")
     return EXIT_OK
@@ -138,7 +138,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 def cmd_list(args: argparse.Namespace) -> int:
     """ctrsim list: the built-in scenarios and sweeps with their descriptions, wrapped to
     the terminal."""
-    from .sweep.spec import builtin_sweeps, load_sweep
+    from ..sweep.spec import builtin_sweeps, load_sweep
 
     width = max(60, shutil.get_terminal_size((100, 24)).columns - 1)
     warnings.simplefilter("ignore", ScenarioWarning)  # listing is not running (main resets)
@@ -161,7 +161,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_warmup(args: argparse.Namespace) -> int:
     """ctrsim warmup: compile every numba kernel into numba's cache ahead of a first run."""
-    from .warmup import ensure_compiled
+    from ..engine.warmup import ensure_compiled
 
     began = time.perf_counter()
     ensure_compiled()

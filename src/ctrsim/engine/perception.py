@@ -6,9 +6,9 @@ its own position (the truth plus own_position_noise), the others' rows their tru
 positions plus position_noise. Its laws, its planning start and the cells it marks
 black for the others come from its view. What it senses is decided by the truth: the
 obstacle cells within r_d of where it really is (each missed with miss_probability,
-ctrsim.gridmap), the agents within r_d of it (each missed with agent_miss_probability).
+ctrsim.engine.gridmap), the agents within r_d of it (each missed with agent_miss_probability).
 Phase switches, the deadlock detector and every metric use true positions. The draws
-are ctrsim.noise's: a hash of (sim.seed, step, agent, source, index).
+are ctrsim.engine.noise's: a hash of (sim.seed, step, agent, source, index).
 """
 
 from __future__ import annotations

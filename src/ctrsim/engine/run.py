@@ -1,6 +1,6 @@
-"""simulate(): a scenario from its starts to t_max (SPEC R15), on the compiled step.
+"""The run loop around the compiled step (SPEC R15).
 
-A Run holds the state of a run (ctrsim.state), the planner and the plan memo. It calls
+A Run holds the state of a run (ctrsim.engine.state), the planner and the plan memo. It calls
 the compiled step (stepper.run_steps) in chunks of steps; the step comes back to Python
 only to have a fresh plan made (A* and Algorithm 1, one compiled call) or its event log
 emptied.
@@ -8,21 +8,19 @@ emptied.
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import time
-from collections.abc import Callable
 
 import numpy as np
 
+from ..planning import Plan, PlanMemo, planner_for
+from ..results.result import Event, Result
+from ..scenario import Scenario
 from . import stepper
 from .arrays import widened
 from .events import drain, no_path, replanned
 from .gridmap import mark_planned
-from .planning import Plan, PlanMemo, planner_for
 from .recording import Recorder
-from .result import Event, Result
-from .scenario import Scenario
 from .state import AGENT, FINGERPRINT, STEP, RunState, build, flat
 
 CHUNK = 100  # steps per compiled call: progress is reported, and Ctrl-C seen, between them
@@ -45,7 +43,7 @@ class Run:
 
     @property
     def state(self) -> RunState:
-        """The run's state (ctrsim.state); setting it also sets its flat form."""
+        """The run's state (ctrsim.engine.state); setting it also sets its flat form."""
         return self._state
 
     @state.setter
@@ -209,36 +207,3 @@ class Run:
                         trajectory.turn_rate[last % len(trajectory.turn_rate)],
                         trajectory.estimate[last % len(trajectory.estimate)],
                         int(self.state.log.cursor[STEP]) != last, False)  # fmt: skip
-
-
-ENGINES = ("compiled", "reference")
-
-
-def simulate(
-    scenario: Scenario,
-    progress: Callable[[int, int], None] | None = None,
-    engine: str = "compiled",
-) -> Result:
-    """Run a scenario from its starts to t_max (SPEC R15) and return the Result.
-
-    engine "compiled" (the default) runs the compiled step (ctrsim.stepper);
-    "reference" the plain-Python oracle of ctrsim.reference, for tests and benchmarks:
-    both give the same trajectory bit for bit.
-
-    progress, if given, is called as progress(step, steps) every 100 steps. A failure
-    inside the loop, or Ctrl-C, is recorded as an `error` event and the steps so far are
-    kept: the Result then covers t_0 .. t_k.
-    """
-    scenario.validate(warn=False)  # loading warned already
-    if engine not in ENGINES:
-        raise ValueError(f"engine = {engine!r} must be one of {', '.join(ENGINES)}")
-    if engine == "reference":
-        from .reference import simulate_reference
-
-        return simulate_reference(scenario, progress)
-    from .simulation import Simulation
-
-    sim = Simulation(scenario)
-    with contextlib.suppress(Exception, KeyboardInterrupt):  # an error event: steps kept
-        sim.run(progress=progress)
-    return sim.result()

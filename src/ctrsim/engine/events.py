@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .result import Event
+from ..results.result import Event
 from .state import N_LOG, Log
 
 # kinds of logged events; what a and b (and x) of each row hold

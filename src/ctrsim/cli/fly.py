@@ -8,8 +8,6 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from .vehicles import MODELS
-
 
 def _vehicle(text: str) -> tuple[int, str]:
     """argparse type: I=CONNECTION."""
@@ -23,10 +21,10 @@ def _vehicle(text: str) -> tuple[int, str]:
 
 def cmd_fly(args: argparse.Namespace) -> int:
     """ctrsim fly: fly a scenario with MAVLink vehicles and write the run folder."""
-    from .cli_output import EXIT_FAILED, EXIT_INTERRUPTED, writable, write_run
-    from .mavlink import FlightOptions, mavutil
-    from .scenario import load_scenario, with_overrides
-    from .terminal import folder_name, parse_set
+    from ..bridge.mavlink import FlightOptions, mavutil
+    from ..scenario import load_scenario, with_overrides
+    from ..terminal import folder_name, parse_set
+    from .output import EXIT_FAILED, EXIT_INTERRUPTED, writable, write_run
 
     mavutil()  # the install hint before anything starts
     scenario = load_scenario(args.scenario)
@@ -67,11 +65,11 @@ def cmd_fly(args: argparse.Namespace) -> int:
 
 def _fly(scenario, vehicles: dict[int, str], options, fake_vehicles: bool):
     """fly() with the given vehicles, or with a Fleet of fake ones."""
-    from .mavlink import fly
+    from ..bridge.mavlink import fly
 
     if not fake_vehicles:
         return fly(scenario, vehicles, options)
-    from .fake_vehicle import Fleet
+    from ..bridge.fake_vehicle import Fleet
 
     with Fleet(scenario, options.speedup, global_position=options.position == "global") as fleet:
         return fly(scenario, fleet.vehicles, options)
@@ -79,8 +77,8 @@ def _fly(scenario, vehicles: dict[int, str], options, fake_vehicles: bool):
 
 def cmd_fake_vehicle(args: argparse.Namespace) -> int:
     """ctrsim fake-vehicle: one agent of a scenario as a MAVLink vehicle."""
-    from .fake_vehicle import FakeOptions, FakeVehicle
-    from .scenario import load_scenario
+    from ..bridge.fake_vehicle import FakeOptions, FakeVehicle
+    from ..scenario import load_scenario
 
     options = FakeOptions(rate=args.rate, speedup=args.speedup, system_id=args.system_id,
                           global_position=args.global_position)  # fmt: skip
@@ -163,8 +161,8 @@ def add_fly_commands(sub, command: Callable) -> None:
         metavar="CONN",
         help="a pymavlink connection string, e.g. udpout:127.0.0.1:14550",
     )
-    fake.add_argument("--model", choices=MODELS, help="the vehicle model (default: the "
-                      "scenario's vehicle.model)")  # fmt: skip
+    fake.add_argument("--model", metavar="MODEL", help="a vehicle model, as vehicle.model "
+                      "takes it (default: the scenario's)")  # fmt: skip
     fake.add_argument(
         "--speedup",
         type=float,

@@ -3,7 +3,7 @@
 A run that records every step writes its trajectory in place. One that records every
 k-th step (k > 1) has the compiled step write into a ring of a few thousand steps; each
 time the ring fills, a Recorder takes the new steps: it keeps the k-th ones and feeds
-all of them to a Tally (ctrsim.metrics), so the metrics still cover every step while
+all of them to a Tally (ctrsim.results.metrics), so the metrics still cover every step while
 memory grows by 1/k of the trajectory.
 """
 
@@ -13,10 +13,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .metrics import Tally
+from ..results.metrics import Tally
 
 if TYPE_CHECKING:
-    from .scenario import Scenario
+    from ..scenario import Scenario
 
 RING_STEPS = 2048  # steps the ring holds between two takes (a multiple of sim.CHUNK)
 GUST_ROWS = 101  # steps of gusts drawn ahead: one compiled call's (sim.CHUNK) and one

@@ -12,7 +12,7 @@ Nothing outlives the call: the helper is waited for, and killed if it overruns o
 call is interrupted. A warm cache costs no helper: each kernel loads in milliseconds.
 
 The types to compile for are those of a real run: a small probe scenario's state
-(ctrsim.state), through numba.typeof for the step, and calls of the stages on it. The
+(ctrsim.engine.state), through numba.typeof for the step, and calls of the stages on it. The
 two processes share only the supercover kernels (ctrsim.geometry, called by the planner
 and by the step's on-conflict check), with the same types in both, so the worst they can
 do is compile one of them twice (numba's cache index has no lock: two different
@@ -32,14 +32,14 @@ import numba
 import numpy as np
 from numba.core import event
 
+from ..control.laws import team_commands
+from ..planning import PlanMemo, memo_reuse, plan_clear, planner_for
+from ..scenario import Scenario, loads_scenario
+from ..vehicles import move
 from . import stepper
-from .control.laws import team_commands
 from .gridmap import AgentMap, mark_planned
-from .planning import PlanMemo, memo_reuse, plan_clear, planner_for
-from .scenario import Scenario, loads_scenario
 from .state import RunState, build, flat
 from .stepper import detected_cells
-from .vehicles import move
 
 _HELPER_TIMEOUT = 300.0  # seconds; a helper still compiling then is killed
 _done = False  # this process has compiled or loaded every kernel
@@ -146,11 +146,11 @@ def _helpers_allowed() -> bool:
 
 
 def _start_helper(code: str) -> subprocess.Popen | None:
-    """A helper process running code (after import ctrsim.warmup as w); None if it cannot."""
+    """A helper process running code (after import ctrsim.engine.warmup as w); None if it cannot."""
     try:
         return subprocess.Popen(
-            [sys.executable, "-c", "from ctrsim.processes import end_with_parent; "
-             f"end_with_parent({os.getpid()}); import ctrsim.warmup as w; {code}"],
+            [sys.executable, "-c", "from ctrsim.engine.processes import end_with_parent; "
+             f"end_with_parent({os.getpid()}); import ctrsim.engine.warmup as w; {code}"],
             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
         )  # fmt: skip
     except OSError:

@@ -12,10 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import RunFolderError, ScenarioError
+from ..errors import RunFolderError, ScenarioError
+from ..scenario import Scenario, loads_scenario
+from ..values import is_finite_number
 from .metrics import STREAMED
-from .scenario import Scenario, loads_scenario
-from .values import is_finite_number
 
 FILES = ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json")
 ARRAYS = ("t", "positions", "phase", "rank")

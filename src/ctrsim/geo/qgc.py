@@ -11,8 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from .geo import degrees, geodetic, regions
-from .result import Result
+from ..results.result import Result
+from .frames import geodetic
+from .geojson import degrees, regions
 
 __all__ = ["agent_plan", "fences", "simplified", "write_plans"]
 

@@ -1,0 +1,1 @@
+"""The command line (`ctrsim`, ctrsim.cli.main): a thin shell over the Python API."""
