@@ -112,8 +112,10 @@ def test_viz_module_imports_no_private_name(path: Path) -> None:
 def _import_graph() -> dict[str, set[str]]:
     """Every ctrsim module's imports of other ctrsim modules: module level and inside
     functions alike (those run later, but they are dependencies all the same), but not
-    the ones under `if TYPE_CHECKING:`, which never run. A package's own __init__ is not
-    counted as imported by its submodules (Python runs it first, whoever imports)."""
+    the ones under `if TYPE_CHECKING:`, which never run. Importing ctrsim.a.b.c runs the
+    __init__ of ctrsim.a and ctrsim.a.b first, so it counts as importing those too, but
+    for the packages the importer itself is in (they are running already) and the root
+    (it runs before anything)."""
     names = {}
     for path in MODULES:
         parts = list(path.relative_to(SRC.parent).with_suffix("").parts)
@@ -138,6 +140,8 @@ def _import_graph() -> dict[str, set[str]]:
                           for a in node.names}  # fmt: skip
             elif isinstance(node, ast.Import):
                 found |= {a.name for a in node.names}
+        found |= {".".join(m.split(".")[:k]) for m in found for k in range(2, m.count(".") + 1)
+                  if not name.startswith(".".join(m.split(".")[:k]) + ".")}  # fmt: skip
         graph[name] = {m for m in found if m in names and m != name}
     return graph
 

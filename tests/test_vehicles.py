@@ -271,10 +271,18 @@ def test_a_ctrl_c_inside_a_take_neither_loses_nor_repeats_steps(where: str, monk
     monkeypatch.setattr(Tally, "add", interrupted)
     nan = np.full((3001, 3), np.nan)
     with pytest.raises(KeyboardInterrupt):
-        rec.take(full.positions, full.phase, full.heading, nan, 0)
+        rec.take(
+            {
+                "positions": full.positions,
+                "phase": full.phase,
+                "heading": full.heading,
+                "turn_rate": nan,
+            },
+            0,
+        )
     figures = rec.finish()["streamed"]
     assert figures == clean.streamed
-    assert positions.tobytes() == rec.positions.tobytes()
+    assert positions.tobytes() == rec.kept["positions"].tobytes()
 
 
 @pytest.mark.parametrize(("changes", "message"), [

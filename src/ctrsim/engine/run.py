@@ -15,6 +15,7 @@ import numpy as np
 
 from ..planning import Plan, PlanMemo, planner_for
 from ..results.result import Event, Result
+from ..results.trajectory import COLUMNS
 from ..scenario import Scenario
 from . import stepper
 from .arrays import widened
@@ -138,62 +139,51 @@ class Run:
         ring = self.state.trajectory.positions.shape[0]
         if not now and end + CHUNK < rec.next + ring:
             return
-        positions, phase, heading, turn, estimate = self._rows(rec.next, end)
-        rec.take(positions, phase, heading, turn, rec.next, estimate)
+        rec.take(self._rows(rec.next, end), rec.next)
 
-    def _rows(self, first: int, end: int, paused: bool | None = None) -> tuple:
-        """Copies of the trajectory's rows of steps first .. end - 1: positions, phase,
-        heading, turn rate, estimate. With paused given, the last row is step end - 1 as
-        it stands (a snapshot): its phases as they are, and the heading, turn rate and
-        own estimate it has not recorded yet (the step has not flown; its estimate is
-        drawn unless paused is False) as the held heading, nan and nan."""
+    def _rows(self, first: int, end: int, paused: bool | None = None) -> dict[str, np.ndarray]:
+        """Copies of the trajectory's rows of steps first .. end - 1, by column (a column
+        the run does not record has one unused row, repeated). With paused given, the
+        last row is step end - 1 as it stands (a snapshot): its phases as they are, and
+        the heading, turn rate and own estimate it has not recorded yet (the step has
+        not flown; its estimate is drawn unless paused is False) as the held heading,
+        nan and nan."""
         trajectory = self.state.trajectory
-        rows = np.arange(first, end) % trajectory.positions.shape[0]
-        parts = (trajectory.positions[rows], trajectory.phase[rows], trajectory.heading[rows],
-                 trajectory.turn_rate[rows % len(trajectory.turn_rate)],
-                 trajectory.estimate[rows % len(trajectory.estimate)])  # fmt: skip
+        steps = np.arange(first, end)
+        rows = {name: column[steps % len(column)]
+                for name, column in trajectory._asdict().items()}  # fmt: skip
         if paused is not None and end > first:
-            _, phase, heading, turn, estimate = parts
-            self._mark_last(phase[-1], heading[-1], turn[-1], estimate[-1], False, paused)
-        return parts
+            self._mark_last({name: column[-1] for name, column in rows.items()}, False, paused)
+        return rows
 
-    def _mark_last(self, phase: np.ndarray, heading: np.ndarray, turn: np.ndarray,
-                   estimate: np.ndarray, flown: bool, drawn: bool) -> None:  # fmt: skip
-        """The row (n,) of the step a run stopped at or stands at: its phases as they
-        are, the heading the agents hold unless the step flew (and wrote its own), no
-        turn rate (nan), and the own estimates nan unless the step drew them."""
-        phase[:] = self.state.team.phase
+    def _mark_last(self, row: dict[str, np.ndarray], flown: bool, drawn: bool) -> None:
+        """The row (n, ...) of each column at the step a run stopped at or stands at: its
+        phases as they are, the heading the agents hold unless the step flew (and wrote
+        its own), no turn rate (nan), and the own estimates nan unless the step drew
+        them."""
+        row["phase"][:] = self.state.team.phase
         if not flown:
-            heading[:] = self.state.craft.psi
-        turn[:] = np.nan
+            row["heading"][:] = self.state.craft.psi
+        row["turn_rate"][:] = np.nan
         if self.scenario.records_estimate and not drawn:
-            estimate[:] = np.nan
+            row["estimate"][:] = np.nan
 
     def result(self, last: int, wall_time: float, paused: bool | None = None) -> Result:
         """The Result of steps 0 .. last. With paused given, a snapshot of a run in
         progress at step last (paused: that step waits after its laws): copies, with its
         last row as _rows gives it; the run goes on unchanged."""
         s = self.scenario
-        own = s.records_estimate
         if self.recorder is not None:
             rec = self.recorder if paused is None else copy.deepcopy(self.recorder)
             if rec.next <= last:
-                positions, phase, heading, turn, estimate = self._rows(rec.next, last + 1, paused)
-                rec.take(positions, phase, heading, turn, rec.next, estimate)
+                rec.take(self._rows(rec.next, last + 1, paused), rec.next)
             fields = rec.finish()
-        elif paused is None:
-            trajectory = self.state.trajectory
-            fields = {"positions": trajectory.positions[: last + 1],
-                      "phase": trajectory.phase[: last + 1],
-                      "heading": trajectory.heading[: last + 1],
-                      "turn_rate": trajectory.turn_rate[:last] if s.fixed_wing else None,
-                      "estimate": trajectory.estimate[: last + 1] if own else None}  # fmt: skip
         else:
-            positions, phase, heading, turn, estimate = self._rows(0, last + 1, paused)
-            fields = {"positions": positions, "phase": phase, "heading": heading,
-                      "turn_rate": turn[:last] if s.fixed_wing else None,
-                      "estimate": estimate if own else None}  # fmt: skip
-        fields.setdefault("t", np.arange(last + 1) * s.sim.dt)  # s, t_k = k dt
+            rows = (self.state.trajectory._asdict() if paused is None
+                    else self._rows(0, last + 1, paused))  # fmt: skip
+            fields = {c.name: rows[c.name][: last if c.between_steps else last + 1]
+                      if c.present(s) else None for c in COLUMNS}  # fmt: skip
+            fields["t"] = np.arange(last + 1) * s.sim.dt  # s, t_k = k dt
         events = self.events if paused is None else list(self.events)
         return Result(scenario=s, rank=self.state.team.rank.copy(), events=events,
                       wall_time=wall_time, timings=dict(self.timings), **fields)  # fmt: skip
@@ -201,9 +191,6 @@ class Run:
     def stopped_at(self, last: int) -> None:
         """Step last is where the run stopped: its row marked as _mark_last does (the
         step flew if the step loop got past it; its estimates are not known)."""
-        trajectory = self.state.trajectory
-        rows = trajectory.positions.shape[0]
-        self._mark_last(trajectory.phase[last % rows], trajectory.heading[last % rows],
-                        trajectory.turn_rate[last % len(trajectory.turn_rate)],
-                        trajectory.estimate[last % len(trajectory.estimate)],
-                        int(self.state.log.cursor[STEP]) != last, False)  # fmt: skip
+        trajectory = self.state.trajectory._asdict()
+        row = {name: column[last % len(column)] for name, column in trajectory.items()}
+        self._mark_last(row, int(self.state.log.cursor[STEP]) != last, False)

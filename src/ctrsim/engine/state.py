@@ -20,11 +20,12 @@ import numpy as np
 
 from ..control.phases import PHASE_TRANSIT
 from ..registry import LAWS, MODELS
+from ..results.trajectory import COLUMNS, ring_rows
 from ..scenario import Scenario
 from ..scenario.world import obstacle_grid
 from .arrays import lazy_zeros
 from .deadlock import MAX_GROWTH
-from .recording import GUST_ROWS, ring_rows
+from .recording import GUST_ROWS
 
 DIRTY_CAPACITY = 1 << 16  # cells an agent's map lists as changed since its last plan
 N_DIRTY, N_DIFF, OVERFLOW, FINGERPRINT = range(4)  # columns of Maps.status
@@ -172,17 +173,11 @@ class Log(NamedTuple):
     cursor: np.ndarray  # (4,) int64: STEP, AGENT, N_LOG, PAUSE
 
 
-class Trajectory(NamedTuple):
-    """What a run records, step k in row k % rows: every step (rows = steps + 1), or a
-    ring the recorder empties (sim.record_every > 1, ctrsim.engine.recording)."""
-
-    positions: np.ndarray  # (rows, n, dim) float64, m
-    phase: np.ndarray  # (rows, n) int8
-    heading: np.ndarray  # (rows, n) float64, rad: the air heading flown from step k
-    turn_rate: np.ndarray  # (rows, n) float64, rad/s: a fixed-wing's turn rate in step k
-    # (one row, written and unused, for the point model)
-    estimate: np.ndarray  # (rows, n, dim) float64, m: each agent's estimate of its own
-    # position (R22; one row, unused, without own_position_noise)
+# What a run records, step k in row k % rows: every step (rows = steps + 1), or a ring the
+# recorder empties (sim.record_every > 1): one array (rows, *row shape) per column of the
+# trajectory schema, ctrsim.results.trajectory (a column the run does not record: one row,
+# written and unused).
+Trajectory = NamedTuple("Trajectory", [(c.name, np.ndarray) for c in COLUMNS])
 
 
 class Craft(NamedTuple):
@@ -338,10 +333,10 @@ def build(s: Scenario, memo: Memo) -> RunState:
     """The state of scenario s at t = 0 (starts recorded, nothing sensed), with memo."""
     n = s.n_agents
     params = params_of(s)
-    rows = ring_rows(s)  # every step, or a ring of them (ctrsim.engine.recording)
-    turns = rows if s.fixed_wing else 1  # the point model's turn rates are not kept
-    positions = np.empty((rows, n, s.dim))
-    positions[0] = s.start_positions
+    rows = ring_rows(s)  # every step, or a ring of them (ctrsim.results.trajectory)
+    columns = {c.name: np.zeros((rows if c.present(s) else 1, *c.row_shape(s)), c.dtype)
+               for c in COLUMNS}  # fmt: skip
+    columns["positions"][0] = s.start_positions
     log_rows = max(1024, 8 * ROWS_PER_AGENT * n)
     return RunState(
         params=params,
@@ -358,12 +353,6 @@ def build(s: Scenario, memo: Memo) -> RunState:
         detector=new_detector(n, params.window),
         memo=memo,
         log=Log(np.zeros((log_rows, 5), np.int64), np.zeros(log_rows), np.zeros(4, np.int64)),
-        trajectory=Trajectory(
-            positions,
-            np.empty((rows, n), np.int8),
-            np.empty((rows, n)),
-            np.zeros((turns, n)),
-            np.zeros((rows if s.records_estimate else 1, n, s.dim)),
-        ),
+        trajectory=Trajectory(**columns),
         craft=new_craft(s, GUST_ROWS),
     )

@@ -33,6 +33,7 @@ from ..planning import Plan, plan_clear
 from ..planning.plan import planning_world
 from ..planning.waypoints import prune
 from ..results.result import Event, Result
+from ..results.trajectory import COLUMNS
 from ..scenario import Scenario
 from ..scenario.world import obstacle_grid
 from .laws import _hypot, phase_lock_follower, plant, transit
@@ -381,12 +382,14 @@ def simulate_reference(
         if progress is not None and k % 100 == 0 and k < scenario.steps:
             progress(k, scenario.steps)
         run.step(k)
-    fields = {"t": run.t, "positions": run.positions, "phase": run.phase_log,
-              "heading": run.heading_log,
-              "turn_rate": run.turn_log[:-1] if scenario.fixed_wing else None}  # fmt: skip
+    logs = {"positions": run.positions, "phase": run.phase_log, "heading": run.heading_log,
+            "turn_rate": run.turn_log}  # fmt: skip
+    fields = {c.name: (logs[c.name][:-1] if c.between_steps else logs[c.name])
+              if c.present(scenario) else None for c in COLUMNS}  # fmt: skip
+    fields["t"] = run.t
     if scenario.sim.record_every > 1:  # every step was kept; record as the engine does
         recorder = Recorder(scenario)
-        recorder.take(run.positions, run.phase_log, run.heading_log, run.turn_log, 0)
+        recorder.take(logs, 0)
         fields = recorder.finish()
     return Result(scenario=scenario, rank=np.array(run.rank, np.int64), events=run.events,
                   wall_time=time.perf_counter() - began, **fields)  # fmt: skip

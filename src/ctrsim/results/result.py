@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..scenario import Scenario
+from .trajectory import COLUMNS
 
 
 @dataclass(frozen=True)
@@ -30,12 +31,14 @@ class Event:
 
 @dataclass
 class Result:
-    """A run: t (T,), positions (T, n, 2), phase (T, n), rank (n,) (0: never entered), events.
+    """A run: the times t (T,) in s of its T recorded steps, the columns of the trajectory
+    schema (ctrsim.results.trajectory: positions (T, n, dim) in m, phase (T, n), heading
+    (T, n) in rad, and where the run records them turn_rate (T - 1, n) in rad/s and
+    estimate (T, n, dim) in m; None where not), each agent's rank (n,) (0: it never
+    entered B(p_g, D)) and the events.
 
     With sim.record_every = k > 1 the arrays hold every k-th step and the last, and
     streamed holds the figures of metrics.STREAMED over every step (metrics() uses them).
-    heading (T, n, rad) is the air heading flown from each step (SPEC R16), and for a
-    fixed-wing turn_rate (T - 1, n, rad/s) its turn rate in each step.
 
     timings (not saved) splits the wall time of a fresh compiled run into stages (seconds):
     "steps" (the compiled step) and "planning" (fresh plans, made from Python); the
@@ -75,16 +78,9 @@ class Result:
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         (out / "scenario.toml").write_text(self.scenario.to_toml(), encoding="utf-8")
-        extra = {k: v for k, v in (("heading", self.heading), ("turn_rate", self.turn_rate),
-                                   ("estimate", self.estimate)) if v is not None}  # fmt: skip
-        np.savez_compressed(
-            out / "trajectory.npz",
-            t=self.t,
-            positions=self.positions,
-            phase=self.phase,
-            rank=self.rank,
-            **extra,
-        )
+        columns = {c.name: getattr(self, c.name) for c in COLUMNS}
+        np.savez_compressed(out / "trajectory.npz", t=self.t, rank=self.rank,
+                            **{k: v for k, v in columns.items() if v is not None})  # fmt: skip
         with open(out / "events.jsonl", "w", encoding="utf-8") as fh:
             fh.writelines(e.to_json() + "\n" for e in self.events)
         (out / "metrics.json").write_text(

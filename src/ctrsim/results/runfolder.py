@@ -16,11 +16,12 @@ from ..errors import RunFolderError, ScenarioError
 from ..scenario import Scenario, loads_scenario
 from ..values import is_finite_number
 from .metrics import STREAMED
+from .trajectory import COLUMNS, REQUIRED
 
 FILES = ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json")
-ARRAYS = ("t", "positions", "phase", "rank")
-OPTIONAL = ("heading", "turn_rate", "estimate")  # since the vehicle models (SPEC R16) and
-# imperfect sensing (R22)
+ARRAYS = ("t", *REQUIRED, "rank")
+OPTIONAL = tuple(c.name for c in COLUMNS if c.name not in REQUIRED)  # heading: since the
+# vehicle models (SPEC R16); the others where the run records them
 
 
 def _scenario(folder: Path) -> Scenario:
@@ -46,18 +47,12 @@ def _arrays(folder: Path, s: Scenario) -> dict[str, np.ndarray]:
     absent = [k for k in ARRAYS if k not in arrays]
     if absent:
         raise RunFolderError(f"{path}: has no {', '.join(map(repr, absent))} array")
-    t, positions, phase, rank = (arrays[k] for k in ARRAYS)
+    t, positions = arrays["t"], arrays["positions"]
     n, dim = s.n_agents, s.dim
     if t.ndim != 1:
         raise RunFolderError(f"{path}: t has shape {t.shape}; it must be one-dimensional")
-    wants = {"t": (t, (len(t),)), "positions": (positions, (len(t), n, dim)),
-             "phase": (phase, (len(t), n)), "rank": (rank, (n,))}  # fmt: skip
-    if "heading" in arrays:
-        wants["heading"] = (arrays["heading"], (len(t), n))
-    if "turn_rate" in arrays:
-        wants["turn_rate"] = (arrays["turn_rate"], (max(len(t) - 1, 0), n))
-    if "estimate" in arrays:
-        wants["estimate"] = (arrays["estimate"], (len(t), n, dim))
+    shapes = {c.name: c.shape(s, len(t)) for c in COLUMNS} | {"t": (len(t),), "rank": (n,)}
+    wants = {k: (arrays[k], shapes[k]) for k in (*ARRAYS, *OPTIONAL) if k in arrays}
     for key, (a, shape) in wants.items():
         if a.shape != shape or not np.issubdtype(a.dtype, np.number):
             raise RunFolderError(

@@ -6,8 +6,8 @@ import math
 import warnings
 from typing import TYPE_CHECKING
 
-from ..engine.recording import RING_STEPS, kept_count
 from ..errors import ScenarioWarning
+from ..results.trajectory import RING_STEPS, kept_count, row_bytes
 from .reader import fmt_value as _fmt
 from .vehicle_checks import check_geo_origin, check_sensing, check_vehicle, warn_wind_circle
 
@@ -189,9 +189,7 @@ def run_bytes(s: Scenario) -> dict[str, int]:
     table) and a fixed part. Measured against tracemalloc
     and the arrays mapped lazily in tests/test_limits.py."""
     n, (nx, ny) = s.n_agents, s.world.shape
-    own = s.records_estimate  # the own estimates are recorded too (R22)
-    row = n * (s.dim * 8 * (1 + own) + 9 + 8 * s.fixed_wing) + 8  # positions, phase, heading,
-    # turn rate, estimate, t
+    row = row_bytes(s)  # every recorded column and t (ctrsim.results.trajectory)
     rows = kept_count(s.steps, s.sim.record_every)
     if s.sim.record_every > 1:
         rows += min(s.steps + 1, RING_STEPS + 1)

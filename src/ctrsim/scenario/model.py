@@ -248,6 +248,11 @@ class Scenario:
                 n.agent_miss_probability) != (0.0, 0.0, 0.0, 0.0)  # fmt: skip
 
     @property
+    def records_turn_rate(self) -> bool:
+        """Each agent's turn rate is recorded (a vehicle with a turn-rate state, R16)."""
+        return self.fixed_wing
+
+    @property
     def records_estimate(self) -> bool:
         """Each agent's own position estimate is recorded (own_position_noise > 0, R22)."""
         return self.sensing.own_position_noise > 0
