@@ -38,7 +38,7 @@ def test_params_name_the_scenarios_scalars() -> None:
     s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.deadlock": "resolve"})
     p = params_of(s)
     assert isinstance(p, Params)
-    assert p.law == registry.LAWS.index("paper") and p.model == registry.MODELS.index("point")
+    assert p.law == registry.index("law", "paper") and p.model == registry.index("vehicle", "point")
     assert (p.speed, p.eps_w, p.radius) == (s.agents.speed, s.agents.eps_w, s.formation.radius)
     assert p.switch_radius == s.switch_radius and p.deadlock == 2
     assert p.window == round(s.sim.deadlock_window / s.sim.dt)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import ctrsim
+from ctrsim.results.metrics import held_rows
 from ctrsim.scenario import with_overrides
 
 pettingzoo = pytest.importorskip("pettingzoo", reason='the rl extra: pip install "ctrsim[rl]"')
@@ -54,7 +55,12 @@ def test_the_paper_policy_flies_as_simulate() -> None:
     k = len(flown.t)
     assert terminated and k < len(free.t)
     assert np.abs(flown.positions - free.positions[:k]).max() < 1e-9
-    assert flown.t[-1] == pytest.approx(265.5 + s.hold_time, abs=0.11)
+    # the episode ends at the step the metrics date the hold complete, no sooner: the
+    # flown run's own metrics find the formation reached, at simulate()'s time
+    assert flown.metrics()["formation_reached"]
+    assert flown.metrics()["time_to_formation"] == free.metrics()["time_to_formation"] == 265.5
+    first = round(265.5 / s.sim.dt)
+    assert k - 1 == first + held_rows(s) - 1
 
 
 def test_spaces_are_the_same_objects_and_observations_fit_them() -> None:

@@ -32,7 +32,7 @@ def test_without_the_extra_fly_says_how_to_install_it(tmp_path, how) -> None:
 
 
 mavutil = pytest.importorskip("pymavlink.mavutil", reason='pip install "ctrsim[mavlink]"')
-from ctrsim.bridge.fake_vehicle import FakeVehicle, Fleet, free_udp_ports  # noqa: E402
+from ctrsim.bridge.fake_vehicle import FakeOptions, FakeVehicle, Fleet, free_udp_ports  # noqa: E402
 from ctrsim.bridge.mavlink import FlightOptions, fly  # noqa: E402
 from ctrsim.engine.warmup import ensure_compiled  # noqa: E402
 from ctrsim.viz.report import map_layer  # noqa: E402
@@ -211,40 +211,69 @@ def test_cli_fly_arguments_are_checked(capsys) -> None:
 class _Quiet:
     """A fake vehicle's connection to nowhere: what it sends is dropped."""
 
-    def __init__(self, s: ctrsim.Scenario, agent: int = 0, model=None) -> None:
+    def __init__(self, s: ctrsim.Scenario, agent: int = 0, model=None, rate=10.0) -> None:
         port = free_udp_ports(1)[0]
-        self.v = FakeVehicle(s, agent, f"udpout:127.0.0.1:{port}", model)
+        self.v = FakeVehicle(s, agent, f"udpout:127.0.0.1:{port}", model, FakeOptions(rate=rate))
 
 
-def test_the_fake_point_vehicle_flies_the_setpoint_at_most_at_vbar() -> None:
+def test_the_fake_point_vehicle_flies_the_setpoint_at_vbar_and_never_stops() -> None:
+    """The point model of SPEC R16: the setpoint's direction at agents.speed (a 50 m/s
+    setpoint too), and on a stale setpoint its last command, never a hover."""
     s = ctrsim.load_scenario("paper-fig1")
     v = _Quiet(s).v
-    v.setpoint, v.setpoint_at = np.array([3.0, 4.0, 0.0]) * 10, 0.0  # 50 m/s asked
     start = v.p.copy()
-    v._fly(0.1)
+    v._fly()
+    assert np.array_equal(v.p, start)  # no setpoint yet: waiting at its start
+    v.setpoint, v.setpoint_at = np.array([3.0, 4.0, 0.0]) * 10, 0.0  # 50 m/s asked
+    v._fly()
     assert np.allclose(v.p - start, 0.1 * s.agents.speed * np.array([0.6, 0.8, 0.0]))
-    v.t = 1.0  # the setpoint is 1 s old: stale, it hovers
+    v.t = 1.0  # the setpoint is 1 s old: stale, it flies on
     before = v.p.copy()
-    v._fly(0.1)
-    assert np.array_equal(v.p, before)
+    v._fly()
+    assert np.allclose(v.p - before, 0.1 * s.agents.speed * np.array([0.6, 0.8, 0.0]))
+    v.conn.close()
+
+
+def test_the_fake_point_vehicle_corrects_for_the_wind_and_climbs_within_vbar() -> None:
+    """In wind its ground track runs along the setpoint with an airspeed of vbar (SPEC
+    R17); in 3D the climb is part of vbar, not added to it (section 5)."""
+    windy = with_overrides(ctrsim.load_scenario("paper-fig1"), {"wind.velocity": [0.3, 0.1]})
+    v = _Quiet(windy).v
+    v.setpoint, v.setpoint_at = np.array([0.0, 1.0, 0.0]), 0.0
+    start = v.p.copy()
+    v._fly()
+    ground = (v.p - start)[:2] / 0.1
+    assert abs(ground[0]) < 1e-12 and ground[1] > 0  # along the setpoint, +y
+    assert math.hypot(*(ground - (0.3, 0.1))) == pytest.approx(windy.agents.speed)
+    v.conn.close()
+    three = ctrsim.load_scenario("paper-fig3")
+    v = _Quiet(three).v
+    speed, climb = three.agents.speed, 0.5 * three.agents.climb_speed
+    flat = math.sqrt(speed**2 - climb**2)
+    v.setpoint, v.setpoint_at = np.array([flat, 0.0, climb]), 0.0
+    start = v.p.copy()
+    v._fly()
+    assert np.allclose(v.p - start, 0.1 * np.array([flat, 0.0, climb]))
+    assert np.linalg.norm(v.p - start) == pytest.approx(0.1 * speed)
     v.conn.close()
 
 
 def test_the_fake_fixed_wing_turns_within_its_limit() -> None:
     """Told to fly the other way, it turns at no more than omega_max = vbar / R_min at
-    constant speed, and then flies the setpoint's direction."""
-    s = ctrsim.load_scenario("fixed-wing-fig1")
-    v = _Quiet(s).v
-    v.psi = 0.0
+    an airspeed of vbar in the scenario's wind, and then flies the setpoint's direction."""
+    s = ctrsim.load_scenario("fixed-wing-fig1")  # a wind of 0.2 m/s from the west
+    v = _Quiet(s, rate=20.0).v
+    v.psi[0] = 0.0
     rates = []
     for _ in range(400):
         v.setpoint, v.setpoint_at = np.array([-1.0, 0.0, 0.0]), v.t
-        psi = v.psi
-        v._fly(0.05)
-        rates.append(math.remainder(v.psi - psi, 2 * math.pi) / 0.05)
-        assert math.hypot(v.v[0], v.v[1]) == pytest.approx(s.agents.speed)
+        psi = float(v.psi[0])
+        v._fly()
+        rates.append(math.remainder(float(v.psi[0]) - psi, 2 * math.pi) / 0.05)
+        air = v.v[:2] - np.array(s.wind.velocity)
+        assert math.hypot(*air) == pytest.approx(s.agents.speed)
     assert max(abs(r) for r in rates) <= s.max_turn_rate * (1 + 1e-9)
-    assert abs(math.remainder(v.psi - math.pi, 2 * math.pi)) < 0.01  # rad, after 20 s
+    assert abs(math.remainder(float(v.psi[0]) - math.pi, 2 * math.pi)) < 0.01  # rad, after 20 s
     v.conn.close()
 
 

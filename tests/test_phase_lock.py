@@ -9,6 +9,7 @@ import pytest
 
 import ctrsim
 from ctrsim.angles import wrap_kernel
+from ctrsim.control import phase_lock
 from ctrsim.control.phase_lock import circle_radius_kernel
 from ctrsim.results.metrics import Tally, slot_order_ok
 from ctrsim.scenario import with_overrides
@@ -25,12 +26,12 @@ def locked(s: ctrsim.Scenario, **changes) -> ctrsim.Scenario:
 def test_the_gains_default_to_r20s_measured_values_scaled_with_l_g() -> None:
     """k_phi = 0.1 L_g^2 and u_max = 0.45 L_g: 10 and 4.5 at L_g = 10 (SPEC R20)."""
     s = locked(ctrsim.load_scenario("paper-fig1"))
-    assert (s.phase_gain, s.max_radius_offset) == (10.0, 4.5)
+    assert phase_lock.gains(s) == (10.0, 4.5)
     wide = with_overrides(ctrsim.load_scenario("ring-12"), {"formation.law": "phase-lock",
                                                             "formation.radius": 20.0})  # fmt: skip
-    assert wide.phase_gain == pytest.approx(40.0) and wide.max_radius_offset == 9.0
+    assert phase_lock.gains(wide) == (pytest.approx(40.0), 9.0)
     own = locked(s, **{"formation.phase_gain": 3.0, "formation.max_radius_offset": 2.0})
-    assert (own.phase_gain, own.max_radius_offset) == (3.0, 2.0)
+    assert phase_lock.gains(own) == (3.0, 2.0)
     assert ctrsim.loads_scenario(own.to_toml()) == own
 
 

@@ -110,7 +110,7 @@ def test_a_commanded_fixed_wing_keeps_its_turn_limit() -> None:
     r = sim.result()
     assert r.turn_rate[6, 1] == pytest.approx(0.5 * s.max_turn_rate, abs=1e-15)
     assert r.turn_rate[6, 2] == pytest.approx(-s.max_turn_rate, abs=1e-15)
-    with pytest.raises(ValueError, match="point model turns at once"):
+    with pytest.raises(ValueError, match="a point vehicle turns at once"):
         Simulation(ctrsim.load_scenario("pocket")).step(turn_rates={0: 0.1})
 
 
@@ -208,7 +208,7 @@ def test_the_laws_turn_rates_fly_as_the_law() -> None:
         sim.step(turn_rates=sim.law_turn_rates())
     free = ctrsim.simulate(s)
     assert np.abs(sim.result().positions - free.positions).max() < 1e-9
-    with pytest.raises(ValueError, match="point model turns at once"):
+    with pytest.raises(ValueError, match="a point vehicle turns at once"):
         Simulation(ctrsim.load_scenario("pocket")).law_turn_rates()
 
 

@@ -476,7 +476,11 @@ def test_a_grid_may_vary_a_whole_optional_table() -> None:
     vehicles = {json.dumps(p["vehicle"]) for p in sweep.points}
     assert len(vehicles) == 4
     s = build_scenario(sweep, sweep.points[5], np.random.default_rng(0))
-    assert s.fixed_wing and s.min_turn_radius == 3.0 and s.wind.velocity == (0.3, 0.0)
+    assert (
+        s.vehicle.model == "fixed-wing"
+        and s.min_turn_radius == 3.0
+        and s.wind.velocity == (0.3, 0.0)
+    )
     with pytest.raises(SweepError, match="each value must be a table"):
         sweep_from_dict({"runs_per_point": 1, "seed": 0, "generator": {},
                          "grid": {"vehicle": ["fixed-wing"]}})  # fmt: skip

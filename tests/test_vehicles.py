@@ -13,6 +13,7 @@ import ctrsim
 from ctrsim.angles import wrap_kernel
 from ctrsim.scenario import with_overrides
 from ctrsim.scenario.vehicle_checks import circle_turn_rate
+from ctrsim.vehicles import fixed_wing
 from ctrsim.vehicles.kernels import arc_kernel, fixed_wing_kernel, heading_kernel, point_kernel
 
 FIXED = {"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 3.0}
@@ -122,7 +123,7 @@ def test_bad_vehicles_and_winds_are_refused(changes, message: str) -> None:
 def test_a_bank_angle_gives_r_min_and_the_defaults() -> None:
     s = fig1(**{"vehicle.model": "fixed-wing", "vehicle.max_bank": 30.0})
     assert s.min_turn_radius == pytest.approx(1.0 / (9.80665 * math.tan(math.radians(30))))
-    assert s.heading_gain == pytest.approx(4 * s.max_turn_rate / math.pi)
+    assert fixed_wing.heading_gain(s) == pytest.approx(4 * s.max_turn_rate / math.pi)
     assert ctrsim.loads_scenario(s.to_toml()) == s
     assert "[wind]" not in ctrsim.load_scenario("paper-fig1").to_toml()
 
@@ -185,7 +186,7 @@ def test_both_engines_fly_the_vehicles_alike(changes) -> None:
     assert fast.positions.tobytes() == slow.positions.tobytes()
     assert fast.heading.tobytes() == slow.heading.tobytes()
     assert fast.events == slow.events
-    if s.fixed_wing:
+    if s.records_turn_rate:
         assert fast.turn_rate.tobytes() == slow.turn_rate.tobytes()
 
 

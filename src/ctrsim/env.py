@@ -26,7 +26,14 @@ except ImportError as exc:  # the rl extra
     raise ImportError(f'ctrsim.env needs the rl extra: pip install "ctrsim[rl]" ({exc})') from None
 
 from .engine.simulation import Simulation
-from .results.metrics import formation_ok, in_obstacle, neighbour_pairs, radius_errors, side_errors
+from .results.metrics import (
+    formation_ok,
+    held_rows,
+    in_obstacle,
+    neighbour_pairs,
+    radius_errors,
+    side_errors,
+)
 from .scenario import Scenario, load_scenario, with_overrides
 from .scenario.reader import did_you_mean
 from .scenario.world import obstacle_grid
@@ -111,7 +118,7 @@ class CtrsimParallelEnv(ParallelEnv):
         self.agents: list[str] = []
         self.sim: Simulation | None = None
         self._rng = np.random.default_rng(s.sim.seed)  # draws each episode's sim.seed
-        self._bound = s.l_a - s.formation.eps_a
+        self._bound = s.safe_distance
         self._grid = obstacle_grid(s)  # the true obstacle cells (nx, ny)
 
     @functools.cache  # noqa: B019 (one env, a few agents: the same object)
@@ -135,7 +142,7 @@ class CtrsimParallelEnv(ParallelEnv):
     def action_space(self, agent: str) -> spaces.Box:
         """A desired heading in [-pi, pi] rad (point model) or a turn-rate command in
         [-1, 1] omega_max (fixed-wing), shape (1,), float64."""
-        if self.scenario.fixed_wing:
+        if self.scenario.has("turn_rate_action"):
             return spaces.Box(-1.0, 1.0, (1,), np.float64)
         return spaces.Box(-math.pi, math.pi, (1,), np.float64)
 
@@ -166,14 +173,14 @@ class CtrsimParallelEnv(ParallelEnv):
         for agent, action in actions.items():
             i = self._index(agent)
             value = float(np.asarray(action, np.float64).reshape(-1)[0])
-            if self.scenario.fixed_wing:
+            if self.scenario.has("turn_rate_action"):
                 rates[i] = value * self.scenario.max_turn_rate
             else:
                 commands[i] = value
         state = self.sim.step(commands, rates)
         formed = bool(formation_ok(self.scenario, state.positions[None])[0])
         self._held = self._held + 1 if formed else 0
-        held = self._held * self.scenario.sim.dt >= self.options.hold_time - 1e-9
+        held = self._held >= held_rows(self.scenario, self.options.hold_time)
         rewards, infos = self._rewards(state, held)
         over = self.sim.done
         agents = self.agents
@@ -292,7 +299,7 @@ def paper_policy(env: CtrsimParallelEnv) -> dict[str, np.ndarray]:
     if env.sim is None:
         raise RuntimeError("paper_policy: reset() the env first")
     commands = env.sim.law_commands()
-    if env.scenario.fixed_wing:
+    if env.scenario.has("turn_rate_action"):
         rates = env.sim.law_turn_rates()
         return {a: np.array([rates[env._index(a)] / env.scenario.max_turn_rate])
                 for a in env.agents}  # fmt: skip

@@ -1,4 +1,5 @@
-"""Checks of plain values the readers share: a finite number, and named options > 0."""
+"""Plain values the readers share: a finite number, named options > 0, a value as a
+problem message shows it, and a scenario key's field metadata."""
 
 from __future__ import annotations
 
@@ -18,3 +19,18 @@ def not_positive(options: Iterable[tuple[str, Any]]) -> list[str]:
     command-line option --name and the value."""
     return [f"--{name} = {v!r} must be a finite number > 0" for name, v in options
             if not (is_finite_number(v) and v > 0)]  # fmt: skip
+
+
+def fmt_value(v: Any) -> str:
+    """A value as a problem message shows it: floats by %g, tuples as [a, b], else repr."""
+    if isinstance(v, tuple):
+        return "[" + ", ".join(fmt_value(x) for x in v) + "]"
+    return f"{v:g}" if isinstance(v, float) else repr(v)
+
+
+def param(kind: str, unit: str = "", doc: str = "", **extra: Any) -> dict[str, Any]:
+    """A scenario key's field metadata: how the reader parses it (kind: "float",
+    "integer", "vec2", "points", "floats", "choice" with choices, "slot" with slot, the
+    name of a registry tuple, or "params", a slot's own keys), its unit and a line of
+    doc (the docs' key tables come from them)."""
+    return {"kind": kind, "unit": unit, "doc": doc, **extra}

@@ -1,20 +1,23 @@
 """A small MAVLink vehicle for tests and demos (`ctrsim fake-vehicle`, SPEC R24).
 
-It flies one agent of a scenario from its start with the vehicle model of SPEC section 8
-(the point model's velocity is the setpoint, its speed at most vbar; the fixed-wing
-flies at vbar and turns towards the setpoint's direction through the same heading
-controller and turn limit as the simulator, ctrsim.vehicles.kernels), K times faster
-than real time if asked. It sends HEARTBEAT (as a PX4 vehicle), LOCAL_POSITION_NED (its
-NED origin at the scenario's origin) and, if asked, GLOBAL_POSITION_INT through
-world.geo_origin, each physics step; it obeys SET_POSITION_TARGET_LOCAL_NED velocity
-setpoints in MAV_FRAME_LOCAL_NED addressed to it, and acknowledges MAV_CMD_DO_SET_MODE and
-MAV_CMD_COMPONENT_ARM_DISARM (it obeys setpoints whether armed or not). Without a
-setpoint for setpoint_timeout s it holds: the point model hovers, the fixed-wing
-circles counter-clockwise at its tightest turn.
+It flies one agent of a scenario from its start with the scenario's vehicle model (SPEC
+section 8): the simulator's own kernel (the `move` of its module in
+ctrsim.registry.VEHICLES), the setpoint as the command at agents.speed, in the
+scenario's mean wind, K times faster than real time if asked. It sends HEARTBEAT (as a
+PX4 vehicle), LOCAL_POSITION_NED (its NED origin at the scenario's origin) and, if asked,
+GLOBAL_POSITION_INT through world.geo_origin, each physics step; it obeys
+SET_POSITION_TARGET_LOCAL_NED velocity setpoints in MAV_FRAME_LOCAL_NED addressed to it,
+and acknowledges MAV_CMD_DO_SET_MODE and MAV_CMD_COMPONENT_ARM_DISARM (it obeys
+setpoints whether armed or not). Until its first setpoint it waits at its start, but a
+forward-only vehicle (a fixed-wing), which circles counter-clockwise at its tightest
+turn. A setpoint older than setpoint_timeout s is no longer obeyed: a vehicle of
+constant speed (R16) flies on with its last command, a forward-only one circles at its
+tightest turn, as an autopilot loiters.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import socket
@@ -27,10 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..engine.state import params_of
 from ..geo.frames import geodetic, ned
 from ..scenario import Scenario, dump_toml, with_overrides
 from ..values import not_positive
-from ..vehicles.kernels import fixed_wing_kernel
 from .mavlink import MAV_FRAME_LOCAL_NED, mavutil
 
 __all__ = ["FakeOptions", "FakeVehicle", "Fleet", "free_udp_ports"]
@@ -82,9 +85,15 @@ class FakeVehicle:
         self.p = np.zeros(3)
         self.p[: s.dim] = s.start_positions[agent]
         self.v = np.zeros(3)
-        given = s.initial_headings
-        self.psi = given[agent] if given is not None else math.nan
-        self.omega = 0.0
+        given = s.initial_headings  # the vehicle's state, as the step's Craft holds it
+        self.psi = np.array([given[agent] if given is not None else math.nan])
+        self.omega, self.forced = np.zeros(1), np.full(1, math.nan)
+        self.command, self.commanded = np.zeros((1, s.dim)), False
+        self.heading_row, self.turn_row = np.zeros(1), np.zeros(1)
+        self.no_gusts = np.zeros((1, 2))  # no gusts: the scenario's mean wind only
+        physics = dataclasses.replace(s, sim=dataclasses.replace(s.sim, dt=1.0 / o.rate))
+        self.params = params_of(physics)  # the run's scalars at the physics step
+        self._load_kernel()
         self.t = 0.0  # s of vehicle time
         self.setpoint: np.ndarray | None = None
         self.setpoint_at = -math.inf
@@ -112,51 +121,52 @@ class FakeVehicle:
                     result = m.MAV_RESULT_UNSUPPORTED
                 self.conn.mav.command_ack_send(msg.command, result)
 
-    def _fly(self, dt: float) -> None:
-        """One physics step of dt s towards the setpoint, or holding without one."""
-        s, v = self.s, self.setpoint
-        fresh = v is not None and self.t - self.setpoint_at <= self.options.setpoint_timeout
-        climb = 0.0
-        if fresh and s.dim == 3:
-            climb = float(np.clip(v[2], -s.agents.climb_speed, s.agents.climb_speed))
-        if not s.fixed_wing:  # the point model: velocity = the setpoint (SPEC R16)
-            planar = np.zeros(2) if not fresh else v[:2]
-            speed = math.hypot(*planar)
-            if speed > s.agents.speed:
-                planar = planar * (s.agents.speed / speed)
-            self.v = np.array([planar[0], planar[1], climb])
-            moved = self.v * dt
-        else:
-            moved = self._fixed_wing(dt, v if fresh else None)
-            self.v = np.array([s.agents.speed * math.cos(self.psi),
-                               s.agents.speed * math.sin(self.psi), climb])  # fmt: skip
-            moved[2] = climb * dt
-        self.p = self.p + moved
-        self.t += dt
+    def _load_kernel(self) -> None:
+        """Fly one step on copies, so that the kernel is loaded (or compiled) before the
+        first report: a vehicle that goes silent for that long mid-flight is lost."""
+        s = self.s
+        command = np.zeros((1, s.dim))
+        command[0, 0] = s.agents.speed
+        s.vehicle_slot.move(self.p[None, : s.dim].copy(), command, self.params,
+                            self.psi.copy(), self.omega.copy(), self.no_gusts,
+                            np.empty((1, s.dim)), np.zeros(1), np.zeros(1),
+                            self.forced.copy())  # fmt: skip
 
-    def _fixed_wing(self, dt: float, setpoint: np.ndarray | None) -> np.ndarray:
-        """The fixed-wing step (SPEC R16-R17, the simulator's kernel): towards the
-        setpoint's direction, or a counter-clockwise circle at omega_max without one;
-        the displacement (3,) m along the arc (z left 0)."""
-        s, speed = self.s, self.s.agents.speed
-        tau = s.vehicle.turn_time_constant
-        lag = math.exp(-dt / tau) if tau else 0.0
-        planar = None if setpoint is None else setpoint[:2]
-        if planar is None or math.hypot(*planar) == 0.0:
-            psi = 0.0 if self.psi != self.psi else self.psi
-            c, forced = (speed * math.cos(psi), speed * math.sin(psi)), s.max_turn_rate
-        else:
-            c, forced = tuple(planar * (speed / math.hypot(*planar))), math.nan
-        dx, dy, _, self.omega, self.psi = fixed_wing_kernel(
-            c[0], c[1], self.psi, self.omega, 0.0, 0.0, 0.0, 0.0, s.heading_gain,
-            s.max_turn_rate, lag, dt, forced)  # fmt: skip
-        return np.array([dx, dy, 0.0])
+    def _fly(self) -> None:
+        """One physics step (1 / rate s) by the scenario's vehicle model (SPEC R16-R18, the
+        simulator's kernel): the fresh setpoint, else the last one obeyed, as the
+        command at agents.speed; circling at the tightest turn where a forward-only
+        vehicle has none to obey; waiting at its start where another has never had one."""
+        s, v, dt = self.s, self.setpoint, self.params.dt
+        if v is not None and self.t - self.setpoint_at <= self.options.setpoint_timeout:
+            norm = math.sqrt(sum(c * c for c in v[: s.dim]))
+            if norm > 0.0:
+                self.command[0] = v[: s.dim] * (s.agents.speed / norm)
+                self.commanded, self.forced[0] = True, math.nan
+        elif s.has("forward_only"):
+            self.forced[0] = s.max_turn_rate  # loiter: the tightest counter-clockwise turn
+        if not self.commanded and not s.has("forward_only"):
+            self.t += dt  # no command yet: waiting where it started
+            return
+        if not self.commanded:  # circling from its start heading
+            psi = 0.0 if self.psi[0] != self.psi[0] else float(self.psi[0])
+            self.command[0, :2] = (s.agents.speed * math.cos(psi), s.agents.speed * math.sin(psi))
+        here, after = self.p[None, : s.dim].copy(), np.empty((1, s.dim))
+        s.vehicle_slot.move(here, self.command, self.params, self.psi, self.omega,
+                            self.no_gusts, after, self.heading_row, self.turn_row,
+                            self.forced)  # fmt: skip
+        airspeed, psi = math.hypot(*self.command[0, :2]), float(self.psi[0])
+        wx, wy = s.wind.velocity  # its velocity now (SPEC R21b), not the chord over dt
+        self.v[:2] = (airspeed * math.cos(psi) + wx, airspeed * math.sin(psi) + wy)
+        self.v[2] = self.command[0, 2] if s.dim == 3 else 0.0
+        self.p[: s.dim] = after[0]
+        self.t += dt
 
     def _send(self, heartbeat: bool) -> None:
         """LOCAL_POSITION_NED (and GLOBAL_POSITION_INT), and a HEARTBEAT if due."""
         m, ms = self.mav, int(self.t * 1000) & 0xFFFFFFFF
         if heartbeat:
-            kind = m.MAV_TYPE_FIXED_WING if self.s.fixed_wing else m.MAV_TYPE_QUADROTOR
+            kind = m.MAV_TYPE_FIXED_WING if self.s.has("forward_only") else m.MAV_TYPE_QUADROTOR
             base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
                 m.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)  # fmt: skip
             self.conn.mav.heartbeat_send(kind, m.MAV_AUTOPILOT_PX4, base, self.custom_mode,
@@ -186,7 +196,7 @@ class FakeVehicle:
                 for _ in range(most):
                     if self.t + dt > now + 1e-9:
                         break
-                    self._fly(dt)
+                    self._fly()
                 else:  # more than a second behind: the clock slips, not the physics
                     began = time.monotonic() - self.t / self.options.speedup
                 self._send(heartbeat=self.t - beat >= 1.0)

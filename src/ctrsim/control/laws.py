@@ -1,30 +1,22 @@
 """The law stage of the step (SPEC R15 (3)): every agent's desired velocity, by its law.
 
-Phase 1 is law (9) for every formation law (SPEC R19); phase 2 dispatches on
-`params.law`, an index into registry.LAWS, the names the scenario schema accepts for
-`formation.law`. A new law is one module with a `command(i, p, rank, by_rank, heading,
-target, params)` kernel of the same form as control.paper's, its name appended to LAWS,
-and its branch in `_formation_command`.
+Phase 1 is law (9) for every formation law (SPEC R19); phase 2 calls the `command`
+kernel of the run's law, `params.law` being its index in ctrsim.registry.LAWS, through a
+dispatch generated from that tuple: a new law is one module and one registry line.
 """
 
 from __future__ import annotations
 
 from numba import njit
 
-from ..registry import LAWS
-from . import paper, phase_lock
+from ..registry import LAWS, dispatch
 from .phases import PHASE_TRANSIT
 from .transit import transit_command
 
-PHASE_LOCK = LAWS.index("phase-lock")  # Params.law of SPEC R20's law
-
-
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _formation_command(i, p, rank, by_rank, heading, target, params):
-    """Phase-2 agent i's (vx, vy, vz, hx, hy) by the run's law."""
-    if params.law == PHASE_LOCK:
-        return phase_lock.command(i, p, rank, by_rank, heading, target, params)
-    return paper.command(i, p, rank, by_rank, heading, target, params)
+# Phase-2 agent i's (vx, vy, vz, hx, hy) by law number `which`
+_formation_command = dispatch([law.command for law in LAWS],
+                              ("i", "p", "rank", "by_rank", "heading", "target", "params"),
+                              "formation law")  # fmt: skip
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -42,7 +34,8 @@ def team_commands(p, params, phase, rank, by_rank, heading, target, command, wps
             vx, vy = transit_command(i, q, wps, n_wps, leg, target, heading, params)
             vz, hx, hy = 0.0, vx / params.speed, vy / params.speed
         else:
-            vx, vy, vz, hx, hy = _formation_command(i, q, rank, by_rank, heading, target, params)
+            vx, vy, vz, hx, hy = _formation_command(params.law, i, q, rank, by_rank, heading,
+                                                    target, params)  # fmt: skip
         command[i, 0] = vx
         command[i, 1] = vy
         if command.shape[1] == 3:

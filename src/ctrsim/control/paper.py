@@ -1,11 +1,42 @@
-"""The paper's formation law (Section III-B, SPEC section 4; in 3D, section 5) for one agent."""
+"""The paper's formation law (Section III-B, SPEC section 4; in 3D, section 5) for one
+agent: a slot of ctrsim.registry.LAWS (the default formation.law)."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from numba import njit
 
 from .altitude import altitude_kernel
 from .formation import follower_kernel, leader_kernel, slot_kernel
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+
+NAME = "paper"
+CAPABILITIES: frozenset[str] = frozenset()
+KERNEL_FIELDS: dict[str, float] = {}  # the law reads the core scalars only
+
+
+@dataclass(frozen=True)
+class Params:
+    """The paper's law has no keys of its own: L_g, eps_g and eps_a are every law's."""
+
+
+def check(s: Scenario) -> list[str]:
+    """No bounds of its own (section 6 checks every law's keys)."""
+    return []
+
+
+def kernel_values(s: Scenario) -> dict[str, float]:
+    """No scalars of its own."""
+    return {}
+
+
+def smallest_circle(s: Scenario) -> float:
+    """The tightest circle a follower flies (m): C(p_g, L_g) itself."""
+    return s.formation.radius
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")

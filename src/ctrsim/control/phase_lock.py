@@ -8,17 +8,85 @@ circle r_k = L_g + clip(k_phi e_k, -u_max, u_max), the leader's circling directi
 of (10)-(14) about C(p_g, r_k), and the paper's avoidance blend
 v_p = sigma_k v_a + (1 - sigma_k) v_c (R12). In 3D avoidance has priority:
 h = normalise(sigma v_a + (1 - sigma) (sigma_z v_t + (1 - sigma_z) v_c)) (SPEC R5-3D).
+
+A slot of ctrsim.registry.LAWS (formation.law = "phase-lock").
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from numba import njit
 
 from ..angles import wrap_kernel
+from ..values import fmt_value, param
 from .altitude import altitude_kernel, climb_kernel
 from .formation import GUARD, avoidance_kernel, leader_kernel
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+
+NAME = "phase-lock"
+CAPABILITIES: frozenset[str] = frozenset()
+KERNEL_FIELDS = {"phase_gain": 0.0, "max_offset": 0.0}  # k_phi (m/rad), u_max (m)
+
+
+@dataclass(frozen=True)
+class Params:
+    """The follower's phase gain k_phi and the bound u_max of its radius offset (SPEC
+    R20), by default 0.1 L_g^2 and 0.45 L_g (10 m/rad and 4.5 m at L_g = 10, where the
+    project's sweep chose them: the gains scale with L_g^2)."""
+
+    phase_gain: float | None = field(default=None, metadata=param(
+        "float", "m/rad", "k_phi: radius offset per radian of phase error; default "
+        "0.1 L_g^2 (SPEC R20)"))  # fmt: skip
+    max_radius_offset: float | None = field(default=None, metadata=param(
+        "float", "m", "u_max: the follower's circle stays within L_g +- u_max; default "
+        "0.45 L_g, at most L_g / 2 (SPEC R20)"))  # fmt: skip
+
+
+def gains(s: Scenario) -> tuple[float, float]:
+    """(k_phi in m/rad, u_max in m) of scenario s: its keys, or their defaults."""
+    f, own = s.formation, s.formation.params
+    gain = own.phase_gain if own.phase_gain is not None else 0.1 * f.radius * f.radius
+    offset = own.max_radius_offset if own.max_radius_offset is not None else 0.45 * f.radius
+    return gain, offset
+
+
+def kernel_values(s: Scenario) -> dict[str, float]:
+    """The kernel's scalars: phase_gain = k_phi, max_offset = u_max."""
+    gain, offset = gains(s)
+    return {"phase_gain": float(gain), "max_offset": float(offset)}
+
+
+def smallest_circle(s: Scenario) -> float:
+    """The tightest circle a follower flies (m): L_g - u_max."""
+    return s.formation.radius - gains(s)[1]
+
+
+def check(s: Scenario) -> list[str]:
+    """k_phi > 0, 0 < u_max < L_g / 2, and the smallest circle wider than the vehicle's
+    tightest turn (SPEC R20)."""
+    p: list[str] = []
+    f, (gain, offset) = s.formation, gains(s)
+    if not f.radius > 0:
+        return p  # reported by section 6's checks; the bounds below divide by it
+    if not gain > 0:
+        p.append(f"formation.phase_gain = {fmt_value(gain)} must be > 0 (k_phi, m/rad)")
+    if not 0 < offset < f.radius / 2:
+        p.append(
+            f"formation.max_radius_offset = {fmt_value(offset)} must lie in (0, "
+            f"formation.radius / 2 = {f.radius / 2:g}) (u_max, SPEC R20: the follower's "
+            "circle stays between L_g / 2 and 3 L_g / 2)"
+        )
+    elif f.radius > s.min_turn_radius and not f.radius - offset > s.min_turn_radius:
+        p.append(
+            f"formation.max_radius_offset = {fmt_value(offset)} leaves a smallest circle of "
+            f"{f.radius - offset:g} m, not above R_min = {s.min_turn_radius:g} m (SPEC R20)"
+        )
+    return p
 
 
 @njit(cache=True, no_cfunc_wrapper=True)

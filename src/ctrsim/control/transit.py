@@ -26,6 +26,32 @@ def passed_kernel(px: float, py: float, wx: float, wy: float, qx: float, qy: flo
     return (px - wx) * (wx - qx) + (py - wy) * (wy - qy) >= 0.0
 
 
+@njit(cache=True, no_cfunc_wrapper=True)
+def next_leg_kernel(px: float, py: float, wps: np.ndarray, m: int, k: int, reach: float,
+                    cross: bool) -> int:  # fmt: skip
+    """The waypoint an agent at (px, py) flies to, from waypoint k of a plan whose first
+    m rows of wps (m, 2) are its waypoints (m): on past each one within reach, or, with
+    cross, crossed (the line through it perpendicular to its leg, SPEC R18b)."""
+    while k < m and (
+        math.hypot(wps[k, 0] - px, wps[k, 1] - py) <= reach
+        or (cross and k > 0 and passed_kernel(px, py, wps[k, 0], wps[k, 1], wps[k - 1, 0],
+                                               wps[k - 1, 1]))
+    ):  # fmt: skip
+        k += 1
+    return k
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def replayed_leg_kernel(path: np.ndarray, wps: np.ndarray, reach: float, cross: bool) -> int:
+    """The waypoint an agent flies to after the positions path (m, 2) of a plan's
+    waypoints wps (w, 2), from the plan's first leg on (W_2), by law (9)'s rule at
+    every position (next_leg_kernel): what the step computed along them."""
+    k = 1 if wps.shape[0] > 1 else 0
+    for r in range(path.shape[0]):
+        k = next_leg_kernel(path[r, 0], path[r, 1], wps, wps.shape[0], k, reach, cross)
+    return k
+
+
 def transit_velocity(position: np.ndarray, waypoint: np.ndarray, speed: float) -> np.ndarray:
     """v = vbar (W_j - p) / ||W_j - p|| (eq. 9); zero offset keeps no direction, so it raises."""
     px, py = float(position[0]), float(position[1])
@@ -47,13 +73,7 @@ def transit_command(i, p, wps, n_wps, leg, target, heading, params):
     ax, ay = target[0], target[1]
     m = n_wps[i]
     if m > 0:
-        k = leg[i]
-        while k < m and (
-            math.hypot(wps[i, k, 0] - px, wps[i, k, 1] - py) <= params.wp_reach
-            or (params.cross and k > 0 and passed_kernel(px, py, wps[i, k, 0], wps[i, k, 1],
-                                                         wps[i, k - 1, 0], wps[i, k - 1, 1]))
-        ):  # fmt: skip
-            k += 1
+        k = next_leg_kernel(px, py, wps[i], m, leg[i], params.wp_reach, params.cross)
         leg[i] = k
         if k < m:
             ax, ay = wps[i, k, 0], wps[i, k, 1]

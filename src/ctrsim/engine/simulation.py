@@ -188,9 +188,9 @@ class Simulation:
             directions[agent] = _direction(agent, commands[agent])
         for agent, rate in (turn_rates or {}).items():
             self._check_agent("turn_rates", agent, n)
-            if not self.scenario.fixed_wing:
-                raise ValueError("turn_rates: the point model turns at once; command a "
-                                 "direction instead (commands=...)")  # fmt: skip
+            if not self.scenario.has("turn_rate_action"):
+                raise ValueError(f"turn_rates: a {self.scenario.vehicle.model} vehicle turns "
+                                 "at once; command a direction instead (commands=...)")  # fmt: skip
             if not _is_number(rate) or not math.isfinite(rate):
                 raise ValueError(f"turn_rates[{agent}] = {rate!r} must be a finite number "
                                  "(rad/s)")  # fmt: skip
@@ -273,23 +273,19 @@ class Simulation:
                 psi[i] = wrap_kernel(float(h[i]))
 
     def law_turn_rates(self) -> dict[int, float]:
-        """For a fixed-wing: the turn rate (rad/s) its heading controller commands in the
-        next step to follow its law's direction (SPEC R17), before the turn lag; the
-        command step(turn_rates=...) takes."""
-        if not self.scenario.fixed_wing:
-            raise ValueError("law_turn_rates: the point model turns at once (it has none)")
-        from ..vehicles.kernels import heading_kernel, turn_command_kernel
-
-        self.law_commands()  # the next step, paused after its laws
+        """For a vehicle whose turn rate can be commanded (a fixed-wing): the turn rate
+        (rad/s) its heading controller commands in the next step to follow its law's
+        direction (SPEC R17), before the turn lag; the command step(turn_rates=...)
+        takes."""
         s = self.scenario
+        if not s.has("turn_rate_action"):
+            raise ValueError(f"law_turn_rates: a {s.vehicle.model} vehicle turns at once (it "
+                             "has none)")  # fmt: skip
+        self.law_commands()  # the next step, paused after its laws
         craft, command = self._run.state.craft, self._run.state.team.command
-        (wx, wy), out = s.wind.velocity, {}
-        for i in range(s.n_agents):  # psi_d as fixed_wing_kernel takes it from the command
-            cx, cy = command[i, 0], command[i, 1]
-            airspeed = math.hypot(cx, cy)
-            psi_d = heading_kernel(cx / airspeed, cy / airspeed, airspeed, wx, wy)
-            psi = craft.psi[i] if craft.psi[i] == craft.psi[i] else psi_d  # none yet: psi_d
-            out[i] = turn_command_kernel(psi, psi_d, s.heading_gain, s.max_turn_rate)
+        out = {i: s.vehicle_slot.turn_command(s, float(craft.psi[i]), float(command[i, 0]),
+                                              float(command[i, 1]))
+               for i in range(s.n_agents)}  # fmt: skip
         return out
 
     @staticmethod

@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..control.phases import PHASE_TRANSIT
-from ..registry import LAWS, MODELS
+from ..registry import index, kernel_fields
 from ..results.trajectory import COLUMNS, ring_rows
 from ..scenario import Scenario
 from ..scenario.world import obstacle_grid
@@ -36,8 +36,9 @@ KEEP = 128  # waypoints and escape cells of a plan the memo keeps (and the plan 
 ROWS_PER_AGENT = 4  # event rows an agent may log in one step
 
 
-class Params(NamedTuple):
-    """The scalars of a run (SI units: m, s, m/s)."""
+class CoreParams(NamedTuple):
+    """The scalars of a run every law and vehicle model shares (SI units: m, s, m/s);
+    Params adds the slot modules' own (ctrsim.registry.kernel_fields)."""
 
     dt: float  # s
     steps: int  # the run records steps + 1 positions
@@ -57,23 +58,26 @@ class Params(NamedTuple):
     window: int  # T_dl / dt steps
     threshold: float  # vbar T_dl / 10
     law: int  # index into registry.LAWS (formation.law)
-    phase_gain: float  # k_phi, m/rad (phase-lock, SPEC R20)
-    max_offset: float  # u_max, m (phase-lock)
-    model: int  # index into registry.MODELS (vehicle.model)
+    model: int  # index into registry.VEHICLES (vehicle.model)
     wp_reach: float  # a waypoint counts reached within this: eps_w, max(eps_w, R_min) (R18b)
-    cross: bool  # also when the agent crosses the line through it (fixed-wing, R18b)
+    cross: bool  # also when the agent crosses the line through it (R18b)
     calm: bool  # no wind and no gusts: the point model's velocity is its command
     wind_x: float  # m/s, the mean wind (R18)
     wind_y: float
-    heading_gain: float  # k_psi, 1/s (fixed-wing, R17)
-    omega_max: float  # rad/s (fixed-wing, R16)
-    lag: float  # exp(-dt / tau), 0 for tau = 0 (fixed-wing, R16)
+    omega_max: float  # rad/s, vbar / R_min (R16; inf for a model that turns at once)
     noisy: bool  # any imperfect sensing (SPEC R22): the step draws its noise
     seed: int  # sim.seed, the noise's (ctrsim.engine.noise)
     position_noise: float  # m, sigma on the other agents' positions as sensed
     own_noise: float  # m, sigma on an agent's estimate of its own position
     miss: float  # probability of missing an obstacle cell within r_d, per step
     agent_miss: float  # probability of missing a sensed agent, per step
+
+
+# The scalars of a run: CoreParams' and every slot module's (its KERNEL_FIELDS, by name).
+Params = NamedTuple(
+    "Params",
+    [*CoreParams.__annotations__.items(), *((k, type(v)) for k, v in kernel_fields().items())],
+)
 
 
 class Maps(NamedTuple):
@@ -230,15 +234,15 @@ def params_of(s: Scenario) -> Params:
         r_d2=float(a.detection_radius * a.detection_radius),
         on_conflict=sim.replan == "on-conflict",
         deadlock=("off", "detect", "resolve").index(sim.deadlock), window=int(window),
-        threshold=float(threshold), law=LAWS.index(f.law), phase_gain=float(s.phase_gain),
-        max_offset=float(s.max_radius_offset), model=MODELS.index(s.vehicle.model),
-        wp_reach=float(s.waypoint_reach), cross=s.fixed_wing, calm=s.calm,
+        threshold=float(threshold), law=index("law", f.law),
+        model=index("vehicle", s.vehicle.model),
+        wp_reach=float(s.waypoint_reach), cross=s.has("passes_waypoints"), calm=s.calm,
         wind_x=float(s.wind.velocity[0]), wind_y=float(s.wind.velocity[1]),
-        heading_gain=float(s.heading_gain) if s.fixed_wing else 0.0,
-        omega_max=float(s.max_turn_rate), lag=float(s.turn_lag), noisy=s.noisy,
+        omega_max=float(s.max_turn_rate), noisy=s.noisy,
         seed=int(sim.seed), position_noise=float(s.sensing.position_noise),
         own_noise=float(s.sensing.own_position_noise), miss=float(s.sensing.miss_probability),
         agent_miss=float(s.sensing.agent_miss_probability),
+        **(kernel_fields() | s.law_slot.kernel_values(s) | s.vehicle_slot.kernel_values(s)),
     )  # fmt: skip
 
 

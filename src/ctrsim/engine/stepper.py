@@ -26,11 +26,11 @@ from numba import njit
 from ..control.laws import team_commands
 from ..control.phases import PHASE_FORMATION, PHASE_TRANSIT
 from ..planning import memo_reuse, plan_clear
-from ..vehicles import move
 from .deadlock import MAX_GROWTH, detect
 from .events import DEADLOCK, NO_PATH, PHASE_SWITCH, REPLAN, RESOLUTION, log_event
 from .gridmap import sense_agent, sync_plan
 from .perception import perceive, sensed_cells
+from .plant import move
 from .state import (
     AGENT,
     FINGERPRINT,
@@ -219,7 +219,7 @@ def _fly(k, params, team, craft, trajectory):
     positions, turns = trajectory.positions, trajectory.turn_rate
     held = positions.shape[0]
     _steer(params.speed, team.steer, team.steered, team.heading, team.command)
-    move(positions[k % held], team.command, params, craft.psi, craft.omega,
+    move(params.model, positions[k % held], team.command, params, craft.psi, craft.omega,
          craft.gusts[k % craft.gusts.shape[0]], positions[(k + 1) % held],
          trajectory.heading[k % held], turns[k % turns.shape[0]], craft.forced)  # fmt: skip
 

@@ -34,8 +34,8 @@ from numba.core import event
 
 from ..control.laws import team_commands
 from ..planning import PlanMemo, memo_reuse, plan_clear, planner_for
+from ..registry import VEHICLES
 from ..scenario import Scenario, loads_scenario
-from ..vehicles import move
 from . import stepper
 from .gridmap import AgentMap, mark_planned
 from .state import RunState, build, flat
@@ -79,12 +79,15 @@ def probe() -> tuple[Scenario, RunState]:
 
 
 def compile_plant() -> None:
-    """Compile (or load from numba's cache) the vehicle model stage, the smallest kernel."""
+    """Compile (or load from numba's cache) every vehicle model's kernel, the smallest
+    ones (the step inlines them through the plant's dispatch, ctrsim.engine.plant)."""
     _, st = probe()
     trajectory, craft = st.trajectory, st.craft
-    move(trajectory.positions[0], st.team.command, st.params, craft.psi, craft.omega,
-         craft.gusts[0], trajectory.positions[1], trajectory.heading[0],
-         trajectory.turn_rate[0], craft.forced)  # fmt: skip
+    args = (trajectory.positions[0], st.team.command, st.params, craft.psi, craft.omega,
+            craft.gusts[0], trajectory.positions[1], trajectory.heading[0],
+            trajectory.turn_rate[0], craft.forced)  # fmt: skip
+    for vehicle in VEHICLES:  # compiled for these types, not run: the probe is no state
+        vehicle.move.compile(tuple(numba.typeof(a) for a in args))  # for every model
 
 
 def compile_laws() -> None:

@@ -231,7 +231,7 @@ def _place_starts(
     ci, cj = np.nonzero(ok)
     free = np.column_stack([xs[ci], ys[cj]])
     # the validator refuses starts closer than l_a - eps_a (the formation's least distance)
-    spacing = max(p.min_start_spacing, (frame.l_a - frame.formation.eps_a) * (1 + _TOL))
+    spacing = max(p.min_start_spacing, frame.safe_distance * (1 + _TOL))
     n_free = len(free)
     starts: list[Vec2] = []
     while len(starts) < p.n_agents and len(free):

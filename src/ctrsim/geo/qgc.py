@@ -103,7 +103,8 @@ def agent_plan(result: Result, agent: int, tolerance: float = 0.5, altitude: flo
     return {
         "fileType": "Plan", "version": 1, "groundStation": "ctrsim",
         "mission": {"version": 2, "firmwareType": FIRMWARE_PX4,
-                    "vehicleType": VEHICLE_FIXED_WING if s.fixed_wing else VEHICLE_QUADROTOR,
+                    "vehicleType": (VEHICLE_FIXED_WING if s.has("forward_only")
+                                    else VEHICLE_QUADROTOR),
                     "cruiseSpeed": s.agents.speed, "hoverSpeed": s.agents.speed,
                     "globalPlanAltitudeMode": 1,
                     "plannedHomePosition": [r(lat[0]), r(lon[0]), round(float(alt[0]), 3)],

@@ -23,11 +23,11 @@ from collections.abc import Callable
 import numpy as np
 from scipy import ndimage
 
-from ..control.altitude import altitude_kernel
-from ..control.formation import GUARD, follower_kernel, leader_kernel, slot_kernel
+from ..control.formation import GUARD
 from ..engine.deadlock import MAX_GROWTH
 from ..engine.events import deadlock, no_path, phase_switch, replanned, resolution
 from ..engine.recording import Recorder
+from ..engine.state import params_of
 from ..geometry import BLACK, GRAY, WHITE, cell_centre
 from ..planning import Plan, plan_clear
 from ..planning.plan import planning_world
@@ -36,7 +36,7 @@ from ..results.result import Event, Result
 from ..results.trajectory import COLUMNS
 from ..scenario import Scenario
 from ..scenario.world import obstacle_grid
-from .laws import _hypot, phase_lock_follower, plant, transit
+from .laws import _hypot, plant, transit
 
 SQRT2 = math.sqrt(2.0)
 _MOVES = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
@@ -231,6 +231,7 @@ class _ReferenceRun:
         self.best = [math.inf] * self.n  # R8: best distance so far, and its history
         self.history: list[list[float]] = []
         self.since = [0] * self.n
+        self.params = params_of(s)  # the scalars the laws' kernels read
 
     def step(self, k: int) -> None:
         """Step k of SPEC R15; the last step only switches phases."""
@@ -256,7 +257,7 @@ class _ReferenceRun:
                 else np.zeros((self.n, 2)))  # fmt: skip
         self.positions[k + 1], self.heading_log[k], turn = plant(self.s, p, v, self.psi,
                                                                  self.omega, gust)  # fmt: skip
-        if self.s.fixed_wing:
+        if self.s.records_turn_rate:
             self.turn_log[k] = turn
 
     def switch_phases(self, t: float, d: list[float]) -> None:
@@ -333,39 +334,20 @@ class _ReferenceRun:
         self.events.append(replanned(t, i, reason, plan.targets.tolist()))
 
     def velocity(self, i: int, p: np.ndarray) -> tuple[float, ...]:
-        """Agent i's velocity: law (9) in phase 1, (10)-(22) in phase 2, (34)-(46) in 3D."""
+        """Agent i's velocity: law (9) in phase 1; in phase 2 its formation law's own
+        kernel (ctrsim.registry.LAWS: the production code, which its own tests hold to
+        SPEC sections 4, 5 and 9), called on the ranks this engine assigned."""
         speed = self.s.agents.speed
-        px, py = p[i, 0], p[i, 1]
-        hx, hy = self.heading[i]
-        gx, gy = self.target
-        f = self.s.formation
         if self.phase[i] == 1:
             vx, vy = transit(self.s, self.agents[i], p, i, self.heading[i])
-        elif self.rank[i] == 1:
-            vx, vy = leader_kernel(px, py, gx, gy, f.radius, f.eps_g, speed, hx, hy)
-        elif f.law == "phase-lock":
-            return self.phase_lock(i, p)
-        else:
-            order = sorted(range(self.n), key=lambda j: (self.rank[j] == 0, self.rank[j], j))
-            lx, ly = p[order[0], 0], p[order[0], 1]
-            sx, sy = slot_kernel(lx, ly, gx, gy, f.radius, self.n, self.rank[i])
-            lower = np.array(order[: self.rank[i] - 1], np.int64)
-            vx, vy = follower_kernel(px, py, sx, sy, p, lower, self.s.l_a, f.eps_a, speed, hx,
-                                     hy)  # fmt: skip
-        self.heading[i] = (vx / speed, vy / speed)
-        if self.dim == 2:
-            return vx, vy
-        if self.phase[i] == 1:
-            return vx, vy, 0.0
-        climb = self.s.agents.climb_speed
-        return altitude_kernel(vx, vy, px, py, p[i, 2], gx, gy, f.altitude, f.eps_z, speed, climb)
-
-    def phase_lock(self, i: int, p: np.ndarray) -> tuple[float, ...]:
-        """A follower's velocity by the phase-lock law (ctrsim.oracle.laws)."""
+            self.heading[i] = (vx / speed, vy / speed)
+            return (vx, vy) if self.dim == 2 else (vx, vy, 0.0)
         order = sorted(range(self.n), key=lambda j: (self.rank[j] == 0, self.rank[j], j))
-        v, self.heading[i] = phase_lock_follower(self.s, p, i, self.rank[i], order,
-                                                 self.heading[i])  # fmt: skip
-        return v
+        vx, vy, vz, hx, hy = self.s.law_slot.command(
+            i, p, np.array(self.rank, np.int64), np.array(order, np.int64),
+            np.array(self.heading, np.float64), self.target, self.params)  # fmt: skip
+        self.heading[i] = (hx, hy)
+        return (vx, vy) if self.dim == 2 else (vx, vy, vz)
 
 
 def simulate_reference(

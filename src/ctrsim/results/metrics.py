@@ -57,10 +57,11 @@ def formation_ok(
     return r_ok & s_ok
 
 
-def held_rows(s: Scenario) -> float:
-    """The recorded rows in a row in formation that count as the formation reached:
-    those of hold_time, both ends included (inf when hold_time is inf)."""
-    hold = s.hold_time / s.sim.dt
+def held_rows(s: Scenario, hold_time: float | None = None) -> float:
+    """The steps in a row in formation that count as the formation reached: those of
+    hold_time (s; default s.hold_time), both ends included (inf when hold_time is inf).
+    The metrics, the env's termination and the bridge's end of a flight all count so."""
+    hold = (s.hold_time if hold_time is None else hold_time) / s.sim.dt
     return math.ceil(hold - 1e-9) + 1 if math.isfinite(hold) else math.inf
 
 
@@ -203,7 +204,7 @@ class Tally:
     def _saturation(self) -> float | None:
         """Share of the agent-steps turning at omega_max: 0 for the point model, None
         for a fixed-wing whose turn rates are not known."""
-        if not self.s.fixed_wing:
+        if not self.s.records_turn_rate:
             return 0.0
         return self.saturated / self.rated if self.rated else None
 

@@ -43,7 +43,7 @@ def _formation(result: Result, m: dict[str, Any]) -> str:
 def _safety(result: Result, m: dict[str, Any]) -> str:
     """The least inter-agent distance against l_a - eps_a (Lemma 2), steps in obstacles."""
     s = result.scenario
-    bound = s.l_a - s.formation.eps_a
+    bound = s.safe_distance
     d, inside = m["min_interagent_distance"], m["steps_inside_obstacle"]
     ok = d >= bound and inside == 0
     return (f"{'ok' if ok else 'VIOLATED'}: least inter-agent distance {d:.3g} m "

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import ScenarioWarning
 from ..results.trajectory import RING_STEPS, kept_count, row_bytes
-from .reader import fmt_value as _fmt
+from ..values import fmt_value as _fmt
 from .vehicle_checks import check_geo_origin, check_sensing, check_vehicle, warn_wind_circle
 
 if TYPE_CHECKING:
@@ -59,7 +59,7 @@ def _check_bounds(s: Scenario) -> list[str]:
         _check_motion(s, p, grid_ok)
         _check_3d(s, p)
     if "formation.radius" not in bad:
-        _check_law(s, p)
+        p.extend(s.law_slot.check(s))  # the law's own keys (ctrsim.registry)
     if not bad & {"agents.speed", "formation.radius"}:
         check_vehicle(s, p)
     check_sensing(s, p)
@@ -227,25 +227,6 @@ def _check_corner_cut(s: Scenario, p: list[str]) -> None:
         )
 
 
-def _check_law(s: Scenario, p: list[str]) -> None:
-    """The phase-lock keys (SPEC R20): only with that law; k_phi > 0, 0 < u_max < L_g / 2."""
-    f = s.formation
-    keys = {"formation.phase_gain": f.phase_gain,
-            "formation.max_radius_offset": f.max_radius_offset}  # fmt: skip
-    if f.law != "phase-lock":
-        p.extend(f"{k} = {_fmt(v)} is only meaningful with formation.law = \"phase-lock\""
-                 for k, v in keys.items() if v is not None)  # fmt: skip
-        return
-    if not s.phase_gain > 0:
-        p.append(f"formation.phase_gain = {_fmt(s.phase_gain)} must be > 0 (k_phi, m/rad)")
-    if not 0 < s.max_radius_offset < f.radius / 2:
-        p.append(
-            f"formation.max_radius_offset = {_fmt(s.max_radius_offset)} must lie in (0, "
-            f"formation.radius / 2 = {f.radius / 2:g}) (u_max, SPEC R20: the follower's "
-            "circle stays between L_g / 2 and 3 L_g / 2)"
-        )
-
-
 def _check_3d(s: Scenario, p: list[str]) -> None:
     """Section VI keys: all of them with agents.altitudes, none without."""
     a, f = s.agents, s.formation
@@ -347,7 +328,7 @@ def _check_spacing(s: Scenario, p: list[str]) -> None:
         return
     if f.eps_a >= s.side / 2:
         return  # l_a is not positive: reported above
-    bound = max(s.l_a - f.eps_a, 0.0)
+    bound = max(s.safe_distance, 0.0)
     starts = s.start_positions
     for a in range(len(starts)):
         for b in range(a + 1, len(starts)):

@@ -8,11 +8,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import ScenarioError
-from ..registry import LAWS, MODELS
 from .checks import _check_bounds, _warn_obstacles_near_target
 from .reader import dump_toml
-
-G = 9.80665  # m/s^2, for vehicle.max_bank (SPEC R16)
 
 MEMORY_MODES = ("none", "static")  # SPEC R2
 REPLAN_POLICIES = ("on-change", "on-conflict")  # SPEC R6
@@ -74,23 +71,34 @@ class Formation:
     eps_a: float = field(metadata=_kind("float"))
     altitude: float | None = field(default=None, metadata=_kind("float"))  # z_d, 3D only
     eps_z: float | None = field(default=None, metadata=_kind("float"))  # 3D only
-    law: str = field(default="paper", metadata=_kind("choice", choices=LAWS, omit_default=True))
-    phase_gain: float | None = field(default=None, metadata=_kind("float"))  # k_phi, R20
-    max_radius_offset: float | None = field(default=None, metadata=_kind("float"))  # u_max
+    law: str = field(default="paper", metadata=_kind("slot", slot="law", omit_default=True))
+    params: Any = field(default=None, metadata=_kind("params"))  # the law's own keys
+
+    def __post_init__(self) -> None:
+        _default_params(self, "law", self.law)
 
 
 @dataclass(frozen=True)
 class Vehicle:
-    """The vehicle model that turns each agent's command into motion (SPEC R16), and the
-    fixed-wing's turn limit (R_min in m, or the bank angle in degrees), heading gain
-    k_psi (1/s) and turn lag tau (s)."""
+    """The vehicle model that turns each agent's command into motion (SPEC R16) and its
+    own keys (the Params of its module in ctrsim.registry.VEHICLES)."""
 
-    model: str = field(default="point", metadata=_kind("choice", choices=MODELS,
+    model: str = field(default="point", metadata=_kind("slot", slot="vehicle",
                                                        omit_default=True))  # fmt: skip
-    min_turn_radius: float | None = field(default=None, metadata=_kind("float"))
-    max_bank: float | None = field(default=None, metadata=_kind("float"))
-    heading_gain: float | None = field(default=None, metadata=_kind("float"))
-    turn_time_constant: float | None = field(default=None, metadata=_kind("float"))
+    params: Any = field(default=None, metadata=_kind("params"))  # the model's own keys
+
+    def __post_init__(self) -> None:
+        _default_params(self, "vehicle", self.model)
+
+
+def _default_params(table: Any, slot: str, name: str) -> None:
+    """A slot table built without its params gets its module's defaults (a name that is
+    no module's is left for the reader to report)."""
+    if table.params is None:
+        from ..registry import module, names  # numba: only once a scenario is built
+
+        if name in names(slot):
+            object.__setattr__(table, "params", module(slot, name).Params())
 
 
 @dataclass(frozen=True)
@@ -160,7 +168,8 @@ class Scenario:
     sim: Sim
     obstacles: tuple[Obstacle, ...] = ()
     description: str = ""
-    vehicle: Vehicle = Vehicle()
+    vehicle: Vehicle = field(default_factory=Vehicle)  # built when used: its Params need
+    # the registry (and so numba), which importing this module does not load
     wind: Wind = Wind()
     sensing: Sensing = Sensing()
 
@@ -194,6 +203,13 @@ class Scenario:
         return self.side / 2.0 - self.formation.eps_a
 
     @property
+    def safe_distance(self) -> float:
+        """l_a - eps_a (m): the least distance the formation keeps between agents (Lemma
+        2 (i)); the safety figures, the env's proximity penalty and the starts' check
+        hold every run to it."""
+        return self.l_a - self.formation.eps_a
+
+    @property
     def switch_radius(self) -> float:
         """Phase-switch radius D = 2 l + L_g."""
         return 2.0 * self.side + self.formation.radius
@@ -211,26 +227,34 @@ class Scenario:
         return round(self.sim.t_max / self.sim.dt)
 
     @property
-    def fixed_wing(self) -> bool:
-        """Is vehicle.model "fixed-wing" (SPEC R16)?"""
-        return self.vehicle.model == "fixed-wing"
+    def law_slot(self) -> Any:
+        """The module of formation.law (ctrsim.registry.LAWS)."""
+        from ..registry import module  # numba: only once a scenario is built
+
+        return module("law", self.formation.law)
+
+    @property
+    def vehicle_slot(self) -> Any:
+        """The module of vehicle.model (ctrsim.registry.VEHICLES)."""
+        from ..registry import module
+
+        return module("vehicle", self.vehicle.model)
+
+    def has(self, capability: str) -> bool:
+        """Whether the scenario's law or vehicle model has capability (a name of
+        ctrsim.registry.CAPABILITIES)."""
+        return capability in self.vehicle_slot.CAPABILITIES | self.law_slot.CAPABILITIES
 
     @property
     def min_turn_radius(self) -> float:
-        """R_min (m) of a fixed-wing: vehicle.min_turn_radius, or from vehicle.max_bank,
-        vbar^2 / (g tan phi_max) with g = 9.80665 (SPEC R16); 0 for the point model."""
-        v = self.vehicle
-        if not self.fixed_wing:
-            return 0.0
-        if v.min_turn_radius is not None:
-            return v.min_turn_radius
-        bank = math.radians(v.max_bank) if v.max_bank is not None else math.nan
-        return self.agents.speed**2 / (G * math.tan(bank))
+        """R_min (m) of the vehicle model (0: it turns at once; SPEC R16)."""
+        return self.vehicle_slot.min_turn_radius(self)
 
     @property
     def max_turn_rate(self) -> float:
-        """omega_max = vbar / R_min (rad/s) of a fixed-wing; inf for the point model."""
-        return self.agents.speed / self.min_turn_radius if self.fixed_wing else math.inf
+        """omega_max = vbar / R_min (rad/s); inf for a model that turns at once."""
+        r_min = self.min_turn_radius
+        return self.agents.speed / r_min if r_min > 0 else math.inf
 
     @property
     def initial_headings(self) -> tuple[float, ...] | None:
@@ -250,7 +274,7 @@ class Scenario:
     @property
     def records_turn_rate(self) -> bool:
         """Each agent's turn rate is recorded (a vehicle with a turn-rate state, R16)."""
-        return self.fixed_wing
+        return self.has("records_turn_rate")
 
     @property
     def records_estimate(self) -> bool:
@@ -267,34 +291,6 @@ class Scenario:
         """A waypoint counts reached within this (m): eps_w, for a fixed-wing
         max(eps_w, R_min) (SPEC R18b)."""
         return max(self.agents.eps_w, self.min_turn_radius)
-
-    @property
-    def turn_lag(self) -> float:
-        """exp(-dt / tau) of the fixed-wing's first-order turn lag (SPEC R16); 0 without
-        one (tau = 0 or not given: the turn rate follows its command at once)."""
-        tau = self.vehicle.turn_time_constant
-        return math.exp(-self.sim.dt / tau) if tau else 0.0
-
-    @property
-    def heading_gain(self) -> float:
-        """k_psi (1/s, SPEC R17): vehicle.heading_gain, by default 4 omega_max / pi."""
-        gain = self.vehicle.heading_gain
-        return gain if gain is not None else 4.0 * self.max_turn_rate / math.pi
-
-    @property
-    def phase_gain(self) -> float:
-        """k_phi of the phase-lock law (m/rad, SPEC R20): formation.phase_gain, or by
-        default 0.1 L_g^2 (10 at L_g = 10, where SPEC R20 measured it; the gains scale
-        with L_g^2)."""
-        f = self.formation
-        return f.phase_gain if f.phase_gain is not None else 0.1 * f.radius * f.radius
-
-    @property
-    def max_radius_offset(self) -> float:
-        """u_max of the phase-lock law (m, SPEC R20): formation.max_radius_offset, or by
-        default 0.45 L_g (4.5 at L_g = 10, as SPEC R20 measured it)."""
-        f = self.formation
-        return f.max_radius_offset if f.max_radius_offset is not None else 0.45 * f.radius
 
     @property
     def sensing_reach(self) -> float:
@@ -346,6 +342,9 @@ def _table_to_dict(obj: Any) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
+        if f.metadata["kind"] == "params":  # a slot's own keys, in the slot's table
+            out |= _table_to_dict(value) if value is not None else {}
+            continue
         if value is None or (f.metadata.get("omit_default") and value == f.default):
             continue
         if f.metadata["kind"] == "points":

@@ -16,6 +16,8 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ..values import fmt_value
+
 if TYPE_CHECKING:
     from .model import Vec2
 
@@ -138,9 +140,10 @@ class _Reader:
             return self.points(path, value)
         if kind == "floats":
             return self.floats(path, value)
-        if kind == "choice":
-            if value not in meta["choices"]:
-                allowed = ", ".join(repr(c) for c in meta["choices"])
+        if kind in ("choice", "slot"):
+            choices = meta["choices"] if kind == "choice" else _slot_names(meta["slot"])
+            if value not in choices:
+                allowed = ", ".join(repr(c) for c in choices)
                 self.problems.append(f"{path} = {value!r} must be one of {allowed}")
                 return None
             return value
@@ -153,7 +156,9 @@ class _Reader:
         self.failed, so the bounds of the other keys can still be checked (and problems
         that involve a failed key are not reported twice).
         """
-        fields = {f.name: f for f in dataclasses.fields(cls)}
+        fields = {f.name: f for f in dataclasses.fields(cls) if f.metadata["kind"] != "params"}
+        slot = next((f for f in fields.values() if f.metadata["kind"] == "slot"), None)
+        owners = _slot_keys(slot.metadata["slot"]) if slot else {}  # a slot's own keys
         if not isinstance(raw, dict):
             if raw is None:
                 self.problems.append(f"[{path}]: missing required table")
@@ -161,10 +166,34 @@ class _Reader:
                 self.problems.append(f"{path} must be a table, got {raw!r}")
             raw = {}
         for key in raw:
-            if key not in fields:
-                known = ", ".join(fields)
-                self.problems.append(f"{path}.{key}: unknown key{did_you_mean(key, fields)} "
-                                     f"(known keys: {known})")  # fmt: skip
+            if key not in fields and key not in owners:
+                known = [*fields, *owners]
+                self.problems.append(f"{path}.{key}: unknown key{did_you_mean(key, known)} "
+                                     f"(known keys: {', '.join(known)})")  # fmt: skip
+        values = self._fields(fields, path, raw)
+        if slot is not None:
+            name = values.get(slot.name, slot.default)
+            values["params"] = self._slot_params(slot, name, path, raw, owners)
+        return cls(**values)
+
+    def _slot_params(self, slot: Any, name: str, path: str, raw: dict[str, Any],
+                     owners: dict[str, list[str]]) -> Any:  # fmt: skip
+        """The Params of the module filling slot (named name) from raw's keys of its own;
+        keys of other modules of the slot are problems that name their owners."""
+        from ..registry import module  # numba: only once a scenario is read
+
+        chosen = module(slot.metadata["slot"], name)
+        mine = {f.name for f in dataclasses.fields(chosen.Params)}
+        for key in raw:
+            if key in owners and key not in mine:
+                which = " or ".join(f'{path}.{slot.name} = "{o}"' for o in owners[key])
+                self.problems.append(f"{path}.{key} = {fmt_value(raw[key])} is only "
+                                     f"meaningful with {which}")  # fmt: skip
+        own = {f.name: f for f in dataclasses.fields(chosen.Params)}
+        return chosen.Params(**self._fields(own, path, {k: raw[k] for k in raw if k in mine}))
+
+    def _fields(self, fields: dict[str, Any], path: str, raw: dict[str, Any]) -> dict[str, Any]:
+        """The values of fields read from raw (stand-ins for the missing or unreadable)."""
         values: dict[str, Any] = {}
         for name, f in fields.items():
             value = None
@@ -180,7 +209,26 @@ class _Reader:
                     _STAND_IN[f.metadata["kind"]] if f.default is dataclasses.MISSING else f.default
                 )
             values[name] = value
-        return cls(**values)
+        return values
+
+
+def _slot_names(slot: str) -> tuple[str, ...]:
+    """The names a slot field takes (ctrsim.registry)."""
+    from ..registry import names  # numba: only once a scenario is read
+
+    return names(slot)
+
+
+def _slot_keys(slot: str) -> dict[str, list[str]]:
+    """Each key of a slot kind's modules' Params, and the names of the modules it is
+    a key of."""
+    from ..registry import SLOTS
+
+    owners: dict[str, list[str]] = {}
+    for m in SLOTS[slot]:
+        for f in dataclasses.fields(m.Params):
+            owners.setdefault(f.name, []).append(m.NAME)
+    return owners
 
 
 _STAND_IN = {
@@ -190,13 +238,6 @@ _STAND_IN = {
     "points": ((0.0, 0.0), (1.0, 1.0)),
     "floats": None,
 }
-
-
-def fmt_value(v: Any) -> str:
-    """A value as a problem message shows it: floats by %g, tuples as [a, b], else repr."""
-    if isinstance(v, tuple):
-        return "[" + ", ".join(fmt_value(x) for x in v) + "]"
-    return f"{v:g}" if isinstance(v, float) else repr(v)
 
 
 def did_you_mean(name: str, known: Iterable[str]) -> str:

@@ -9,23 +9,17 @@ import warnings
 from typing import TYPE_CHECKING
 
 from ..errors import ScenarioWarning
-from .reader import fmt_value as _fmt
+from ..values import fmt_value as _fmt
 
 if TYPE_CHECKING:
     from .model import Scenario
 
-FIXED_WING_KEYS = ("min_turn_radius", "max_bank", "heading_gain", "turn_time_constant")
-
 
 def check_vehicle(s: Scenario, p: list[str]) -> None:
-    """Every bound of the [vehicle] and [wind] tables and of agents.headings."""
-    v, w = s.vehicle, s.wind
-    given = [k for k in FIXED_WING_KEYS if getattr(v, k) is not None]
-    if not s.fixed_wing:
-        p.extend(f'vehicle.{k} = {_fmt(getattr(v, k))} is only meaningful with vehicle.model = '
-                 '"fixed-wing"' for k in given)  # fmt: skip
-    else:
-        _check_fixed_wing(s, p)
+    """The vehicle model's own bounds (ctrsim.registry), those of the [wind] table, and
+    agents.headings."""
+    w = s.wind
+    p.extend(s.vehicle_slot.check(s))
     speed = math.hypot(*w.velocity)
     if s.agents.speed > 0 and not speed < s.agents.speed:
         p.append(
@@ -36,52 +30,16 @@ def check_vehicle(s: Scenario, p: list[str]) -> None:
     if w.gust < 0:
         p.append(f"wind.gust = {_fmt(w.gust)} must be >= 0 (the sigma of the gusts, m/s)")
     headings = s.agents.headings
-    if headings is not None and not s.fixed_wing:
-        p.append('agents.headings is only meaningful with vehicle.model = "fixed-wing" (the '
-                 "point model turns at once)")  # fmt: skip
+    if headings is not None and not s.has("turn_rate_state"):
+        from ..registry import VEHICLES
+
+        which = " or ".join(f'vehicle.model = "{m.NAME}"' for m in VEHICLES
+                            if "turn_rate_state" in m.CAPABILITIES)  # fmt: skip
+        p.append(f"agents.headings is only meaningful with {which} (a {s.vehicle.model} "
+                 "vehicle turns at once)")  # fmt: skip
     elif headings is not None and len(headings) != s.n_agents:
         p.append(f"agents.headings has {len(headings)} values; one per agent "
                  f"({s.n_agents} starts) is needed")  # fmt: skip
-
-
-def _check_fixed_wing(s: Scenario, p: list[str]) -> None:
-    v = s.vehicle
-    if (v.min_turn_radius is None) == (v.max_bank is None):
-        p.append("vehicle: exactly one of min_turn_radius (m) and max_bank (degrees) is "
-                 "needed for a fixed-wing (SPEC R16)")  # fmt: skip
-        return
-    if v.min_turn_radius is not None and not v.min_turn_radius > 0:
-        p.append(f"vehicle.min_turn_radius = {_fmt(v.min_turn_radius)} must be > 0")
-        return
-    if v.max_bank is not None and not 0 < v.max_bank < 90:
-        p.append(f"vehicle.max_bank = {_fmt(v.max_bank)} must lie in (0, 90) degrees")
-        return
-    turn = s.max_turn_rate * s.sim.dt
-    if not turn <= math.pi / 2:
-        p.append(
-            f"vehicle: omega_max * sim.dt = {turn:.3g} rad (R_min = {s.min_turn_radius:.3g} m) "
-            "must be at most pi/2: a step would turn the heading by more than a quarter turn "
-            "(shrink sim.dt or widen the turn)"
-        )
-        return
-    if v.heading_gain is not None and not v.heading_gain > 0:
-        p.append(f"vehicle.heading_gain = {_fmt(v.heading_gain)} must be > 0 (k_psi, 1/s)")
-    if v.turn_time_constant is not None and not v.turn_time_constant >= 0:
-        p.append(f"vehicle.turn_time_constant = {_fmt(v.turn_time_constant)} must be >= 0 "
-                 "(tau, s)")  # fmt: skip
-    r_min, f = s.min_turn_radius, s.formation
-    if f.radius > 0 and not f.radius > r_min:
-        p.append(
-            f"formation.radius = {_fmt(f.radius)} must exceed the minimum turn radius R_min "
-            f"= {r_min:g} m: a circle tighter than the tightest turn cannot be flown "
-            "(SPEC R18b)"
-        )
-    elif f.law == "phase-lock" and not f.radius - s.max_radius_offset > r_min:
-        p.append(
-            f"formation.max_radius_offset = {_fmt(s.max_radius_offset)} leaves a smallest "
-            f"circle of {f.radius - s.max_radius_offset:g} m, not above R_min = {r_min:g} m "
-            "(SPEC R20)"
-        )
 
 
 def circle_turn_rate(s: Scenario) -> float:
@@ -94,15 +52,14 @@ def circle_turn_rate(s: Scenario) -> float:
 
 
 def smallest_circle(s: Scenario) -> float:
-    """The tightest circle a follower flies (m): L_g, or L_g - u_max with phase-lock."""
-    f = s.formation
-    return f.radius - s.max_radius_offset if f.law == "phase-lock" else f.radius
+    """The tightest circle a follower flies (m), by the formation law."""
+    return s.law_slot.smallest_circle(s)
 
 
 def warn_wind_circle(s: Scenario) -> None:
     """Warn when a fixed-wing cannot hold C(p_g, L_g) in the wind: it needs more than
     omega_max downwind."""
-    if s.fixed_wing and circle_turn_rate(s) > s.max_turn_rate:
+    if s.has("turn_rate_state") and circle_turn_rate(s) > s.max_turn_rate:
         warnings.warn(
             f"{s.name}: a steady circle of radius {smallest_circle(s):g} m in a wind of "
             f"{math.hypot(*s.wind.velocity):g} m/s needs up to {circle_turn_rate(s):.4g} rad/s "

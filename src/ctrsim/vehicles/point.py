@@ -1,13 +1,45 @@
 """The paper's point model (1), SPEC R16 "point": the heading changes instantly; in still
-air the velocity is the command, in wind the heading corrects for it (R17)."""
+air the velocity is the command, in wind the heading corrects for it (R17).
+
+A slot of ctrsim.registry.VEHICLES (the default vehicle.model).
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from numba import njit
 
 from .kernels import displace, point_kernel
+
+if TYPE_CHECKING:
+    from ..scenario import Scenario
+
+NAME = "point"
+CAPABILITIES: frozenset[str] = frozenset()
+KERNEL_FIELDS: dict[str, float] = {}
+
+
+@dataclass(frozen=True)
+class Params:
+    """The point model has no keys: it flies at agents.speed and turns at once."""
+
+
+def check(s: Scenario) -> list[str]:
+    """No bounds of its own."""
+    return []
+
+
+def kernel_values(s: Scenario) -> dict[str, float]:
+    """No scalars of its own."""
+    return {}
+
+
+def min_turn_radius(s: Scenario) -> float:
+    """0 m: the heading changes instantly."""
+    return 0.0
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")

@@ -28,6 +28,7 @@ from .writers import GifWriter, Mp4Writer, ffmpeg
 
 if TYPE_CHECKING:
     from ..results.result import Result
+    from ..scenario import Scenario
 
 TRAIL_SECONDS = 40.0  # simulated seconds of fading trail behind each agent
 
@@ -224,7 +225,7 @@ class _Frames:
             if phase1 and j >= 0:
                 since = self._row(times[j])
                 ahead = remaining_waypoints(plans[j], r.positions[since : k + 1, i, :2],
-                                            r.scenario.agents.eps_w)  # fmt: skip
+                                            r.scenario)  # fmt: skip
                 art["plan"].set_data(ahead[:, 0], ahead[:, 1])
             else:
                 art["plan"].set_data([], [])
@@ -246,20 +247,18 @@ def _rgb(colour: str) -> np.ndarray:
     return np.array(to_rgb(colour))
 
 
-def remaining_waypoints(waypoints: np.ndarray, path: np.ndarray, eps_w: float) -> np.ndarray:
-    """The agent's position and the waypoints still ahead of it.
+def remaining_waypoints(waypoints: np.ndarray, path: np.ndarray, s: Scenario) -> np.ndarray:
+    """The agent's position and the waypoints (m) still ahead of it, (k, 2).
 
-    path holds the agent's positions from the plan's time to now; the waypoint rule of law
-    (9) is replayed along it: the agent flies to W_2 first and moves on to the next
-    waypoint once within eps_w of the current one.
+    path (m, 2) holds the agent's positions (m) from the plan's time to now; the step's
+    own waypoint rule of law (9) (ctrsim.control.transit, with the vehicle's reach and,
+    for a fixed-wing, the crossing of SPEC R18b) is replayed along it from W_2 on.
     """
-    leg, cursor = 1, 0
-    while leg < len(waypoints):
-        near = np.flatnonzero(np.hypot(*(path[cursor:] - waypoints[leg]).T) <= eps_w)
-        if len(near) == 0:
-            break
-        cursor += int(near[0])
-        leg += 1
+    from ..control.transit import replayed_leg_kernel  # numba: only once drawn
+
+    path = np.ascontiguousarray(path, np.float64)
+    wps = np.ascontiguousarray(waypoints, np.float64)
+    leg = replayed_leg_kernel(path, wps, float(s.waypoint_reach), s.has("passes_waypoints"))
     return np.vstack([path[-1], waypoints[leg:]])
 
 

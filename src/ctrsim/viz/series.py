@@ -54,7 +54,7 @@ def _distances(ax, result: Result) -> None:
         for j in range(i + 1, s.n_agents):
             d = np.sqrt(((p[:, i] - p[:, j]) ** 2).sum(axis=-1))
             ax.plot(t, d, linewidth=0.8, label=f"{i}-{j}" if s.n_agents <= 6 else None)
-    bound = s.l_a - s.formation.eps_a
+    bound = s.safe_distance
     ax.axhline(bound, color="black", linestyle="--", linewidth=1.0,
                label=f"l_a - eps_a = {bound:.3g}")  # fmt: skip
     ax.axhline(s.side, color="gray", linestyle=":", linewidth=1.0, label=f"l = {s.side:.3g}")

@@ -1,0 +1,162 @@
+"""The step's slots (ctrsim.registry): every law and vehicle model is one module with
+the members the registry names; the compiled dispatch is generated from the registry
+and calls each module's kernel; callers ask for capabilities, never for names."""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numba.core.registry import CPUDispatcher
+
+import ctrsim
+from ctrsim import registry
+from ctrsim.control.laws import team_commands
+from ctrsim.engine.state import Params, build, params_of
+from ctrsim.planning import PlanMemo, planner_for
+from ctrsim.scenario import with_overrides
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "ctrsim"
+SLOTS = [(kind, m) for kind, modules in registry.SLOTS.items() for m in modules]
+KERNEL = {"law": "command", "vehicle": "move"}
+OWN = {"law": "smallest_circle", "vehicle": "min_turn_radius"}
+
+
+@pytest.mark.parametrize(("kind", "module"), SLOTS, ids=lambda x: getattr(x, "NAME", x))
+def test_a_slot_module_describes_itself(kind: str, module) -> None:
+    """NAME, Params (a frozen dataclass whose fields carry kind, unit and doc), check,
+    CAPABILITIES (known ones), KERNEL_FIELDS and kernel_values, its own quantity, and
+    its compiled kernel."""
+    assert isinstance(module.NAME, str) and module.NAME
+    assert dataclasses.is_dataclass(module.Params)
+    assert module.Params.__dataclass_params__.frozen
+    for f in dataclasses.fields(module.Params):
+        assert {"kind", "unit", "doc"} <= set(f.metadata), f"{module.NAME}.{f.name}"
+        assert f.metadata["doc"], f"{module.NAME}.{f.name} has no doc"
+    assert isinstance(module.CAPABILITIES, frozenset)
+    assert set(registry.CAPABILITIES) >= module.CAPABILITIES
+    assert isinstance(module.KERNEL_FIELDS, dict)
+    assert isinstance(getattr(module, KERNEL[kind]), CPUDispatcher)
+    assert callable(module.check) and callable(module.kernel_values)
+    assert callable(getattr(module, OWN[kind]))
+    if "turn_rate_action" in module.CAPABILITIES:
+        assert callable(module.turn_command)
+
+
+def test_names_and_kernel_fields_are_unique() -> None:
+    for kind in registry.SLOTS:
+        assert len(set(registry.names(kind))) == len(registry.names(kind))
+    fields = registry.kernel_fields()
+    assert set(fields) <= set(Params._fields)
+    assert not set(fields) & set(ctrsim.engine.state.CoreParams._fields)
+
+
+def test_an_unknown_name_lists_the_choices() -> None:
+    with pytest.raises(ValueError, match=r"law 'spiral' is not one of 'paper', 'phase-lock'"):
+        registry.module("law", "spiral")
+    with pytest.raises(ctrsim.ScenarioError, match=r"vehicle.model = 'blimp' must be one of"):
+        with_overrides(ctrsim.load_scenario("paper-fig1"), {"vehicle.model": "blimp"})
+
+
+@pytest.mark.parametrize("law", registry.LAWS, ids=lambda m: m.NAME)
+def test_the_law_dispatch_calls_each_laws_kernel(law) -> None:
+    """Every agent of a team in phase 2 gets, from the law stage's dispatch, exactly what
+    its law's kernel gives it (its index is its place in LAWS)."""
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"formation.law": law.NAME})
+    st = build(s, PlanMemo(planner_for(s), s.world.shape).memo)
+    team, plans = st.team, st.plans
+    assert st.params.law == registry.LAWS.index(law)
+    rng = np.random.default_rng(3)
+    p = np.asarray(s.target.position) + rng.uniform(-12.0, 12.0, (s.n_agents, 2))
+    team.phase[:] = 2
+    team.rank[:] = np.arange(1, s.n_agents + 1)
+    heading = team.heading.copy()
+    team_commands(p, st.params, team.phase, team.rank, team.by_rank, team.heading, team.target,
+                  team.command, plans.wps, plans.n_wps, plans.leg, team.views)  # fmt: skip
+    for i in range(s.n_agents):
+        own = law.command(i, p, team.rank, team.by_rank, heading, team.target, st.params)
+        assert tuple(team.command[i]) == own[:2]
+        assert tuple(team.heading[i]) == own[3:]
+
+
+def test_an_index_without_a_branch_raises() -> None:
+    """A law index past the registry's is an error, not the paper law in disguise."""
+    s = ctrsim.load_scenario("paper-fig1")
+    st = build(s, PlanMemo(planner_for(s), s.world.shape).memo)
+    team, plans = st.team, st.plans
+    team.phase[:] = 2
+    team.rank[:] = np.arange(1, s.n_agents + 1)
+    wrong = st.params._replace(law=len(registry.LAWS))
+    p = np.asarray(s.start_positions, np.float64)
+    with pytest.raises(ValueError, match="no formation law of that index"):
+        team_commands(p, wrong, team.phase, team.rank, team.by_rank, team.heading,
+                      team.target, team.command, plans.wps, plans.n_wps, plans.leg,
+                      team.views)  # fmt: skip
+
+
+def test_the_dispatch_generator_keeps_order_and_raises() -> None:
+    from numba import njit
+
+    @njit
+    def one(x):
+        return x + 1.0
+
+    @njit
+    def two(x):
+        return x * 2.0
+
+    f = registry.dispatch([one, two], ("x",), "example")
+
+    @njit
+    def call(k, x):
+        return f(k, x)
+
+    assert (call(0, 3.0), call(1, 3.0)) == (4.0, 6.0)
+    with pytest.raises(ValueError, match="no example of that index"):
+        call(2, 3.0)
+
+
+def test_kernel_values_fill_params() -> None:
+    """A slot's kernel scalars reach the run's Params; another slot's stay at defaults."""
+    locked = with_overrides(ctrsim.load_scenario("phase-lock-fig1"),
+                            {"formation.phase_gain": 7.0})  # fmt: skip
+    p = params_of(locked)
+    assert p.phase_gain == 7.0 and p.heading_gain == 0.0 and p.lag == 0.0
+    wing = params_of(ctrsim.load_scenario("fixed-wing-fig1"))
+    assert wing.phase_gain == 0.0 and wing.heading_gain > 0.0
+
+
+def _slot_name_comparisons(path: Path) -> list[str]:
+    """The comparisons in path (==, !=, in, match cases) with a slot's NAME."""
+    names = {m.NAME for _, m in SLOTS}
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Compare):
+            constants = [c for c in [node.left, *node.comparators] if isinstance(c, ast.Constant)]
+        elif isinstance(node, ast.MatchValue):
+            constants = [node.value] if isinstance(node.value, ast.Constant) else []
+        else:
+            continue
+        found += [f"{path.name}:{node.lineno} {c.value!r}" for c in constants if c.value in names]
+    return found
+
+
+@pytest.mark.parametrize("path", sorted(SRC.rglob("*.py")), ids=lambda p: str(p.relative_to(SRC)))
+def test_no_module_tests_a_slots_name(path: Path) -> None:
+    """Outside its own module no code compares with a law's or a model's name (callers
+    ask Scenario.has(capability)), and no module reads a fixed_wing flag."""
+    own = {Path(m.__file__).resolve() for _, m in SLOTS}
+    if path.resolve() not in own:
+        assert _slot_name_comparisons(path) == []
+    assert "fixed_wing" not in {n.attr for n in ast.walk(ast.parse(path.read_text()))
+                                if isinstance(n, ast.Attribute)}  # fmt: skip
+
+
+def test_the_name_finder_finds_a_comparison(tmp_path) -> None:
+    planted = tmp_path / "planted.py"
+    planted.write_text('def f(s):\n    return s.vehicle.model == "fixed-wing"\n')
+    assert _slot_name_comparisons(planted) == ["planted.py:2 'fixed-wing'"]
