@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .scenario.world import cell_index
+
 WHITE = 0
 GRAY = 1
 BLACK = 2
@@ -139,20 +141,25 @@ def supercover_cells(start: tuple[int, int], end: tuple[int, int]) -> list[tuple
     return [(int(a), int(b)) for a, b in buf[:n]]
 
 
-def cells_of(
-    points: np.ndarray, origin: np.ndarray, resolution: float, shape: tuple[int, int]
-) -> np.ndarray:
-    """Indices (k, 2) of the grid cells containing the (k, >= 2) points, clipped to the grid."""
-    cells = np.floor((np.asarray(points)[:, :2] - origin) / resolution).astype(np.int64)
-    return np.minimum(np.maximum(cells, 0), np.array(shape) - 1)
+cell_index_kernel = njit(cache=True, no_cfunc_wrapper=True, inline="always")(cell_index)
+
+
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def clipped_cell_kernel(x, y, x0, y0, res, last_i, last_j):
+    """The cell (i, j) of the point (x, y) (m) by cell_index, clipped to the grid whose
+    last cell is (last_i, last_j): where the step places an agent on its map."""
+    i, j = cell_index_kernel(x, y, x0, y0, res)
+    return min(max(i, 0), last_i), min(max(j, 0), last_j)
 
 
 def cell_of(
     point: np.ndarray, origin: np.ndarray, resolution: float, shape: tuple[int, int]
 ) -> tuple[int, int]:
-    """Index (i, j) of the grid cell containing point (clipped to the grid)."""
-    i, j = cells_of(np.asarray(point)[None], origin, resolution, shape)[0]
-    return int(i), int(j)
+    """Index (i, j) of the grid cell containing point (m; its first two coordinates),
+    clipped to the grid of shape, by the step's rule (cell_index)."""
+    i, j = cell_index(float(point[0]), float(point[1]), float(origin[0]), float(origin[1]),
+                      float(resolution))  # fmt: skip
+    return min(max(i, 0), shape[0] - 1), min(max(j, 0), shape[1] - 1)
 
 
 def cell_centre(cells: np.ndarray, origin: np.ndarray, resolution: float) -> np.ndarray:

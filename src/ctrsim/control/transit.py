@@ -42,11 +42,18 @@ def next_leg_kernel(px: float, py: float, wps: np.ndarray, m: int, k: int, reach
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
+def first_leg(m: int) -> int:
+    """The waypoint a new plan of m waypoints is flown to first: W_2 (W_1 is the
+    agent's own cell, SPEC R5), or W_1 when it is the only one."""
+    return 1 if m > 1 else 0
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
 def replayed_leg_kernel(path: np.ndarray, wps: np.ndarray, reach: float, cross: bool) -> int:
     """The waypoint an agent flies to after the positions path (m, 2) of a plan's
     waypoints wps (w, 2), from the plan's first leg on (W_2), by law (9)'s rule at
     every position (next_leg_kernel): what the step computed along them."""
-    k = 1 if wps.shape[0] > 1 else 0
+    k = first_leg(wps.shape[0])
     for r in range(path.shape[0]):
         k = next_leg_kernel(path[r, 0], path[r, 1], wps, wps.shape[0], k, reach, cross)
     return k

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..geometry import BLACK, GRAY, WHITE
+from ..geometry import BLACK, GRAY, WHITE, cell_index_kernel
 from ..scenario import Scenario
 from .arrays import widened
 from .noise import CELL, uniform
@@ -92,10 +92,10 @@ def _sense_static(
     (ctrsim.engine.noise, from seed); a missed cell counts as out of range this step.
     """
     nx, ny = truth.shape
-    lo_i = max(0, int(np.floor((min(x, qx) - r - x0) / res)) - 1)
-    hi_i = min(nx - 1, int(np.floor((max(x, qx) + r - x0) / res)) + 1)
-    lo_j = max(0, int(np.floor((min(y, qy) - r - y0) / res)) - 1)
-    hi_j = min(ny - 1, int(np.floor((max(y, qy) + r - y0) / res)) + 1)
+    low = cell_index_kernel(min(x, qx) - r, min(y, qy) - r, x0, y0, res)  # the window's
+    high = cell_index_kernel(max(x, qx) + r, max(y, qy) + r, x0, y0, res)  # corner cells
+    lo_i, hi_i = max(0, low[0] - 1), min(nx - 1, high[0] + 1)
+    lo_j, hi_j = max(0, low[1] - 1), min(ny - 1, high[1] + 1)
     r2 = r * r
     for i in range(lo_i, hi_i + 1):
         cx0 = x0 + i * res

@@ -13,10 +13,9 @@ are ctrsim.engine.noise's: a hash of (sim.seed, step, agent, source, index).
 
 from __future__ import annotations
 
-import math
-
 from numba import njit
 
+from ..geometry import clipped_cell_kernel
 from .noise import AGENT, OTHER, OWN, normal, uniform
 
 
@@ -38,8 +37,8 @@ def perceive(k, p, params, view, estimate, cells, x0, y0, res, last_cell):
         for c in range(dim):
             estimate[i, c] = view[i, i, c]
         if params.own_noise > 0.0:
-            cells[i, 0] = min(max(math.floor((view[i, i, 0] - x0) / res), 0), last_cell[0])
-            cells[i, 1] = min(max(math.floor((view[i, i, 1] - y0) / res), 0), last_cell[1])
+            cells[i, 0], cells[i, 1] = clipped_cell_kernel(
+                view[i, i, 0], view[i, i, 1], x0, y0, res, last_cell[0], last_cell[1])  # fmt: skip
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -47,8 +46,8 @@ def sensed_cells(k, i, view, params, x0, y0, res, last_cell, seen_cells, missed)
     """The cells agent i places the others in (its view of them) into seen_cells (n, 2),
     and which it misses this step into missed (n,)."""
     for j in range(view.shape[1]):
-        seen_cells[j, 0] = min(max(math.floor((view[i, j, 0] - x0) / res), 0), last_cell[0])
-        seen_cells[j, 1] = min(max(math.floor((view[i, j, 1] - y0) / res), 0), last_cell[1])
+        seen_cells[j, 0], seen_cells[j, 1] = clipped_cell_kernel(
+            view[i, j, 0], view[i, j, 1], x0, y0, res, last_cell[0], last_cell[1])  # fmt: skip
         missed[j] = params.agent_miss > 0.0 and (
             uniform(params.seed, k, i, AGENT, j) < params.agent_miss
         )

@@ -19,7 +19,7 @@ from ..results.trajectory import COLUMNS
 from ..scenario import Scenario
 from . import stepper
 from .arrays import widened
-from .events import drain, no_path, replanned
+from .events import REASONS, drain, no_path, replanned
 from .gridmap import mark_planned
 from .recording import Recorder
 from .state import AGENT, FINGERPRINT, STEP, RunState, build, flat
@@ -98,9 +98,8 @@ class Run:
         t = self.k * self.scenario.sim.dt
         cell = (int(st.team.cells[i, 0]), int(st.team.cells[i, 1]))
         had_plan = bool(plans.n_wps[i] > 0)
-        reason = "initial" if not agents.attempted[i] else "map-change"
-        if had_plan and st.params.on_conflict:
-            reason = "conflict"
+        reason = REASONS[stepper.replan_reason(agents.attempted[i], st.params.on_conflict,
+                                               had_plan)]  # fmt: skip
         plan = self.memo.plan(maps.colour[i], cell, int(maps.status[i, FINGERPRINT]))
         mark_planned(maps, i)
         agents.attempted[i] = True
@@ -123,12 +122,9 @@ class Run:
                                    wcell=widened(plans.wcell, size),
                                    escape=widened(plans.escape, size))  # fmt: skip
             self.state = self.state._replace(plans=plans)
-        plans.wps[i, :m] = plan.targets
-        plans.wcell[i, :m] = plan.waypoints
-        plans.n_wps[i] = m
-        plans.leg[i] = 1 if m > 1 else 0
-        plans.escape[i, :e] = plan.cells[:e]
-        plans.n_escape[i] = e
+        stepper.install_plan(i, plan.targets, plan.waypoints, plan.cells[:e], plans.wps,
+                             plans.wcell, plans.n_wps, plans.leg, plans.escape,
+                             plans.n_escape)  # fmt: skip
 
     def record(self, end: int, now: bool = False) -> None:
         """Hand steps up to end (exclusive) to the recorder, if the run has one, when now

@@ -22,6 +22,7 @@ from ..geometry import BLACK
 from ..results.result import Event, Result
 from ..scenario import Scenario, with_overrides
 from ..scenario.checks import run_bytes
+from ..scenario.world import cell_index
 from .run import CHUNK, Run
 from .state import PAUSE, PAUSE_ASKED, PAUSED
 from .warmup import ensure_compiled
@@ -356,7 +357,7 @@ class Simulation:
         s, st = self.scenario, self._run.state
         colour = st.maps.colour[agent]
         p = st.trajectory.positions[self._k % st.trajectory.positions.shape[0], agent]
-        i, j = (math.floor((p[c] - s.world.origin[c]) / s.world.resolution) for c in (0, 1))
+        i, j = cell_index(float(p[0]), float(p[1]), *s.world.origin, s.world.resolution)
         h = size // 2
         out = np.full((size, size), BLACK, np.uint8)
         a0, a1 = max(0, i - h), min(colour.shape[0], i + h + 1)

@@ -25,6 +25,8 @@ from numba import njit
 
 from ..control.laws import team_commands
 from ..control.phases import PHASE_FORMATION, PHASE_TRANSIT
+from ..control.transit import first_leg
+from ..geometry import clipped_cell_kernel
 from ..planning import memo_reuse, plan_clear
 from .deadlock import MAX_GROWTH, detect
 from .events import DEADLOCK, NO_PATH, PHASE_SWITCH, REPLAN, RESOLUTION, log_event
@@ -61,8 +63,8 @@ def _locate(p, x0, y0, res, last_cell, target, cells, distance):
     """Each agent's grid cell (clipped to the grid) into cells, its horizontal distance to
     p_g (in 3D: to the cylinder's axis) into distance."""
     for i in range(p.shape[0]):
-        cells[i, 0] = min(max(math.floor((p[i, 0] - x0) / res), 0), last_cell[0])
-        cells[i, 1] = min(max(math.floor((p[i, 1] - y0) / res), 0), last_cell[1])
+        cells[i, 0], cells[i, 1] = clipped_cell_kernel(p[i, 0], p[i, 1], x0, y0, res,
+                                                       last_cell[0], last_cell[1])  # fmt: skip
         distance[i] = math.hypot(p[i, 0] - target[0], p[i, 1] - target[1])
 
 
@@ -171,7 +173,7 @@ def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, w
     """Give agent i the plan of memo slot s (SPEC R6: it equals a fresh one) and log it;
     a kept 'no path' is handled as R7. The arrays are the fields of that name of a
     state.Agents, a state.Plans, a state.Memo and a state.Log (rows, xs: its x)."""
-    reason = 0 if not attempted[i] else (2 if on_conflict and n_wps[i] > 0 else 1)
+    reason = replan_reason(attempted[i], on_conflict, n_wps[i] > 0)
     attempted[i] = True
     m = kept_n_wp[s]
     if m == 0:
@@ -181,18 +183,37 @@ def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, w
         log_event(rows, xs, cursor, k, i, NO_PATH, 1 if n_wps[i] > 0 else 0, 0, 0.0)
         return
     failed[i] = False
+    install_plan(i, kept_xy[s, :m], kept_wp[s, :m], kept_escape[s, : kept_n_escape[s]], wps,
+                 wcell, n_wps, leg, escape, n_escape)  # fmt: skip
+    log_event(rows, xs, cursor, k, i, REPLAN, reason, s, 0.0)
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def replan_reason(attempted, on_conflict, had_plan):
+    """Why an agent plans (an index of events.REASONS): its first plan, a plan made
+    because its plan's segment is blocked (on-conflict, with a plan), or its map changed
+    (SPEC R6)."""
+    if not attempted:
+        return 0
+    return 2 if on_conflict and had_plan else 1
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def install_plan(i, targets, cells, escape_cells, wps, wcell, n_wps, leg, escape, n_escape):
+    """Agent i flies a plan from its first leg (law (9) heads for W_2, SPEC R5): its
+    waypoints targets (m, 2, m) in cells (m, 2) and its R4b escape prefix escape_cells
+    (e, 2), into the rows i of a state.Plans' arrays (room for them is the caller's)."""
+    m, e = targets.shape[0], escape_cells.shape[0]
     for r in range(m):
         for c in range(2):
-            wcell[i, r, c] = kept_wp[s, r, c]
-            wps[i, r, c] = kept_xy[s, r, c]
-    e = kept_n_escape[s]
+            wps[i, r, c] = targets[r, c]
+            wcell[i, r, c] = cells[r, c]
     for r in range(e):
         for c in range(2):
-            escape[i, r, c] = kept_escape[s, r, c]
+            escape[i, r, c] = escape_cells[r, c]
     n_escape[i] = e
     n_wps[i] = m
-    leg[i] = 1 if m > 1 else 0
-    log_event(rows, xs, cursor, k, i, REPLAN, reason, s, 0.0)
+    leg[i] = first_leg(m)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)

@@ -100,7 +100,8 @@ def compile_laws() -> None:
 
 
 def compile_bookkeeping() -> None:
-    """Compile (or load) the step's kernels for the agents one senses and for kept plans."""
+    """Compile (or load) the step's kernels for the agents one senses and for kept and
+    fresh plans (the planner itself is compile_planner's)."""
     _, st = probe()
     p, team, memo, maps = st.trajectory.positions[0], st.team, st.memo, st.maps
     detected_cells(p, 0, st.params.r_d2, st.agents.growth, team.cells, team.last_cell,
@@ -108,6 +109,9 @@ def compile_bookkeeping() -> None:
     memo_reuse(memo.keys, memo.tags, memo.slots, memo.copies, memo.counts, 0, 0, 0,
                maps.colour[0])  # fmt: skip
     mark_planned(maps, 0)
+    plans, cells = st.plans, np.zeros((2, 2), np.int64)  # a fresh plan's arrays, as a Plan
+    stepper.install_plan(0, np.zeros((2, 2)), cells, cells[:0], plans.wps, plans.wcell,
+                         plans.n_wps, plans.leg, plans.escape, plans.n_escape)  # fmt: skip
 
 
 def compile_sensing() -> None:

@@ -10,6 +10,7 @@ from ..errors import ScenarioWarning
 from ..results.trajectory import RING_STEPS, kept_count, row_bytes
 from ..values import fmt_value as _fmt
 from .vehicle_checks import check_geo_origin, check_sensing, check_vehicle, warn_wind_circle
+from .world import cell_index
 
 if TYPE_CHECKING:
     from .model import Scenario, Vec2
@@ -268,8 +269,7 @@ def _cell_rect(s: Scenario, pt: Vec2) -> tuple[float, float, float, float]:
     """World rectangle of the grid cell containing pt."""
     res = s.world.resolution
     (x0, y0) = s.world.origin
-    i = math.floor((pt[0] - x0) / res)
-    j = math.floor((pt[1] - y0) / res)
+    i, j = cell_index(pt[0], pt[1], x0, y0, res)
     return (x0 + i * res, y0 + j * res, x0 + (i + 1) * res, y0 + (j + 1) * res)
 
 

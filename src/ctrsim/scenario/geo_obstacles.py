@@ -25,6 +25,7 @@ from ..extras import require
 from ..geo.frames import local
 from ..values import is_finite_number
 from .model import OBSTACLE_KINDS, World
+from .world import cell_index
 
 # m: a polygon must reach this far into a cell to claim it. Coordinates at 8 decimals of
 # a degree (as ctrsim export writes them) are exact to about 1.1 mm, so a rectangle on
@@ -62,8 +63,7 @@ class _Grid:
         shapely = require("shapely", "geo", PURPOSE)
         mask = np.zeros((self.nx, self.ny), bool)
         xmin, ymin, xmax, ymax = shape.bounds
-        i0 = max(0, math.floor((xmin - self.x0) / self.res))
-        j0 = max(0, math.floor((ymin - self.y0) / self.res))
+        i0, j0 = (max(0, c) for c in cell_index(xmin, ymin, self.x0, self.y0, self.res))
         i1 = min(self.nx, math.ceil((xmax - self.x0) / self.res))
         j1 = min(self.ny, math.ceil((ymax - self.y0) / self.res))
         if i1 <= i0 or j1 <= j0:

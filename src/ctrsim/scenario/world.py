@@ -2,12 +2,21 @@
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
     from . import Scenario
+
+
+def cell_index(x: float, y: float, x0: float, y0: float, res: float) -> tuple[int, int]:
+    """The grid cell (i, j) that holds the point (x, y) (m), not clipped to the grid:
+    cell (i, j) covers [x0 + i res, x0 + (i + 1) res) x [y0 + j res, y0 + (j + 1) res).
+    The one rule of a position's cell: the compiled step runs this function compiled
+    (ctrsim.geometry.cell_index_kernel)."""
+    return math.floor((x - x0) / res), math.floor((y - y0) / res)
 
 
 def obstacle_grid(scenario: Scenario, kinds: tuple[str, ...] | None = None) -> np.ndarray:
