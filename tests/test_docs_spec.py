@@ -113,8 +113,9 @@ def test_every_rule_and_section_of_the_page_has_an_anchor():
 
 
 def test_no_document_points_outside_the_repository():
-    texts = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md")),
-             *sorted((ROOT / "docs").rglob("*.rst")), *sorted((ROOT / "examples").glob("*.py"))]  # fmt: skip
+    docs = ROOT / "docs"
+    texts = [ROOT / "README.md", *sorted(docs.rglob("*.md")), *sorted(docs.rglob("*.rst")),
+             *sorted((ROOT / "examples").glob("*.py"))]  # fmt: skip
     for path in texts:
         if "_build" in path.parts or "auto_examples" in path.parts:
             continue
