@@ -73,7 +73,8 @@ sphinx_gallery_conf = {
     "remove_config_comments": True,
     "within_subsection_order": "FileNameSortKey",
     "matplotlib_animations": False,
-    "image_scrapers": ("matplotlib",),
+    "image_scrapers": ("ctrsim_gallery.figure_scraper", "matplotlib"),  # ours first: it
+    # leaves the pyplot figures, which the matplotlib scraper closes once saved
     "reset_modules": ("matplotlib",),
     "show_memory": False,
     "plot_gallery": "True",

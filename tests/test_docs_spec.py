@@ -87,8 +87,7 @@ def test_the_code_cites_the_specification():
 @pytest.mark.parametrize("anchor", sorted(CITED))
 def test_every_cited_rule_has_its_anchor(anchor):
     assert anchor in page_anchors(), (
-        f"{anchor} is cited in {sorted(CITED[anchor])} but docs/spec.md has no "
-        f"({anchor})= label"
+        f"{anchor} is cited in {sorted(CITED[anchor])} but docs/spec.md has no ({anchor})= label"
     )
 
 
