@@ -82,8 +82,49 @@ class EnvOptions:
 
 
 def parallel_env(scenario: Scenario | str, **options: Any) -> CtrsimParallelEnv:
-    """A PettingZoo ParallelEnv of scenario (a Scenario, a built-in name or a .toml
-    path); options are the fields of EnvOptions."""
+    """A PettingZoo ``ParallelEnv`` of a scenario.
+
+    Parameters
+    ----------
+    scenario : ctrsim.Scenario or str
+        A scenario, a built-in name or a ``.toml`` path.
+    **options
+        Fields of :class:`EnvOptions` (``neighbours``, ``patch``, ``hold_time``,
+        ``t_max`` in s, the reward weights, ``render_mode``).
+
+    Returns
+    -------
+    CtrsimParallelEnv
+        Agents ``"uav_0"``, ``"uav_1"``, ...; an action is a ``Box`` of shape (1,): a
+        desired heading in ``[-pi, pi]`` rad (point model) or a turn-rate command in
+        ``[-1, 1]`` times ``omega_max`` (fixed-wing). An observation is a ``Dict`` in the
+        agent's own frame: ``target`` (m), ``neighbours`` (``(neighbours, 2)`` offsets in
+        m) with ``neighbour_mask``, ``heading``, ``phase``, ``rank`` and ``map`` (a
+        ``(patch, patch)`` square of its own map).
+
+    Raises
+    ------
+    TypeError
+        For an unknown option (with "did you mean ...?").
+    ValueError
+        For an option out of its bounds, when the env is reset.
+
+    Examples
+    --------
+    >>> from ctrsim.env import paper_policy, parallel_env
+    >>> env = parallel_env("paper-fig1", t_max=20.0)
+    >>> observations, infos = env.reset(seed=0)
+    >>> env.possible_agents
+    ['uav_0', 'uav_1', 'uav_2']
+    >>> sorted(observations["uav_0"])
+    ['heading', 'map', 'neighbour_mask', 'neighbours', 'phase', 'rank', 'target']
+    >>> observations["uav_0"]["map"].shape  # patch x patch cells of its own map
+    (15, 15)
+    >>> actions = {a: env.action_space(a).sample() for a in env.agents}  # random headings
+    >>> observations, rewards, terminations, truncations, infos = env.step(actions)
+    >>> sorted(infos["uav_0"]["terms"])  # the reward's terms
+    ['formation', 'formed', 'obstacle', 'progress', 'proximity']
+    """
     known = [f.name for f in fields(EnvOptions)]
     for name in options:
         if name not in known:
@@ -285,10 +326,39 @@ class CtrsimParallelEnv(ParallelEnv):
 
 
 def paper_policy(env: CtrsimParallelEnv) -> dict[str, np.ndarray]:
-    """The paper's law's own command for every live agent of env at its current step
-    (ctrsim.Simulation.law_commands): the direction its law flies (point model), or the
-    turn rate its heading controller commands, as a fraction of omega_max (fixed-wing).
-    An episode driven by it flies as simulate() does."""
+    """The paper's law's own command for every live agent of an env at its current step.
+
+    From :meth:`ctrsim.Simulation.law_commands`: an episode driven by it flies as
+    :func:`ctrsim.simulate` does (to 1e-9 m: the heading goes through an angle and
+    back).
+
+    Parameters
+    ----------
+    env : CtrsimParallelEnv
+        An env that has been reset.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Agent name -> an action of shape (1,): the heading its law flies (rad, point
+        model), or the turn rate its heading controller commands as a fraction of
+        ``omega_max`` (fixed-wing).
+
+    Raises
+    ------
+    RuntimeError
+        If the env has not been reset.
+
+    Examples
+    --------
+    >>> from ctrsim.env import paper_policy, parallel_env
+    >>> env = parallel_env("paper-fig1", t_max=20.0)
+    >>> _ = env.reset(seed=0)
+    >>> while env.agents:
+    ...     _ = env.step(paper_policy(env))
+    >>> round(env.sim.t, 6)  # truncated at t_max
+    20.0
+    """
     if env.sim is None:
         raise RuntimeError("paper_policy: reset() the env first")
     commands = env.sim.law_commands()

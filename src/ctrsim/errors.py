@@ -8,7 +8,32 @@ class CtrsimError(Exception):
 
 
 class ScenarioError(CtrsimError, ValueError):
-    """An invalid scenario: carries every problem found, each naming key, value and bound."""
+    """An invalid scenario: carries every problem found, each naming key, value and bound.
+
+    A :class:`ValueError`, so ``except ValueError`` catches it too.
+
+    Parameters
+    ----------
+    problems : list of str
+        Every problem found, one line each.
+    source : str, optional
+        The file or scenario the problems are in.
+
+    Attributes
+    ----------
+    problems : list of str
+    source : str or None
+
+    Examples
+    --------
+    >>> import ctrsim
+    >>> from ctrsim.scenario import with_overrides
+    >>> try:
+    ...     with_overrides(ctrsim.load_scenario("paper-fig1"), {"agents.eps_w": 0.05})
+    ... except ctrsim.ScenarioError as exc:
+    ...     print(exc.problems[0])
+    agents.eps_w = 0.05 must exceed agents.speed * sim.dt = 0.1 (SPEC section 6)
+    """
 
     def __init__(self, problems: list[str], source: str | None = None) -> None:
         self.problems = list(problems)

@@ -36,8 +36,25 @@ COORDINATE_DECIMALS = 8  # degrees: about 1 mm
 
 
 def ned(v: np.ndarray) -> np.ndarray:
-    """A vector between the ENU frame and MAVLink's local NED frame, either way (SPEC
-    R23): (x_n, y_n, z_n) = (y, x, -z); v of shape (3,) or (m, 3), m or m/s."""
+    """A vector between the ENU frame and MAVLink's local NED frame, either way.
+
+    ``(x_n, y_n, z_n) = (y, x, -z)`` (SPEC R23); the map is its own inverse.
+
+    Parameters
+    ----------
+    v : array_like, shape (3,) or (m, 3)
+        Positions (m) or velocities (m/s), one per row.
+
+    Returns
+    -------
+    numpy.ndarray, shape of v
+
+    Examples
+    --------
+    >>> from ctrsim.geo import ned
+    >>> ned([1.0, 2.0, 3.0])  # 1 m east, 2 m north, 3 m up
+    array([ 2.,  1., -3.])
+    """
     v = np.asarray(v, dtype=np.float64)
     return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
 
@@ -105,8 +122,46 @@ def geodetic(
     up: np.ndarray | float = 0.0,
     origin: tuple[float, float, float] | None = None,
 ) -> tuple[np.ndarray, ...]:
-    """ENU coordinates of s (m, arrays of one shape) as (lat, lon, alt): degrees,
-    degrees, m above the ellipsoid (SPEC R23, WGS84)."""
+    """Points of a scenario's local ENU frame on the Earth (SPEC R23, WGS84).
+
+    Needs the ``geo`` extra (pymap3d).
+
+    Parameters
+    ----------
+    s : ctrsim.Scenario
+        Its ``world.geo_origin`` places the frame, unless ``origin`` is given.
+    east, north : array_like
+        Coordinates in the frame (m), arrays of one shape.
+    up : array_like or float, optional
+        Height in the frame (m).
+    origin : (float, float, float), optional
+        (lat, lon, alt) of the frame's origin: degrees, degrees, m above the ellipsoid.
+
+    Returns
+    -------
+    lat, lon, alt : numpy.ndarray
+        Degrees, degrees, m above the ellipsoid, in the shape of ``east``.
+
+    Raises
+    ------
+    ctrsim.CtrsimError
+        When neither ``origin`` nor ``world.geo_origin`` is given.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import ctrsim
+    >>> from ctrsim.geo import geodetic, local
+    >>> from ctrsim.scenario import with_overrides
+    >>> s = with_overrides(ctrsim.load_scenario("paper-fig1"),
+    ...                    {"world.geo_origin": [47.397, 8.546, 488.0]})
+    >>> lat, lon, alt = geodetic(s, np.array([0.0, 100.0]), np.array([0.0, 0.0]))
+    >>> np.round(lon, 6)  # 100 m east
+    array([8.546   , 8.547325])
+    >>> east, north, up = local(lat, lon, alt, s.world.geo_origin)
+    >>> np.round(east, 6)
+    array([  0., 100.])
+    """
     lat0, lon0, h0 = origin_of(s, origin)
     lat, lon, alt = pymap3d().enu2geodetic(np.asarray(east, float), np.asarray(north, float),
                                             np.asarray(up, float), lat0, lon0, h0)  # fmt: skip
@@ -115,8 +170,24 @@ def geodetic(
 
 def local(lat: np.ndarray, lon: np.ndarray, alt: np.ndarray | float,
           origin: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """Geodetic points (degrees, degrees, m; arrays of one shape) as ENU east, north, up
-    (m) about origin = (lat, lon, alt) (SPEC R23, WGS84)."""
+    """Geodetic points in a local ENU frame (SPEC R23, WGS84): the inverse of geodetic.
+
+    Needs the ``geo`` extra (pymap3d).
+
+    Parameters
+    ----------
+    lat, lon : array_like
+        Degrees, arrays of one shape.
+    alt : array_like or float
+        m above the ellipsoid.
+    origin : (float, float, float)
+        (lat, lon, alt) of the frame's origin.
+
+    Returns
+    -------
+    east, north, up : numpy.ndarray
+        m, in the shape of ``lat``.
+    """
     lat = np.asarray(lat, float)
     e, n, u = pymap3d().geodetic2enu(lat, np.asarray(lon, float), np.broadcast_to(alt, lat.shape),
                                      *origin)  # fmt: skip
@@ -136,10 +207,41 @@ def _feature(geometry: dict[str, Any], **properties: Any) -> dict[str, Any]:
 
 
 def run_geojson(result: Result, origin: tuple[float, float, float] | None = None) -> dict:
-    """The run as a GeoJSON FeatureCollection in WGS84 [lon, lat(, alt)] order:
-    obstacles and no-fly zones (Polygons, one per region), the target (Point), the formation circle
-    C(p_g, L_g) (a Polygon of CIRCLE_VERTICES vertices), and each agent's flown path (a
-    LineString, at most MAX_PATH_POINTS + 1 vertices, with `times` in s per vertex)."""
+    """A run as a GeoJSON FeatureCollection (RFC 7946) in WGS84 ``[lon, lat(, alt)]``.
+
+    Needs the ``geo`` extra (pymap3d). Coordinates carry 8 decimals (about 1 mm).
+
+    Parameters
+    ----------
+    result : ctrsim.Result
+    origin : (float, float, float), optional
+        (lat, lon, alt) of the frame's origin; default ``world.geo_origin``.
+
+    Returns
+    -------
+    dict
+        The features: obstacles and no-fly zones (Polygons, one per connected region,
+        with ``kind`` and ``indices``), the target (Point), the formation circle
+        ``C(p_g, L_g)`` (a Polygon of ``CIRCLE_VERTICES`` vertices), and each agent's
+        flown path (a LineString of at most ``MAX_PATH_POINTS + 1`` vertices, with
+        ``agent``, ``rank`` and ``times``, s per vertex).
+
+    Raises
+    ------
+    ctrsim.CtrsimError
+        When neither ``origin`` nor ``world.geo_origin`` is given.
+
+    Examples
+    --------
+    >>> import ctrsim
+    >>> from ctrsim.geo import run_geojson
+    >>> from ctrsim.scenario import with_overrides
+    >>> s = with_overrides(ctrsim.load_scenario("paper-fig1"),
+    ...                    {"world.geo_origin": [47.397, 8.546, 488.0], "sim.t_max": 20.0})
+    >>> collection = run_geojson(ctrsim.simulate(s))
+    >>> collection["type"], sorted({f["properties"]["kind"] for f in collection["features"]})
+    ('FeatureCollection', ['formation circle', 'no-fly', 'obstacle', 'path', 'target'])
+    """
     s = result.scenario
     features = []
     for r in regions(s):
@@ -171,7 +273,21 @@ def run_geojson(result: Result, origin: tuple[float, float, float] | None = None
 
 def write_geojson(result: Result, out: str | Path,
                   origin: tuple[float, float, float] | None = None) -> Path:  # fmt: skip
-    """Write run_geojson(result, origin) to out (.geojson); return out."""
+    """Write :func:`run_geojson` of a run to a file.
+
+    Parameters
+    ----------
+    result : ctrsim.Result
+    out : str or path-like
+        The ``.geojson`` file to write.
+    origin : (float, float, float), optional
+        As for :func:`run_geojson`.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``.
+    """
     path = Path(out)
     path.write_text(json.dumps(run_geojson(result, origin)) + "\n", encoding="utf-8")
     return path

@@ -14,7 +14,21 @@ from .scenario import Scenario
 
 @dataclass(frozen=True)
 class Event:
-    """Something that happened at time `time` to agent `agent` (-1: the run as a whole)."""
+    """Something that happened in a run: one line of ``events.jsonl``.
+
+    Attributes
+    ----------
+    time : float
+        When (s).
+    agent : int
+        To which agent; -1 for the run as a whole.
+    kind : str
+        ``phase_switch``, ``replan``, ``no_path``, ``deadlock``,
+        ``deadlock_resolution``, ``error``, and in a flight ``flight``, ``lost``,
+        ``commanded``, ``command_ack``, ``flight_end``.
+    detail : dict
+        What the kind records (a ``replan``'s ``reason`` and ``waypoints``, ...).
+    """
 
     time: float
     agent: int
@@ -30,16 +44,53 @@ class Event:
 
 @dataclass
 class Result:
-    """A run: t (T,), positions (T, n, 2), phase (T, n), rank (n,) (0: never entered), events.
+    """A run: its scenario, its recorded arrays and its events.
 
-    With sim.record_every = k > 1 the arrays hold every k-th step and the last, and
-    streamed holds the figures of metrics.STREAMED over every step (metrics() uses them).
-    heading (T, n, rad) is the air heading flown from each step (SPEC R16), and for a
-    fixed-wing turn_rate (T - 1, n, rad/s) its turn rate in each step.
+    ``T`` is the number of recorded steps: ``steps + 1`` (the starts first, then every
+    step), or with ``sim.record_every = k > 1`` the steps 0, k, 2k, ... and the last.
+    ``n`` is the number of agents and ``dim`` 2, or 3 in a 3D scenario.
 
-    timings (not saved) splits the wall time of a fresh compiled run into stages (seconds):
-    "steps" (the compiled step) and "planning" (fresh plans, made from Python); the
-    reference engine records none.
+    Attributes
+    ----------
+    scenario : ctrsim.Scenario
+        What ran.
+    t : numpy.ndarray, shape (T,)
+        The time of each recorded step (s).
+    positions : numpy.ndarray, shape (T, n, dim)
+        Axis 0 the recorded step, axis 1 the agent, axis 2 x, y (and z), in m.
+    phase : numpy.ndarray, shape (T, n)
+        1 (towards the target) or 2 (near the target), per recorded step and agent.
+    rank : numpy.ndarray, shape (n,)
+        Each agent's rank (SPEC R9), 0 if it never entered ``B(p_g, D)``.
+    events : list of ctrsim.Event
+        In time order.
+    wall_time : float
+        Seconds of computing (compiling the kernels on a first run excluded).
+    timings : dict of str to float
+        Not saved: the wall time of a fresh compiled run split into ``"steps"`` (the
+        compiled step) and ``"planning"`` (fresh plans, made from Python), in s.
+    streamed : dict or None
+        With ``record_every > 1``, the figures of ``ctrsim.metrics.STREAMED`` over every
+        step (:meth:`metrics` uses them).
+    heading : numpy.ndarray or None, shape (T, n)
+        The air heading flown from each recorded step (rad, counter-clockwise from +x,
+        SPEC R16).
+    turn_rate : numpy.ndarray or None, shape (T - 1, n)
+        A fixed-wing's turn rate in each step (rad/s).
+    estimate : numpy.ndarray or None, shape (T, n, dim)
+        Each agent's estimate of its own position (m), with ``own_position_noise > 0``
+        (SPEC R22).
+
+    Examples
+    --------
+    >>> import ctrsim
+    >>> from ctrsim.scenario import with_overrides
+    >>> s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 30.0})
+    >>> result = ctrsim.simulate(s)
+    >>> result.t.shape, result.positions.shape, result.phase.shape, result.rank.shape
+    ((301,), (301, 3, 2), (301, 3), (3,))
+    >>> sorted({e.kind for e in result.events})
+    ['replan']
     """
 
     scenario: Scenario
@@ -61,17 +112,70 @@ class Result:
         return not any(e.kind == "error" for e in self.events)
 
     def metrics(self) -> dict[str, Any]:
-        """The metrics of section 5 of the core issue (see ctrsim.metrics)."""
+        """The figures of SPEC section 6: what ``metrics.json`` holds.
+
+        Every key, its unit and its meaning are in the documentation's metrics
+        reference (generated from ``ctrsim.metrics``).
+
+        Returns
+        -------
+        dict of str to object
+            Key -> a number, a flag, null (``None``), or a list per agent
+            (``path_length`` in m, ``ranks``).
+
+        Examples
+        --------
+        >>> import ctrsim
+        >>> m = ctrsim.simulate(ctrsim.load_scenario("paper-fig1")).metrics()
+        >>> m["formation_reached"], m["time_to_formation"], m["steps_inside_obstacle"]
+        (True, 265.5, 0)
+        """
         from .metrics import compute_metrics
 
         return compute_metrics(self)
 
     def events_of(self, kind: str, agent: int | None = None) -> list[Event]:
-        """Events of one kind, optionally of one agent."""
+        """Events of one kind, optionally of one agent.
+
+        Parameters
+        ----------
+        kind : str
+            The event kind (see :class:`Event`).
+        agent : int, optional
+            Only this agent's.
+
+        Returns
+        -------
+        list of ctrsim.Event
+        """
         return [e for e in self.events if e.kind == kind and (agent is None or e.agent == agent)]
 
     def save(self, directory: str | Path) -> Path:
-        """Write scenario.toml, trajectory.npz, events.jsonl and metrics.json into directory."""
+        """Write the run folder: scenario.toml, trajectory.npz, events.jsonl, metrics.json.
+
+        Parameters
+        ----------
+        directory : str or path-like
+            Created if needed; files in it of the same names are replaced.
+
+        Returns
+        -------
+        pathlib.Path
+            The folder.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> import numpy as np
+        >>> import ctrsim
+        >>> from ctrsim.scenario import with_overrides
+        >>> s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 10.0})
+        >>> result = ctrsim.simulate(s)
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     back = ctrsim.Result.load(result.save(tmp))
+        >>> np.array_equal(back.positions, result.positions), back.events == result.events
+        (True, True)
+        """
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         (out / "scenario.toml").write_text(self.scenario.to_toml(), encoding="utf-8")
@@ -94,10 +198,21 @@ class Result:
 
     @classmethod
     def load(cls, directory: str | Path) -> Result:
-        """Read a run folder written by save(); arrays and events come back exactly.
+        """Read a run folder written by :meth:`save`; arrays and events come back exactly.
 
-        Raises ctrsim.RunFolderError, naming the file and the problem, for a folder that
-        is not one (a file missing, truncated, of the wrong shape or with NaN positions).
+        Parameters
+        ----------
+        directory : str or path-like
+
+        Returns
+        -------
+        ctrsim.Result
+
+        Raises
+        ------
+        ctrsim.RunFolderError
+            Naming the file and the problem, for a folder that is not one (a file
+            missing, truncated, of the wrong shape or with NaN positions).
         """
         from .runfolder import read_run_folder
 

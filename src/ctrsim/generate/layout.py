@@ -20,7 +20,45 @@ _TOL = 1e-6  # relative slack on distance bounds, so that float rounding never w
 
 
 def random_scenario(rng: np.random.Generator, **params: Any) -> Scenario:
-    """A random valid scenario drawn from rng alone; params are GeneratorParams fields."""
+    """A random valid scenario drawn from ``rng`` alone.
+
+    Grid-aligned obstacles (some of them no-fly zones) until ``obstacle_density`` of the
+    cells are covered, none of them, inflated by ``rho``, within ``D`` of the target;
+    starts in white cells that can reach the target, outside ``B(p_g, D +
+    start_clearance)`` and at least ``min_start_spacing`` apart. The result passes the
+    file validation and never warns.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The one source of randomness: the same generator state gives the same scenario.
+    **params
+        Fields of :class:`~ctrsim.generate.GeneratorParams` (lengths in m, times in s):
+        ``n_agents``, ``obstacle_density``, ``size``, ``radius`` (``L_g``), ..., and any
+        other ``[sim]`` key.
+
+    Returns
+    -------
+    ctrsim.Scenario
+
+    Raises
+    ------
+    ctrsim.ScenarioError
+        For parameters that cannot be met (a density above what is free, too many
+        agents for the spacing) or an unknown parameter, naming them.
+    TypeError
+        If ``rng`` is not a ``numpy.random.Generator``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ctrsim.generate import random_scenario
+    >>> s = random_scenario(np.random.default_rng(1), n_agents=4, obstacle_density=0.05)
+    >>> s.n_agents, s.world.size
+    (4, (200.0, 200.0))
+    >>> s == random_scenario(np.random.default_rng(1), n_agents=4, obstacle_density=0.05)
+    True
+    """
     if not isinstance(rng, np.random.Generator):
         raise TypeError(
             f"rng = {rng!r} must be a numpy.random.Generator, e.g. np.random.default_rng(seed)"

@@ -86,12 +86,59 @@ def _usable(w: World, failed: list[str]) -> bool:
 
 
 def builtin_names() -> list[str]:
-    """Names of the scenarios shipped with ctrsim."""
+    """Names of the scenarios shipped with ctrsim.
+
+    Returns
+    -------
+    list of str
+        Sorted names, each loadable by :func:`load_scenario`.
+
+    Examples
+    --------
+    >>> import ctrsim
+    >>> "paper-fig1" in ctrsim.builtin_names()
+    True
+    """
     return packaged_names("scenarios")
 
 
 def load_scenario(path_or_name: str | Path) -> Scenario:
-    """Load a scenario from a .toml path or a built-in name (see builtin_names())."""
+    """Load and validate a scenario from a TOML file or a built-in name.
+
+    Parameters
+    ----------
+    path_or_name : str or path-like
+        A path to a ``.toml`` file, or the name of a built-in scenario
+        (:func:`builtin_names`). A file of that name wins over a built-in; a folder
+        does not.
+
+    Returns
+    -------
+    ctrsim.Scenario
+        The validated scenario (frozen dataclasses; derived values are properties).
+
+    Raises
+    ------
+    ctrsim.ScenarioError
+        Listing every problem: no such file or name, not UTF-8, not TOML, unknown or
+        missing keys, wrong types, and every bound of SPEC section 6, each naming the
+        key path, the value and the bound.
+
+    Warns
+    -----
+    ctrsim.ScenarioWarning
+        For a valid scenario that breaks an assumption of the paper (an obstacle whose
+        inflated rectangle meets ``B(p_g, D)``, SPEC R14).
+
+    Examples
+    --------
+    >>> import ctrsim
+    >>> s = ctrsim.load_scenario("paper-fig1")
+    >>> s.n_agents, s.dim, s.steps
+    (3, 2, 8000)
+    >>> round(s.side, 3), round(s.switch_radius, 3)  # l = sqrt(3) L_g and D = 2 l + L_g (m)
+    (17.321, 44.641)
+    """
     text_path = str(path_or_name)
     try:
         found = read_toml_source(text_path, "scenarios")
@@ -113,7 +160,36 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
 
 
 def loads_scenario(text: str, source: str | None = None) -> Scenario:
-    """Parse scenario TOML text."""
+    """Parse and validate scenario TOML text.
+
+    Parameters
+    ----------
+    text : str
+        The TOML text of a scenario file.
+    source : str, optional
+        Where the text came from, for the messages.
+
+    Returns
+    -------
+    ctrsim.Scenario
+
+    Raises
+    ------
+    ctrsim.ScenarioError
+        Listing every problem, as :func:`load_scenario` does.
+
+    Examples
+    --------
+    >>> import ctrsim
+    >>> text = ctrsim.load_scenario("paper-fig1").to_toml()
+    >>> ctrsim.loads_scenario(text) == ctrsim.load_scenario("paper-fig1")
+    True
+    >>> try:
+    ...     ctrsim.loads_scenario(text.replace("detection_radius", "detection_raduis"))
+    ... except ctrsim.ScenarioError as exc:
+    ...     print(exc.problems[0][:60])
+    agents.detection_raduis: unknown key; did you mean detection
+    """
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -125,7 +201,34 @@ def loads_scenario(text: str, source: str | None = None) -> Scenario:
 
 
 def with_overrides(scenario: Scenario, overrides: dict[str, Any]) -> Scenario:
-    """A copy of scenario with dotted keys (e.g. "sim.memory") set, validated again."""
+    """A copy of a scenario with some keys set, validated again: what ``--set`` does.
+
+    Parameters
+    ----------
+    scenario : ctrsim.Scenario
+        The scenario to start from (unchanged).
+    overrides : dict of str to object
+        Dotted key (``"sim.memory"``, ``"formation.law"``) -> its new value, as TOML
+        would give it (numbers, strings, lists). A key of an optional table
+        (``vehicle``, ``wind``, ``sensing``) creates the table.
+
+    Returns
+    -------
+    ctrsim.Scenario
+
+    Raises
+    ------
+    ctrsim.ScenarioError
+        For a table that does not exist, and every problem of the new scenario.
+
+    Examples
+    --------
+    >>> import ctrsim
+    >>> from ctrsim.scenario import with_overrides
+    >>> s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.memory": "static"})
+    >>> s.sim.memory, s.name
+    ('static', 'pocket')
+    """
     data = scenario.to_dict()
     problems = []
     for dotted, value in overrides.items():

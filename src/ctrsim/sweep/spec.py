@@ -71,12 +71,34 @@ class Sweep:
 
 
 def builtin_sweeps() -> list[str]:
-    """Names of the sweeps shipped with ctrsim."""
+    """Names of the sweeps shipped with ctrsim.
+
+    Returns
+    -------
+    list of str
+        Sorted names, each loadable by :func:`load_sweep`.
+    """
     return packaged_names("sweeps")
 
 
 def load_sweep(path_or_name: str | Path) -> Sweep:
-    """Read and check a sweep file (a .toml path or a built-in sweep name)."""
+    """Read and check a sweep file.
+
+    Parameters
+    ----------
+    path_or_name : str or path-like
+        A ``.toml`` path or the name of a built-in sweep (:func:`builtin_sweeps`). A
+        relative ``scenario`` path in the file is taken beside the file.
+
+    Returns
+    -------
+    ctrsim.sweep.Sweep
+
+    Raises
+    ------
+    ctrsim.sweep.SweepError
+        Listing every problem, every grid point's scenario included.
+    """
     text_path = str(path_or_name)
     try:
         found = read_toml_source(text_path, "sweeps")
@@ -188,7 +210,37 @@ def _check_points(sweep: Sweep, source: str) -> None:
 
 
 def sweep_from_dict(data: dict[str, Any], source: str = "sweep") -> Sweep:
-    """Check sweep data; raise SweepError listing every problem."""
+    """A sweep from the data of a sweep file, checked.
+
+    Parameters
+    ----------
+    data : dict
+        The file's tables: ``scenario`` (a built-in name or a path) or ``generator``
+        (the parameters of :func:`ctrsim.generate.random_scenario`), ``grid`` (dotted
+        key -> list of values; the cartesian product is run), ``runs_per_point``,
+        ``seed``, and optionally ``perturb``, ``name``, ``description``.
+    source : str, optional
+        Where the data came from, for the messages.
+
+    Returns
+    -------
+    ctrsim.sweep.Sweep
+
+    Raises
+    ------
+    ctrsim.sweep.SweepError
+        Listing every problem; every grid point's scenario is built and checked.
+
+    Examples
+    --------
+    >>> from ctrsim.sweep import run_seed, sweep_from_dict
+    >>> sweep = sweep_from_dict({"scenario": "paper-fig1", "runs_per_point": 2, "seed": 7,
+    ...                          "grid": {"sim.memory": ["none", "static"]}})
+    >>> sweep.total, sweep.points
+    (4, [{'sim.memory': 'none'}, {'sim.memory': 'static'}])
+    >>> run_seed(sweep, 1, 0).spawn_key  # the same draw for both memory modes
+    (0, 0)
+    """
     problems = [f"{k}: unknown key (known: {', '.join(SWEEP_KEYS)})" for k in data
                 if k not in SWEEP_KEYS]  # fmt: skip
     scenario, generator = data.get("scenario"), data.get("generator")
@@ -225,7 +277,22 @@ def draw_index(sweep: Sweep, point: int) -> int:
 
 
 def run_seed(sweep: Sweep, point: int, rep: int) -> np.random.SeedSequence:
-    """The seed of one run: spawned from the sweep seed by (draw index, repetition)."""
+    """The seed of one run: spawned from the sweep seed by (draw index, repetition).
+
+    Parameters
+    ----------
+    sweep : ctrsim.sweep.Sweep
+    point : int
+        The grid point's index.
+    rep : int
+        The repetition.
+
+    Returns
+    -------
+    numpy.random.SeedSequence
+        ``SeedSequence(sweep.seed, spawn_key=(draw_index(sweep, point), rep))``: points
+        that differ only in keys outside ``[generator]`` share their draws.
+    """
     return np.random.SeedSequence(sweep.seed, spawn_key=(draw_index(sweep, point), rep))
 
 

@@ -180,7 +180,26 @@ def _sweep_json(sweep: Sweep) -> dict[str, Any]:
 
 
 def read_rows(directory: str | Path) -> tuple[list[tuple[str, list[Any]]], list[dict[str, Any]]]:
-    """The grid ((key, values) pairs) and every stored row of a sweep folder."""
+    """The grid and every stored row of a sweep folder.
+
+    Parameters
+    ----------
+    directory : str or path-like
+        A folder :func:`run_sweep` wrote.
+
+    Returns
+    -------
+    grid : list of (str, list)
+        (dotted key, its values) pairs, in the sweep's order.
+    rows : list of dict
+        One per run: run id, point, repetition, seed, the grid values, ``status``
+        (``"ok"`` or ``"error"``), the error text and every metric.
+
+    Raises
+    ------
+    ctrsim.sweep.SweepError
+        If the folder holds no ``results.sqlite``.
+    """
     path = Path(directory) / "results.sqlite"
     if not path.is_file():
         raise SweepError(f"{directory}: no results.sqlite (run ctrsim sweep first)")
