@@ -1,5 +1,5 @@
-"""Extreme numbers and deep nesting (hardening item 3, and the huge r_d of item 2):
-refused with the reason, or run to the end, never an OverflowError or RecursionError."""
+"""Extreme numbers, deep nesting and a detection radius beyond everything: refused with
+the reason, or run to the end, never an OverflowError or RecursionError."""
 
 from __future__ import annotations
 

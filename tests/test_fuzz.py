@@ -1,4 +1,4 @@
-"""Fuzzing the scenario files (hardening): the built-in scenarios, mutated (wrong types,
+"""Fuzzing the scenario files: the built-in scenarios, mutated (wrong types,
 deleted keys, extreme and non-finite numbers, huge and tiny sizes, nesting, truncated
 text). `ctrsim validate` exits 0 or 2 and never raises; what validates runs (for at
 most MAX_STEPS steps, to keep CI fast) without an error, and no valid point-model

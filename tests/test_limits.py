@@ -1,4 +1,4 @@
-"""Runs that validate finish within the documented limits (hardening item 4): the memory
+"""Runs that validate finish within the documented limits (docs/model/limits.md): the memory
 estimate refuses what would not fit and is measured against what a run allocates;
 sim.record_every keeps every k-th step while the metrics still cover every step; drawing
 is bounded whatever the name or the radius."""

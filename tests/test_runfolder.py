@@ -1,4 +1,4 @@
-"""Corrupt run folders (hardening item 5): Result.load, ctrsim report and ctrsim plot give
+"""Corrupt run folders: Result.load, ctrsim report and ctrsim plot give
 one RunFolderError naming the file and what is wrong, never a traceback."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The safety invariants over random valid worlds (hardening): every generated world of
+"""The safety invariants over random valid worlds: every generated world of
 the grid in tests/safety_worlds.py, once each, keeps every agent out of every obstacle
 and the agents more than 0.5 m apart, with no error. The 10,000-world version is that
 module run as a script."""
@@ -36,5 +36,5 @@ def test_the_figures_count_what_the_rows_say(rows) -> None:
 
 
 def test_lemma_2s_bound_for_three_agents_is_the_papers() -> None:
-    """l = sqrt(3) L_g, eps_a = 2: l_a - eps_a = l / 2 - 4 (the bound the README quotes)."""
+    """l = sqrt(3) L_g, eps_a = 2: l_a - eps_a = l / 2 - 4 (the bound the documentation quotes)."""
     assert least_formation_distance(3) == pytest.approx(10.0 * 3**0.5 / 2 - 4.0)

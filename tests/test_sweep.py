@@ -407,8 +407,8 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
 def test_pool_workers_end_when_the_sweep_is_killed(tmp_path) -> None:
-    """kill -9 of `ctrsim sweep --workers 2`: both workers notice and end (hardening
-    item 7), instead of running on with parent 1."""
+    """kill -9 of `ctrsim sweep --workers 2`: both workers notice and end, instead of
+    running on with parent 1 (no process outlives the sweep)."""
     path = _write(tmp_path, GENERATED.replace("runs_per_point = 2", "runs_per_point = 400"))
     proc = subprocess.Popen([sys.executable, "-m", "ctrsim", "sweep", str(path), "--out",
                              str(tmp_path / "out"), "--workers", "2"],
@@ -444,8 +444,8 @@ def test_pool_workers_start_under_a_fork_server(tmp_path) -> None:
 
 
 def test_a_read_only_store_is_refused_before_any_run(tmp_path, monkeypatch) -> None:
-    """An incomplete sweep whose results.sqlite cannot be written (hardening item 6; here
-    opened read-only by sqlite itself, as a root-run test cannot make a file unwritable):
+    """An incomplete sweep whose results.sqlite cannot be written (here opened read-only
+    by sqlite itself, as a root-run test cannot make a file unwritable):
     a SweepError saying so before anything runs, not an OperationalError after a run."""
     import sqlite3
 

@@ -1,5 +1,5 @@
 """Hostile text from scenario files: a name cannot escape the output folder, and nothing a
-scenario says reaches the terminal as control characters (hardening issue, items 1, 8)."""
+scenario says reaches the terminal as control characters or bidirectional marks."""
 
 from __future__ import annotations
 
@@ -86,7 +86,8 @@ def test_errors_and_warnings_print_escaped(tmp_path: Path, capsys) -> None:
 
 
 def test_co_located_and_too_close_starts_are_refused(tmp_path: Path, capsys) -> None:
-    """Starts closer than l_a - eps_a (hardening item 9): exit 2, the reason given."""
+    """Starts closer than l_a - eps_a, the least distance the formation keeps: exit 2,
+    the reason given."""
     path = scenario_file(tmp_path, "close", **{"[10.0, 5.0]": "[5.0, 5.0]",
                                                "[5.0, 10.0]": "[5.0, 7.0]"})  # fmt: skip
     assert main(["validate", str(path)]) == 2

@@ -87,7 +87,7 @@ def _check_fixed_wing(s: Scenario, p: list[str]) -> None:
 def circle_turn_rate(s: Scenario) -> float:
     """The largest turn rate (rad/s) a steady circle of radius r needs in the wind:
     (vbar + |w|)^2 / (vbar r), where the ground track runs downwind (SPEC R18b; the
-    derivation is in the README's "Fixed-wing aircraft and wind"), for the smallest
+    derivation is in docs/model/vehicles.md, "Fixed-wing aircraft and wind"), for the smallest
     circle a follower flies."""
     speed, wind = s.agents.speed, math.hypot(*s.wind.velocity)
     return (speed + wind) ** 2 / (speed * smallest_circle(s))
