@@ -379,7 +379,27 @@ class MetricsTable(_Generated):
         return _rst_table(["metric", "unit", "every step", "meaning"], rows, "22 8 8 62")
 
 
+_CITATION = re.compile(r"SPEC (R\d+[a-z]?(?:-3Db?)?|section \d+)\b")
+
+
+def link_spec_citations(app: Any, what: str, name: str, obj: Any, options: Any,
+                        lines: list[str]) -> None:  # fmt: skip
+    """In docstrings, each ``SPEC R5`` or ``SPEC section 6`` becomes a link to its anchor
+    on the specification page (not inside literals or doctest lines)."""
+    for k, line in enumerate(lines):
+        if line.lstrip().startswith((">>>", "...")):
+            continue
+        parts = line.split("``")
+        for j in range(0, len(parts), 2):  # outside ``literals``
+            parts[j] = _CITATION.sub(
+                lambda m: f":ref:`SPEC {m[1]} <spec-{m[1].lower().replace(' ', '-')}>`",
+                parts[j],
+            )
+        lines[k] = "``".join(parts)
+
+
 def setup(app: Any) -> dict[str, Any]:
+    app.connect("autodoc-process-docstring", link_spec_citations)
     app.add_directive("ctrsim-scenario-keys", ScenarioKeys)
     app.add_directive("ctrsim-generator-params", GeneratorParamsTable)
     app.add_directive("ctrsim-cli", CliReference)
