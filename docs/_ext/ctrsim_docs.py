@@ -227,7 +227,9 @@ class ScenarioKeys(_Generated):
         for table, cls, how in _tables():
             title = f"[[{table}]]" if how.startswith("array") else f"[{table}]"
             comments = _field_comments(cls)
-            out += [title, "-" * len(title), "", f"A {how}. {_escape(_first_line(cls))}", ""]
+            article = "An" if how[0] in "aeiou" else "A"
+            summary = _escape(_first_line(cls))
+            out += [title, "-" * len(title), "", f"{article} {how}. {summary}", ""]
             rows = []
             for f in dataclasses.fields(cls):
                 meta = f.metadata
