@@ -28,6 +28,7 @@ PUBLIC = [
     ("ctrsim.simulate", None),
     ("ctrsim.Simulation", None),
     ("ctrsim.Result", None),
+    ("ctrsim.Scenario", None),
     ("ctrsim.ScenarioError", None),
     ("ctrsim.generate.random_scenario", None),
     ("ctrsim.sweep.sweep_from_dict", None),
@@ -37,6 +38,7 @@ PUBLIC = [
     ("ctrsim.geo.run_geojson", "pymap3d"),
     ("ctrsim.geo.geodetic", "pymap3d"),
     ("ctrsim.mavlink.fly", "pymavlink"),
+    ("ctrsim.viz.plot.trajectory_figure", None),
 ]
 # the entry points whose docstring must show an example
 WITH_EXAMPLES = [name for name, _ in PUBLIC]

@@ -150,7 +150,34 @@ OPTIONAL_TABLES: dict[str, type] = {"vehicle": Vehicle, "wind": Wind, "sensing":
 
 @dataclass(frozen=True)
 class Scenario:
-    """A whole scenario as read from its TOML file; derived values are properties."""
+    """A whole scenario as read from its TOML file; derived values are properties.
+
+    Frozen: :func:`ctrsim.scenario.with_overrides` makes a changed copy. Every key of
+    every table is in the documentation's scenario key reference.
+
+    Attributes
+    ----------
+    name, description : str
+    world, target, formation, agents, sim : World, Target, Formation, Agents, Sim
+        The required tables.
+    obstacles : tuple of Obstacle
+        The ``[[obstacles]]`` tables (geographic ones already turned into rectangles).
+    vehicle, wind, sensing : Vehicle, Wind, Sensing
+        The optional tables, at their defaults when the file leaves them out.
+
+    Examples
+    --------
+    >>> import ctrsim
+    >>> s = ctrsim.load_scenario("ring-6")
+    >>> s.n_agents, round(s.side, 9), round(s.l_a, 9)  # n; l = 2 L_g sin(pi/n), l_a (m)
+    (6, 15.0, 5.5)
+    >>> round(s.switch_radius, 9)  # D = 2 l + L_g (m)
+    45.0
+    >>> round(s.hold_time, 3)  # one revolution, 2 pi L_g / vbar (s)
+    94.248
+    >>> ctrsim.loads_scenario(s.to_toml()) == s
+    True
+    """
 
     name: str
     world: World

@@ -289,9 +289,33 @@ def _agent(result: Result, agent: int | None) -> int | None:
 
 
 def save_map(result: Result, agent: int, time: float, out: str | Path, dpi: int = 120) -> Path:
-    """A PNG of agent's own map at the recorded time nearest `time` (s), drawn as the
-    animation's frame: its black and gray cells over the faded true scene, its sensing
-    disk, its plan ahead, every agent with its heading and trail."""
+    """A PNG of an agent's own map at a time, drawn as the animation's frame.
+
+    Its black and gray cells over the faded true scene, its sensing disk, its plan
+    ahead, every agent with its heading and trail. The map is recomputed by replaying
+    the run (:func:`ctrsim.replay.agent_maps`).
+
+    Parameters
+    ----------
+    result : ctrsim.Result
+    agent : int
+        The agent whose map is drawn.
+    time : float
+        The time (s); the recorded time nearest to it is drawn.
+    out : str or path-like
+        The PNG to write.
+    dpi : int, optional
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``.
+
+    Raises
+    ------
+    ValueError
+        For a time outside the run, or an unknown agent.
+    """
     t0, t1 = float(result.t[0]), float(result.t[-1])
     if not t0 <= time <= t1:
         raise ValueError(f"time = {time:g} s must lie in the run's [{t0:g}, {t1:g}] s")
@@ -312,9 +336,36 @@ def animate(
     agent: int | None = None,
     until_formed: bool = False,
 ) -> Path:
-    """Write an animation of result to out (.gif, or .mp4 with the video extra); return out.
-    With agent = i, each frame shows agent i's own map (ctrsim.replay); with
-    until_formed, it ends once the formation has held (formed_end)."""
+    """Write an animation of a run, as ``ctrsim animate`` does.
+
+    Parameters
+    ----------
+    result : ctrsim.Result
+    out : str or path-like
+        A ``.gif``, or an ``.mp4`` with the ``video`` extra.
+    fps : float, optional
+        Frames per second of animation.
+    speed : float, optional
+        Simulated seconds per second of animation; default the whole run in 20 s. A
+        run of T seconds gives ``floor(T / speed * fps) + 1`` frames.
+    dpi : int, optional
+    progress : callable or None, optional
+        Called as ``progress(done, total)`` per frame; None for no bar.
+    agent : int, optional
+        Each frame shows this agent's own map (:mod:`ctrsim.replay`).
+    until_formed : bool, optional
+        End once the formation has held.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``.
+
+    Raises
+    ------
+    ValueError
+        For a file that is neither ``.gif`` nor ``.mp4``.
+    """
     out = Path(out)
     suffix = out.suffix.lower()
     if suffix not in (".gif", ".mp4"):

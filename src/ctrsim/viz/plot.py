@@ -226,7 +226,32 @@ def _draw_final_polygon(ax, result: Result) -> None:
 
 
 def trajectory_figure(result: Result) -> Figure:
-    """Figure of the run: obstacles, margins, paths with ranks, starts, target, circle, polygon."""
+    """The figure of a run, as ``ctrsim run`` writes it to ``trajectory.png``.
+
+    Obstacles and no-fly zones with their margins, each path with its rank and time
+    marks, the starts and ends, the detection disk around each start, the target, the
+    circle ``C(p_g, L_g)``, the final polygon and an inset zoomed on the formation (the
+    top view for a 3D run).
+
+    Parameters
+    ----------
+    result : ctrsim.Result
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Made without pyplot: save it (``fig.savefig``) or show it in a notebook.
+
+    Examples
+    --------
+    >>> import ctrsim
+    >>> from ctrsim.scenario import with_overrides
+    >>> from ctrsim.viz.plot import trajectory_figure
+    >>> s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 20.0})
+    >>> fig = trajectory_figure(ctrsim.simulate(s))
+    >>> type(fig).__name__
+    'Figure'
+    """
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
 
@@ -266,7 +291,17 @@ def save_trajectory_figure(result: Result, path: str | Path) -> Path:
 
 
 def trajectory_figure_3d(result: Result) -> Figure:
-    """3D view of a Section VI run: paths from their altitudes to the circle at z = z_d."""
+    """The 3D view of a Section VI run: paths from their altitudes to the circle at z_d.
+
+    Parameters
+    ----------
+    result : ctrsim.Result
+        A 3D run (``agents.altitudes`` given).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     from matplotlib.figure import Figure
 
     s = result.scenario
@@ -314,7 +349,20 @@ def trajectory_figure_3d(result: Result) -> Figure:
 
 
 def save_figures(result: Result, directory: str | Path) -> list[Path]:
-    """Write trajectory.png (in 3D: the top view) and, for 3D runs, trajectory-3d.png."""
+    """Write the run's figures into a folder.
+
+    Parameters
+    ----------
+    result : ctrsim.Result
+    directory : str or path-like
+        An existing folder.
+
+    Returns
+    -------
+    list of pathlib.Path
+        ``trajectory.png`` (in 3D the top view) and, for a 3D run,
+        ``trajectory-3d.png``.
+    """
     out = Path(directory)
     paths = [save_trajectory_figure(result, out / "trajectory.png")]
     if result.scenario.dim == 3:

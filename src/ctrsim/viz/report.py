@@ -254,7 +254,29 @@ def _fill(template: str, values: dict[str, str]) -> str:
 
 
 def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
-    """Write the self-contained report.html of a run folder (default run_dir/report.html)."""
+    """Write the self-contained HTML report of a run folder, as ``ctrsim report`` does.
+
+    The verdicts, a canvas replay with each agent's own map, the event list, the
+    time-series plots with a time cursor, the metrics with their units and the scenario,
+    in one file that opens offline.
+
+    Parameters
+    ----------
+    run_dir : str or path-like
+        A run folder (:meth:`ctrsim.Result.save`).
+    out : str or path-like, optional
+        Default ``run_dir/report.html``.
+
+    Returns
+    -------
+    pathlib.Path
+        The report.
+
+    Raises
+    ------
+    ctrsim.RunFolderError
+        For a folder that is not a run folder.
+    """
     src = Path(run_dir)
     result = Result.load(src)
     metrics = json.loads((src / "metrics.json").read_text(encoding="utf-8"))

@@ -126,8 +126,28 @@ def kinds_of(result: Result) -> tuple[str, ...]:
 
 
 def series_figure(result: Result, kind: str) -> Figure:
-    """Figure of one kind of time series: "errors", "distances", "phases" or, for a
-    fixed-wing run, "turn-rate"."""
+    """A figure of one kind of time series of a run, as ``ctrsim plot --kind`` draws it.
+
+    Parameters
+    ----------
+    result : ctrsim.Result
+    kind : {"errors", "distances", "phases", "altitude", "turn-rate"}
+        ``"errors"``: each agent's radius error and the side errors against their
+        tolerances (m); ``"distances"``: every pairwise distance against
+        ``l_a - eps_a`` and ``l`` (m); ``"phases"``: the phase and rank timeline with
+        the replans; ``"altitude"`` (3D runs): the altitudes against ``z_d`` (m);
+        ``"turn-rate"`` (fixed-wing runs): the turn rates against ``+-omega_max``
+        (rad/s). A formed run's plots mark ``t_f``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind, or one the run has no data for.
+    """
     from matplotlib.figure import Figure
 
     if kind not in KINDS:

@@ -145,8 +145,24 @@ def _csv(path: Path, table: list[dict]) -> None:
 
 
 def write_sweep_report(directory: str | Path, csv_out: bool = False) -> Path:
-    """Write report.md and one PNG per grid dimension into directory; with csv_out also
-    runs.csv (a row per run) and points.csv (a row per grid point, with the intervals)."""
+    """Write the report of a sweep folder, as ``ctrsim sweep-report`` does.
+
+    ``report.md`` (a table per grid key and one of every grid point, rates with their
+    95 % Wilson intervals and means with bootstrap intervals) and one PNG per grid key.
+
+    Parameters
+    ----------
+    directory : str or path-like
+        A sweep folder (:func:`ctrsim.sweep.run_sweep`).
+    csv_out : bool, optional
+        Also write ``runs.csv`` (a row per run) and ``points.csv`` (a row per grid
+        point, with the intervals).
+
+    Returns
+    -------
+    pathlib.Path
+        ``report.md``.
+    """
     folder = Path(directory)
     grid, rows = read_rows(folder)
     keys = [k for k, _ in grid]
