@@ -36,13 +36,37 @@ __all__ = ["CtrsimParallelEnv", "EnvOptions", "paper_policy", "parallel_env"]
 
 @dataclass(frozen=True)
 class EnvOptions:
-    """What an episode observes and is rewarded for (every field an option of
-    parallel_env). Rewards per agent and step: progress_weight times the metres it came
-    closer to p_g (phase 1); formation_weight times the metres its formation error
-    shrank (phase 2: its radius error plus the mean error of its two sides); minus
-    obstacle_penalty in a step it is in a true obstacle cell; minus proximity_penalty in
-    a step another agent is closer than l_a - eps_a; formed_bonus to every agent in the
-    step the formation has held for hold_time (the episode then terminates)."""
+    """What an episode observes and is rewarded for: every field an option of
+    :func:`parallel_env`.
+
+    The reward of an agent in a step is the sum of the terms below, each also given
+    apart in ``infos[agent]["terms"]``.
+
+    Attributes
+    ----------
+    neighbours : int
+        Sensed agents observed, nearest first (zero-padded, with a mask).
+    patch : int
+        Cells on a side of the observed square of the agent's own map (odd).
+    hold_time : float or None
+        How long (s) the formation must hold to end the episode; default the
+        scenario's.
+    t_max : float or None
+        Truncation (s); default the scenario's ``sim.t_max``.
+    progress_weight : float
+        Per metre the agent came closer to ``p_g`` in phase 1.
+    formation_weight : float
+        Per metre its formation error (its radius error plus the mean error of its two
+        sides) shrank in phase 2.
+    obstacle_penalty : float
+        Subtracted in a step it is in a true obstacle cell.
+    proximity_penalty : float
+        Subtracted in a step another agent is closer than ``l_a - eps_a``.
+    formed_bonus : float
+        To every agent in the step the formation has held for ``hold_time`` (the
+        episode then terminates).
+    render_mode : {None, "rgb_array"}
+    """
 
     neighbours: int = 4  # sensed agents observed, nearest first (padded, masked)
     patch: int = 15  # cells on a side of the map patch observed (odd)

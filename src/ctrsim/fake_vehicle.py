@@ -40,9 +40,23 @@ USES_VELOCITY = 0b111000  # type_mask bits that would ignore vx, vy, vz
 
 @dataclass(frozen=True)
 class FakeOptions:
-    """Physics and position messages at rate Hz (vehicle time), the vehicle clock
-    speedup times the wall clock's, its MAVLink system id, how long (s) a setpoint is
-    obeyed, and GLOBAL_POSITION_INT as well (world.geo_origin, the geo extra)."""
+    """How a fake vehicle flies and reports.
+
+    Attributes
+    ----------
+    rate : float
+        Physics steps and position messages per second (Hz, vehicle time).
+    speedup : float
+        The vehicle's clock runs this many times faster than the wall clock.
+    system_id : int
+        Its MAVLink system id.
+    setpoint_timeout : float
+        How long (s) a setpoint is obeyed; after that it holds (hovers, or circles at
+        its tightest turn).
+    global_position : bool
+        Send ``GLOBAL_POSITION_INT`` as well (through ``world.geo_origin``; the ``geo``
+        extra).
+    """
 
     rate: float = 25.0
     speedup: float = 1.0
@@ -52,8 +66,23 @@ class FakeOptions:
 
 
 class FakeVehicle:
-    """Agent `agent` of scenario as a MAVLink vehicle on connection `connect` (a
-    pymavlink connection string); model, if given, replaces vehicle.model."""
+    """An agent of a scenario as a small MAVLink vehicle (``ctrsim fake-vehicle``).
+
+    It starts at the agent's start and flies the scenario's vehicle model with the
+    simulator's own kernels, following velocity setpoints; it sends ``HEARTBEAT`` (as a
+    PX4 vehicle) and ``LOCAL_POSITION_NED``, and acknowledges mode and arming commands.
+
+    Parameters
+    ----------
+    scenario : ctrsim.Scenario
+    agent : int
+        The agent it flies.
+    connect : str
+        A pymavlink connection string (``udpout:127.0.0.1:14540``, ...).
+    model : {None, "point", "fixed-wing"}, optional
+        Replaces ``vehicle.model``.
+    options : FakeOptions, optional
+    """
 
     def __init__(self, scenario: Scenario, agent: int, connect: str,
                  model: str | None = None, options: FakeOptions | None = None) -> None:  # fmt: skip
@@ -215,10 +244,32 @@ def free_udp_ports(k: int) -> list[int]:
 
 
 class Fleet:
-    """One `ctrsim fake-vehicle` process per agent of scenario on 127.0.0.1, started on
-    entering and ended (SIGTERM, then SIGKILL after END_WAIT s) on leaving: vehicles maps
-    each agent to the connection the bridge listens on, processes holds the processes.
-    They end with this process even if it is killed (ctrsim.processes)."""
+    """One ``ctrsim fake-vehicle`` process per agent of a scenario, on 127.0.0.1.
+
+    A context manager: the processes start on entering and end on leaving (SIGTERM,
+    then SIGKILL after ``END_WAIT`` s), and with this process even if it is killed.
+
+    Parameters
+    ----------
+    scenario : ctrsim.Scenario
+    speedup : float, optional
+        The vehicles' clocks run this many times faster than the wall clock.
+    model : {None, "point", "fixed-wing"}, optional
+        Replaces ``vehicle.model``.
+    global_position : bool, optional
+        The vehicles send ``GLOBAL_POSITION_INT`` as well.
+
+    Attributes
+    ----------
+    vehicles : dict of int to str
+        Agent -> the connection string the bridge listens on, for
+        :func:`ctrsim.mavlink.fly`.
+    processes : list of subprocess.Popen
+
+    Examples
+    --------
+    See :func:`ctrsim.mavlink.fly`.
+    """
 
     END_WAIT = 5.0
 

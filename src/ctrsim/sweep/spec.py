@@ -36,7 +36,22 @@ class SweepError(CtrsimError, ValueError):
 
 @dataclass(frozen=True)
 class Sweep:
-    """A parsed sweep file."""
+    """A parsed sweep file (:func:`load_sweep`, :func:`sweep_from_dict`).
+
+    Attributes
+    ----------
+    runs_per_point : int
+    seed : int
+    grid : tuple of (str, tuple)
+        (dotted key, its values) pairs; the cartesian product is run.
+    scenario : str or None
+        The scenario's TOML text (read once, when loading), or None with a generator.
+    generator : dict
+        The parameters of :func:`ctrsim.generate.random_scenario`.
+    perturb : dict of str to float
+        What to jitter in a fixed scenario (``starts``: within this many m).
+    name, description : str
+    """
 
     runs_per_point: int
     seed: int
