@@ -215,7 +215,8 @@ def run_geojson(result: Result, origin: tuple[float, float, float] | None = None
     ----------
     result : ctrsim.Result
     origin : (float, float, float), optional
-        (lat, lon, alt) of the frame's origin; default ``world.geo_origin``.
+        (lat, lon, alt) of the frame's origin; default ``world.geo_origin`` (if neither
+        is given, a CtrsimError).
 
     Returns
     -------
@@ -225,11 +226,6 @@ def run_geojson(result: Result, origin: tuple[float, float, float] | None = None
         ``C(p_g, L_g)`` (a Polygon of ``CIRCLE_VERTICES`` vertices), and each agent's
         flown path (a LineString of at most ``MAX_PATH_POINTS + 1`` vertices, with
         ``agent``, ``rank`` and ``times``, s per vertex).
-
-    Raises
-    ------
-    ctrsim.CtrsimError
-        When neither ``origin`` nor ``world.geo_origin`` is given.
 
     Examples
     --------

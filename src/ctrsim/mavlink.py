@@ -54,30 +54,13 @@ def mavutil() -> ModuleType:
 
 @dataclass(frozen=True)
 class FlightOptions:
-    """How the bridge flies (the options of ``ctrsim fly``).
-
-    Attributes
-    ----------
-    rate : float
-        Setpoints per second (Hz, vehicle time); the controller steps with
-        ``sim.dt = 1 / rate``.
-    timeout : float
-        A vehicle whose last position is older than this (s, vehicle time) is lost.
-    speedup : float
-        The vehicles' clocks run this many times faster than the wall clock (fake
-        vehicles, or a SITL's speed factor).
-    position : {"local", "global"}
-        Positions from ``LOCAL_POSITION_NED`` (its NED origin at the scenario's origin)
-        or ``GLOBAL_POSITION_INT`` (through ``world.geo_origin``).
-    arm : bool
-        Send ``MAV_CMD_COMPONENT_ARM_DISARM`` once setpoints have streamed for 1 s.
-    mode : {None, "OFFBOARD", "GUIDED"}
-        A mode to set, likewise; None changes nothing.
-    wait : float
-        Seconds (wall) to wait for every vehicle's first position.
-    until_formed : bool
-        End once the formation has held for ``hold_time``.
-    """
+    """How the bridge flies: setpoints at rate Hz and vehicles lost after timeout s
+    (both in vehicle time), vehicle clocks speedup times the wall clock's (a fake vehicle
+    or a SITL run faster than real time), positions from LOCAL_POSITION_NED ("local",
+    its NED origin at the scenario's origin) or GLOBAL_POSITION_INT ("global", through
+    world.geo_origin), arming and a mode change only when asked, up to wait s (wall) for
+    every vehicle's first position, and an end once the formation has held for
+    hold_time when until_formed."""
 
     rate: float = 10.0
     timeout: float = 1.0
@@ -393,49 +376,12 @@ class _Flight:
 
 def fly(scenario: Scenario, vehicles: Mapping[int, str],
         options: FlightOptions | None = None) -> Result:  # fmt: skip
-    """Fly a scenario with MAVLink vehicles (SPEC R24).
-
-    The same decentralized controller :func:`ctrsim.simulate` runs, one per vehicle, fed
-    by the vehicle's reported position; velocity setpoints
-    (``SET_POSITION_TARGET_LOCAL_NED``, ``type_mask`` 3527) go out at
-    ``options.rate``. Starts where the vehicles are once each has reported. Needs the
-    ``mavlink`` extra (pymavlink).
-
-    Parameters
-    ----------
-    scenario : ctrsim.Scenario
-    vehicles : mapping of int to str
-        Every agent index -> a pymavlink connection string (``udpin:HOST:PORT``,
-        ``udpout:...``, ``tcp:...``, a serial device).
-    options : FlightOptions, optional
-
-    Returns
-    -------
-    ctrsim.Result
-        The run of the reported positions: ``t`` (T,) in s, ``positions`` (T, n, dim)
-        in m (step, agent, axis), its events with the bridge's: ``flight``, ``lost``,
-        ``commanded``, ``command_ack``, ``flight_end``.
-
-    Raises
-    ------
-    ctrsim.CtrsimError
-        For bad options, or a vehicle that never reports.
-
-    Examples
-    --------
-    Three fake vehicles (``ctrsim fake-vehicle`` processes) at ten times real time, for
-    5 s of flight:
-
-    >>> import ctrsim
-    >>> from ctrsim.fake_vehicle import Fleet
-    >>> from ctrsim.mavlink import FlightOptions, fly
-    >>> from ctrsim.scenario import with_overrides
-    >>> s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 5.0})
-    >>> with Fleet(s, speedup=10.0) as fleet:
-    ...     result = fly(s, fleet.vehicles, FlightOptions(speedup=10.0))
-    >>> result.positions.shape[1:], [e.detail["reason"] for e in result.events_of("flight_end")]
-    ((3, 2), ['t_max'])
-    """
+    """Fly scenario with MAVLink vehicles (SPEC R24): vehicles maps every agent index to
+    a pymavlink connection string (udpin:HOST:PORT, udpout:..., tcp:..., a serial
+    device). Starts where the vehicles are once each has reported, and returns the run
+    of their reported positions (t (T,), positions (T, n, dim), m), its events with the
+    bridge's: flight, lost, commanded, command_ack, flight_end. Raises CtrsimError for
+    bad options or a vehicle that never reports."""
     mavutil()  # the install hint first
     options = options or FlightOptions()
     problems = options.problems()

@@ -35,30 +35,13 @@ UNIT_TOLERANCE = 1e-6  # how far from 1 a commanded direction's length may be
 class SimState:
     """A snapshot of a Simulation (copies: it does not change as the run goes on).
 
-    ``n`` is the number of agents and ``dim`` 2, or 3 in a 3D scenario.
-
-    Attributes
-    ----------
-    step : int
-        The steps done, k.
-    t : float
-        The time reached, ``k * dt`` (s).
-    positions : numpy.ndarray, shape (n, dim)
-        Each agent's position (m): axis 0 the agent, axis 1 x, y (and z).
-    headings : numpy.ndarray, shape (n,)
-        Each agent's heading (rad, counter-clockwise from +x); nan before the first
-        step of an agent without a given heading.
-    phases : numpy.ndarray, shape (n,)
-        1 (towards the target) or 2 (near the target).
-    ranks : numpy.ndarray, shape (n,)
-        0 until an agent enters ``B(p_g, D)``, then its rank (SPEC R9).
-    plans : tuple of numpy.ndarray
-        Per agent, the waypoints still ahead of it, shape (w, 2) (waypoint; x, y in m),
-        w = 0 in phase 2 or before its first plan.
-    views : numpy.ndarray or None, shape (n, n, dim)
-        Under imperfect sensing (SPEC R22), once the next step is paused after its laws
-        (:meth:`Simulation.law_commands`): ``views[i, j]`` is where agent i believes
-        agent j is (m). None otherwise.
+    step k and t = k dt (s); positions, shape (n, dim): agent, axis (x, y, z), m;
+    headings, shape (n,): rad CCW from +x, nan before the first step of an agent without
+    a given heading; phases, shape (n,): 1 or 2; ranks, shape (n,): 0 until the agent
+    enters B(p_g, D); plans: per agent the waypoints still ahead of it, shape (w, 2), m,
+    w = 0 in phase 2 or before its first plan; views, shape (n, n, dim), m: under
+    imperfect sensing (R22), once the next step is paused after its laws, views[i, j] is
+    where agent i believes agent j is, else None.
     """
 
     step: int
@@ -105,37 +88,28 @@ def _direction(agent: int, value: Any) -> tuple[float, float]:
 class Simulation:
     """A run of a scenario in progress, stepped by the caller (SPEC R15).
 
-    :meth:`step` advances one step, :meth:`run` many; :attr:`state` is a snapshot;
-    :meth:`result` is the :class:`~ctrsim.Result` of the steps so far, the same as
-    :func:`ctrsim.simulate`'s, bit for bit, when stepped to the end without commands. A
-    failure inside a step (or Ctrl-C) is recorded as an ``error`` event and ends the
-    run, keeping the steps before it; the exception then reaches the caller.
+    step() advances one step, run() many; state is a snapshot; result() is the Result
+    of the steps so far, simulate()'s bit for bit when stepped to the end without
+    commands. A failure inside a step (or Ctrl-C) is recorded as an `error` event and
+    ends the run, keeping the steps before it; the exception then reaches the caller.
+    Raises ScenarioError for an invalid scenario, RunMemoryError if it cannot be held.
 
     Parameters
     ----------
     scenario : ctrsim.Scenario
-        The scenario to run; it is validated first.
     seed : int, optional
-        Replaces ``sim.seed``, the run's one source of randomness (gusts and sensing
-        noise).
-
-    Raises
-    ------
-    ctrsim.ScenarioError
-        If the scenario (with the seed) is not valid.
-    ctrsim.RunMemoryError
-        If the arrays of the run cannot be allocated.
+        Replaces sim.seed, the run's one source of randomness.
 
     Examples
     --------
     >>> import ctrsim
     >>> from ctrsim.scenario import with_overrides
-    >>> s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 20.0})
-    >>> sim = ctrsim.Simulation(s)
+    >>> sim = ctrsim.Simulation(with_overrides(ctrsim.load_scenario("paper-fig1"),
+    ...                                        {"sim.t_max": 20.0}))
     >>> state = sim.step({0: 0.5})  # agent 0 flies the heading 0.5 rad this step
-    >>> state.step, round(state.t, 6), state.positions.shape
+    >>> state.step, round(state.t, 6), state.positions.shape  # (n, dim)
     (1, 0.1, (3, 2))
-    >>> final = sim.run()  # every agent on its law to t_max
+    >>> _ = sim.run()  # every agent on its law to t_max
     >>> sim.done, sim.result().positions.shape  # (steps + 1, n, dim)
     (True, (201, 3, 2))
     """
@@ -215,31 +189,14 @@ class Simulation:
 
     def step(self, commands: Mapping[int, Any] | None = None,
              turn_rates: Mapping[int, float] | None = None) -> SimState:  # fmt: skip
-        """Advance exactly one step and return the state after it.
+        """Advance exactly one step and return the state after it (a SimState).
 
-        Parameters
-        ----------
-        commands : mapping of int to float or (float, float), optional
-            Agent index -> a direction for this step that replaces the agent's law: an
-            angle (rad, counter-clockwise from +x) or a unit 2D vector. The vehicle model
-            follows it (a fixed-wing within its turn limit; in 3D the altitude law still
-            climbs). Agents left out fly their law.
-        turn_rates : mapping of int to float, optional
-            Fixed-wing only: agent index -> a turn-rate command (rad/s, clipped to
-            ``+-omega_max``) that replaces the heading controller.
-
-        Returns
-        -------
-        SimState
-            The state after the step.
-
-        Raises
-        ------
-        ValueError
-            For an unknown agent or a bad value (NaN, not a unit vector), naming the
-            agent and the value; the run stays where it was.
-        RuntimeError
-            If the run has ended.
+        commands maps agent indices to a direction for this step (an angle in rad, CCW
+        from +x, or a unit 2D vector) that replaces the agent's law: the vehicle model
+        follows it (in 3D the altitude law still climbs). turn_rates (fixed-wing only)
+        maps agent indices to a turn-rate command (rad/s, clipped to +-omega_max) that
+        replaces the heading controller. Unknown agents and bad values are ValueErrors
+        naming the agent and the value; the run stays where it was.
         """
         self._check_open()
         team, craft = self._run.state.team, self._run.state.craft
@@ -271,19 +228,13 @@ class Simulation:
         return self.state
 
     def law_commands(self) -> dict[int, tuple[float, float]]:
-        """What each agent's law commands in the next step.
+        """What each agent's law commands in the next step: its unit planar direction
+        u_d (the direction step() takes as a command), by agent index.
 
         The next step runs up to its laws (phase switches, sensing, planning) and waits
-        there; :meth:`step` or :meth:`run` then flies it, so the laws are computed once
-        and asking changes nothing. A command equal to the law's direction flies as the
-        law does (to rounding: ``vbar u_d`` against the law's own product).
-
-        Returns
-        -------
-        dict of int to (float, float)
-            Agent index -> its law's unit planar direction ``u_d`` (the direction
-            :meth:`step` takes as a command).
-        """
+        there; step() or run() then flies it, so the laws are computed once and asking
+        changes nothing. A command equal to the law's direction flies as the law does
+        (to rounding: vbar u_d against the law's own product)."""
         self._check_open()
         if self._laws is None:
             run = self._run
@@ -305,41 +256,19 @@ class Simulation:
         return dict(self._laws)
 
     def law_velocities(self) -> np.ndarray:
-        """The velocity each agent's law commands in the next step.
-
-        What the MAVLink bridge sends as velocity setpoints (SPEC R24). Pauses the next
-        step after its laws, as :meth:`law_commands` does.
-
-        Returns
-        -------
-        numpy.ndarray, shape (n, dim)
-            ``vbar u_d`` (and in 3D the climb) per agent (axis 0) and axis (x, y, z),
-            m/s in the scenario's frame.
-        """
+        """The velocity each agent's law commands in the next step, vbar u_d (and in 3D
+        the climb): shape (n, dim), agent and axis, m/s in the scenario's frame; what the
+        MAVLink bridge sends as velocity setpoints (SPEC R24). Pauses the next step after
+        its laws, as law_commands does."""
         self.law_commands()
         return self._run.state.team.command.copy()
 
     def place(self, positions: Any, headings: Any = None) -> None:
-        """Put the agents somewhere else for the next step.
-
-        In place of where the vehicle model took them: the positions vehicles report
-        (the MAVLink bridge and the replay of a flight, SPEC R24). The next step senses,
-        plans and is recorded there.
-
-        Parameters
-        ----------
-        positions : array_like, shape (n, dim)
-            Each agent's position (m).
-        headings : array_like, shape (n,), optional
-            Headings (rad, counter-clockwise from +x) that replace the ones held; nan
-            keeps an agent's.
-
-        Raises
-        ------
-        ValueError
-            Unless ``sim.record_every = 1``, while the next step is paused after its
-            laws, or for positions of the wrong shape or not finite.
-        """
+        """Put the agents at positions, shape (n, dim), m, for the next step, in place of
+        where the vehicle model took them: the positions vehicles report (the MAVLink
+        bridge and the replay of a flight, SPEC R24). The step senses, plans and is
+        recorded there. headings, shape (n,), rad CCW from +x (nan: keep), replace the
+        headings held. Needs sim.record_every = 1 and a step not paused after its laws."""
         self._check_open()
         s = self.scenario
         if s.sim.record_every != 1:
@@ -363,21 +292,9 @@ class Simulation:
                 psi[i] = wrap_kernel(float(h[i]))
 
     def law_turn_rates(self) -> dict[int, float]:
-        """For a fixed-wing: the turn rate its heading controller commands next step.
-
-        The command that follows its law's direction (SPEC R17), before the turn lag:
-        what ``step(turn_rates=...)`` takes.
-
-        Returns
-        -------
-        dict of int to float
-            Agent index -> turn rate (rad/s).
-
-        Raises
-        ------
-        ValueError
-            For the point model, which turns at once.
-        """
+        """For a fixed-wing: the turn rate (rad/s) its heading controller commands in the
+        next step to follow its law's direction (SPEC R17), before the turn lag; the
+        command step(turn_rates=...) takes."""
         if not self.scenario.fixed_wing:
             raise ValueError("law_turn_rates: the point model turns at once (it has none)")
         from .vehicles.kernels import heading_kernel, turn_command_kernel
@@ -404,26 +321,9 @@ class Simulation:
 
     def run(self, until: float | None = None,
             progress: Callable[[int, int], None] | None = None) -> SimState:  # fmt: skip
-        """Advance to a time, every agent on its law.
-
-        Parameters
-        ----------
-        until : float, optional
-            The time to reach (s); default ``sim.t_max``.
-        progress : callable, optional
-            Called as ``progress(step, steps)`` before each chunk of ``CHUNK`` steps that
-            starts at a multiple of ``CHUNK``.
-
-        Returns
-        -------
-        SimState
-            The state reached.
-
-        Raises
-        ------
-        ValueError
-            For a time that is not finite or lies before the time reached.
-        """
+        """Advance to time until (s; default t_max), every agent on its law, in chunks of
+        CHUNK steps (progress(step, steps) before each chunk that starts at a multiple of
+        CHUNK); return the state then."""
         self._check_open()
         steps = self.scenario.steps
         if until is not None and not (_is_number(until) and math.isfinite(until)):
@@ -460,39 +360,14 @@ class Simulation:
                         ranks=st.team.rank.copy(), plans=ahead, views=views)  # fmt: skip
 
     def agent_map(self, agent: int) -> np.ndarray:
-        """An agent's own map now (SPEC R1-R3, memory as configured).
-
-        Parameters
-        ----------
-        agent : int
-            The agent's index.
-
-        Returns
-        -------
-        numpy.ndarray of uint8, shape (nx, ny)
-            A copy: cell ``[i, j]`` (x-cell, y-cell) covers ``origin + (i, j) *
-            resolution``; values ``WHITE``, ``GRAY``, ``BLACK`` of ``ctrsim.geometry``
-            (0, 1, 2).
-        """
+        """Agent's own map now (R1-R3, memory as configured): a copy, shape (nx, ny),
+        uint8 WHITE/GRAY/BLACK (ctrsim.geometry), cell (i, j) at origin + (i, j) res."""
         self._check_agent("agent_map", agent, self.scenario.n_agents)
         return self._run.state.maps.colour[agent].copy()
 
     def map_patch(self, agent: int, size: int) -> np.ndarray:
-        """The cells of an agent's own map around its cell.
-
-        Parameters
-        ----------
-        agent : int
-            The agent's index.
-        size : int
-            The side of the square, in cells (odd).
-
-        Returns
-        -------
-        numpy.ndarray of uint8, shape (size, size)
-            ``WHITE``, ``GRAY``, ``BLACK`` (0, 1, 2); rows along +x, columns along +y,
-            the agent's cell in the middle; cells outside the area ``BLACK``.
-        """
+        """The size x size cells of agent's own map around its cell (size odd), uint8
+        WHITE/GRAY/BLACK, rows along +x, columns along +y; cells outside the area BLACK."""
         self._check_agent("map_patch", agent, self.scenario.n_agents)
         if (
             isinstance(size, bool)
@@ -514,17 +389,11 @@ class Simulation:
         return out
 
     def result(self) -> Result:
-        """The Result of the steps done so far (all of them once the run has ended).
-
-        A Result of a run in progress is a snapshot (copies; the run goes on
-        unchanged): its last row's phases are those reached, its heading the one the
-        agents hold, its turn rate nan, and its own estimate nan unless the step is
-        paused after its laws (:meth:`law_commands`), which drew it.
-
-        Returns
-        -------
-        ctrsim.Result
-        """
+        """The Result of the steps done so far (all of them once the run has ended). A
+        Result of a run in progress is a snapshot (copies; the run goes on unchanged):
+        its last row's phases are those reached, its heading the one the agents hold,
+        its turn rate nan, and its own estimate nan unless the step is paused after its
+        laws (law_commands), which drew it."""
         wall = time.perf_counter() - self._began
         if self._last is not None:
             return self._run.result(self._last, wall)

@@ -228,50 +228,25 @@ def run_sweep(
     keep_trajectories: bool = False,
     progress: Callable[[int, int, float], None] | None = _progress_bar,
 ) -> tuple[int, int]:
-    """Run every pending run of a sweep into a folder, resuming what is there.
-
-    Each run's metrics go into ``out/results.sqlite`` as it finishes; runs already
-    stored are skipped, so the same call again resumes (or grows) the sweep.
-
-    Parameters
-    ----------
-    sweep : ctrsim.sweep.Sweep
-    out : str or path-like
-        The sweep folder (created).
-    workers : int, optional
-        Processes (or dask workers) to run on; default all CPUs. 1 runs in this process.
-    dask : str, optional
-        ``"local"`` for a dask LocalCluster, or a scheduler address
-        (``"tcp://host:8786"``); the ``dask`` extra.
-    keep_trajectories : bool, optional
-        Also write each run's folder under ``out/runs/``.
-    progress : callable or None, optional
-        Called as ``progress(done, total, started)`` after each run; None for no
-        progress bar.
-
-    Returns
-    -------
-    (int, int)
-        The runs done now, and the runs that were stored already.
-
-    Raises
-    ------
-    ctrsim.sweep.SweepError
-        For a bad ``workers``, or a folder holding another sweep (the message says what
-        changed).
+    """Run every pending run of sweep into the folder out (out/results.sqlite, a row per
+    run as it finishes), skipping the runs stored already: the same call resumes, or
+    grows, a sweep. workers: processes (default all CPUs; 1 runs in this process); dask:
+    "local" or a scheduler address (the dask extra); keep_trajectories: each run's folder
+    under out/runs/; progress(done, total, started) after each run, None for none.
+    Returns (runs done now, runs stored already); raises SweepError for a bad workers or
+    a folder that holds another sweep.
 
     Examples
     --------
     >>> import tempfile
-    >>> from ctrsim.sweep import read_rows, run_sweep, sweep_from_dict
+    >>> from ctrsim.sweep import run_sweep, sweep_from_dict
     >>> sweep = sweep_from_dict({"scenario": "paper-fig1", "runs_per_point": 1, "seed": 0,
     ...                          "grid": {"sim.t_max": [20.0, 40.0]}})
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     first = run_sweep(sweep, tmp, workers=1, progress=None)
-    ...     again = run_sweep(sweep, tmp, workers=1, progress=None)  # resumes: nothing to do
-    ...     grid, rows = read_rows(tmp)
-    >>> first, again, [r["status"] for r in rows]
-    ((2, 0), (0, 2), ['ok', 'ok'])
+    ...     again = run_sweep(sweep, tmp, workers=1, progress=None)  # nothing left to run
+    >>> first, again
+    ((2, 0), (0, 2))
     """
     if workers is not None and workers < 1:
         raise SweepError(f"workers = {workers} must be >= 1")

@@ -342,9 +342,8 @@ def animate(
     ----------
     result : ctrsim.Result
     out : str or path-like
-        A ``.gif``, or an ``.mp4`` with the ``video`` extra.
+        A ``.gif``, or an ``.mp4`` with the ``video`` extra (else a ValueError).
     fps : float, optional
-        Frames per second of animation.
     speed : float, optional
         Simulated seconds per second of animation; default the whole run in 20 s. A
         run of T seconds gives ``floor(T / speed * fps) + 1`` frames.
@@ -359,12 +358,6 @@ def animate(
     Returns
     -------
     pathlib.Path
-        ``out``.
-
-    Raises
-    ------
-    ValueError
-        For a file that is neither ``.gif`` nor ``.mp4``.
     """
     out = Path(out)
     suffix = out.suffix.lower()
