@@ -77,6 +77,7 @@ sphinx_gallery_conf = {
     # leaves the pyplot figures, which the matplotlib scraper closes once saved
     "reset_modules": ("matplotlib",),
     "show_memory": False,
+    "capture_repr": (),  # no repr of a block's last expression (a legend, an axis)
     "plot_gallery": "True",
 }
 

@@ -19,7 +19,7 @@ from ctrsim.viz.series import series_figure
 scenario = ctrsim.load_scenario("paper-fig3")
 result = ctrsim.simulate(scenario)
 m = result.metrics()
-print(f"formation reached at t = {m['time_to_formation']} s")
+print(f"formation reached at t = {m['time_to_formation']:.1f} s")
 print(f"least inter-agent distance {m['min_interagent_distance']:.2f} m "
       f"against l_a - eps_a = {scenario.l_a - scenario.formation.eps_a:.2f} m")  # fmt: skip
 
