@@ -32,6 +32,7 @@ extensions = [
     "ctrsim_docs",
 ]
 
+smartquotes = False  # "--set" stays two hyphens, quotes stay as written
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
 exclude_patterns = [

@@ -273,7 +273,7 @@ def _option_row(action: argparse.Action) -> list[str] | None:
         name = action.metavar or action.dest
     default = action.default
     shown = ""
-    if action.option_strings and action.nargs != 0 and default not in (None, argparse.SUPPRESS):
+    if action.option_strings and action.nargs != 0 and default not in (None, argparse.SUPPRESS, []):
         shown = _literal(default)
     choices = ", ".join(_literal(c) for c in action.choices) if action.choices else ""
     help_text = (action.help or "") % {"default": default, "prog": "ctrsim"}
