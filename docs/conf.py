@@ -5,6 +5,7 @@ Build: pip install ".[docs]" && sphinx-build -W -b html docs docs/_build/html
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import sys
 from pathlib import Path
@@ -56,7 +57,7 @@ myst_heading_anchors = 3
 autodoc_mock_imports = [
     m
     for m in ("pettingzoo", "gymnasium", "pymavlink", "pymap3d", "shapely")
-    if __import__("importlib.util").util.find_spec(m) is None
+    if importlib.util.find_spec(m) is None
 ]
 autodoc_default_options = {"members": True, "member-order": "bysource"}
 autodoc_typehints = "none"  # numpydoc sections carry the types
@@ -66,10 +67,18 @@ numpydoc_show_class_members = False
 numpydoc_xref_param_type = False
 numpydoc_validation_checks: set[str] = set()
 
+# examples that need an extra are left out of the gallery when it is not installed (the
+# build says which), so a build with the docs extra alone still passes
+_NEEDS = {"plot_12_pettingzoo": "pettingzoo", "plot_13_geojson": "pymap3d"}
+_MISSING = [name for name, module in _NEEDS.items() if importlib.util.find_spec(module) is None]
+if _MISSING:
+    print(f"ctrsim docs: left out of the gallery for want of their extra: {', '.join(_MISSING)}")
+
 sphinx_gallery_conf = {
     "examples_dirs": str(DOCS.parent / "examples"),
     "gallery_dirs": "auto_examples",
     "filename_pattern": r"/plot_",
+    "ignore_pattern": "|".join([r"__init__\.py", *(rf"{name}\.py" for name in _MISSING)]),
     "download_all_examples": False,
     "remove_config_comments": True,
     "within_subsection_order": "FileNameSortKey",
