@@ -317,8 +317,8 @@ MEANINGS = {
     "time_to_formation": "that ``t_f`` in seconds, or null",
     "formation_time_1pct": "the first time from which every side error stays below 1 % of "
     "``l`` to the end, or null",
-    "slot_order_ok": "the followers end in their slots' order (SPEC R21); "
-    "``formation_reached`` requires it",
+    "slot_order_ok": "the followers end in their slots' order (SPEC R21), checked at the "
+    "last step; ``formation_reached`` requires it",
     "final_radius_error_max": "the largest absolute radius error at the last step",
     "final_side_error_max": "the largest absolute side error at the last step",
     "final_altitude_error_max": "3D only: the largest distance from the plane ``z = z_d`` at "
@@ -335,9 +335,11 @@ MEANINGS = {
     "path_length": "distance flown, per agent",
     "max_turn_rate": "the greatest turn rate, from the headings (SPEC R18b)",
     "turn_saturation_fraction": "share of agent-steps with a turn rate within 1e-6 of "
-    "``omega_max`` (fixed-wing; null for the point model)",
-    "ground_speed_min": "least ground speed (SPEC R18)",
-    "ground_speed_max": "greatest ground speed (SPEC R18)",
+    "``omega_max`` (0 for the point model; null for a fixed-wing whose turn rates are not "
+    "known)",
+    "ground_speed_min": "least ground speed, from each step's displacement over ``dt`` "
+    "(SPEC R18; not yet the vehicle's velocity that SPEC R21b asks for)",
+    "ground_speed_max": "greatest ground speed, likewise (SPEC R18)",
     "ranks": "per agent, 0 = never entered ``B(p_g, D)``",
     "sim_time": "simulated seconds",
     "steps": "Euler steps",
