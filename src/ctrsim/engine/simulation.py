@@ -36,13 +36,13 @@ UNIT_TOLERANCE = 1e-6  # how far from 1 a commanded direction's length may be
 class SimState:
     """A snapshot of a Simulation (copies: it does not change as the run goes on).
 
-    step k and t = k dt (s); positions (n, dim, m); headings (n,, rad CCW from +x, nan
-    before the first step of an agent without a given heading); phases (n,, 1 or 2);
-    ranks (n,, 0 until an agent enters B(p_g, D)); plans: per agent the waypoints (m, 2,
-    m) still ahead of it, empty in phase 2 or before its first plan; views (n, n, dim, m):
-    under imperfect sensing (R22), once the next step is paused after its laws
-    (Simulation.law_commands), each agent's view of the positions it flies from, else
-    None.
+    step k and t = k dt (s); positions, shape (n, dim): agent, axis (x, y, z), m;
+    headings, shape (n,): rad CCW from +x, nan before the first step of an agent without
+    a given heading; phases, shape (n,): 1 or 2; ranks, shape (n,): 0 until the agent
+    enters B(p_g, D); plans: per agent the waypoints still ahead of it, shape (w, 2), m,
+    w = 0 in phase 2 or before its first plan; views, shape (n, n, dim), m: under
+    imperfect sensing (R22), once the next step is paused after its laws, views[i, j] is
+    where agent i believes agent j is, else None.
     """
 
     step: int
@@ -87,13 +87,32 @@ def _direction(agent: int, value: Any) -> tuple[float, float]:
 
 
 class Simulation:
-    """A run of scenario in progress, stepped by the caller (SPEC R15).
+    """A run of a scenario in progress, stepped by the caller (SPEC R15).
 
-    seed, if given, replaces sim.seed (the run's one source of randomness). step()
-    advances one step, run() many; state is a snapshot; result() is the Result of the
-    steps so far, the same as simulate()'s when stepped to the end without commands.
-    A failure inside a step (or Ctrl-C) is recorded as an `error` event and ends the
-    run, keeping the steps before it; the exception then reaches the caller.
+    step() advances one step, run() many; state is a snapshot; result() is the Result
+    of the steps so far, simulate()'s bit for bit when stepped to the end without
+    commands. A failure inside a step (or Ctrl-C) is recorded as an `error` event and
+    ends the run, keeping the steps before it; the exception then reaches the caller.
+    Raises ScenarioError for an invalid scenario, RunMemoryError if it cannot be held.
+
+    Parameters
+    ----------
+    scenario : ctrsim.Scenario
+    seed : int, optional
+        Replaces sim.seed, the run's one source of randomness.
+
+    Examples
+    --------
+    >>> import ctrsim
+    >>> from ctrsim.scenario import with_overrides
+    >>> sim = ctrsim.Simulation(with_overrides(ctrsim.load_scenario("paper-fig1"),
+    ...                                        {"sim.t_max": 20.0}))
+    >>> state = sim.step({0: 0.5})  # agent 0 flies the heading 0.5 rad this step
+    >>> state.step, round(state.t, 6), state.positions.shape  # (n, dim)
+    (1, 0.1, (3, 2))
+    >>> _ = sim.run()  # every agent on its law to t_max
+    >>> sim.done, sim.result().positions.shape  # (steps + 1, n, dim)
+    (True, (201, 3, 2))
     """
 
     def __init__(self, scenario: Scenario, seed: int | None = None) -> None:
@@ -171,14 +190,14 @@ class Simulation:
 
     def step(self, commands: Mapping[int, Any] | None = None,
              turn_rates: Mapping[int, float] | None = None) -> SimState:  # fmt: skip
-        """Advance exactly one step and return the state after it.
+        """Advance exactly one step and return the state after it (a SimState).
 
         commands maps agent indices to a direction for this step (an angle in rad, CCW
         from +x, or a unit 2D vector) that replaces the agent's law: the vehicle model
         follows it (in 3D the altitude law still climbs). turn_rates (fixed-wing only)
         maps agent indices to a turn-rate command (rad/s, clipped to +-omega_max) that
         replaces the heading controller. Unknown agents and bad values are ValueErrors
-        naming the agent and the value.
+        naming the agent and the value; the run stays where it was.
         """
         self._check_open()
         team, craft = self._run.state.team, self._run.state.craft
@@ -239,18 +258,18 @@ class Simulation:
 
     def law_velocities(self) -> np.ndarray:
         """The velocity each agent's law commands in the next step, vbar u_d (and in 3D
-        the climb), shape (n, dim), m/s in the scenario's frame: what the MAVLink bridge
-        sends as velocity setpoints (SPEC R24). Pauses the next step after its laws, as
-        law_commands does."""
+        the climb): shape (n, dim), agent and axis, m/s in the scenario's frame; what the
+        MAVLink bridge sends as velocity setpoints (SPEC R24). Pauses the next step after
+        its laws, as law_commands does."""
         self.law_commands()
         return self._run.state.team.command.copy()
 
     def place(self, positions: Any, headings: Any = None) -> None:
-        """Put the agents at positions (n, dim, m) for the next step, in place of where
-        the vehicle model took them: the positions vehicles report (the MAVLink bridge
-        and the replay of a flight, SPEC R24). The step senses, plans and is recorded
-        there. headings (n,, rad CCW from +x; nan: keep) replace the headings held.
-        Needs sim.record_every = 1, and a step not paused after its laws."""
+        """Put the agents at positions, shape (n, dim), m, for the next step, in place of
+        where the vehicle model took them: the positions vehicles report (the MAVLink
+        bridge and the replay of a flight, SPEC R24). The step senses, plans and is
+        recorded there. headings, shape (n,), rad CCW from +x (nan: keep), replace the
+        headings held. Needs sim.record_every = 1 and a step not paused after its laws."""
         self._check_open()
         s = self.scenario
         if s.sim.record_every != 1:

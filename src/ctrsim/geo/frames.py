@@ -18,8 +18,25 @@ __all__ = ["geodetic", "local", "ned", "origin_of"]
 
 
 def ned(v: np.ndarray) -> np.ndarray:
-    """A vector between the ENU frame and MAVLink's local NED frame, either way (SPEC
-    R23): (x_n, y_n, z_n) = (y, x, -z); v of shape (3,) or (m, 3), m or m/s."""
+    """A vector between the ENU frame and MAVLink's local NED frame, either way.
+
+    ``(x_n, y_n, z_n) = (y, x, -z)`` (SPEC R23); the map is its own inverse.
+
+    Parameters
+    ----------
+    v : array_like, shape (3,) or (m, 3)
+        Positions (m) or velocities (m/s), one per row.
+
+    Returns
+    -------
+    numpy.ndarray, shape of v
+
+    Examples
+    --------
+    >>> from ctrsim.geo import ned
+    >>> ned([1.0, 2.0, 3.0])  # 1 m east, 2 m north, 3 m up
+    array([ 2.,  1., -3.])
+    """
     v = np.asarray(v, dtype=np.float64)
     return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
 
@@ -49,8 +66,46 @@ def geodetic(
     up: np.ndarray | float = 0.0,
     origin: tuple[float, float, float] | None = None,
 ) -> tuple[np.ndarray, ...]:
-    """ENU coordinates of s (m, arrays of one shape) as (lat, lon, alt): degrees,
-    degrees, m above the ellipsoid (SPEC R23, WGS84)."""
+    """Points of a scenario's local ENU frame on the Earth (SPEC R23, WGS84).
+
+    Needs the ``geo`` extra (pymap3d).
+
+    Parameters
+    ----------
+    s : ctrsim.Scenario
+        Its ``world.geo_origin`` places the frame, unless ``origin`` is given.
+    east, north : array_like
+        Coordinates in the frame (m), arrays of one shape.
+    up : array_like or float, optional
+        Height in the frame (m).
+    origin : (float, float, float), optional
+        (lat, lon, alt) of the frame's origin: degrees, degrees, m above the ellipsoid.
+
+    Returns
+    -------
+    lat, lon, alt : numpy.ndarray
+        Degrees, degrees, m above the ellipsoid, in the shape of ``east``.
+
+    Raises
+    ------
+    ctrsim.CtrsimError
+        When neither ``origin`` nor ``world.geo_origin`` is given.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import ctrsim
+    >>> from ctrsim.geo import geodetic, local
+    >>> from ctrsim.scenario import with_overrides
+    >>> s = with_overrides(ctrsim.load_scenario("paper-fig1"),
+    ...                    {"world.geo_origin": [47.397, 8.546, 488.0]})
+    >>> lat, lon, alt = geodetic(s, np.array([0.0, 100.0]), np.array([0.0, 0.0]))
+    >>> np.round(lon, 6)  # 100 m east
+    array([8.546   , 8.547325])
+    >>> east, north, up = local(lat, lon, alt, s.world.geo_origin)
+    >>> np.round(east, 6)
+    array([  0., 100.])
+    """
     lat0, lon0, h0 = origin_of(s, origin)
     lat, lon, alt = pymap3d().enu2geodetic(np.asarray(east, float), np.asarray(north, float),
                                             np.asarray(up, float), lat0, lon0, h0)  # fmt: skip
@@ -59,8 +114,24 @@ def geodetic(
 
 def local(lat: np.ndarray, lon: np.ndarray, alt: np.ndarray | float,
           origin: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """Geodetic points (degrees, degrees, m; arrays of one shape) as ENU east, north, up
-    (m) about origin = (lat, lon, alt) (SPEC R23, WGS84)."""
+    """Geodetic points in a local ENU frame (SPEC R23, WGS84): the inverse of geodetic.
+
+    Needs the ``geo`` extra (pymap3d).
+
+    Parameters
+    ----------
+    lat, lon : array_like
+        Degrees, arrays of one shape.
+    alt : array_like or float
+        m above the ellipsoid.
+    origin : (float, float, float)
+        (lat, lon, alt) of the frame's origin.
+
+    Returns
+    -------
+    east, north, up : numpy.ndarray
+        m, in the shape of ``lat``.
+    """
     lat = np.asarray(lat, float)
     e, n, u = pymap3d().geodetic2enu(lat, np.asarray(lon, float), np.broadcast_to(alt, lat.shape),
                                      *origin)  # fmt: skip

@@ -81,10 +81,37 @@ def _feature(geometry: dict[str, Any], **properties: Any) -> dict[str, Any]:
 
 
 def run_geojson(result: Result, origin: tuple[float, float, float] | None = None) -> dict:
-    """The run as a GeoJSON FeatureCollection in WGS84 [lon, lat(, alt)] order:
-    obstacles and no-fly zones (Polygons, one per region), the target (Point), the formation circle
-    C(p_g, L_g) (a Polygon of CIRCLE_VERTICES vertices), and each agent's flown path (a
-    LineString, at most MAX_PATH_POINTS + 1 vertices, with `times` in s per vertex)."""
+    """A run as a GeoJSON FeatureCollection (RFC 7946) in WGS84 ``[lon, lat(, alt)]``.
+
+    Needs the ``geo`` extra (pymap3d). Coordinates carry 8 decimals (about 1 mm).
+
+    Parameters
+    ----------
+    result : ctrsim.Result
+    origin : (float, float, float), optional
+        (lat, lon, alt) of the frame's origin; default ``world.geo_origin`` (if neither
+        is given, a CtrsimError).
+
+    Returns
+    -------
+    dict
+        The features: obstacles and no-fly zones (Polygons, one per connected region,
+        with ``kind`` and ``indices``), the target (Point), the formation circle
+        ``C(p_g, L_g)`` (a Polygon of ``CIRCLE_VERTICES`` vertices), and each agent's
+        flown path (a LineString of at most ``MAX_PATH_POINTS + 1`` vertices, with
+        ``agent``, ``rank`` and ``times``, s per vertex).
+
+    Examples
+    --------
+    >>> import ctrsim
+    >>> from ctrsim.geo import run_geojson
+    >>> from ctrsim.scenario import with_overrides
+    >>> s = with_overrides(ctrsim.load_scenario("paper-fig1"),
+    ...                    {"world.geo_origin": [47.397, 8.546, 488.0], "sim.t_max": 20.0})
+    >>> collection = run_geojson(ctrsim.simulate(s))
+    >>> collection["type"], sorted({f["properties"]["kind"] for f in collection["features"]})
+    ('FeatureCollection', ['formation circle', 'no-fly', 'obstacle', 'path', 'target'])
+    """
     s = result.scenario
     features = []
     for r in regions(s):
@@ -116,7 +143,21 @@ def run_geojson(result: Result, origin: tuple[float, float, float] | None = None
 
 def write_geojson(result: Result, out: str | Path,
                   origin: tuple[float, float, float] | None = None) -> Path:  # fmt: skip
-    """Write run_geojson(result, origin) to out (.geojson); return out."""
+    """Write :func:`run_geojson` of a run to a file.
+
+    Parameters
+    ----------
+    result : ctrsim.Result
+    out : str or path-like
+        The ``.geojson`` file to write.
+    origin : (float, float, float), optional
+        As for :func:`run_geojson`.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``.
+    """
     path = Path(out)
     path.write_text(json.dumps(run_geojson(result, origin)) + "\n", encoding="utf-8")
     return path

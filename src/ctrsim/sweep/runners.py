@@ -228,7 +228,26 @@ def run_sweep(
     keep_trajectories: bool = False,
     progress: Callable[[int, int, float], None] | None = _progress_bar,
 ) -> tuple[int, int]:
-    """Run every pending run of sweep into out; return (runs done now, runs skipped)."""
+    """Run every pending run of sweep into the folder out (out/results.sqlite, a row per
+    run as it finishes), skipping the runs stored already: the same call resumes, or
+    grows, a sweep. workers: processes (default all CPUs; 1 runs in this process); dask:
+    "local" or a scheduler address (the dask extra); keep_trajectories: each run's folder
+    under out/runs/; progress(done, total, started) after each run, None for none.
+    Returns (runs done now, runs stored already); raises SweepError for a bad workers or
+    a folder that holds another sweep.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from ctrsim.sweep import run_sweep, sweep_from_dict
+    >>> sweep = sweep_from_dict({"scenario": "paper-fig1", "runs_per_point": 1, "seed": 0,
+    ...                          "grid": {"sim.t_max": [20.0, 40.0]}})
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     first = run_sweep(sweep, tmp, workers=1, progress=None)
+    ...     again = run_sweep(sweep, tmp, workers=1, progress=None)  # nothing left to run
+    >>> first, again
+    ((2, 0), (0, 2))
+    """
     if workers is not None and workers < 1:
         raise SweepError(f"workers = {workers} must be >= 1")
     if dask is not None:
