@@ -17,7 +17,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 
 import ctrsim
-from ctrsim.geo import write_geojson
+from ctrsim.geo.geojson import write_geojson
 from ctrsim.scenario import with_overrides
 
 scenario = with_overrides(

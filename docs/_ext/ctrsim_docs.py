@@ -113,8 +113,11 @@ def _field_comments(cls: type) -> dict[str, str]:
 def _type_of(f: dataclasses.Field) -> str:
     meta = f.metadata
     kind = meta.get("kind")
-    if kind == "choice":
-        return "one of " + ", ".join(f'``"{c}"``' for c in meta["choices"])
+    if kind in ("choice", "slot"):
+        from ctrsim.registry import names
+
+        choices = meta["choices"] if kind == "choice" else names(meta["slot"])
+        return "one of " + ", ".join(f'``"{c}"``' for c in choices)
     if kind in _KIND_TYPES:
         return _KIND_TYPES[kind]
     return "string" if f.type in (str, "str") else str(f.type)
@@ -150,18 +153,24 @@ def _scrub(message: str, path: str) -> str:
     return text.strip()
 
 
-def _bounds(table: str, f: dataclasses.Field) -> list[str]:
-    """What validation says about the key at the probe values (distinct messages)."""
+def _bounds(table: str, f: dataclasses.Field, owner: dict[str, str] | None = None) -> list[str]:
+    """What validation says about the key at the probe values (distinct messages); a
+    slot module's key is probed with owner (its slot key set to the module's name)."""
     if f.metadata.get("bounds"):
         return [str(f.metadata["bounds"])]
     kind = f.metadata.get("kind")
     if kind not in ("float", "integer") or table == "obstacles":
         return []
     import ctrsim
+    from ctrsim.scenario import with_overrides
 
     path = f"{table}.{f.name}"
     bases = [ctrsim.load_scenario(b) for b in _PROBE_BASES]
-    used = [s for s in bases if getattr(getattr(s, table), f.name) is not None]
+    if owner:
+        bases = [with_overrides(s, owner) for s in bases if _accepts(s, owner)]
+        used = bases
+    else:
+        used = [s for s in bases if getattr(getattr(s, table), f.name) is not None]
     first: list[str] | None = None
     for scenario in used + [s for s in bases if s not in used]:
         found = _probe(scenario, path, kind)
@@ -169,6 +178,20 @@ def _bounds(table: str, f: dataclasses.Field) -> list[str]:
             return found
         first = found if first is None else first
     return first or []
+
+
+def _accepts(scenario: Any, changes: dict[str, str]) -> bool:
+    """Whether scenario validates with changes (a slot module its keys can be probed on)."""
+    import ctrsim
+    from ctrsim.scenario import with_overrides
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with_overrides(scenario, changes)
+    except ctrsim.ScenarioError:
+        return False
+    return True
 
 
 def _probe(scenario: Any, path: str, kind: str) -> list[str]:
@@ -233,12 +256,32 @@ class ScenarioKeys(_Generated):
             rows = []
             for f in dataclasses.fields(cls):
                 meta = f.metadata
+                if meta.get("kind") == "params":
+                    rows += _slot_rows(table, cls)
+                    continue
                 doc = meta.get("doc") or comments.get(f.name, "")
                 bounds = "; ".join(_bounds(table, f))
                 rows.append([_literal(f.name), _type_of(f), _escape(meta.get("unit", "")),
                              _default_of(f), _escape(bounds), _escape(doc)])  # fmt: skip
             out += _rst_table(header, rows, "14 10 6 8 30 32")
         return out
+
+
+def _slot_rows(table: str, cls: type) -> list[list[str]]:
+    """The rows of a slot's own keys: each module's Params fields (ctrsim.registry), valid
+    only with the slot key naming that module."""
+    from ctrsim.registry import SLOTS
+
+    slot = next(f for f in dataclasses.fields(cls) if f.metadata.get("kind") == "slot")
+    rows = []
+    for module in SLOTS[slot.metadata["slot"]]:
+        owner = {f"{table}.{slot.name}": module.NAME}
+        for f in dataclasses.fields(module.Params):
+            doc = f'{f.metadata["doc"]} (with {table}.{slot.name} = ``"{module.NAME}"``)'
+            bounds = "; ".join(_bounds(table, f, owner))
+            rows.append([_literal(f.name), _type_of(f), _escape(f.metadata.get("unit", "")),
+                         _default_of(f), _escape(bounds), doc])  # fmt: skip
+    return rows
 
 
 def _first_line(obj: Any) -> str:
@@ -284,7 +327,7 @@ class CliReference(_Generated):
     """The ``ctrsim-cli`` directive."""
 
     def lines(self) -> list[str]:
-        from ctrsim.cli import build_parser
+        from ctrsim.cli.main import build_parser
 
         parser = build_parser()
         parser.prog = "ctrsim"
