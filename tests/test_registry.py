@@ -21,7 +21,7 @@ from ctrsim.scenario import with_overrides
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "ctrsim"
 SLOTS = [(kind, m) for kind, modules in registry.SLOTS.items() for m in modules]
-KERNEL = {"law": "command", "vehicle": "move"}
+KERNEL = {"law": "command", "vehicle": "move", "target": "move_target", "link": "hear"}
 OWN = {"law": "smallest_circle", "vehicle": "min_turn_radius"}
 
 
@@ -41,7 +41,7 @@ def test_a_slot_module_describes_itself(kind: str, module) -> None:
     assert isinstance(module.KERNEL_FIELDS, dict)
     assert isinstance(getattr(module, KERNEL[kind]), CPUDispatcher)
     assert callable(module.check) and callable(module.kernel_values)
-    assert callable(getattr(module, OWN[kind]))
+    assert kind not in OWN or callable(getattr(module, OWN[kind]))
     if "turn_rate_action" in module.CAPABILITIES:
         assert callable(module.turn_command)
 

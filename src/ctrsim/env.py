@@ -26,14 +26,7 @@ except ImportError as exc:  # the rl extra
     raise ImportError(f'ctrsim.env needs the rl extra: pip install "ctrsim[rl]" ({exc})') from None
 
 from .engine.simulation import Simulation
-from .results.metrics import (
-    formation_ok,
-    held_rows,
-    in_obstacle,
-    neighbour_pairs,
-    radius_errors,
-    side_errors,
-)
+from .results import metrics
 from .scenario import Scenario, load_scenario, with_overrides
 from .scenario.reader import did_you_mean
 from .scenario.world import obstacle_grid
@@ -243,9 +236,9 @@ class CtrsimParallelEnv(ParallelEnv):
             else:
                 commands[i] = value
         state = self.sim.step(commands, rates)
-        formed = bool(formation_ok(self.scenario, state.positions[None])[0])
+        formed = bool(metrics.formation_ok(self.scenario, state.positions[None])[0])
         self._held = self._held + 1 if formed else 0
-        held = self._held >= held_rows(self.scenario, self.options.hold_time)
+        held = self._held >= metrics.held_rows(self.scenario, self.options.hold_time)
         rewards, infos = self._rewards(state, held)
         over = self.sim.done
         agents = self.agents
@@ -287,10 +280,10 @@ class CtrsimParallelEnv(ParallelEnv):
         progress = np.where(state.phases == 1, self._distance - distance, 0.0)
         self._distance = distance
         target = np.asarray(s.target.position)
-        error = radius_errors(p, target, s.formation.radius)
-        sides = side_errors(p, target, s.side)
+        error = metrics.radius_errors(p, target, s.formation.radius)
+        sides = metrics.side_errors(p, target, s.side)
         # each side's error belongs to both its agents: an agent's share is their mean
-        pairs = neighbour_pairs(p, target)
+        pairs = metrics.neighbour_pairs(p, target)
         share = np.zeros(s.n_agents)
         np.add.at(share, pairs.ravel(), np.repeat(sides, 2) / 2.0)
         now = np.where(state.phases == 2, error + share, np.nan)
@@ -298,7 +291,7 @@ class CtrsimParallelEnv(ParallelEnv):
         self._error = now
         gaps = np.linalg.norm(p[:, None] - p[None], axis=-1) + np.diag(np.full(len(p), np.inf))
         near = gaps.min(axis=1) < self._bound
-        inside = in_obstacle(s, self._grid, p)
+        inside = metrics.in_obstacle(s, self._grid, p)
         rewards, infos = {}, {}
         for i, agent in enumerate(self.agents):
             terms = {"progress": o.progress_weight * float(progress[i]),

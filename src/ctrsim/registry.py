@@ -13,13 +13,18 @@ A slot module defines
   scalars its compiled kernel reads from the run's ``state.Params``, and their values
   for a scenario (the defaults when another module fills the slot);
 - its compiled kernel: ``command`` for a law (SPEC R19), ``move`` for a vehicle model
-  (SPEC R16), each of the form of the paper law's and the point model's.
+  (SPEC R16), ``move_target`` for a target motion (R26), ``hear`` for a link (R29),
+  each of the form of the paper law's, the point model's, the still target's and the
+  perfect link's.
 
 A law also defines ``smallest_circle(scenario)`` (m, the tightest circle a follower
 flies); a vehicle model ``min_turn_radius(scenario)`` (m, 0 for one that turns at once).
 
-A new law or model is one module and its line in ``LAWS`` or ``VEHICLES``: the compiled
-dispatch (``dispatch``) is generated from these tuples. Append, never reorder: an index
+A new law, model, target motion or link is one module and its line in ``LAWS``,
+``VEHICLES``, ``TARGETS`` or ``LINKS``: the compiled dispatch (``dispatch``) is
+generated from these tuples. The scenario selects a law by formation.law and a model by
+vehicle.model; the target motion and the link are the still target and the perfect link
+until SPEC R26 and R29 give them keys. Append, never reorder: an index
 is a run's id of its module, and numba's cache of the step does not see this file change
 (after adding a module, clear the ``__pycache__`` folders of ctrsim once).
 """
@@ -32,10 +37,14 @@ from types import ModuleType
 from numba import njit
 
 from .control import paper, phase_lock
+from .links import perfect
+from .targets import still
 from .vehicles import fixed_wing, point
 
 LAWS: tuple[ModuleType, ...] = (paper, phase_lock)  # formation.law: SPEC sections 4-5, R20
 VEHICLES: tuple[ModuleType, ...] = (point, fixed_wing)  # vehicle.model: SPEC R16
+TARGETS: tuple[ModuleType, ...] = (still,)  # how p_g moves: SPEC R26 (still: the paper's)
+LINKS: tuple[ModuleType, ...] = (perfect,)  # what agents hear: SPEC R29 (the paper's)
 
 CAPABILITIES = {
     "turn_rate_state": "a heading and a turn rate carried from step to step (SPEC R16): "
@@ -47,7 +56,7 @@ CAPABILITIES = {
     "through it (SPEC R18b)",
     "forward_only": "cannot hover or stop: a fixed-wing airframe to MAVLink and QGC",
 }
-SLOTS = {"law": LAWS, "vehicle": VEHICLES}  # the slot kinds, as scenario fields name them
+SLOTS = {"law": LAWS, "vehicle": VEHICLES, "target": TARGETS, "link": LINKS}  # slot kinds
 
 
 def names(slot: str) -> tuple[str, ...]:
@@ -72,7 +81,7 @@ def kernel_fields() -> dict[str, object]:
     """Every slot module's kernel scalars and their defaults, in registry order; a name
     two modules declare is an error (state.Params has one field a name)."""
     out: dict[str, object] = {}
-    for m in (*LAWS, *VEHICLES):
+    for m in (m for modules in SLOTS.values() for m in modules):
         for name, default in m.KERNEL_FIELDS.items():
             if name in out:
                 raise ValueError(f"{m.__name__}.KERNEL_FIELDS: {name!r} is declared twice")

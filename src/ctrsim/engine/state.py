@@ -59,6 +59,8 @@ class CoreParams(NamedTuple):
     threshold: float  # vbar T_dl / 10
     law: int  # index into registry.LAWS (formation.law)
     model: int  # index into registry.VEHICLES (vehicle.model)
+    target_motion: int  # index into registry.TARGETS (SPEC R26)
+    link: int  # index into registry.LINKS (SPEC R29)
     wp_reach: float  # a waypoint counts reached within this: eps_w, max(eps_w, R_min) (R18b)
     cross: bool  # also when the agent crosses the line through it (R18b)
     calm: bool  # no wind and no gusts: the point model's velocity is its command
@@ -235,15 +237,24 @@ def params_of(s: Scenario) -> Params:
         on_conflict=sim.replan == "on-conflict",
         deadlock=("off", "detect", "resolve").index(sim.deadlock), window=int(window),
         threshold=float(threshold), law=index("law", f.law),
-        model=index("vehicle", s.vehicle.model),
+        model=index("vehicle", s.vehicle.model), target_motion=index("target", s.target_slot.NAME),
+        link=index("link", s.link_slot.NAME),
         wp_reach=float(s.waypoint_reach), cross=s.has("passes_waypoints"), calm=s.calm,
         wind_x=float(s.wind.velocity[0]), wind_y=float(s.wind.velocity[1]),
         omega_max=float(s.max_turn_rate), noisy=s.noisy,
         seed=int(sim.seed), position_noise=float(s.sensing.position_noise),
         own_noise=float(s.sensing.own_position_noise), miss=float(s.sensing.miss_probability),
         agent_miss=float(s.sensing.agent_miss_probability),
-        **(kernel_fields() | s.law_slot.kernel_values(s) | s.vehicle_slot.kernel_values(s)),
+        **(kernel_fields() | _slot_values(s)),
     )  # fmt: skip
+
+
+def _slot_values(s: Scenario) -> dict[str, object]:
+    """The kernel scalars of scenario s's slot modules (ctrsim.registry)."""
+    out: dict[str, object] = {}
+    for slot in (s.law_slot, s.vehicle_slot, s.target_slot, s.link_slot):
+        out |= slot.kernel_values(s)
+    return out
 
 
 def new_craft(s: Scenario, gust_rows: int) -> Craft:

@@ -33,6 +33,7 @@ from .events import DEADLOCK, NO_PATH, PHASE_SWITCH, REPLAN, RESOLUTION, log_eve
 from .gridmap import sense_agent, sync_plan
 from .perception import perceive, sensed_cells
 from .plant import move
+from .stages import hear, move_target
 from .state import (
     AGENT,
     FINGERPRINT,
@@ -250,7 +251,13 @@ def run_steps(flat_state, k, first, k_end):
     """Run steps k .. k_end - 1 (step `steps` only switches phases) of the run whose
     state.flat(state) is flat_state, starting step k at phase-1 agent `first` (0: from the
     top); return EXIT_DONE, EXIT_REPLAN, EXIT_ROOM or EXIT_PAUSED (a step paused after
-    its laws, Simulation.law_commands) with the loop's place in state.log.cursor."""
+    its laws, Simulation.law_commands) with the loop's place in state.log.cursor.
+
+    Each step runs the named stages of SPEC R15: (0) the target moves (R26) and each
+    agent hears the others (R29), by the run's target motion and link; (1) cells and
+    distances, perception (R22), phases and ranks (R9), deadlocks (R8); (2) each phase-1
+    agent senses and plans when due (R1-R7); (3) the laws, each agent's command; (4)
+    the vehicle model moves the agents (R16-R18)."""
     f = flat_state  # the records again, in RunState's order (see state.flat)
     params, maps, agents, plans = Params(*f[0]), Maps(*f[1]), Agents(*f[2]), Plans(*f[3])
     team, detector, memo, log = Team(*f[4]), Detector(*f[5]), Memo(*f[6]), Log(*f[7])
@@ -285,10 +292,12 @@ def run_steps(flat_state, k, first, k_end):
         if first == 0:  # (1) cells and distances, phases and ranks, deadlocks
             if cursor[N_LOG] + ROWS_PER_AGENT * n > rows.shape[0]:
                 return EXIT_ROOM
+            move_target(params.target_motion, k, params, target)  # (0) p_g at step k
             _locate(p, maps.x0, maps.y0, maps.res, last_cell, target, cells, distance)
             if params.noisy:  # each agent's view of the team (SPEC R22)
                 perceive(k, p, params, team.views, estimate[k % estimate.shape[0]], cells,
                          maps.x0, maps.y0, maps.res, last_cell)  # fmt: skip
+            hear(params.link, k, p, params, team.views)  # what each agent has heard (R29)
             _switch_phases(k, distance, params.switch_radius, phase, in_transit, rank, by_rank,
                            rows, xs, cursor)  # fmt: skip
             for i in range(n):  # not phase_log[k] = phase: seconds of compiling

@@ -267,10 +267,27 @@ class Scenario:
 
         return module("vehicle", self.vehicle.model)
 
+    @property
+    def target_slot(self) -> Any:
+        """The target's motion (ctrsim.registry.TARGETS): still, the paper's, until SPEC
+        R26 gives [target] its keys."""
+        from ..registry import module
+
+        return module("target", "still")
+
+    @property
+    def link_slot(self) -> Any:
+        """The agents' link (ctrsim.registry.LINKS): perfect, the paper's, until SPEC R29
+        gives [comms] its keys."""
+        from ..registry import module
+
+        return module("link", "perfect")
+
     def has(self, capability: str) -> bool:
-        """Whether the scenario's law or vehicle model has capability (a name of
-        ctrsim.registry.CAPABILITIES)."""
-        return capability in self.vehicle_slot.CAPABILITIES | self.law_slot.CAPABILITIES
+        """Whether one of the scenario's slot modules (its law, vehicle model, target
+        motion, link) has capability (a name of ctrsim.registry.CAPABILITIES)."""
+        slots = (self.law_slot, self.vehicle_slot, self.target_slot, self.link_slot)
+        return any(capability in slot.CAPABILITIES for slot in slots)
 
     @property
     def min_turn_radius(self) -> float:
