@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +19,14 @@ from .model import (
     Target,
     World,
 )
-from .reader import _Reader, did_you_mean, packaged_names, read_toml_source
+from .reader import (
+    TomlSourceError,
+    _Reader,
+    did_you_mean,
+    packaged_names,
+    parse_toml,
+    read_toml_text,
+)
 from .vehicle_checks import origin_problems
 
 _SECTIONS: dict[str, type] = {
@@ -141,21 +147,9 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
     """
     text_path = str(path_or_name)
     try:
-        found = read_toml_source(text_path, "scenarios")
-    except FileNotFoundError:
-        raise ScenarioError([f"{text_path}: no such scenario file"], text_path) from None
-    if found is None:
-        names = ", ".join(builtin_names())
-        raise ScenarioError(
-            [f"{text_path!r} is neither a .toml file nor a built-in scenario ({names})"],
-            text_path,
-        )
-    raw, source = found
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError([f"{text_path}: not UTF-8 text ({exc.reason} at byte {exc.start})"],
-                            text_path) from None  # fmt: skip
+        text, source = read_toml_text(text_path, "scenarios", "scenario")
+    except TomlSourceError as exc:
+        raise ScenarioError([str(exc)], text_path) from None
     return loads_scenario(text, source)
 
 
@@ -191,12 +185,9 @@ def loads_scenario(text: str, source: str | None = None) -> Scenario:
     agents.detection_raduis: unknown key; did you mean detection
     """
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([f"not valid TOML: {exc}"], source) from None
-    except RecursionError:  # tomllib recurses once per level of nesting
-        raise ScenarioError(["not valid TOML: arrays or tables nested too deeply"],
-                            source) from None  # fmt: skip
+        data = parse_toml(text)
+    except TomlSourceError as exc:
+        raise ScenarioError([str(exc)], source) from None
     return scenario_from_dict(data, source)
 
 

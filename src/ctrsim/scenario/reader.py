@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import tomllib
 from collections.abc import Iterable
 from importlib import resources
 from pathlib import Path
@@ -275,3 +276,37 @@ def read_toml_source(path_or_name: str | Path, folder: str) -> tuple[bytes, str]
         data = (resources.files("ctrsim") / folder / f"{text_path}.toml").read_bytes()
         return data, f"built-in {text_path}"
     return None
+
+
+class TomlSourceError(Exception):
+    """A TOML source that cannot be read: its one problem, for the caller's error."""
+
+
+def read_toml_text(path_or_name: str | Path, folder: str, what: str) -> tuple[str, str]:
+    """(text, source) of a .toml path or of the name of a file shipped in folder (a
+    `what`, e.g. "scenario"); TomlSourceError naming the path and why otherwise."""
+    text_path = str(path_or_name)
+    try:
+        found = read_toml_source(text_path, folder)
+    except FileNotFoundError:
+        raise TomlSourceError(f"{text_path}: no such {what} file") from None
+    if found is None:
+        names = ", ".join(packaged_names(folder))
+        raise TomlSourceError(f"{text_path!r} is neither a .toml file nor a built-in {what} "
+                            f"({names})")  # fmt: skip
+    raw, source = found
+    try:
+        return raw.decode("utf-8"), source
+    except UnicodeDecodeError as exc:
+        raise TomlSourceError(f"{text_path}: not UTF-8 text ({exc.reason} at byte "
+                            f"{exc.start})") from None  # fmt: skip
+
+
+def parse_toml(text: str) -> dict[str, Any]:
+    """TOML text as data; TomlSourceError("not valid TOML: ...") otherwise."""
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise TomlSourceError(f"not valid TOML: {exc}") from None
+    except RecursionError:  # tomllib recurses once per level of nesting
+        raise TomlSourceError("not valid TOML: arrays or tables nested too deeply") from None

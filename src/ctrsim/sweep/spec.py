@@ -7,7 +7,6 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,9 +20,9 @@ from ..scenario import (
     load_scenario,
     loads_scenario,
     packaged_names,
-    read_toml_source,
     with_overrides,
 )
+from ..scenario.reader import TomlSourceError, parse_toml, read_toml_text
 
 SWEEP_KEYS = ("scenario", "generator", "runs_per_point", "seed", "grid", "perturb", "name",
               "description")  # fmt: skip
@@ -116,22 +115,13 @@ def load_sweep(path_or_name: str | Path) -> Sweep:
     """
     text_path = str(path_or_name)
     try:
-        found = read_toml_source(text_path, "sweeps")
-    except FileNotFoundError:
-        raise SweepError(f"{text_path}: no such sweep file") from None
-    if found is None:
-        raise SweepError(f"{text_path!r} is neither a .toml file nor a built-in sweep "
-                         f"({', '.join(builtin_sweeps())})")  # fmt: skip
+        text, _ = read_toml_text(text_path, "sweeps", "sweep")
+    except TomlSourceError as exc:
+        raise SweepError(str(exc)) from None
     try:
-        raw = found[0].decode("utf-8")
-    except UnicodeDecodeError:
-        raise SweepError(f"{text_path}: not UTF-8 text") from None
-    try:
-        data = tomllib.loads(raw)
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepError(f"{text_path}: not valid TOML: {exc}") from None
-    except RecursionError:  # tomllib recurses once per level of nesting
-        raise SweepError(f"{text_path}: not valid TOML: nested too deeply") from None
+        data = parse_toml(text)
+    except TomlSourceError as exc:
+        raise SweepError(f"{text_path}: {exc}") from None
     scenario = data.get("scenario")
     if isinstance(scenario, str) and scenario.endswith(".toml") and Path(text_path).is_file():
         data["scenario"] = str(Path(text_path).resolve().parent / scenario)  # beside the sweep
