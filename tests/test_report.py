@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import ctrsim
-from ctrsim.results.metrics import UNITS
+from ctrsim.results.metric_table import UNITS
 from ctrsim.scenario import with_overrides
 from ctrsim.viz.report import MAX_FRAMES, embed_json, format_metric, frame_indices, write_report
 

@@ -17,8 +17,8 @@ Directives:
     (``ctrsim.cli.main.build_parser``).
 ``ctrsim-metrics``
     the keys of ``metrics.json`` as a real run reports them (a short 2D and a short 3D
-    run), their units from ``ctrsim.results.metrics.UNITS`` and whether they cover every step
-    (``ctrsim.results.metrics.STREAMED``). The meanings are prose kept here; the build fails when
+    run), their units, meanings and whether they cover every step from the metric table
+    (``ctrsim.results.metric_table``); the build fails when
     a key has none, or a meaning names a key no run reports.
 """
 
@@ -353,42 +353,6 @@ class CliReference(_Generated):
 
 # --------------------------------------------------------------------------- metrics
 
-MEANINGS = {
-    "formation_reached": "there is a time ``t_f`` from which, for ``hold_time``, every agent "
-    "is within ``formation_tol * L_g`` of the circle and every side between angular "
-    "neighbours within ``formation_tol * l`` of ``l``, and the slot order is right at the end",
-    "time_to_formation": "that ``t_f`` in seconds, or null",
-    "formation_time_1pct": "the first time from which every side error stays below 1 % of "
-    "``l`` to the end, or null",
-    "slot_order_ok": "the followers end in their slots' order (SPEC R21), checked at the "
-    "last step; ``formation_reached`` requires it",
-    "final_radius_error_max": "the largest absolute radius error at the last step",
-    "final_side_error_max": "the largest absolute side error at the last step",
-    "final_altitude_error_max": "3D only: the largest distance from the plane ``z = z_d`` at "
-    "the last step",
-    "min_interagent_distance": "over the whole run (in space in 3D)",
-    "min_obstacle_clearance": "smallest distance from any agent to any true obstacle cell over "
-    "the run (null without obstacles)",
-    "steps_inside_obstacle": "steps in which some agent was in a true obstacle cell: 0 in "
-    "every valid point-model scenario that validation does not warn about (see "
-    ":doc:`/model/limits`)",
-    "replans": "successful plans, the initial ones included",
-    "no_path_events": "planning attempts that found no path (SPEC R7)",
-    "deadlocks": "``deadlock`` events: phase-1 agents caught in cyclic behaviour (SPEC R8)",
-    "path_length": "distance flown, per agent",
-    "max_turn_rate": "the greatest turn rate, from the headings (SPEC R18b)",
-    "turn_saturation_fraction": "share of agent-steps with a turn rate within 1e-6 of "
-    "``omega_max`` (0 for the point model; null for a fixed-wing whose turn rates are not "
-    "known)",
-    "ground_speed_min": "least ground speed, from each step's displacement over ``dt`` "
-    "(SPEC R18; not yet the vehicle's velocity that SPEC R21b asks for)",
-    "ground_speed_max": "greatest ground speed, likewise (SPEC R18)",
-    "ranks": "per agent, 0 = never entered ``B(p_g, D)``",
-    "sim_time": "simulated seconds",
-    "steps": "Euler steps",
-    "wall_time": "seconds of computing (compiling the kernels on a first run excluded)",
-}
-
 
 def _metric_keys() -> list[str]:
     """The keys of metrics() of a short 2D run and of a short 3D run, in their order."""
@@ -413,16 +377,16 @@ class MetricsTable(_Generated):
     """The ``ctrsim-metrics`` directive."""
 
     def lines(self) -> list[str]:
-        from ctrsim.results.metrics import STREAMED, UNITS
+        from ctrsim.results.metric_table import BY_NAME, METRICS
 
         keys = _metric_keys()
-        missing = [k for k in keys if k not in MEANINGS]
-        stale = [k for k in MEANINGS if k not in keys]
+        missing = [k for k in keys if k not in BY_NAME]
+        stale = [m.name for m in METRICS if m.name not in keys]
         if missing or stale:
-            raise self.error(f"metrics without a meaning: {missing}; meanings of no metric: "
-                             f"{stale} (docs/_ext/ctrsim_docs.py, MEANINGS)")  # fmt: skip
-        rows = [[_literal(k), _escape(UNITS.get(k, "")), "yes" if k in STREAMED else "",
-                 _spec_links(MEANINGS[k])] for k in keys]  # fmt: skip
+            raise self.error(f"metrics of no table row: {missing}; rows of no metric: "
+                             f"{stale} (ctrsim/results/metric_table.py)")  # fmt: skip
+        rows = [[_literal(k), _escape(BY_NAME[k].unit), "yes" if BY_NAME[k].streamed else "",
+                 _spec_links(BY_NAME[k].doc)] for k in keys]  # fmt: skip
         return _rst_table(["metric", "unit", "every step", "meaning"], rows, "22 8 8 62")
 
 

@@ -234,20 +234,6 @@ class Tally:
         }
 
 
-UNITS = {  # of each figure of metrics(), as tables show them ("" for counts and flags)
-    "time_to_formation": "s", "formation_time_1pct": "s", "final_radius_error_max": "m",
-    "final_side_error_max": "m", "min_interagent_distance": "m",
-    "min_obstacle_clearance": "m", "steps_inside_obstacle": "steps",
-    "path_length": "m", "max_turn_rate": "rad/s", "ground_speed_min": "m/s",
-    "ground_speed_max": "m/s", "sim_time": "s", "wall_time": "s",
-    "final_altitude_error_max": "m",
-}  # fmt: skip
-STREAMED = ("time_to_formation", "formation_time_1pct", "min_interagent_distance",
-            "min_obstacle_clearance", "steps_inside_obstacle", "path_length", "steps",
-            "max_turn_rate", "turn_saturation_fraction", "ground_speed_min",
-            "ground_speed_max")  # fmt: skip
-
-
 def _pairwise_min(positions: np.ndarray) -> float:
     """Smallest distance between two agents over these steps (in 3D, in space; hypot, so
     that an altitude of 1e300 m gives its distance, not an overflow)."""

@@ -71,8 +71,8 @@ class Result:
         Not saved: the wall time of a fresh compiled run split into ``"steps"`` (the
         compiled step) and ``"planning"`` (fresh plans, made from Python), in s.
     streamed : dict or None
-        With ``record_every > 1``, the figures of ``ctrsim.results.metrics.STREAMED`` over every
-        step (:meth:`metrics` uses them).
+        With ``record_every > 1``, the streamed figures of
+        ``ctrsim.results.metric_table`` over every step (:meth:`metrics` uses them).
     heading : numpy.ndarray or None, shape (T, n)
         The air heading flown from each recorded step (rad, counter-clockwise from +x,
         SPEC R16).

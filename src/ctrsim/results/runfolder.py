@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import RunFolderError, ScenarioError
 from ..scenario import Scenario, loads_scenario
 from ..values import is_finite_number
-from .metrics import STREAMED
+from .metric_table import STREAMED
 from .trajectory import COLUMNS, REQUIRED
 
 FILES = ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json")
@@ -95,7 +95,7 @@ def _events(folder: Path) -> list[dict[str, Any]]:
 
 def _metrics(folder: Path, s: Scenario) -> dict[str, Any]:
     """wall_time (s), and with sim.record_every > 1 the figures over every step that the
-    recorded steps cannot give again (metrics.STREAMED), from metrics.json."""
+    recorded steps cannot give again (metric_table.STREAMED), from metrics.json."""
     path = folder / "metrics.json"
     try:
         metrics = json.loads(path.read_text(encoding="utf-8"))

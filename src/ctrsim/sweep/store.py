@@ -8,15 +8,10 @@ import sqlite3
 from pathlib import Path
 from typing import Any
 
+from ..results.metric_table import STORED
 from .spec import Sweep, SweepError
 
-METRIC_COLUMNS = (
-    "formation_reached", "time_to_formation", "final_radius_error_max", "final_side_error_max",
-    "min_interagent_distance", "min_obstacle_clearance", "steps_inside_obstacle", "replans",
-    "no_path_events", "deadlocks", "path_length", "ranks", "sim_time", "steps", "wall_time",
-    "final_altitude_error_max", "formation_time_1pct", "slot_order_ok", "max_turn_rate",
-    "turn_saturation_fraction", "ground_speed_min", "ground_speed_max",
-)  # fmt: skip
+METRIC_COLUMNS = STORED  # the metric table's stored figures (ctrsim.results.metric_table)
 
 
 def _quote(name: str) -> str:

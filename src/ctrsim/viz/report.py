@@ -175,8 +175,8 @@ def format_metric(value: Any) -> str:
 
 
 def _metrics_table(metrics: dict[str, Any]) -> str:
-    """The rows of the metrics table as HTML: name, value, unit (ctrsim.results.metrics.UNITS)."""
-    from ..results.metrics import UNITS
+    """The rows of the metrics table as HTML: name, value, unit (ctrsim.results.metric_table)."""
+    from ..results.metric_table import UNITS
 
     return "\n".join(
         f'<tr data-key="{html.escape(key)}"><th>{html.escape(key)}</th>'

@@ -1,0 +1,76 @@
+"""The one table of a run's metrics (metrics.json, SPEC section 6): each figure's name,
+unit, meaning, whether it is streamed (counted over every step, so kept in metrics.json
+for a run recorded every k > 1 steps), and whether a sweep stores it as a column. The
+units of tables and reports, the run folder's streamed figures, the sweep database's
+columns and the docs' metrics reference all come from it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One figure of metrics(): name, unit ("" for counts and flags), meaning, streamed,
+    stored (a column of results.sqlite), and whether only a 3D run has it."""
+
+    name: str
+    unit: str
+    doc: str
+    streamed: bool = False
+    stored: bool = True
+    only_3d: bool = False
+
+
+METRICS = (
+    Metric("formation_reached", "", "there is a time ``t_f`` from which, for ``hold_time``, "
+           "every agent is within ``formation_tol * L_g`` of the circle and every side "
+           "between angular neighbours within ``formation_tol * l`` of ``l``, and the slot "
+           "order is right at the end"),
+    Metric("time_to_formation", "s", "that ``t_f`` in seconds, or null", streamed=True),
+    Metric("formation_time_1pct", "s", "the first time from which every side error stays "
+           "below 1 % of ``l`` to the end, or null", streamed=True),
+    Metric("slot_order_ok", "", "the followers end in their slots' order (SPEC R21), "
+           "checked at the last step; ``formation_reached`` requires it"),
+    Metric("final_radius_error_max", "m", "the largest absolute radius error at the last "
+           "step"),
+    Metric("final_side_error_max", "m", "the largest absolute side error at the last step"),
+    Metric("min_interagent_distance", "m", "over the whole run (in space in 3D)",
+           streamed=True),
+    Metric("min_obstacle_clearance", "m", "smallest distance from any agent to any true "
+           "obstacle cell over the run (null without obstacles)", streamed=True),
+    Metric("steps_inside_obstacle", "steps", "steps in which some agent was in a true "
+           "obstacle cell: 0 in every valid point-model scenario that validation does not "
+           "warn about (see :doc:`/model/limits`)", streamed=True),
+    Metric("replans", "", "successful plans, the initial ones included"),
+    Metric("no_path_events", "", "planning attempts that found no path (SPEC R7)"),
+    Metric("deadlocks", "", "``deadlock`` events: phase-1 agents caught in cyclic behaviour "
+           "(SPEC R8)"),
+    Metric("path_length", "m", "distance flown, per agent", streamed=True),
+    Metric("max_turn_rate", "rad/s", "the greatest turn rate, from the headings (SPEC "
+           "R18b)", streamed=True),
+    Metric("turn_saturation_fraction", "", "share of agent-steps with a turn rate within "
+           "1e-6 of ``omega_max`` (0 for a vehicle that turns at once; null for one whose "
+           "turn rates are not known)", streamed=True),
+    Metric("ground_speed_min", "m/s", "least ground speed, from each step's displacement "
+           "over ``dt`` (SPEC R18; not yet the vehicle's velocity that SPEC R21b asks for)",
+           streamed=True),
+    Metric("ground_speed_max", "m/s", "greatest ground speed, likewise (SPEC R18)",
+           streamed=True),
+    Metric("ranks", "", "per agent, 0 = never entered ``B(p_g, D)``"),
+    Metric("sim_time", "s", "simulated seconds"),
+    Metric("steps", "", "Euler steps", streamed=True),
+    Metric("wall_time", "s", "seconds of computing (compiling the kernels on a first run "
+           "excluded)"),
+    Metric("final_altitude_error_max", "m", "3D only: the largest distance from the plane "
+           "``z = z_d`` at the last step", only_3d=True),
+)  # fmt: skip
+BY_NAME = {m.name: m for m in METRICS}
+UNITS = {m.name: m.unit for m in METRICS if m.unit}  # as tables show them
+STREAMED = tuple(m.name for m in METRICS if m.streamed)
+STORED = tuple(m.name for m in METRICS if m.stored)  # the sweep database's metric columns
+
+
+def names(dim: int) -> tuple[str, ...]:
+    """The names of metrics() of a run in dim dimensions (2 or 3), in their order."""
+    return tuple(m.name for m in METRICS if dim == 3 or not m.only_3d)
