@@ -28,7 +28,7 @@ import ctrsim
 from ctrsim.scenario import with_overrides
 
 HERE = Path(__file__).resolve().parent
-FIG1 = HERE.parent.parent / "shared" / "bench" / "bench-fig1.toml"
+FIG1 = HERE / "bench-fig1.toml"  # the project's copy of the benchmark scenario
 
 # times argv[3] runs of scenario argv[1] with overrides argv[2] (JSON), after one untimed;
 # prints the fastest (the machine's noise only ever adds time)
@@ -38,11 +38,15 @@ import ctrsim
 from ctrsim.scenario import with_overrides
 s = with_overrides(ctrsim.load_scenario(sys.argv[1]), json.loads(sys.argv[2]))
 fresh = [0]  # plans made by A* (the others came from the plan memo)
-replan = ctrsim.engine.run.Run._replan
+try:
+    from ctrsim.engine.run import Run
+except ImportError:  # a baseline tree from before the engine package
+    from ctrsim.sim import Run
+replan = Run._replan
 def counted(run, i):
     fresh[0] += 1
     replan(run, i)
-ctrsim.engine.run.Run._replan = counted
+Run._replan = counted
 ctrsim.simulate(s)
 walls = []
 fresh[0] = 0

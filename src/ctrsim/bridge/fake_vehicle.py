@@ -25,7 +25,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -35,37 +34,11 @@ from ..geo.frames import geodetic, ned
 from ..scenario import Scenario, dump_toml, with_overrides
 from ..values import not_positive
 from .mavlink import MAV_FRAME_LOCAL_NED, mavutil
+from .options import FakeOptions
 
 __all__ = ["FakeOptions", "FakeVehicle", "Fleet", "free_udp_ports"]
 
 USES_VELOCITY = 0b111000  # type_mask bits that would ignore vx, vy, vz
-
-
-@dataclass(frozen=True)
-class FakeOptions:
-    """How a fake vehicle flies and reports.
-
-    Attributes
-    ----------
-    rate : float
-        Physics steps and position messages per second (Hz, vehicle time).
-    speedup : float
-        The vehicle's clock runs this many times faster than the wall clock.
-    system_id : int
-        Its MAVLink system id.
-    setpoint_timeout : float
-        How long (s) a setpoint is obeyed; after that it holds (hovers, or circles at
-        its tightest turn).
-    global_position : bool
-        Send ``GLOBAL_POSITION_INT`` as well (through ``world.geo_origin``; the ``geo``
-        extra).
-    """
-
-    rate: float = 25.0
-    speedup: float = 1.0
-    system_id: int = 1
-    setpoint_timeout: float = 0.5
-    global_position: bool = False
 
 
 class FakeVehicle:

@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
 from types import ModuleType
 from typing import Any
 
@@ -31,7 +30,7 @@ from ..geo.frames import local, ned
 from ..results.metrics import formation_ok, held_rows
 from ..results.result import Event, Result
 from ..scenario import Scenario, with_overrides
-from ..values import not_positive
+from .options import POSITIONS, FlightOptions
 
 __all__ = ["MAV_FRAME_LOCAL_NED", "VELOCITY_ONLY", "FlightOptions", "fly", "mavutil"]
 
@@ -40,8 +39,6 @@ MAV_FRAME_LOCAL_NED = 1  # SET_POSITION_TARGET_LOCAL_NED.coordinate_frame (SPEC 
 # yaw rate (2048); use vx, vy, vz
 VELOCITY_ONLY = 3527
 BRIDGE_SYSTEM, BRIDGE_COMPONENT = 255, 191  # a ground station's id; MAV_COMP_ID_ONBOARD_COMPUTER
-POSITIONS = {"local": "LOCAL_POSITION_NED", "global": "GLOBAL_POSITION_INT"}
-MODES = ("OFFBOARD", "GUIDED")  # PX4's offboard mode, ArduPilot's
 MODE_AFTER = 1.0  # s (vehicle time) of setpoints before the mode is asked: PX4 refuses
 # OFFBOARD without a setpoint stream
 HEARTBEAT_PERIOD = 1.0  # s (vehicle time)
@@ -50,39 +47,6 @@ HEARTBEAT_PERIOD = 1.0  # s (vehicle time)
 def mavutil() -> ModuleType:
     """pymavlink's mavutil, or the install hint."""
     return require("pymavlink.mavutil", "mavlink", "the MAVLink bridge")
-
-
-@dataclass(frozen=True)
-class FlightOptions:
-    """How the bridge flies: setpoints at rate Hz and vehicles lost after timeout s
-    (both in vehicle time), vehicle clocks speedup times the wall clock's (a fake vehicle
-    or a SITL run faster than real time), positions from LOCAL_POSITION_NED ("local",
-    its NED origin at the scenario's origin) or GLOBAL_POSITION_INT ("global", through
-    world.geo_origin), arming and a mode change only when asked, up to wait s (wall) for
-    every vehicle's first position, and an end once the formation has held for
-    hold_time when until_formed."""
-
-    rate: float = 10.0
-    timeout: float = 1.0
-    speedup: float = 1.0
-    position: str = "local"
-    arm: bool = False
-    mode: str | None = None
-    wait: float = 30.0
-    until_formed: bool = False
-
-    def problems(self) -> list[str]:
-        """What is wrong with these options, each naming the option and its bound."""
-        p = not_positive((("rate", self.rate), ("timeout", self.timeout),
-                          ("speedup", self.speedup), ("wait", self.wait)))  # fmt: skip
-        if not p and self.timeout < 1.0 / self.rate:
-            p.append(f"--timeout = {self.timeout:g} s must be at least one setpoint period "
-                     f"(1 / --rate = {1.0 / self.rate:g} s)")  # fmt: skip
-        if self.position not in POSITIONS:
-            p.append(f"--position = {self.position!r} must be one of {', '.join(POSITIONS)}")
-        if self.mode is not None and self.mode not in MODES:
-            p.append(f"--mode = {self.mode!r} must be OFFBOARD (PX4) or GUIDED (ArduPilot)")
-        return p
 
 
 class Link:

@@ -4,6 +4,7 @@ tools, QGroundControl plans."""
 from __future__ import annotations
 
 import argparse
+import inspect
 from collections.abc import Callable
 from pathlib import Path
 
@@ -60,9 +61,14 @@ def add_export_command(sub, command: Callable, run_dir: Callable) -> None:
     run_dir(exp)
     exp.add_argument("--geojson", metavar="FILE", help="the .geojson file to write")
     exp.add_argument("--qgc", metavar="DIR", help="write DIR/agent-<i>.plan (QGroundControl)")
-    exp.add_argument("--tolerance", type=float, default=0.5, metavar="M",
-                     help="--qgc: waypoints keep the path within M m (default 0.5)")  # fmt: skip
-    exp.add_argument("--altitude", type=float, default=30.0, metavar="M",
-                     help="--qgc: a 2D run's altitude above home (default 30 m)")  # fmt: skip
+    from ..geo.qgc import write_plans
+
+    plans = inspect.signature(write_plans).parameters  # the API's defaults are the CLI's
+    exp.add_argument("--tolerance", type=float, default=plans["tolerance"].default,
+                     metavar="M", help="--qgc: waypoints keep the path within M m (default "
+                     "%(default)g)")  # fmt: skip
+    exp.add_argument("--altitude", type=float, default=plans["altitude"].default,
+                     metavar="M", help="--qgc: a 2D run's altitude above home (default "
+                     "%(default)g m)")  # fmt: skip
     exp.add_argument("--origin", type=_origin, metavar="LAT,LON,ALT",
                      help="the ENU origin on the Earth (default: world.geo_origin)")  # fmt: skip

@@ -4,9 +4,18 @@ small MAVLink vehicle to fly it against (the mavlink extra)."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
+
+from ..bridge.options import MODES, POSITIONS, FakeOptions, FlightOptions
+
+
+def _default(options: type, name: str) -> Any:
+    """The default of a field of an option dataclass: the command line's is the API's."""
+    return next(f.default for f in dataclasses.fields(options) if f.name == name)
 
 
 def _vehicle(text: str) -> tuple[int, str]:
@@ -21,7 +30,7 @@ def _vehicle(text: str) -> tuple[int, str]:
 
 def cmd_fly(args: argparse.Namespace) -> int:
     """ctrsim fly: fly a scenario with MAVLink vehicles and write the run folder."""
-    from ..bridge.mavlink import FlightOptions, mavutil
+    from ..bridge.mavlink import mavutil
     from ..scenario import load_scenario, with_overrides
     from ..terminal import folder_name, parse_set
     from .output import EXIT_FAILED, EXIT_INTERRUPTED, writable, write_run
@@ -77,7 +86,7 @@ def _fly(scenario, vehicles: dict[int, str], options, fake_vehicles: bool):
 
 def cmd_fake_vehicle(args: argparse.Namespace) -> int:
     """ctrsim fake-vehicle: one agent of a scenario as a MAVLink vehicle."""
-    from ..bridge.fake_vehicle import FakeOptions, FakeVehicle
+    from ..bridge.fake_vehicle import FakeVehicle
     from ..scenario import load_scenario
 
     options = FakeOptions(rate=args.rate, speedup=args.speedup, system_id=args.system_id,
@@ -110,17 +119,21 @@ def _add_fly(sub, command: Callable) -> None:
                      help="agent I's vehicle, a pymavlink connection string "
                      "(udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT, /dev/ttyACM0); "
                      "one per agent")  # fmt: skip
-    fly.add_argument("--rate", type=float, default=10.0, metavar="HZ",
-                     help="setpoints per second of vehicle time, the controller's step "
-                     "sim.dt = 1 / HZ (default 10; PX4 offboard needs more than 2)")  # fmt: skip
-    fly.add_argument("--timeout", type=float, default=1.0, metavar="S",
-                     help="a vehicle silent for more than S s is lost (default 1)")  # fmt: skip
-    fly.add_argument("--speedup", type=float, default=1.0, metavar="K",
-                     help="the vehicles' clocks run K times faster than real time (fake "
-                     "vehicles with --speedup K, a SITL's speed factor; default 1)")  # fmt: skip
+    fly.add_argument("--rate", type=float, default=_default(FlightOptions, "rate"),
+                     metavar="HZ", help="setpoints per second of vehicle time, the "
+                     "controller's step sim.dt = 1 / HZ (default %(default)g; PX4 offboard "
+                     "needs more than 2)")  # fmt: skip
+    fly.add_argument("--timeout", type=float, default=_default(FlightOptions, "timeout"),
+                     metavar="S", help="a vehicle silent for more than S s is lost (default "
+                     "%(default)g)")  # fmt: skip
+    fly.add_argument("--speedup", type=float, default=_default(FlightOptions, "speedup"),
+                     metavar="K", help="the vehicles' clocks run K times faster than real "
+                     "time (fake vehicles with --speedup K, a SITL's speed factor; default "
+                     "%(default)g)")  # fmt: skip
     _add_autopilot_options(fly)
-    fly.add_argument("--wait", type=float, default=30.0, metavar="S",
-                     help="wait up to S s (wall) for every vehicle's first position")  # fmt: skip
+    fly.add_argument("--wait", type=float, default=_default(FlightOptions, "wait"),
+                     metavar="S", help="wait up to S s (wall) for every vehicle's first "
+                     "position (default %(default)g)")  # fmt: skip
     fly.add_argument("--until-formed", action="store_true",
                      help="end once the formation has held for sim.hold_time")  # fmt: skip
     fly.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
@@ -131,12 +144,13 @@ def _add_fly(sub, command: Callable) -> None:
 
 def _add_autopilot_options(fly: argparse.ArgumentParser) -> None:
     """ctrsim fly's options on what the autopilots report and are asked to do."""
-    fly.add_argument("--position", choices=("local", "global"), default="local",
+    fly.add_argument("--position", choices=tuple(POSITIONS),
+                     default=_default(FlightOptions, "position"),
                      help="LOCAL_POSITION_NED, its origin at the scenario's origin (default), "
                      "or GLOBAL_POSITION_INT through world.geo_origin")  # fmt: skip
     fly.add_argument("--arm", action="store_true",
                      help="arm each vehicle once setpoints have streamed for 1 s")  # fmt: skip
-    fly.add_argument("--mode", choices=("OFFBOARD", "GUIDED"),
+    fly.add_argument("--mode", choices=MODES, default=_default(FlightOptions, "mode"),
                      help="ask each vehicle for this mode (PX4: OFFBOARD, ArduPilot: GUIDED) "
                      "once setpoints have streamed for 1 s")  # fmt: skip
 
@@ -149,9 +163,10 @@ def add_fly_commands(sub, command: Callable) -> None:
         "fake-vehicle", help="one agent of a scenario as a MAVLink vehicle (tests, demos)",
         description="Fly agent I of SCENARIO from its start as a MAVLink vehicle: HEARTBEAT "
         "(PX4), LOCAL_POSITION_NED (its NED origin at the scenario's origin) each step, "
-        "velocity setpoints obeyed with the vehicle model of SPEC section 8, K times faster "
-        "than real time. Without setpoints it hovers (point) or circles (fixed-wing). Runs "
-        'until Ctrl-C or --duration. Needs pip install "ctrsim[mavlink]".',
+        "velocity setpoints obeyed with the scenario's vehicle model (SPEC section 8, the "
+        "simulator's kernel), K times faster than real time. On a stale setpoint it flies "
+        "on with the last one (a fixed-wing circles at its tightest turn). Runs until "
+        'Ctrl-C or --duration. Needs pip install "ctrsim[mavlink]".',
     )  # fmt: skip
     fake.add_argument("scenario", metavar="SCENARIO", help="built-in name or path to a .toml file")
     fake.add_argument("--agent", type=int, default=0, metavar="I", help="the agent (default 0)")
@@ -163,23 +178,14 @@ def add_fly_commands(sub, command: Callable) -> None:
     )
     fake.add_argument("--model", metavar="MODEL", help="a vehicle model, as vehicle.model "
                       "takes it (default: the scenario's)")  # fmt: skip
-    fake.add_argument(
-        "--speedup",
-        type=float,
-        default=1.0,
-        metavar="K",
-        help="run K times faster than real time (default 1)",
-    )
-    fake.add_argument(
-        "--rate",
-        type=float,
-        default=25.0,
-        metavar="HZ",
-        help="physics steps and position messages per second of vehicle time",
-    )
-    fake.add_argument(
-        "--system-id", type=int, default=1, metavar="N", help="its MAVLink system id (default 1)"
-    )
+    fake.add_argument("--speedup", type=float, default=_default(FakeOptions, "speedup"),
+                      metavar="K", help="run K times faster than real time (default "
+                      "%(default)g)")  # fmt: skip
+    fake.add_argument("--rate", type=float, default=_default(FakeOptions, "rate"),
+                      metavar="HZ", help="physics steps and position messages per second of "
+                      "vehicle time (default %(default)g)")  # fmt: skip
+    fake.add_argument("--system-id", type=int, default=_default(FakeOptions, "system_id"),
+                      metavar="N", help="its MAVLink system id (default %(default)s)")  # fmt: skip
     fake.add_argument(
         "--global",
         dest="global_position",

@@ -1,0 +1,73 @@
+"""The options of the MAVLink bridge and of the fake vehicle, without pymavlink or numba:
+the command line takes its defaults and choices from these dataclasses."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..values import not_positive
+
+__all__ = ["MODES", "POSITIONS", "FakeOptions", "FlightOptions"]
+
+POSITIONS = {"local": "LOCAL_POSITION_NED", "global": "GLOBAL_POSITION_INT"}
+MODES = ("OFFBOARD", "GUIDED")  # PX4's offboard mode, ArduPilot's
+
+
+@dataclass(frozen=True)
+class FlightOptions:
+    """How the bridge flies: setpoints at rate Hz and vehicles lost after timeout s
+    (both in vehicle time), vehicle clocks speedup times the wall clock's (a fake vehicle
+    or a SITL run faster than real time), positions from LOCAL_POSITION_NED ("local",
+    its NED origin at the scenario's origin) or GLOBAL_POSITION_INT ("global", through
+    world.geo_origin), arming and a mode change only when asked, up to wait s (wall) for
+    every vehicle's first position, and an end once the formation has held for
+    hold_time when until_formed."""
+
+    rate: float = 10.0
+    timeout: float = 1.0
+    speedup: float = 1.0
+    position: str = "local"
+    arm: bool = False
+    mode: str | None = None
+    wait: float = 30.0
+    until_formed: bool = False
+
+    def problems(self) -> list[str]:
+        """What is wrong with these options, each naming the option and its bound."""
+        p = not_positive((("rate", self.rate), ("timeout", self.timeout),
+                          ("speedup", self.speedup), ("wait", self.wait)))  # fmt: skip
+        if not p and self.timeout < 1.0 / self.rate:
+            p.append(f"--timeout = {self.timeout:g} s must be at least one setpoint period "
+                     f"(1 / --rate = {1.0 / self.rate:g} s)")  # fmt: skip
+        if self.position not in POSITIONS:
+            p.append(f"--position = {self.position!r} must be one of {', '.join(POSITIONS)}")
+        if self.mode is not None and self.mode not in MODES:
+            p.append(f"--mode = {self.mode!r} must be OFFBOARD (PX4) or GUIDED (ArduPilot)")
+        return p
+
+
+@dataclass(frozen=True)
+class FakeOptions:
+    """How a fake vehicle flies and reports.
+
+    Attributes
+    ----------
+    rate : float
+        Physics steps and position messages per second (Hz, vehicle time).
+    speedup : float
+        The vehicle's clock runs this many times faster than the wall clock.
+    system_id : int
+        Its MAVLink system id.
+    setpoint_timeout : float
+        How long (s) a setpoint is obeyed; after that a constant-speed vehicle flies on
+        with its last command, a forward-only one circles at its tightest turn.
+    global_position : bool
+        Send ``GLOBAL_POSITION_INT`` as well (through ``world.geo_origin``; the ``geo``
+        extra).
+    """
+
+    rate: float = 25.0
+    speedup: float = 1.0
+    system_id: int = 1
+    setpoint_timeout: float = 0.5
+    global_position: bool = False
