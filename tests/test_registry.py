@@ -160,3 +160,56 @@ def test_the_name_finder_finds_a_comparison(tmp_path) -> None:
     planted = tmp_path / "planted.py"
     planted.write_text('def f(s):\n    return s.vehicle.model == "fixed-wing"\n')
     assert _slot_name_comparisons(planted) == ["planted.py:2 'fixed-wing'"]
+
+
+def test_replacing_a_slot_name_takes_its_modules_defaults() -> None:
+    """dataclasses.replace of formation.law or vehicle.model: the new module's defaults
+    (the old module's keys were at theirs); keys set for the old one are a TypeError."""
+    s = ctrsim.load_scenario("paper-fig1")
+    locked = dataclasses.replace(s, formation=dataclasses.replace(s.formation, law="phase-lock"))
+    assert locked.validate().formation.params == registry.module("law", "phase-lock").Params()
+    assert ctrsim.loads_scenario(locked.to_toml()) == locked
+    tuned = with_overrides(ctrsim.load_scenario("phase-lock-fig1"), {"formation.phase_gain": 3.0})
+    with pytest.raises(TypeError, match="are not the keys of the law 'paper'"):
+        dataclasses.replace(tuned.formation, law="paper")
+
+
+def test_a_scenario_built_with_an_unknown_name_is_a_scenario_error() -> None:
+    from ctrsim.scenario import Vehicle
+
+    s = ctrsim.load_scenario("paper-fig1")
+    with pytest.raises(ctrsim.ScenarioError, match=r"vehicle.model = 'quad' must be one of"):
+        dataclasses.replace(s, vehicle=Vehicle(model="quad")).validate()
+
+
+def test_an_unreadable_law_does_not_disown_its_keys() -> None:
+    """A misspelt law is the one problem: its keys are not called another law's."""
+    text = (
+        ctrsim.load_scenario("phase-lock-fig1")
+        .to_toml()
+        .replace('law = "phase-lock"', 'law = "phase_lock"\nphase_gain = 5.0')
+    )
+    with pytest.raises(ctrsim.ScenarioError) as err:
+        ctrsim.loads_scenario(text)
+    assert [p for p in err.value.problems if "formation" in p] == [
+        "formation.law = 'phase_lock' must be one of 'paper', 'phase-lock'"
+    ]
+
+
+def test_fake_vehicle_model_names_the_choices() -> None:
+    from ctrsim.bridge.fake_vehicle import FakeVehicle
+
+    with pytest.raises(ValueError, match=r"--model = 'quad' must be one of 'point', 'fixed"):
+        FakeVehicle(ctrsim.load_scenario("paper-fig1"), 0, "udpout:127.0.0.1:9", "quad")
+
+
+def test_many_cells_at_once_follow_the_one_rule() -> None:
+    from ctrsim.scenario.world import cell_index, cell_indices
+
+    rng = np.random.default_rng(5)
+    points = rng.uniform(-3.0, 3.0, (500, 2)) * [1.0, 1.0]
+    points[:50] = np.round(points[:50] / 0.25) * 0.25  # on cell edges
+    i, j = cell_indices(points, -0.5, 0.25, 0.25)
+    assert [(int(a), int(b)) for a, b in zip(i, j, strict=True)] == [
+        cell_index(float(x), float(y), -0.5, 0.25, 0.25) for x, y in points
+    ]

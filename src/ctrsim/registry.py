@@ -4,7 +4,7 @@ A slot module defines
 
 - ``NAME`` (str): the name the scenario takes (``formation.law``, ``vehicle.model``);
 - ``Params``: a frozen dataclass of its own keys in that table, each field's metadata
-  made by ``ctrsim.scenario.reader.param`` (kind, unit, doc); the scenario schema, its
+  made by ``ctrsim.values.param`` (kind, unit, doc); the scenario schema, its
   defaults, the type checks and the docs' key tables come from it;
 - ``check(scenario) -> list[str]``: its bounds and cross-checks, as problem texts;
 - ``CAPABILITIES`` (a frozenset of str): what callers may ask of it (``CAPABILITIES``
@@ -60,7 +60,7 @@ SLOTS = {"law": LAWS, "vehicle": VEHICLES, "target": TARGETS, "link": LINKS}  # 
 
 
 def names(slot: str) -> tuple[str, ...]:
-    """The NAMEs of a slot kind's modules ("law" or "vehicle"), in registry order."""
+    """The NAMEs of a slot kind's modules (a key of SLOTS), in registry order."""
     return tuple(m.NAME for m in SLOTS[slot])
 
 

@@ -31,6 +31,7 @@ import numpy as np
 
 from ..engine.state import params_of
 from ..geo.frames import geodetic, ned
+from ..registry import names
 from ..scenario import Scenario, dump_toml, with_overrides
 from ..values import not_positive
 from .mavlink import MAV_FRAME_LOCAL_NED, mavutil
@@ -64,7 +65,10 @@ class FakeVehicle:
                  model: str | None = None, options: FakeOptions | None = None) -> None:  # fmt: skip
         s = scenario
         if model is not None and model != s.vehicle.model:
-            s = with_overrides(s, {"vehicle.model": model})
+            if model not in names("vehicle"):
+                known = ", ".join(map(repr, names("vehicle")))
+                raise ValueError(f"--model = {model!r} must be one of {known}")
+            s = with_overrides(s, {"vehicle": {"model": model}})  # the other model's keys go
         if not 0 <= agent < s.n_agents:
             raise ValueError(f"--agent = {agent}: {s.name} has agents 0 .. {s.n_agents - 1}")
         self.s, self.agent = s, agent

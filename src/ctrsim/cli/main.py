@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import os
 import shutil
 import sys
@@ -217,7 +218,11 @@ def _add_run_folder_commands(sub) -> None:
     anim.add_argument(
         "--out", metavar="FILE", help="output .gif or .mp4 (default RUN_DIR/animation.gif)"
     )
-    anim.add_argument("--fps", type=float, default=15.0, help="frames per second (default 15)")
+    from ..viz import animate as animation  # numba-free: the API's defaults are the CLI's
+
+    fps = inspect.signature(animation.animate).parameters["fps"].default
+    anim.add_argument("--fps", type=float, default=fps, help="frames per second (default "
+                      "%(default)g)")  # fmt: skip
     anim.add_argument(
         "--agent",
         type=int,
@@ -230,7 +235,8 @@ def _add_run_folder_commands(sub) -> None:
         "--speed",
         type=float,
         metavar="X",
-        help="simulated seconds per second of animation (default: the run in 20 s)",
+        help="simulated seconds per second of animation (default: the run in "
+        f"{animation.DEFAULT_SECONDS:g} s)",
     )
     plot = _command(
         sub, cmd_plot,

@@ -21,7 +21,7 @@ import numpy as np
 from ..control.phases import PHASE_TRANSIT
 from ..registry import index, kernel_fields
 from ..results.trajectory import COLUMNS, ring_rows
-from ..scenario import Scenario
+from ..scenario import DEADLOCK_MODES, Scenario
 from ..scenario.world import obstacle_grid
 from .arrays import lazy_zeros
 from .deadlock import MAX_GROWTH
@@ -235,7 +235,7 @@ def params_of(s: Scenario) -> Params:
         climb=float(a.climb_speed) if three else 0.0, switch_radius=float(s.switch_radius),
         r_d2=float(a.detection_radius * a.detection_radius),
         on_conflict=sim.replan == "on-conflict",
-        deadlock=("off", "detect", "resolve").index(sim.deadlock), window=int(window),
+        deadlock=DEADLOCK_MODES.index(sim.deadlock), window=int(window),
         threshold=float(threshold), law=index("law", f.law),
         model=index("vehicle", s.vehicle.model), target_motion=index("target", s.target_slot.NAME),
         link=index("link", s.link_slot.NAME),

@@ -202,7 +202,7 @@ def replan_reason(attempted, on_conflict, had_plan):
 @njit(cache=True, no_cfunc_wrapper=True)
 def install_plan(i, targets, cells, escape_cells, wps, wcell, n_wps, leg, escape, n_escape):
     """Agent i flies a plan from its first leg (law (9) heads for W_2, SPEC R5): its
-    waypoints targets (m, 2, m) in cells (m, 2) and its R4b escape prefix escape_cells
+    waypoints targets (m, 2), in m, in cells (m, 2) and its R4b escape prefix escape_cells
     (e, 2), into the rows i of a state.Plans' arrays (room for them is the caller's)."""
     m, e = targets.shape[0], escape_cells.shape[0]
     for r in range(m):

@@ -104,7 +104,7 @@ def run_geojson(result: Result, origin: tuple[float, float, float] | None = None
     Examples
     --------
     >>> import ctrsim
-    >>> from ctrsim.geo import run_geojson
+    >>> from ctrsim.geo.geojson import run_geojson
     >>> from ctrsim.scenario import with_overrides
     >>> s = with_overrides(ctrsim.load_scenario("paper-fig1"),
     ...                    {"world.geo_origin": [47.397, 8.546, 488.0], "sim.t_max": 20.0})

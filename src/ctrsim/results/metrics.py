@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..scenario.world import obstacle_grid
+from ..scenario.world import cell_indices, obstacle_grid
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -262,10 +262,7 @@ def _obstacle_clearance(scenario: Scenario, positions: np.ndarray) -> float:
 def in_obstacle(scenario: Scenario, grid: np.ndarray, positions: np.ndarray) -> np.ndarray:
     """Is each position (..., dim, m) in a true obstacle cell of grid (world.obstacle_grid):
     a bool array of shape positions.shape[:-1]."""
-    res = scenario.world.resolution
-    x0, y0 = scenario.world.origin
-    i = np.floor((positions[..., 0] - x0) / res).astype(np.int64)
-    j = np.floor((positions[..., 1] - y0) / res).astype(np.int64)
+    i, j = cell_indices(positions, *scenario.world.origin, scenario.world.resolution)
     inside = (i >= 0) & (i < grid.shape[0]) & (j >= 0) & (j < grid.shape[1])
     hit = np.zeros(i.shape, bool)
     hit[inside] = grid[i[inside], j[inside]] == 1

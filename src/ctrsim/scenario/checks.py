@@ -30,7 +30,9 @@ def _on_grid(value: float, res: float) -> bool:
 
 def _check_bounds(s: Scenario) -> list[str]:
     """Every semantic bound of SPEC section 6 (types are already checked)."""
-    p: list[str] = []
+    p = _slot_problems(s)
+    if p:  # a table naming no module (built without the reader): its checks are moot
+        return p
     w, f, a, sim = s.world, s.formation, s.agents, s.sim
     res = w.resolution
     positive = [
@@ -68,6 +70,19 @@ def _check_bounds(s: Scenario) -> list[str]:
     _check_agents(s, p)
     if s.n_agents >= 2 and not bad & {"agents.rho", "formation.radius", "formation.eps_a"}:
         _check_placement(s, p, grid_ok)
+    return p
+
+
+def _slot_problems(s: Scenario) -> list[str]:
+    """formation.law and vehicle.model name modules of the registry."""
+    from ..registry import names  # numba: only once a scenario is checked
+
+    p = []
+    for key, slot, name in (("formation.law", "law", s.formation.law),
+                            ("vehicle.model", "vehicle", s.vehicle.model)):  # fmt: skip
+        if name not in names(slot):
+            allowed = ", ".join(repr(c) for c in names(slot))
+            p.append(f"{key} = {name!r} must be one of {allowed}")
     return p
 
 

@@ -92,13 +92,21 @@ class Vehicle:
 
 
 def _default_params(table: Any, slot: str, name: str) -> None:
-    """A slot table built without its params gets its module's defaults (a name that is
-    no module's is left for the reader to report)."""
-    if table.params is None:
-        from ..registry import module, names  # numba: only once a scenario is built
+    """A slot table built without its params, or with another module's left at their
+    defaults (dataclasses.replace of the name), gets its module's defaults; another
+    module's params with values set are a TypeError naming both (they would be lost). A
+    name that is no module's is left for validation to report."""
+    from ..registry import module, names  # numba: only once a scenario is built
 
-        if name in names(slot):
-            object.__setattr__(table, "params", module(slot, name).Params())
+    if name not in names(slot):
+        return
+    own, given = module(slot, name).Params, table.params
+    if given is None or (type(given) is not own and given == type(given)()):
+        object.__setattr__(table, "params", own())
+    elif type(given) is not own:
+        raise TypeError(f"{type(table).__name__}: {given!r} are not the keys of the {slot} "
+                        f"{name!r}; give params={own.__module__}.Params(...), or none for "
+                        "its defaults")  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -172,9 +172,11 @@ class _Reader:
                 self.problems.append(f"{path}.{key}: unknown key{did_you_mean(key, known)} "
                                      f"(known keys: {', '.join(known)})")  # fmt: skip
         values = self._fields(fields, path, raw)
-        if slot is not None:
+        if slot is not None and f"{path}.{slot.name}" not in self.failed:
             name = values.get(slot.name, slot.default)
             values["params"] = self._slot_params(slot, name, path, raw, owners)
+        elif slot is not None:  # the name is unreadable: which keys belong is moot
+            values["params"] = None
         return cls(**values)
 
     def _slot_params(self, slot: Any, name: str, path: str, raw: dict[str, Any],

@@ -19,6 +19,16 @@ def cell_index(x: float, y: float, x0: float, y0: float, res: float) -> tuple[in
     return math.floor((x - x0) / res), math.floor((y - y0) / res)
 
 
+def cell_indices(points: np.ndarray, x0: float, y0: float, res: float
+                 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """cell_index of many points at once: the cells (i, j) of points (..., >= 2, m), as
+    two int64 arrays of shape points.shape[:-1], not clipped."""
+    p = np.asarray(points, np.float64)
+    i = np.floor((p[..., 0] - x0) / res).astype(np.int64)
+    j = np.floor((p[..., 1] - y0) / res).astype(np.int64)
+    return i, j
+
+
 def obstacle_grid(scenario: Scenario, kinds: tuple[str, ...] | None = None) -> np.ndarray:
     """True obstacle cells (obstacles and no-fly zones, or only those of kinds) as a
     uint8 grid indexed [i, j]."""

@@ -31,6 +31,7 @@ if TYPE_CHECKING:
     from ..scenario import Scenario
 
 TRAIL_SECONDS = 40.0  # simulated seconds of fading trail behind each agent
+DEFAULT_SECONDS = 20.0  # an animation's length at the default speed, s
 
 
 def formed_end(result: Result) -> float:
@@ -55,7 +56,7 @@ def frame_times(result: Result, fps: float, speed: float | None,
     total = last - float(result.t[0])
     if total <= 0:
         raise ValueError("the run has no duration to animate (it stopped at its first step)")
-    speed = total / 20.0 if speed is None else speed
+    speed = total / DEFAULT_SECONDS if speed is None else speed
     if not speed > 0:
         raise ValueError(f"speed = {speed} must be > 0 (simulated seconds per second)")
     n = math.floor(total / speed * fps + 1e-9) + 1
