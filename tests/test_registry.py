@@ -74,8 +74,7 @@ def test_the_law_dispatch_calls_each_laws_kernel(law) -> None:
     team.phase[:] = 2
     team.rank[:] = np.arange(1, s.n_agents + 1)
     heading = team.heading.copy()
-    team_commands(p, st.params, team.phase, team.rank, team.by_rank, team.heading, team.target,
-                  team.command, plans.wps, plans.n_wps, plans.leg, team.views)  # fmt: skip
+    team_commands(p, st.params, team, plans)
     for i in range(s.n_agents):
         own = law.command(i, p, team.rank, team.by_rank, heading, team.target, st.params)
         assert tuple(team.command[i]) == own[:2]
@@ -92,9 +91,7 @@ def test_an_index_without_a_branch_raises() -> None:
     wrong = st.params._replace(law=len(registry.LAWS))
     p = np.asarray(s.start_positions, np.float64)
     with pytest.raises(ValueError, match="no formation law of that index"):
-        team_commands(p, wrong, team.phase, team.rank, team.by_rank, team.heading,
-                      team.target, team.command, plans.wps, plans.n_wps, plans.leg,
-                      team.views)  # fmt: skip
+        team_commands(p, wrong, team, plans)
 
 
 def test_the_dispatch_generator_keeps_order_and_raises() -> None:

@@ -20,14 +20,16 @@ _formation_command = dispatch([law.command for law in LAWS],
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def team_commands(p, params, phase, rank, by_rank, heading, target, command, wps, n_wps, leg,
-                  view):  # fmt: skip
+def team_commands(p, params, team, plans):
     """Write every agent's desired velocity vbar u_d (m/s) for positions p (n, dim) into
-    command (n, dim), and its law's unit planar direction into heading (n, 2: the memory
-    of SPEC R14's guards). Under imperfect sensing (params.noisy) agent i's law sees its
-    own view of the positions, view[i] (n, dim; ctrsim.engine.perception). The arrays are the
-    fields of that name of a state.Team and a state.Plans. The vehicle model then turns
-    commands into motion."""
+    team.command (n, dim), and its law's unit planar direction into team.heading (n, 2:
+    the memory of SPEC R14's guards), from the phases, ranks and target of team (a
+    state.Team) and the waypoints of plans (a state.Plans). Under imperfect sensing
+    (params.noisy) agent i's law sees its own view of the positions, team.views[i] (n,
+    dim; ctrsim.engine.perception). The vehicle model then turns commands into motion."""
+    phase, rank, by_rank, heading = team.phase, team.rank, team.by_rank, team.heading
+    target, command, view = team.target, team.command, team.views
+    wps, n_wps, leg = plans.wps, plans.n_wps, plans.leg
     for i in range(p.shape[0]):
         q = view[i] if params.noisy else p
         if phase[i] == PHASE_TRANSIT:

@@ -278,7 +278,7 @@ def run_steps(flat_state, k, first, k_end):
     kept_n_wp, kept_wp, kept_xy = memo.kept_n_wp, memo.kept_wp, memo.kept_xy
     kept_n_escape, kept_escape = memo.kept_n_escape, memo.kept_escape
     plan, dirty, dirty_list, wps = maps.plan, maps.dirty, maps.dirty_list, plans.wps
-    heading, target, command = team.heading, team.target, team.command
+    target = team.target
     rows, xs, cursor = log.rows, log.x, log.cursor
     best, ring, since, hits = detector.best, detector.ring, detector.since, detector.hits
     n, held = positions.shape[1], positions.shape[0]  # step k's row: k % held (recording)
@@ -341,8 +341,7 @@ def run_steps(flat_state, k, first, k_end):
                          wps, wcell, n_wps, leg, escape, n_escape, kept_n_wp, kept_wp, kept_xy,
                          kept_n_escape, kept_escape, rows, xs, cursor)  # fmt: skip
         first = 0
-        team_commands(p, params, phase, rank, by_rank, heading, target, command, wps, n_wps,
-                      leg, team.views)  # (3) the laws: each agent's command  # fmt: skip
+        team_commands(p, params, team, plans)  # (3) the laws: each agent's command
         if cursor[PAUSE] == PAUSE_ASKED:  # the laws' commands, before they are flown
             cursor[PAUSE] = PAUSED
             return EXIT_PAUSED

@@ -34,7 +34,6 @@ from numba.core import event
 
 from ..control.laws import team_commands
 from ..planning import PlanMemo, memo_reuse, plan_clear, planner_for
-from ..registry import VEHICLES
 from ..scenario import Scenario, loads_scenario
 from . import stepper
 from .gridmap import AgentMap, mark_planned
@@ -79,24 +78,18 @@ def probe() -> tuple[Scenario, RunState]:
 
 
 def compile_plant() -> None:
-    """Compile (or load from numba's cache) every vehicle model's kernel, the smallest
-    ones (the step inlines them through the plant's dispatch, ctrsim.engine.plant)."""
+    """Compile (or load from numba's cache) the plant stage (the step's stage (4),
+    stepper._fly: every vehicle model's kernel through its dispatch), one of the
+    smallest, called as the step calls it, with the probe state's records."""
     _, st = probe()
-    trajectory, craft = st.trajectory, st.craft
-    args = (trajectory.positions[0], st.team.command, st.params, craft.psi, craft.omega,
-            craft.gusts[0], trajectory.positions[1], trajectory.heading[0],
-            trajectory.turn_rate[0], craft.forced)  # fmt: skip
-    for vehicle in VEHICLES:  # compiled for these types, not run: the probe is no state
-        vehicle.move.compile(tuple(numba.typeof(a) for a in args))  # for every model
+    stepper._fly(0, st.params, st.team, st.craft, st.trajectory)
 
 
 def compile_laws() -> None:
-    """Compile (or load) the law stage by commanding the probe's agents."""
+    """Compile (or load) the law stage (the step's stage (3)), called as the step calls
+    it, with the probe state's records."""
     _, st = probe()
-    team, plans = st.team, st.plans
-    team_commands(st.trajectory.positions[0], st.params, team.phase, team.rank, team.by_rank,
-                  team.heading, team.target, team.command, plans.wps, plans.n_wps,
-                  plans.leg, team.views)  # fmt: skip
+    team_commands(st.trajectory.positions[0], st.params, st.team, st.plans)
 
 
 def compile_bookkeeping() -> None:
