@@ -119,5 +119,9 @@ def test_no_document_points_outside_the_repository():
         if "_build" in path.parts or "auto_examples" in path.parts:
             continue
         text = path.read_text(encoding="utf-8")
-        assert "../shared" not in text, path
+        for target in re.findall(r"\]\(([^)#\s]+)", text):  # Markdown links
+            if re.match(r"[a-z]+:", target):
+                continue  # a URL, not a file
+            where = (path.parent / target).resolve()
+            assert where.is_relative_to(ROOT), (path, target)
         assert "paper.md" not in text and "SPEC.md" not in text, path
