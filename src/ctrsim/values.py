@@ -34,3 +34,13 @@ def param(kind: str, unit: str = "", doc: str = "", **extra: Any) -> dict[str, A
     name of a registry tuple, or "params", a slot's own keys), its unit and a line of
     doc (the docs' key tables come from them)."""
     return {"kind": kind, "unit": unit, "doc": doc, **extra}
+
+
+def no_problems(s: Any) -> list[str]:
+    """The check of a slot module with no bounds of its own (ctrsim.registry): none."""
+    return []
+
+
+def no_kernel_values(s: Any) -> dict[str, float]:
+    """The kernel_values of a slot module with no scalars of its own: none."""
+    return {}

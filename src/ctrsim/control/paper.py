@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 from numba import njit
 
+from ..values import no_kernel_values, no_problems
 from .altitude import altitude_kernel
 from .formation import follower_kernel, leader_kernel, slot_kernel
 
@@ -24,14 +25,8 @@ class Params:
     """The paper's law has no keys of its own: L_g, eps_g and eps_a are every law's."""
 
 
-def check(s: Scenario) -> list[str]:
-    """No bounds of its own (section 6 checks every law's keys)."""
-    return []
-
-
-def kernel_values(s: Scenario) -> dict[str, float]:
-    """No scalars of its own."""
-    return {}
+check = no_problems  # no bounds of its own (section 6 checks every law's keys)
+kernel_values = no_kernel_values  # no scalars of its own
 
 
 def smallest_circle(s: Scenario) -> float:

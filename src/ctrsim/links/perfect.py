@@ -14,8 +14,10 @@ from typing import TYPE_CHECKING
 
 from numba import njit
 
+from ..values import no_kernel_values, no_problems
+
 if TYPE_CHECKING:
-    from ..scenario import Scenario
+    pass
 
 NAME = "perfect"
 CAPABILITIES: frozenset[str] = frozenset()
@@ -27,14 +29,8 @@ class Params:
     """A perfect link has no keys."""
 
 
-def check(s: Scenario) -> list[str]:
-    """No bounds of its own."""
-    return []
-
-
-def kernel_values(s: Scenario) -> dict[str, float]:
-    """No scalars of its own."""
-    return {}
+check = no_problems  # no bounds of its own
+kernel_values = no_kernel_values  # no scalars of its own
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 from numba import njit
 
+from ..values import no_kernel_values, no_problems
 from .kernels import displace, point_kernel
 
 if TYPE_CHECKING:
@@ -27,14 +28,8 @@ class Params:
     """The point model has no keys: it flies at agents.speed and turns at once."""
 
 
-def check(s: Scenario) -> list[str]:
-    """No bounds of its own."""
-    return []
-
-
-def kernel_values(s: Scenario) -> dict[str, float]:
-    """No scalars of its own."""
-    return {}
+check = no_problems  # no bounds of its own
+kernel_values = no_kernel_values  # no scalars of its own
 
 
 def min_turn_radius(s: Scenario) -> float:
