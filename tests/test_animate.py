@@ -236,12 +236,12 @@ def test_gif_frames_decode_to_the_frames_drawn(short_run, tmp_path) -> None:
 
 
 def test_until_formed_ends_once_the_formation_held(tmp_path) -> None:
-    """paper-fig1 forms at 265.5 s and holds one revolution (62.8 s): the animation that
-    stops then has frames up to 328.3 s; a run that never forms keeps all its frames."""
+    """paper-fig1 forms at 320.7 s and holds one revolution (62.8 s): the animation that
+    stops then has frames up to 383.5 s; a run that never forms keeps all its frames."""
     formed = ctrsim.simulate(ctrsim.load_scenario("paper-fig1"))
-    assert formed_end(formed) == pytest.approx(265.5 + 2 * np.pi * 10.0)
+    assert formed_end(formed) == pytest.approx(320.7 + 2 * np.pi * 10.0)
     times = frame_times(formed, 10, 40.0, formed_end(formed))
-    assert len(times) == int(328.3185 / 4.0) + 1 and times[-1] <= 328.32
+    assert len(times) == int(383.5185 / 4.0) + 1 and times[-1] <= 383.52
     never = ctrsim.simulate(with_overrides(ctrsim.load_scenario("pocket"), {"sim.t_max": 30.0}))
     assert formed_end(never) == 30.0
     out = tmp_path / "u.gif"
@@ -249,7 +249,7 @@ def test_until_formed_ends_once_the_formation_held(tmp_path) -> None:
     args = ["animate", str(tmp_path / "r"), "--until-formed", "--speed", "40", "--fps", "1"]
     assert main([*args, "--out", str(out)]) == 0
     with Image.open(out) as im:
-        assert im.n_frames == int(328.3185 / 40.0) + 1
+        assert im.n_frames == int(383.5185 / 40.0) + 1
 
 
 def test_frames_have_a_legend() -> None:

@@ -18,7 +18,8 @@ METRIC_KEYS = {
     "min_interagent_distance", "min_obstacle_clearance", "steps_inside_obstacle", "replans",
     "no_path_events", "deadlocks", "path_length", "ranks", "sim_time", "steps", "wall_time",
     "formation_time_1pct", "slot_order_ok", "max_turn_rate", "turn_saturation_fraction",
-    "ground_speed_min", "ground_speed_max",
+    "ground_speed_min", "ground_speed_max", "final_slot_error_max", "airspeed_min",
+    "airspeed_max", "airspeed_saturation_fraction",
 }  # fmt: skip
 
 

@@ -58,8 +58,9 @@ def test_the_paper_policy_flies_as_simulate() -> None:
     # the episode ends at the step the metrics date the hold complete, no sooner: the
     # flown run's own metrics find the formation reached, at simulate()'s time
     assert flown.metrics()["formation_reached"]
-    assert flown.metrics()["time_to_formation"] == free.metrics()["time_to_formation"] == 265.5
-    first = round(265.5 / s.sim.dt)
+    formed_at = free.metrics()["time_to_formation"]
+    assert flown.metrics()["time_to_formation"] == formed_at == pytest.approx(320.7)
+    first = round(formed_at / s.sim.dt)
     assert k - 1 == first + held_rows(s) - 1
 
 

@@ -65,11 +65,12 @@ def test_a_follower_ahead_of_its_slot_flies_a_wider_circle() -> None:
     degrees it is 20 degrees ahead (counter-clockwise), at -140 behind; the offset is
     k_phi e clipped to u_max."""
     at = lambda deg: (10 * math.cos(math.radians(deg)), 10 * math.sin(math.radians(deg)))  # noqa: E731
-    ahead = circle_radius_kernel(*at(-100), 10.0, 0.0, 0.0, 0.0, 10.0, 3, 2, 3.0, 4.5)
-    behind = circle_radius_kernel(*at(-140), 10.0, 0.0, 0.0, 0.0, 10.0, 3, 2, 3.0, 4.5)
+    angles = (False, np.zeros(2))  # angle spacing: no time-phase table
+    ahead = circle_radius_kernel(*at(-100), 10.0, 0.0, 0.0, 0.0, 10.0, 3, 2, 3.0, 4.5, *angles)
+    behind = circle_radius_kernel(*at(-140), 10.0, 0.0, 0.0, 0.0, 10.0, 3, 2, 3.0, 4.5, *angles)
     assert ahead == pytest.approx(10.0 + 3.0 * math.radians(20.0))
     assert behind == pytest.approx(10.0 - 3.0 * math.radians(20.0))
-    far = circle_radius_kernel(*at(60), 10.0, 0.0, 0.0, 0.0, 10.0, 3, 2, 3.0, 4.5)
+    far = circle_radius_kernel(*at(60), 10.0, 0.0, 0.0, 0.0, 10.0, 3, 2, 3.0, 4.5, *angles)
     assert far == 14.5  # 180 degrees ahead: clipped
 
 
@@ -143,14 +144,15 @@ def test_a_swapped_slot_order_is_not_a_formation() -> None:
     gx, gy = s.target.position
     angles = np.array([0.0, -2 * np.pi / 3, -4 * np.pi / 3])
     final = np.column_stack([gx + 10 * np.cos(angles), gy + 10 * np.sin(angles)])
-    assert slot_order_ok(s, final, np.array([1, 2, 3]))
-    assert not slot_order_ok(s, final, np.array([1, 3, 2]))
-    assert not slot_order_ok(s, final, np.array([1, 2, 0]))
+    still = (np.asarray(s.target.position), np.zeros(2))
+    assert slot_order_ok(s, final, np.array([1, 2, 3]), *still)
+    assert not slot_order_ok(s, final, np.array([1, 3, 2]), *still)
+    assert not slot_order_ok(s, final, np.array([1, 2, 0]), *still)
     held = np.repeat(final[None], 1000, axis=0)
     swapped = ctrsim.Result(s, np.arange(1000) * 0.1, held, np.full((1000, 3), 2, np.int8),
                             np.array([1, 3, 2]), [])  # fmt: skip
-    m = swapped.metrics()
-    assert m["time_to_formation"] == 0.0 and not m["formation_reached"]
+    m = swapped.metrics()  # SPEC R21b: the order is checked at every step of the hold
+    assert m["time_to_formation"] is None and not m["formation_reached"]
 
 
 def test_formation_time_1pct_is_the_last_loose_step_plus_one() -> None:
@@ -162,13 +164,14 @@ def test_formation_time_1pct_is_the_last_loose_step_plus_one() -> None:
     good = np.column_stack([gx + 10 * np.cos(angles), gy + 10 * np.sin(angles)])
     pos = np.repeat(good[None], 9000, axis=0)
     pos[:5000, 1, 0] += 1.0  # a side off by about 0.9 m, 5 % of l
+    ranks = np.array([1, 2, 3])
     tally = Tally(s)
-    tally.add(pos[:3000])
-    tally.add(pos[3000:])
+    tally.add({"positions": pos[:3000]}, ranks)
+    tally.add({"positions": pos[3000:]}, ranks)
     assert tally.figures()["formation_time_1pct"] == 500.0
     pos[-1, 1, 0] += 1.0
     tally = Tally(s)
-    tally.add(pos)
+    tally.add({"positions": pos}, ranks)
     assert tally.figures()["formation_time_1pct"] is None
 
 

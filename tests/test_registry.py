@@ -76,7 +76,9 @@ def test_the_law_dispatch_calls_each_laws_kernel(law) -> None:
     heading = team.heading.copy()
     team_commands(p, st.params, team, plans)
     for i in range(s.n_agents):
-        own = law.command(i, p, team.rank, team.by_rank, heading, team.target, st.params)
+        own = law.command(
+            i, p, team.rank, team.by_rank, heading, team.target, st.params, team.phase_table
+        )
         assert tuple(team.command[i]) == own[:2]
         assert tuple(team.heading[i]) == own[3:]
 

@@ -123,8 +123,8 @@ def test_kept_no_path_answers_agree_with_the_reference(monkeypatch: pytest.Monke
         memos.append(self)
 
     def fails(real):  # the planner, failing from cells (i, j) with i + j divisible by 3
-        return lambda self, colour, start: None if sum(start) % 3 == 0 else real(
-            self, colour, start)  # fmt: skip
+        return lambda self, colour, start, *goal: None if sum(start) % 3 == 0 else real(
+            self, colour, start, *goal)  # fmt: skip
 
     in_python = []  # the 'no path' answers given by PlanMemo.plan, from Python
     real_memo = PlanMemo.plan

@@ -280,6 +280,7 @@ def test_a_ctrl_c_inside_a_take_neither_loses_nor_repeats_steps(where: str, monk
                 "turn_rate": nan,
             },
             0,
+            full.rank,
         )
     figures = rec.finish()["streamed"]
     assert figures == clean.streamed

@@ -19,7 +19,7 @@ def test_a_formed_run_says_when_and_against_what() -> None:
     """paper-fig1 forms: the time and both errors against their tolerances, in metres."""
     lines = _lines("paper-fig1", {})
     formation = lines["formation"][0]
-    assert formation.startswith("reached at t = 265.5 s")
+    assert formation.startswith("reached at t = 320.7 s")
     assert "<= 0.5 m" in formation and "<= 0.866 m" in formation
     assert lines["safety"][0].startswith("ok: least inter-agent distance 7.85 m >= ")
     assert "l_a - eps_a = 4.66 m; 0 steps with an agent inside an obstacle" in lines["safety"][0]

@@ -13,7 +13,7 @@ from .results.result import Event, Result
 from .scenario import Scenario, builtin_names, load_scenario, loads_scenario
 
 _ENGINE = {"simulate": ".engine.simulate", "Simulation": ".engine.simulation",
-           "SimState": ".engine.simulation"}  # fmt: skip
+           "SimState": ".engine.snapshot"}  # fmt: skip
 
 __all__ = [
     "CtrsimError",

@@ -27,6 +27,7 @@ except ImportError as exc:  # the rl extra
 
 from .engine.simulation import Simulation
 from .results import metrics
+from .results.formed import formed_at, held_rows, neighbour_pairs, radius_errors, side_errors
 from .scenario import Scenario, load_scenario, with_overrides
 from .scenario.reader import did_you_mean
 from .scenario.world import obstacle_grid
@@ -141,7 +142,7 @@ def parallel_env(scenario: Scenario | str, **options: Any) -> CtrsimParallelEnv:
     >>> env.possible_agents
     ['uav_0', 'uav_1', 'uav_2']
     >>> sorted(observations["uav_0"])
-    ['heading', 'map', 'neighbour_mask', 'neighbours', 'phase', 'rank', 'target']
+    ['heading', 'map', 'neighbour_mask', 'neighbours', 'phase', 'rank', 'target', 'target_velocity']
     >>> observations["uav_0"]["map"].shape  # patch x patch cells of its own map
     (15, 15)
     >>> actions = {a: env.action_space(a).sample() for a in env.agents}  # random headings
@@ -181,13 +182,15 @@ class CtrsimParallelEnv(ParallelEnv):
 
     @functools.cache  # noqa: B019 (one env, a few agents: the same object)
     def observation_space(self, agent: str) -> spaces.Dict:
-        """The observation of agent (the same object on every call): target (2,) m and
-        neighbours (k, 2) m in its frame, neighbour_mask (k,), heading (cos, sin),
+        """The observation of agent (the same object on every call): target (2,) m, the
+        target's velocity (2,) m/s (SPEC R26) and neighbours (k, 2) m in its frame,
+        neighbour_mask (k,), heading (cos, sin),
         phase (0: phase 1, 1: phase 2), rank (0: none yet) and map (p, p) cells, 0 white,
         1 gray, 2 black (outside the area: black), rows along +x, columns along +y."""
         k, p, n = self.options.neighbours, self.options.patch, self.scenario.n_agents
         return spaces.Dict({
             "target": spaces.Box(-np.inf, np.inf, (2,), np.float64),
+            "target_velocity": spaces.Box(-np.inf, np.inf, (2,), np.float64),
             "neighbours": spaces.Box(-np.inf, np.inf, (k, 2), np.float64),
             "neighbour_mask": spaces.MultiBinary(k),
             "heading": spaces.Box(-1.0, 1.0, (2,), np.float64),
@@ -216,7 +219,7 @@ class CtrsimParallelEnv(ParallelEnv):
         self.sim = Simulation(self.scenario, seed=int(self._rng.integers(2**63)))
         self.agents = self.possible_agents[:]
         self._held = 0
-        self._distance = self._distances(self.sim.state.positions)
+        self._distance = self._distances(self.sim.state)
         self._error = np.full(self.scenario.n_agents, np.nan)  # phase 2's, a step ago
         state = self._state(self.sim.state)
         observations = {a: self._observe(i, state) for i, a in enumerate(self.agents)}
@@ -236,9 +239,10 @@ class CtrsimParallelEnv(ParallelEnv):
             else:
                 commands[i] = value
         state = self.sim.step(commands, rates)
-        formed = bool(metrics.formation_ok(self.scenario, state.positions[None])[0])
+        formed = formed_at(self.scenario, state.positions, state.phases, state.ranks,
+                           state.step)  # fmt: skip
         self._held = self._held + 1 if formed else 0
-        held = self._held >= metrics.held_rows(self.scenario, self.options.hold_time)
+        held = self._held >= held_rows(self.scenario, self.options.hold_time)
         rewards, infos = self._rewards(state, held)
         over = self.sim.done
         agents = self.agents
@@ -268,22 +272,22 @@ class CtrsimParallelEnv(ParallelEnv):
             raise ValueError(f"actions: {agent!r} is not an agent of this env "
                              f"({', '.join(self.possible_agents)})") from None  # fmt: skip
 
-    def _distances(self, positions: np.ndarray) -> np.ndarray:
-        """Each agent's horizontal distance to p_g (n,), m."""
-        return np.hypot(*(positions[:, :2] - self.scenario.target.position).T)
+    def _distances(self, state) -> np.ndarray:
+        """Each agent's horizontal distance to p_g (n,), m, in state (a SimState)."""
+        return np.hypot(*(state.positions[:, :2] - state.target).T)
 
     def _rewards(self, state, held: bool) -> tuple[dict[str, float], dict[str, dict]]:
         """Each agent's reward of the step just taken and its terms (EnvOptions); held:
         the formation has held for hold_time."""
         s, o, p = self.scenario, self.options, state.positions
-        distance = self._distances(p)
+        distance = self._distances(state)
         progress = np.where(state.phases == 1, self._distance - distance, 0.0)
         self._distance = distance
-        target = np.asarray(s.target.position)
-        error = metrics.radius_errors(p, target, s.formation.radius)
-        sides = metrics.side_errors(p, target, s.side)
+        target = state.target
+        error = radius_errors(p, target, s.formation.radius)
+        sides = side_errors(p, target, s.side)
         # each side's error belongs to both its agents: an agent's share is their mean
-        pairs = metrics.neighbour_pairs(p, target)
+        pairs = neighbour_pairs(p, target)
         share = np.zeros(s.n_agents)
         np.add.at(share, pairs.ravel(), np.repeat(sides, 2) / 2.0)
         now = np.where(state.phases == 2, error + share, np.nan)
@@ -310,7 +314,7 @@ class CtrsimParallelEnv(ParallelEnv):
         p = state.positions if state.views is None else state.views[i]  # what i believes
         psi = state.headings[i]
         if psi != psi:  # no heading yet: the direction it sets off in, to the target
-            psi = math.atan2(*(np.asarray(s.target.position) - p[i, :2])[::-1])
+            psi = math.atan2(*(state.target - p[i, :2])[::-1])
         c, sn = math.cos(psi), math.sin(psi)
         frame = np.array([[c, sn], [-sn, c]])  # world -> the agent's frame
         offsets = p[:, :2] - p[i, :2]
@@ -324,7 +328,8 @@ class CtrsimParallelEnv(ParallelEnv):
         mask = np.zeros(self.options.neighbours, np.int8)
         mask[: len(seen)] = 1
         return {
-            "target": frame @ (np.asarray(s.target.position) - p[i, :2]),
+            "target": frame @ (state.target - p[i, :2]),
+            "target_velocity": frame @ state.target_velocity,
             "neighbours": neighbours,
             "neighbour_mask": mask,
             "heading": np.array([c, sn]),

@@ -2,7 +2,8 @@
 
 A slot module defines
 
-- ``NAME`` (str): the name the scenario takes (``formation.law``, ``vehicle.model``);
+- ``NAME`` (str): the name the scenario takes (``formation.law``, ``vehicle.model``; a
+  target's motion is chosen by the [target] keys given, SPEC R26);
 - ``Params``: a frozen dataclass of its own keys in that table, each field's metadata
   made by ``ctrsim.values.param`` (kind, unit, doc); the scenario schema, its
   defaults, the type checks and the docs' key tables come from it;
@@ -18,13 +19,16 @@ A slot module defines
   perfect link's.
 
 A law also defines ``smallest_circle(scenario)`` (m, the tightest circle a follower
-flies); a vehicle model ``min_turn_radius(scenario)`` (m, 0 for one that turns at once).
+flies); a vehicle model ``min_turn_radius(scenario)`` (m, 0 for one that turns at once);
+a target motion ``track(scenario)`` (its rows for the step) and, if it moves,
+``states(scenario, steps)`` (where it is at those steps: ctrsim.results.formed's
+target_states, which the figures read).
 
 A new law, model, target motion or link is one module and its line in ``LAWS``,
 ``VEHICLES``, ``TARGETS`` or ``LINKS``: the compiled dispatch (``dispatch``) is
 generated from these tuples. The scenario selects a law by formation.law and a model by
-vehicle.model; the target motion and the link are the still target and the perfect link
-until SPEC R26 and R29 give them keys. Append, never reorder: an index
+vehicle.model, the target motion by target.velocity or target.path (ctrsim.targets), and
+the link is the perfect one until SPEC R29 gives it keys. Append, never reorder: an index
 is a run's id of its module, and numba's cache of the step does not see this file change
 (after adding a module, clear the ``__pycache__`` folders of ctrsim once).
 """
@@ -38,12 +42,12 @@ from numba import njit
 
 from .control import paper, phase_lock
 from .links import perfect
-from .targets import still
+from .targets import moving, still
 from .vehicles import fixed_wing, point
 
 LAWS: tuple[ModuleType, ...] = (paper, phase_lock)  # formation.law: SPEC sections 4-5, R20
 VEHICLES: tuple[ModuleType, ...] = (point, fixed_wing)  # vehicle.model: SPEC R16
-TARGETS: tuple[ModuleType, ...] = (still,)  # how p_g moves: SPEC R26 (still: the paper's)
+TARGETS: tuple[ModuleType, ...] = (still, moving)  # how p_g moves: SPEC R26 (still: the paper's)
 LINKS: tuple[ModuleType, ...] = (perfect,)  # what agents hear: SPEC R29 (the paper's)
 
 CAPABILITIES = {
@@ -55,6 +59,8 @@ CAPABILITIES = {
     "passes_waypoints": "a waypoint counts reached when the agent crosses the line "
     "through it (SPEC R18b)",
     "forward_only": "cannot hover or stop: a fixed-wing airframe to MAVLink and QGC",
+    "moves": "the target moves (SPEC R26): the laws fly in its frame, plans go stale as "
+    "its cell moves, and figures draw its path",
 }
 SLOTS = {"law": LAWS, "vehicle": VEHICLES, "target": TARGETS, "link": LINKS}  # slot kinds
 

@@ -97,6 +97,7 @@ class FakeVehicle:
         self.command, self.commanded = np.zeros((1, s.dim)), False
         self.heading_row, self.turn_row = np.zeros(1), np.zeros(1)
         self.no_gusts = np.zeros((1, 2))  # no gusts: the scenario's mean wind only
+        self.frame = np.array([s.wind.velocity], np.float64)  # setpoints: ground velocities
         physics = dataclasses.replace(s, sim=dataclasses.replace(s.sim, dt=1.0 / o.rate))
         self.params = params_of(physics)  # the run's scalars at the physics step
         self._load_kernel()
@@ -136,7 +137,7 @@ class FakeVehicle:
         s.vehicle_slot.move(self.p[None, : s.dim].copy(), command, self.params,
                             self.psi.copy(), self.omega.copy(), self.no_gusts,
                             np.empty((1, s.dim)), np.zeros(1), np.zeros(1),
-                            self.forced.copy())  # fmt: skip
+                            self.forced.copy(), self.frame)  # fmt: skip
 
     def _fly(self) -> None:
         """One physics step (1 / rate s) by the scenario's vehicle model (SPEC R16-R18, the
@@ -160,7 +161,7 @@ class FakeVehicle:
         here, after = self.p[None, : s.dim].copy(), np.empty((1, s.dim))
         s.vehicle_slot.move(here, self.command, self.params, self.psi, self.omega,
                             self.no_gusts, after, self.heading_row, self.turn_row,
-                            self.forced)  # fmt: skip
+                            self.forced, self.frame)  # fmt: skip
         airspeed, psi = math.hypot(*self.command[0, :2]), float(self.psi[0])
         wx, wy = s.wind.velocity  # its velocity now (SPEC R21b), not the chord over dt
         self.v[:2] = (airspeed * math.cos(psi) + wx, airspeed * math.sin(psi) + wy)

@@ -27,7 +27,7 @@ import numpy as np
 from ..errors import CtrsimError
 from ..extras import require
 from ..geo.frames import local, ned
-from ..results.metrics import formation_ok, held_rows
+from ..results.formed import formed_at, held_rows
 from ..results.result import Event, Result
 from ..scenario import Scenario, with_overrides
 from .options import POSITIONS, FlightOptions
@@ -288,7 +288,9 @@ class _Flight:
             return "every vehicle lost"
         p, t = self._place(), self.sim.t
         if self.options.until_formed:
-            self.held = self.held + 1 if formation_ok(self.s, p[None])[0] else 0
+            now = self.sim.state
+            formed = formed_at(self.s, p, now.phases, now.ranks, now.step)
+            self.held = self.held + 1 if formed else 0
             if self.held >= held_rows(self.s):  # as the metrics count it
                 return "formed"
         velocities = self.sim.law_velocities()

@@ -15,7 +15,8 @@ from .transit import transit_command
 
 # Phase-2 agent i's (vx, vy, vz, hx, hy) by law number `which`
 _formation_command = dispatch([law.command for law in LAWS],
-                              ("i", "p", "rank", "by_rank", "heading", "target", "params"),
+                              ("i", "p", "rank", "by_rank", "heading", "target", "params",
+                               "table"),
                               "formation law")  # fmt: skip
 
 
@@ -37,7 +38,7 @@ def team_commands(p, params, team, plans):
             vz, hx, hy = 0.0, vx / params.speed, vy / params.speed
         else:
             vx, vy, vz, hx, hy = _formation_command(params.law, i, q, rank, by_rank, heading,
-                                                    target, params)  # fmt: skip
+                                                    target, params, team.phase_table)  # fmt: skip
         command[i, 0] = vx
         command[i, 1] = vy
         if command.shape[1] == 3:

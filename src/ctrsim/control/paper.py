@@ -35,13 +35,14 @@ def smallest_circle(s: Scenario) -> float:
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def command(i, p, rank, by_rank, heading, target, params):
+def command(i, p, rank, by_rank, heading, target, params, table):
     """Phase-2 agent i's velocity (m/s) from the positions p (n, dim) of the step, the
-    ranks (n,), the agents by rank (n,), the previous unit headings (n, 2, SPEC R14) and
-    p_g: rank 1 the leader's law (10)-(14), the others the follower's (15)-(22) towards
-    their R11 slot, avoiding every agent of lower rank (R12). Returns (vx, vy, vz) and
-    the planar law's unit direction (hx, hy) (vz = 0 in 2D; in 3D the altitude law
-    (34)-(46) on top of the planar one, SPEC R5-3Db)."""
+    ranks (n,), the agents by rank (n,), the previous unit headings (n, 2, SPEC R14),
+    p_g (2,), the run's scalars and the time-phase table of the target's frame (SPEC
+    R28; unused by this law): rank 1 the leader's law (10)-(14), the others the
+    follower's (15)-(22) towards their R11 slot, avoiding every agent of lower rank
+    (R12). Returns (vx, vy, vz) and the planar law's unit direction (hx, hy) (vz = 0 in
+    2D; in 3D the altitude law (34)-(46) on top of the planar one, SPEC R5-3Db)."""
     speed = params.speed
     gx, gy = target[0], target[1]
     px, py = p[i, 0], p[i, 1]

@@ -9,6 +9,10 @@ of (10)-(14) about C(p_g, r_k), and the paper's avoidance blend
 v_p = sigma_k v_a + (1 - sigma_k) v_c (R12). In 3D avoidance has priority:
 h = normalise(sigma v_a + (1 - sigma) (sigma_z v_t + (1 - sigma_z) v_c)) (SPEC R5-3D).
 
+With formation.spacing = "time" (SPEC R28) the slots and the phase error are time
+phases along the circle flown in the effective wind (ctrsim.control.time_phase):
+e_k = 2 pi wrap_half(tau(theta_k) - tau*_k), tau*_k = tau_1 - (k - 1) / n.
+
 A slot of ctrsim.registry.LAWS (formation.law = "phase-lock").
 """
 
@@ -18,19 +22,23 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+import numpy as np
 from numba import njit
 
 from ..angles import wrap_kernel
 from ..values import fmt_value, param
 from .altitude import altitude_kernel, climb_kernel
 from .formation import GUARD, avoidance_kernel, leader_kernel
+from .time_phase import time_phase_kernel, wrap_half_kernel
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
 
 NAME = "phase-lock"
 CAPABILITIES: frozenset[str] = frozenset()
-KERNEL_FIELDS = {"phase_gain": 0.0, "max_offset": 0.0}  # k_phi (m/rad), u_max (m)
+# k_phi (m/rad), u_max (m), slots by time phase (SPEC R28)
+KERNEL_FIELDS = {"phase_gain": 0.0, "max_offset": 0.0, "time_spacing": False}
+SPACINGS = ("angle", "time")  # formation.spacing: SPEC R11's angles, or R28's time phases
 
 
 @dataclass(frozen=True)
@@ -45,6 +53,9 @@ class Params:
     max_radius_offset: float | None = field(default=None, metadata=param(
         "float", "m", "u_max: the follower's circle stays within L_g +- u_max; default "
         "0.45 L_g, at most L_g / 2 (SPEC R20)"))  # fmt: skip
+    spacing: str = field(default="angle", metadata=param(
+        "choice", "", "slots spaced by angle (SPEC R11) or by time along the circle flown "
+        "in the effective wind (R28)", choices=SPACINGS, omit_default=True))  # fmt: skip
 
 
 def gains(s: Scenario) -> tuple[float, float]:
@@ -56,9 +67,10 @@ def gains(s: Scenario) -> tuple[float, float]:
 
 
 def kernel_values(s: Scenario) -> dict[str, float]:
-    """The kernel's scalars: phase_gain = k_phi, max_offset = u_max."""
+    """The kernel's scalars: phase_gain = k_phi, max_offset = u_max, time_spacing."""
     gain, offset = gains(s)
-    return {"phase_gain": float(gain), "max_offset": float(offset)}
+    return {"phase_gain": float(gain), "max_offset": float(offset),
+            "time_spacing": s.formation.params.spacing == "time"}  # fmt: skip
 
 
 def smallest_circle(s: Scenario) -> float:
@@ -92,17 +104,23 @@ def check(s: Scenario) -> list[str]:
 @njit(cache=True, no_cfunc_wrapper=True)
 def circle_radius_kernel(
     px: float, py: float, lx: float, ly: float, gx: float, gy: float, radius: float, n: int,
-    k: int, gain: float, offset: float,
+    k: int, gain: float, offset: float, time_spacing: bool, table: np.ndarray,
 ) -> float:  # fmt: skip
     """r_k = L_g + clip(k_phi e_k, -u_max, u_max) for the follower of rank k of n at
-    (px, py), the leader at (lx, ly); e_k its angle about p_g less its R11 slot's."""
-    slot = math.atan2(ly - gy, lx - gx) - 2.0 * math.pi * (k - 1) / n
-    error = wrap_kernel(math.atan2(py - gy, px - gx) - slot)
+    (px, py), the leader at (lx, ly); e_k its angle about p_g less its R11 slot's, or
+    with time spacing 2 pi times its time phase less its slot's (R28, table: the time
+    phases of ctrsim.control.time_phase)."""
+    mine, lead = math.atan2(py - gy, px - gx), math.atan2(ly - gy, lx - gx)
+    if time_spacing:
+        slot = time_phase_kernel(lead, table) - (k - 1) / n
+        error = 2.0 * math.pi * wrap_half_kernel(time_phase_kernel(mine, table) - slot)
+    else:
+        error = wrap_kernel(mine - (lead - 2.0 * math.pi * (k - 1) / n))
     return radius + min(offset, max(-offset, gain * error))
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def command(i, p, rank, by_rank, heading, target, params):
+def command(i, p, rank, by_rank, heading, target, params, table):
     """Phase-2 agent i's velocity (m/s) by the phase-lock law, with the arguments and
     results of control.paper.command: (vx, vy, vz) and the planar unit direction."""
     speed = params.speed
@@ -120,7 +138,8 @@ def command(i, p, rank, by_rank, heading, target, params):
         return wx, wy, wz, vx / speed, vy / speed
     leader = by_rank[0]
     r = circle_radius_kernel(px, py, p[leader, 0], p[leader, 1], gx, gy, params.radius,
-                             p.shape[0], k, params.phase_gain, params.max_offset)  # fmt: skip
+                             p.shape[0], k, params.phase_gain, params.max_offset,
+                             params.time_spacing, table)  # fmt: skip
     cx, cy = leader_kernel(px, py, gx, gy, r, params.eps_g, 1.0, hx, hy)  # unit v_c
     sigma, ax, ay = avoidance_kernel(px, py, p, by_rank[: k - 1], params.l_a, params.eps_a)
     if sigma < 0.0:  # SPEC R14: on top of another agent, no direction away

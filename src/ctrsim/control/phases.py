@@ -1,4 +1,5 @@
-"""The two phases of the scheme (Section III)."""
+"""The two phases of the scheme (Section III), as the trajectory schema records them."""
 
-PHASE_TRANSIT = 1  # phase 1: motion towards the target (Section III-A)
-PHASE_FORMATION = 2  # phase 2: reconnaissance near the target (Section III-B)
+from ..results.trajectory import PHASE_FORMATION, PHASE_TRANSIT
+
+__all__ = ["PHASE_FORMATION", "PHASE_TRANSIT"]

@@ -6,13 +6,14 @@ from __future__ import annotations
 from ..registry import VEHICLES, dispatch
 
 # move(params.model, p, command, params, psi, omega, blow, nxt, heading_row, turn_row,
-# forced): the positions after dt into nxt (n, dim) from the positions p (n, dim) and the
-# commands (n, dim, m/s), with the headings psi and turn rates omega (n,) of state.Craft,
-# this step's gusts blow (n, 2, m/s), the trajectory's heading and turn-rate rows (n,) of
-# the step, and the callers' turn-rate commands forced (n, rad/s, nan for none)
+# forced, frame): the positions after dt into nxt (n, dim) from the positions p (n, dim)
+# and the commands (n, dim, m/s), with the headings psi and turn rates omega (n,) of
+# state.Craft, this step's gusts blow (n, 2, m/s), the trajectory's heading and turn-rate
+# rows (n,) of the step, the callers' turn-rate commands forced (n, rad/s, nan for none)
+# and the wind each agent's heading corrects for, frame (n, 2, m/s: R17, R26)
 move = dispatch(
     [m.move for m in VEHICLES],
     ("p", "command", "params", "psi", "omega", "blow", "nxt", "heading_row", "turn_row",
-     "forced"),
+     "forced", "frame"),
     "vehicle model",
 )  # fmt: skip

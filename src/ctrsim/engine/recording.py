@@ -25,10 +25,10 @@ GUST_ROWS = 101  # steps of gusts drawn ahead: one compiled call's (sim.CHUNK) a
 class Recorder:
     """The kept steps of a run recording every k-th step (k > 1), and the Tally of all.
 
-    take(rows, first) gets the rows of steps first, first + 1, ... in order, each step
-    once: a dict of the run's columns (ctrsim.results.trajectory), each (m, *row shape);
-    finish() returns the times (s), the kept rows of every column and the Tally's
-    figures of every step taken."""
+    take(rows, first, rank) gets the rows of steps first, first + 1, ... in order, each
+    step once: a dict of the run's columns (ctrsim.results.trajectory), each (m, *row
+    shape), with the run's ranks (n,) as they stand; finish() returns the times (s), the
+    kept rows of every column and the Tally's figures of every step taken."""
 
     def __init__(self, s: Scenario) -> None:
         self.s = s
@@ -39,13 +39,15 @@ class Recorder:
         self.filled = 0
         self.next = 0  # the first step not yet taken
         self.tally = Tally(s)
-        self.block: tuple = (0, {"positions": np.empty((0, s.n_agents, s.dim))})
+        self.block: tuple = (0, {"positions": np.empty((0, s.n_agents, s.dim))},
+                             np.zeros(s.n_agents, np.int64))  # fmt: skip
         self.last: dict[str, np.ndarray] = {}
 
-    def take(self, rows: dict[str, np.ndarray], first: int) -> None:
+    def take(self, rows: dict[str, np.ndarray], first: int, rank: np.ndarray) -> None:
         """Take the rows of steps first .. first + m - 1 (first is the next step due):
         one array (m, *row shape) per recorded column (the turn rate of the run's last
-        step is nan); columns the run does not record are ignored."""
+        step is nan); columns the run does not record are ignored; rank (n,): the run's
+        ranks as they stand (SPEC R21b: the slot order at each step)."""
         if first != self.next:
             raise ValueError(f"step {first} taken where step {self.next} is due")
         offset = -first % self.every  # the first row whose step is a multiple of every
@@ -55,19 +57,18 @@ class Recorder:
             kept[self.filled : self.filled + m] = rows[name][stride]
         self.last = {name: rows[name][-1].copy() for name in self.kept}
         self.filled += m
-        self.block = (first, rows)
+        self.block = (first, rows, np.array(rank, np.int64))
         self.next = first + len(rows["positions"])
         self._feed()
 
     def _feed(self) -> None:
         """Give the Tally the rows of the last block it has not had: all of them, or
         those a Ctrl-C in the middle of the last take kept from it."""
-        first, rows = self.block
+        first, rows, rank = self.block
         done = self.tally.received - first
         if done < len(rows["positions"]):
-            turn = rows.get("turn_rate")
-            self.tally.add(rows["positions"][done:], rows["heading"][done:],
-                           None if turn is None else turn[done:])  # fmt: skip
+            self.tally.add({name: rows[name][done:] for name in rows if name in self.kept},
+                           rank)  # fmt: skip
 
     def finish(self) -> dict[str, Any]:
         """The Result's fields of what was taken: t (T,), every recorded column (T rows,

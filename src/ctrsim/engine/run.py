@@ -100,9 +100,11 @@ class Run:
         had_plan = bool(plans.n_wps[i] > 0)
         reason = REASONS[stepper.replan_reason(agents.attempted[i], st.params.on_conflict,
                                                had_plan)]  # fmt: skip
-        plan = self.memo.plan(maps.colour[i], cell, int(maps.status[i, FINGERPRINT]))
+        goal = (int(st.team.goal[0]), int(st.team.goal[1]))
+        plan = self.memo.plan(maps.colour[i], cell, int(maps.status[i, FINGERPRINT]), goal)
         mark_planned(maps, i)
         agents.attempted[i] = True
+        agents.plan_goal[i] = goal
         if plan is None:
             agents.failed[i] = True
             agents.failed_cell[i] = cell
@@ -135,7 +137,7 @@ class Run:
         ring = self.state.trajectory.positions.shape[0]
         if not now and end + CHUNK < rec.next + ring:
             return
-        rec.take(self._rows(rec.next, end), rec.next)
+        rec.take(self._rows(rec.next, end), rec.next, self.state.team.rank)
 
     def _rows(self, first: int, end: int, paused: bool | None = None) -> dict[str, np.ndarray]:
         """Copies of the trajectory's rows of steps first .. end - 1, by column (a column
@@ -172,7 +174,7 @@ class Run:
         if self.recorder is not None:
             rec = self.recorder if paused is None else copy.deepcopy(self.recorder)
             if rec.next <= last:
-                rec.take(self._rows(rec.next, last + 1, paused), rec.next)
+                rec.take(self._rows(rec.next, last + 1, paused), rec.next, self.state.team.rank)
             fields = rec.finish()
         else:
             rows = (self.state.trajectory._asdict() if paused is None

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -19,71 +18,17 @@ import numpy as np
 from ..angles import wrap_kernel
 from ..errors import RunMemoryError
 from ..geometry import BLACK
+from ..results.formed import target_states
 from ..results.result import Event, Result
 from ..scenario import Scenario, with_overrides
 from ..scenario.checks import run_bytes
 from ..scenario.world import cell_index
 from .run import CHUNK, Run
+from .snapshot import SimState, direction, is_number
 from .state import PAUSE, PAUSE_ASKED, PAUSED
 from .warmup import ensure_compiled
 
 __all__ = ["SimState", "Simulation"]
-
-UNIT_TOLERANCE = 1e-6  # how far from 1 a commanded direction's length may be
-
-
-@dataclass(frozen=True)
-class SimState:
-    """A snapshot of a Simulation (copies: it does not change as the run goes on).
-
-    step k and t = k dt (s); positions, shape (n, dim): agent, axis (x, y, z), m;
-    headings, shape (n,): rad CCW from +x, nan before the first step of an agent without
-    a given heading; phases, shape (n,): 1 or 2; ranks, shape (n,): 0 until the agent
-    enters B(p_g, D); plans: per agent the waypoints still ahead of it, shape (w, 2), m,
-    w = 0 in phase 2 or before its first plan; views, shape (n, n, dim), m: under
-    imperfect sensing (R22), once the next step is paused after its laws, views[i, j] is
-    where agent i believes agent j is, else None.
-    """
-
-    step: int
-    t: float
-    positions: np.ndarray
-    headings: np.ndarray
-    phases: np.ndarray
-    ranks: np.ndarray
-    plans: tuple[np.ndarray, ...]
-    views: np.ndarray | None = None
-
-
-def _is_number(value: Any) -> bool:
-    """A real number (not a bool)."""
-    return isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
-
-
-def _direction(agent: int, value: Any) -> tuple[float, float]:
-    """A command as a unit planar direction: an angle (rad, CCW from +x) or a unit 2D
-    vector; anything else is a ValueError naming the agent and the value."""
-    if _is_number(value):
-        angle = float(value)
-        if not math.isfinite(angle):
-            raise ValueError(f"commands[{agent}] = {value!r}: an angle must be finite")
-        return math.cos(angle), math.sin(angle)
-    try:
-        if isinstance(value, bool | str | bytes):
-            raise TypeError(value)
-        u = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"commands[{agent}] = {value!r}: a direction is an angle (rad) or "
-                         "a unit 2D vector") from None  # fmt: skip
-    if u.shape != (2,):
-        raise ValueError(f"commands[{agent}] = {value!r}: a direction vector has 2 "
-                         f"components, not shape {u.shape}")  # fmt: skip
-    norm = math.hypot(u[0], u[1])
-    if not np.isfinite(u).all() or abs(norm - 1.0) > UNIT_TOLERANCE:
-        raise ValueError(f"commands[{agent}] = {value!r}: a direction vector must be "
-                         f"finite and of length 1 (within {UNIT_TOLERANCE:g}), not "
-                         f"{norm:.6g}")  # fmt: skip
-    return float(u[0]), float(u[1])
 
 
 class Simulation:
@@ -205,13 +150,13 @@ class Simulation:
         directions, rates = {}, {}  # all checked before any is set
         for agent in commands or {}:
             self._check_agent("commands", agent, n)
-            directions[agent] = _direction(agent, commands[agent])
+            directions[agent] = direction(agent, commands[agent])
         for agent, rate in (turn_rates or {}).items():
             self._check_agent("turn_rates", agent, n)
             if not self.scenario.has("turn_rate_action"):
                 raise ValueError(f"turn_rates: a {self.scenario.vehicle.model} vehicle turns "
                                  "at once; command a direction instead (commands=...)")  # fmt: skip
-            if not _is_number(rate) or not math.isfinite(rate):
+            if not is_number(rate) or not math.isfinite(rate):
                 raise ValueError(f"turn_rates[{agent}] = {rate!r} must be a finite number "
                                  "(rad/s)")  # fmt: skip
             rates[agent] = float(rate)
@@ -323,7 +268,7 @@ class Simulation:
         CHUNK); return the state then."""
         self._check_open()
         steps = self.scenario.steps
-        if until is not None and not (_is_number(until) and math.isfinite(until)):
+        if until is not None and not (is_number(until) and math.isfinite(until)):
             raise ValueError(f"until = {until!r} must be a finite time (s) or None")
         end = steps if until is None else min(steps, math.ceil(until / self.scenario.sim.dt - 1e-9))
         if end < self._k:
@@ -352,9 +297,11 @@ class Simulation:
             for i in range(self.scenario.n_agents)
         )  # fmt: skip
         views = st.team.views.copy() if self.scenario.noisy and self._laws is not None else None
+        where = target_states(self.scenario, np.array([k]))[0]
         return SimState(step=k, t=self.t, positions=positions.copy(),
                         headings=st.craft.psi.copy(), phases=st.team.phase.copy(),
-                        ranks=st.team.rank.copy(), plans=ahead, views=views)  # fmt: skip
+                        ranks=st.team.rank.copy(), plans=ahead, views=views,
+                        target=where[:2].copy(), target_velocity=where[2:].copy())  # fmt: skip
 
     def agent_map(self, agent: int) -> np.ndarray:
         """Agent's own map now (R1-R3, memory as configured): a copy, shape (nx, ny),

@@ -19,6 +19,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..control.phases import PHASE_TRANSIT
+from ..control.time_phase import new_table
+from ..geometry import cell_of
 from ..registry import index, kernel_fields
 from ..results.trajectory import COLUMNS, ring_rows
 from ..scenario import DEADLOCK_MODES, Scenario
@@ -67,6 +69,9 @@ class CoreParams(NamedTuple):
     wind_x: float  # m/s, the mean wind (R18)
     wind_y: float
     omega_max: float  # rad/s, vbar / R_min (R16; inf for a model that turns at once)
+    band: bool  # an airspeed band (SPEC R27): the airspeed varies within [v_min, v_max]
+    v_min: float  # m/s
+    v_max: float  # m/s
     noisy: bool  # any imperfect sensing (SPEC R22): the step draws its noise
     seed: int  # sim.seed, the noise's (ctrsim.engine.noise)
     position_noise: float  # m, sigma on the other agents' positions as sensed
@@ -106,13 +111,14 @@ class Maps(NamedTuple):
 
 
 class Agents(NamedTuple):
-    """Each agent's planning state (SPEC R6-R8)."""
+    """Each agent's planning state (SPEC R6-R8, R26)."""
 
     attempted: np.ndarray  # (n,) bool: a plan was tried
     failed: np.ndarray  # (n,) bool: the last attempt found no path (R7)
     failed_cell: np.ndarray  # (n, 2) int64: from where
     remember: np.ndarray  # (n,) bool: keeps the static cells it saw (R2, R8)
     growth: np.ndarray  # (n,) int64: cells by which others enlarge it (R8)
+    plan_goal: np.ndarray  # (n, 2) int64: the goal cell of its last attempt (R26)
 
 
 class Plans(NamedTuple):
@@ -145,6 +151,13 @@ class Team(NamedTuple):
     views: np.ndarray  # (n, n, dim) float64, m: agent i's view of all positions (R22)
     seen_cells: np.ndarray  # (n, 2) int64: the cells one agent senses the others in
     missed: np.ndarray  # (n,) bool: the agents one agent misses this step
+    track: np.ndarray  # (m, 5) float64: the target's motion (ctrsim.targets), SPEC R26
+    target_velocity: np.ndarray  # (2,) float64, m/s: v_T at this step
+    goal: np.ndarray  # (2,) int64: p_g's cell this step, the plans' goal (R26)
+    frame_wind: np.ndarray  # (n, 2) float64, m/s: the wind each agent's heading corrects
+    # for (R17): w in phase 1, w_eff = w - v_T in the target's frame in phase 2 (R26)
+    phase_table: np.ndarray  # (TABLE_STEPS + 1,) float64: time phases in w_eff (R28)
+    table_wind: np.ndarray  # (2,) float64, m/s: the w_eff of phase_table (nan: none yet)
 
 
 class Detector(NamedTuple):
@@ -159,7 +172,7 @@ class Detector(NamedTuple):
 class Memo(NamedTuple):
     """Plans kept for reuse (see ctrsim.planning.memo): a table and s slots of copies."""
 
-    keys: np.ndarray  # (size, 3) int64: fingerprint, i, j
+    keys: np.ndarray  # (size, 5) int64: fingerprint, i, j, and the goal cell gi, gj
     tags: np.ndarray  # (size,) int8: EMPTY, SEEN, KEPT
     slots: np.ndarray  # (size,) int64: the copy of a KEPT key
     copies: np.ndarray  # (s, nx, ny) uint8: the maps
@@ -227,7 +240,7 @@ def params_of(s: Scenario) -> Params:
         ratio = sim.deadlock_window / sim.dt
         window = max(1, round(ratio)) if ratio <= s.steps else s.steps + 1
         threshold = a.speed * sim.deadlock_window / 10.0
-    three = s.dim == 3
+    three, band = s.dim == 3, s.vehicle.airspeed_range
     return Params(
         dt=float(sim.dt), steps=int(s.steps), speed=float(a.speed), eps_w=float(a.eps_w),
         radius=float(f.radius), eps_g=float(f.eps_g), l_a=float(s.l_a), eps_a=float(f.eps_a),
@@ -241,7 +254,9 @@ def params_of(s: Scenario) -> Params:
         link=index("link", s.link_slot.NAME),
         wp_reach=float(s.waypoint_reach), cross=s.has("passes_waypoints"), calm=s.calm,
         wind_x=float(s.wind.velocity[0]), wind_y=float(s.wind.velocity[1]),
-        omega_max=float(s.max_turn_rate), noisy=s.noisy,
+        omega_max=float(s.max_turn_rate), band=band is not None,
+        v_min=float(band[0]) if band else 0.0, v_max=float(band[1]) if band else 0.0,
+        noisy=s.noisy,
         seed=int(sim.seed), position_noise=float(s.sensing.position_noise),
         own_noise=float(s.sensing.own_position_noise), miss=float(s.sensing.miss_probability),
         agent_miss=float(s.sensing.agent_miss_probability),
@@ -294,7 +309,7 @@ def new_memo(shape: tuple[int, int], max_bytes: int, max_keys: int) -> Memo:
     size = 1 << (2 * max_keys - 1).bit_length()  # a power of two, at least 2 max_keys
     n = max(1, max_bytes // copy_bytes(shape))  # 726 of 200 x 200 cells, 33 of 1e6
     return Memo(
-        keys=lazy_zeros((size, 3), np.int64), tags=lazy_zeros((size,), np.int8),
+        keys=lazy_zeros((size, 5), np.int64), tags=lazy_zeros((size,), np.int8),
         slots=lazy_zeros((size,), np.int64), copies=lazy_zeros((n, *shape), np.uint8),
         counts=np.zeros(3, np.int64), kept_n_wp=lazy_zeros((n,), np.int64),
         kept_wp=lazy_zeros((n, KEEP, 2), np.int64), kept_xy=lazy_zeros((n, KEEP, 2), np.float64),
@@ -333,6 +348,11 @@ def new_team(s: Scenario) -> Team:
         last_cell=np.array(s.world.shape, np.int64) - 1, steer=np.zeros((n, 2)),
         steered=np.zeros(n, np.bool_), views=np.zeros((n if s.noisy else 1, n, s.dim)),
         seen_cells=np.zeros((n, 2), np.int64), missed=np.zeros(n, np.bool_),
+        track=s.target_slot.track(s), target_velocity=np.zeros(2),
+        phase_table=new_table() if s.spacing == "time" else np.zeros(2),
+        table_wind=np.full(2, np.nan),
+        goal=np.array(cell_of(target, np.asarray(s.world.origin), s.world.resolution,
+                                 s.world.shape), np.int64), frame_wind=np.zeros((n, 2)),
     )  # fmt: skip
 
 
@@ -362,6 +382,7 @@ def build(s: Scenario, memo: Memo) -> RunState:
             failed_cell=np.zeros((n, 2), np.int64),
             remember=np.full(n, s.sim.memory == "static"),
             growth=np.zeros(n, np.int64),
+            plan_goal=np.zeros((n, 2), np.int64),
         ),
         plans=new_plans(n),
         team=new_team(s),

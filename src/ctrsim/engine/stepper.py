@@ -33,7 +33,7 @@ from .events import DEADLOCK, NO_PATH, PHASE_SWITCH, REPLAN, RESOLUTION, log_eve
 from .gridmap import sense_agent, sync_plan
 from .perception import perceive, sensed_cells
 from .plant import move
-from .stages import hear, move_target
+from .stages import airspeeds, frame_winds, hear, move_target, refresh_table
 from .state import (
     AGENT,
     FINGERPRINT,
@@ -153,11 +153,14 @@ def _check_deadlocks(k, distance, in_transit, best, ring, since, hits, params, g
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed, colour, wcell,
-                n_wps, leg, escape, n_escape):  # fmt: skip
+                n_wps, leg, escape, n_escape, plan_goal, goal):  # fmt: skip
     """SPEC R6: is a fresh plan due (changed: the map differs from the last attempt's)?
     A failed attempt (R7) is retried once the map or the agent's cell has changed, since
-    on the same map from the same cell it would fail again."""
+    on the same map from the same cell it would fail again. Any attempt is stale once
+    the goal cell has moved since it was made (R26: a moving target)."""
     if not attempted[i]:
+        return True
+    if plan_goal[i, 0] != goal[0] or plan_goal[i, 1] != goal[1]:
         return True
     if failed[i]:
         return changed or ci != failed_cell[i, 0] or cj != failed_cell[i, 1]
@@ -170,12 +173,15 @@ def _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed,
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, wps, wcell,
                  n_wps, leg, escape, n_escape, kept_n_wp, kept_wp, kept_xy, kept_n_escape,
-                 kept_escape, rows, xs, cursor):  # fmt: skip
-    """Give agent i the plan of memo slot s (SPEC R6: it equals a fresh one) and log it;
-    a kept 'no path' is handled as R7. The arrays are the fields of that name of a
-    state.Agents, a state.Plans, a state.Memo and a state.Log (rows, xs: its x)."""
+                 kept_escape, rows, xs, cursor, plan_goal, goal):  # fmt: skip
+    """Give agent i the plan of memo slot s (SPEC R6: it equals a fresh one) to the goal
+    cell goal (2,) and log it; a kept 'no path' is handled as R7. The arrays are the
+    fields of that name of a state.Agents, a state.Plans, a state.Memo and a state.Log
+    (rows, xs: its x)."""
     reason = replan_reason(attempted[i], on_conflict, n_wps[i] > 0)
     attempted[i] = True
+    plan_goal[i, 0] = goal[0]
+    plan_goal[i, 1] = goal[1]
     m = kept_n_wp[s]
     if m == 0:
         failed[i] = True
@@ -236,14 +242,19 @@ def _steer(speed, steer, steered, heading, command):
 @njit(cache=True, no_cfunc_wrapper=True)
 def _fly(k, params, team, craft, trajectory):
     """Stage (4) of step k: a caller's directions in place of the steered agents' laws,
-    then the vehicle model moves every agent from its row k to row k + 1 (state.Team,
-    state.Craft and state.Trajectory records)."""
-    positions, turns = trajectory.positions, trajectory.turn_rate
+    each agent's frame (R26) and airspeed (R27), then the vehicle model moves every
+    agent from its row k to row k + 1 (state.Team, state.Craft and state.Trajectory
+    records)."""
+    positions, turns, air = trajectory.positions, trajectory.turn_rate, trajectory.airspeed
     held = positions.shape[0]
     _steer(params.speed, team.steer, team.steered, team.heading, team.command)
+    frame_winds(params, team.phase, team.target_velocity, team.frame_wind)
+    if params.band:
+        airspeeds(params, team.command, team.frame_wind, air[k % air.shape[0]])
     move(params.model, positions[k % held], team.command, params, craft.psi, craft.omega,
          craft.gusts[k % craft.gusts.shape[0]], positions[(k + 1) % held],
-         trajectory.heading[k % held], turns[k % turns.shape[0]], craft.forced)  # fmt: skip
+         trajectory.heading[k % held], turns[k % turns.shape[0]], craft.forced,
+         team.frame_wind)  # fmt: skip
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -292,7 +303,14 @@ def run_steps(flat_state, k, first, k_end):
         if first == 0:  # (1) cells and distances, phases and ranks, deadlocks
             if cursor[N_LOG] + ROWS_PER_AGENT * n > rows.shape[0]:
                 return EXIT_ROOM
-            move_target(params.target_motion, k, params, target)  # (0) p_g at step k
+            move_target(
+                params.target_motion, k, params, target, team.target_velocity, team.track
+            )  # (0) p_g at step k, and its cell: the plans' goal
+            team.goal[0], team.goal[1] = clipped_cell_kernel(target[0], target[1], maps.x0,
+                                                             maps.y0, maps.res, last_cell[0],
+                                                             last_cell[1])  # fmt: skip
+            if params.time_spacing:  # the time phases of the target's frame (R28)
+                refresh_table(params, team.target_velocity, team.table_wind, team.phase_table)
             _locate(p, maps.x0, maps.y0, maps.res, last_cell, target, cells, distance)
             if params.noisy:  # each agent's view of the team (SPEC R22)
                 perceive(k, p, params, team.views, estimate[k % estimate.shape[0]], cells,
@@ -329,17 +347,18 @@ def run_steps(flat_state, k, first, k_end):
             changed = status[i, N_DIFF] > 0
             if not _needs_plan(i, ci, cj, params.on_conflict, attempted, failed, failed_cell,
                                changed, colour[i], wcell, n_wps, leg, escape,
-                               n_escape):  # fmt: skip
+                               n_escape, agents.plan_goal, team.goal):  # fmt: skip
                 continue
             s = memo_reuse(keys, tags, slots, copies, counts, status[i, FINGERPRINT], ci, cj,
-                           colour[i])  # fmt: skip
+                           team.goal[0], team.goal[1], colour[i])  # fmt: skip
             if s < 0:
                 cursor[AGENT] = i
                 return EXIT_REPLAN
             sync_plan(colour[i], plan[i], dirty[i], dirty_list[i], status[i])
             install_kept(i, s, k, ci, cj, params.on_conflict, attempted, failed, failed_cell,
                          wps, wcell, n_wps, leg, escape, n_escape, kept_n_wp, kept_wp, kept_xy,
-                         kept_n_escape, kept_escape, rows, xs, cursor)  # fmt: skip
+                         kept_n_escape, kept_escape, rows, xs, cursor, agents.plan_goal,
+                         team.goal)  # fmt: skip
         first = 0
         team_commands(p, params, team, plans)  # (3) the laws: each agent's command
         if cursor[PAUSE] == PAUSE_ASKED:  # the laws' commands, before they are flown

@@ -33,8 +33,10 @@ import numpy as np
 from numba.core import event
 
 from ..control.laws import team_commands
+from ..control.time_phase import time_phases
 from ..planning import PlanMemo, memo_reuse, plan_clear, planner_for
-from ..scenario import Scenario, loads_scenario
+from ..scenario import Scenario, loads_scenario, with_overrides
+from ..targets import moving
 from . import stepper
 from .gridmap import AgentMap, mark_planned
 from .state import RunState, build, flat
@@ -99,7 +101,7 @@ def compile_bookkeeping() -> None:
     p, team, memo, maps = st.trajectory.positions[0], st.team, st.memo, st.maps
     detected_cells(p, 0, st.params.r_d2, st.agents.growth, team.cells, team.last_cell,
                    team.detected, team.missed)  # fmt: skip
-    memo_reuse(memo.keys, memo.tags, memo.slots, memo.copies, memo.counts, 0, 0, 0,
+    memo_reuse(memo.keys, memo.tags, memo.slots, memo.copies, memo.counts, 0, 0, 0, 0, 0,
                maps.colour[0])  # fmt: skip
     mark_planned(maps, 0)
     plans, cells = st.plans, np.zeros((2, 2), np.int64)  # a fresh plan's arrays, as a Plan
@@ -121,6 +123,14 @@ def compile_step() -> None:
     """Compile (or load) the step kernel and every stage it calls."""
     _, st = probe()
     stepper.run_steps.compile(tuple(numba.typeof(a) for a in (flat(st), 0, 0, 1)))
+
+
+def compile_figures() -> None:
+    """Compile (or load) the kernels the figures call from Python: where a moving target
+    is at given steps (SPEC R26) and the time phases of R28."""
+    s, _ = probe()
+    moving.states(with_overrides(s, {"target.velocity": [0.1, 0.0]}), np.zeros(1, np.int64))
+    time_phases(np.zeros(1), (0.1, 0.0), 1.0, 1.0)
 
 
 def compile_planner() -> None:
@@ -227,7 +237,8 @@ def ensure_compiled() -> None:
             _announce(cores)
             if cores > 1 and _helpers_allowed():
                 helper = _start_helper(
-                    "w.compile_sensing(); print('sensing cached', flush=True); w.compile_planner()"
+                    "w.compile_sensing(); print('sensing cached', flush=True); "
+                    "w.compile_planner(); w.compile_figures()"
                 )
             compile_laws()
             compile_bookkeeping()
@@ -244,4 +255,5 @@ def ensure_compiled() -> None:
     if cold:  # what the helper cached loads in milliseconds; from a warm cache the
         compile_sensing()  # kernels called from Python load as they are first called
         compile_planner()
+        compile_figures()
     _done = True

@@ -24,6 +24,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..control.formation import GUARD
+from ..control.time_phase import fill_table, new_table
 from ..engine.deadlock import MAX_GROWTH
 from ..engine.events import deadlock, no_path, phase_switch, replanned, resolution
 from ..engine.recording import Recorder
@@ -232,6 +233,8 @@ class _ReferenceRun:
         self.history: list[list[float]] = []
         self.since = [0] * self.n
         self.params = params_of(s)  # the scalars the laws' kernels read
+        self.table = new_table()  # SPEC R28's time phases in the (still) wind
+        fill_table(*s.wind.velocity, s.agents.speed, s.formation.radius, self.table)
 
     def step(self, k: int) -> None:
         """Step k of SPEC R15; the last step only switches phases."""
@@ -345,7 +348,7 @@ class _ReferenceRun:
         order = sorted(range(self.n), key=lambda j: (self.rank[j] == 0, self.rank[j], j))
         vx, vy, vz, hx, hy = self.s.law_slot.command(
             i, p, np.array(self.rank, np.int64), np.array(order, np.int64),
-            np.array(self.heading, np.float64), self.target, self.params)  # fmt: skip
+            np.array(self.heading, np.float64), self.target, self.params, self.table)  # fmt: skip
         self.heading[i] = (hx, hy)
         return (vx, vy) if self.dim == 2 else (vx, vy, vz)
 
@@ -358,6 +361,11 @@ def simulate_reference(
     if scenario.noisy:
         raise ValueError("the reference engine has no imperfect sensing (SPEC R22): run "
                          "a scenario with [sensing] noise on the compiled engine")  # fmt: skip
+    if scenario.has("moves") or scenario.has_airspeed_band:
+        raise ValueError(
+            "the reference engine has no moving target (SPEC R26) and no "
+            "airspeed band (R27): run such a scenario on the compiled engine"
+        )
     began = time.perf_counter()
     run = _ReferenceRun(scenario)
     for k in range(scenario.steps + 1):
@@ -371,7 +379,7 @@ def simulate_reference(
     fields["t"] = run.t
     if scenario.sim.record_every > 1:  # every step was kept; record as the engine does
         recorder = Recorder(scenario)
-        recorder.take(logs, 0)
+        recorder.take(logs, 0, np.array(run.rank, np.int64))
         fields = recorder.finish()
     return Result(scenario=scenario, rank=np.array(run.rank, np.int64), events=run.events,
                   wall_time=time.perf_counter() - began, **fields)  # fmt: skip

@@ -13,15 +13,18 @@ N_KEYS, N_COPIES, REUSED = 0, 1, 2  # PlanMemo.counts
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _memo_find(keys, tags, fingerprint, i, j):
-    """Index in the open-addressing table of key (fingerprint, i, j), or of the free entry
-    where it would go (the table is at most half full, so there is one)."""
+def _memo_find(keys, tags, fingerprint, i, j, gi, gj):
+    """Index in the open-addressing table of key (fingerprint, i, j, gi, gj), the map's
+    fingerprint, the start cell and the goal cell, or of the free entry where it would
+    go (the table is at most half full, so there is one)."""
     mask = keys.shape[0] - 1
     h = np.uint64(fingerprint) ^ (np.uint64(i) * np.uint64(0x9E3779B97F4A7C15))
     h ^= np.uint64(j) * np.uint64(0xC2B2AE3D27D4EB4F)
+    h ^= np.uint64(gi * 65599 + gj) * np.uint64(0x165667B19E3779F9)
     t = np.int64((h ^ (h >> np.uint64(29))) & np.uint64(mask))
     while tags[t] != EMPTY:
-        if keys[t, 0] == fingerprint and keys[t, 1] == i and keys[t, 2] == j:
+        if (keys[t, 0] == fingerprint and keys[t, 1] == i and keys[t, 2] == j
+                and keys[t, 3] == gi and keys[t, 4] == gj):  # fmt: skip
             return t
         t = (t + 1) & mask
     return t
@@ -47,10 +50,10 @@ def _equal(a, b):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def memo_reuse(keys, tags, slots, copies, counts, fingerprint, i, j, colour):
-    """The slot of a kept plan made on a map equal to colour from cell (i, j), or -1; the
-    arrays are the fields of that name of a state.Memo."""
-    t = _memo_find(keys, tags, fingerprint, i, j)
+def memo_reuse(keys, tags, slots, copies, counts, fingerprint, i, j, gi, gj, colour):
+    """The slot of a kept plan made on a map equal to colour from cell (i, j) to the goal
+    cell (gi, gj), or -1; the arrays are the fields of that name of a state.Memo."""
+    t = _memo_find(keys, tags, fingerprint, i, j, gi, gj)
     if tags[t] != KEPT or not _equal(copies[slots[t]], colour):
         return -1
     counts[REUSED] += 1
@@ -61,8 +64,8 @@ class PlanMemo:
     """Plans already made, reused when an agent replans from the same cell on the same map.
 
     An agent that is stuck (a pocket, a deadlock loop) replans at nearly every step from
-    a few cells on a few maps that recur; a plan is a function of (map, cell) only (one
-    planner: one world and goal), so an earlier plan made from an equal map and cell is
+    a few cells on a few maps that recur; a plan is a function of (map, cell, goal cell)
+    only (one planner: one world), so an earlier plan made from an equal map and cell is
     the fresh plan (SPEC R6 allows the reuse). The map's fingerprint finds candidates;
     a stored copy of the map, compared whole, decides. A copy is kept only for a
     (fingerprint, cell) seen twice, so runs without repeats pay a table lookup. When the
@@ -105,25 +108,27 @@ class PlanMemo:
         """How many plans were reused."""
         return int(self.memo.counts[REUSED])
 
-    def plan(self, colour: np.ndarray, start: tuple[int, int], fingerprint: int) -> Plan | None:
-        """The plan Planner.plan(colour, start) gives, made now or reused."""
-        i, j = start
+    def plan(self, colour: np.ndarray, start: tuple[int, int], fingerprint: int,
+             goal: tuple[int, int] | None = None) -> Plan | None:  # fmt: skip
+        """The plan Planner.plan(colour, start, goal) gives, made now or reused (goal
+        None: the planner's goal as it stands)."""
+        key = (fingerprint, *start, *(self.planner.goal if goal is None else goal))
         m = self.memo
-        s = memo_reuse(m.keys, m.tags, m.slots, m.copies, m.counts, fingerprint, i, j, colour)
+        s = memo_reuse(m.keys, m.tags, m.slots, m.copies, m.counts, *key, colour)
         if s >= 0:
             return self.plans[s]
-        plan = self.planner.plan(colour, start)
-        t = _memo_find(m.keys, m.tags, fingerprint, i, j)
+        plan = self.planner.plan(colour, start, key[3:])
+        t = _memo_find(m.keys, m.tags, *key)
         tag = m.tags[t]
         if tag == EMPTY:  # first time: remember the key only
             if m.counts[N_KEYS] >= self.max_keys:
-                t = self._clear(fingerprint, i, j)
-            self._add(t, fingerprint, i, j, SEEN)
+                t = self._clear(key)
+            self._add(t, key, SEEN)
         elif self._fits(plan):  # seen before (or another map, same fingerprint): keep a copy
             if tag == SEEN:
                 if m.counts[N_COPIES] == len(self.plans):
-                    t = self._clear(fingerprint, i, j)
-                    self._add(t, fingerprint, i, j, SEEN)
+                    t = self._clear(key)
+                    self._add(t, key, SEEN)
                 m.tags[t] = KEPT
                 m.slots[t] = m.counts[N_COPIES]
                 m.counts[N_COPIES] += 1
@@ -133,8 +138,8 @@ class PlanMemo:
     def _fits(self, plan: Plan | None) -> bool:
         return plan is None or max(len(plan.waypoints), plan.n_escape) <= self.KEEP
 
-    def _add(self, t: int, fingerprint: int, i: int, j: int, tag: int) -> None:
-        self.memo.keys[t] = (fingerprint, i, j)
+    def _add(self, t: int, key: tuple[int, ...], tag: int) -> None:
+        self.memo.keys[t] = key
         self.memo.tags[t] = tag
         self.memo.counts[N_KEYS] += 1
 
@@ -150,11 +155,12 @@ class PlanMemo:
             m.kept_n_escape[s] = plan.n_escape
             m.kept_escape[s, : plan.n_escape] = plan.cells[: plan.n_escape]
 
-    def _clear(self, fingerprint: int, i: int, j: int) -> int:
-        """Forget every key and copy; return where key (fingerprint, i, j) now goes."""
+    def _clear(self, key: tuple[int, ...]) -> int:
+        """Forget every key and copy; return where key (fingerprint, i, j, gi, gj) now
+        goes."""
         m = self.memo
         m.tags[:] = EMPTY
         m.counts[N_KEYS] = 0
         m.counts[N_COPIES] = 0
         self.plans = [None] * len(self.plans)
-        return int(_memo_find(m.keys, m.tags, fingerprint, i, j))
+        return int(_memo_find(m.keys, m.tags, *key))

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..geometry import GRAY, WHITE, cell_of, segment_clear
+from ..geometry import GRAY, WHITE, cell_centre, cell_of, segment_clear
 from ..scenario import Scenario
 from .astar import GOAL_BALL, GOAL_CELL, GOAL_WHITE, Workspace, search
 from .waypoints import prune
@@ -84,22 +84,41 @@ class Plan:
 
 
 class Planner:
-    """Plans on any agent map of one world; owns the reusable work arrays."""
+    """Plans on any agent map of one world; owns the reusable work arrays. Its goal is
+    p_g's cell; a moving target's (SPEC R26) changes from plan to plan, and its ball
+    B(p_g, D) is then centred on that cell, so that a plan is a function of the map,
+    the start cell and the goal cell (the plan memo's key)."""
 
-    def __init__(self, shape: tuple[int, int], world: np.ndarray, goal: tuple[int, int]) -> None:
+    def __init__(self, shape: tuple[int, int], world: np.ndarray, goal: tuple[int, int],
+                 moving: bool = False) -> None:  # fmt: skip
         self.ws = Workspace(shape)
         n = shape[0] * shape[1]
         self.cells = np.zeros((n, 2), np.int64)
         self.wp = np.zeros(n + 1, np.int64)
         self.wc = np.zeros((n + 1, 2), np.int64)
         self.xy = np.zeros((n + 1, 2))
-        self.world = np.asarray(world, np.float64)  # x0, y0, res, gx, gy, D
+        self.world = np.array(world, np.float64)  # x0, y0, res, gx, gy, D
+        self.moving = moving
         self.goal = goal
-        self._args = (goal[0], goal[1], self.world, *self.ws.arrays, self.ws.generation,
-                      self.cells, self.wp, self.wc, self.xy)  # fmt: skip
+        self._aim(goal)
 
-    def plan(self, colour: np.ndarray, start: tuple[int, int]) -> Plan | None:
-        """A fresh plan from start on colour (R4, R4b, R5), or None when no path exists."""
+    def _aim(self, goal: tuple[int, int]) -> None:
+        """Plan to goal from now on (a moving target's ball about the goal cell's centre)."""
+        self.goal = (int(goal[0]), int(goal[1]))
+        if self.moving:
+            self.world[3:5] = cell_centre(np.array(self.goal), self.world[:2], self.world[2])
+        self._args = (self.goal[0], self.goal[1], self.world, *self.ws.arrays,
+                      self.ws.generation, self.cells, self.wp, self.wc, self.xy)  # fmt: skip
+
+    def plan(self, colour: np.ndarray, start: tuple[int, int],
+             goal: tuple[int, int] | None = None) -> Plan | None:  # fmt: skip
+        """A fresh plan from start on colour (R4, R4b, R5) to goal (a cell; None: the
+        planner's goal as it stands), or None when no path exists."""
+        if goal is not None and tuple(goal) != self.goal:
+            if not self.moving:
+                raise ValueError(f"goal {tuple(goal)}: this planner's target is still, at "
+                                 f"cell {self.goal}")  # fmt: skip
+            self._aim(goal)
         n, n_escape, n_wp = _make_plan(colour, start[0], start[1], *self._args)
         if n == 0:
             return None
@@ -109,7 +128,7 @@ class Planner:
 
 def planning_world(s: Scenario) -> tuple[np.ndarray, tuple[int, int]]:
     """What a planner of scenario s needs: (x0, y0, delta_r, gx, gy, D) as a (6,) array,
-    and the target's cell (i, j)."""
+    and the target's cell (i, j) at t = 0."""
     origin = np.asarray(s.world.origin, np.float64)
     target = np.asarray(s.target.position, np.float64)
     world = np.array([*origin, s.world.resolution, *target, s.switch_radius])
@@ -118,4 +137,4 @@ def planning_world(s: Scenario) -> tuple[np.ndarray, tuple[int, int]]:
 
 def planner_for(s: Scenario) -> Planner:
     """The planner of scenario s's world and target (every agent of a run shares it)."""
-    return Planner(s.world.shape, *planning_world(s))
+    return Planner(s.world.shape, *planning_world(s), moving=s.has("moves"))

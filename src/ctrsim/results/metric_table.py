@@ -24,17 +24,24 @@ class Metric:
 
 METRICS = (
     Metric("formation_reached", "", "there is a time ``t_f`` from which, for ``hold_time``, "
-           "every agent is within ``formation_tol * L_g`` of the circle and every side "
-           "between angular neighbours within ``formation_tol * l`` of ``l``, and the slot "
-           "order is right at the end"),
+           "every agent is within ``formation_tol * L_g`` of the circle about the target "
+           "where it is then (SPEC R26), every follower within ``formation_tol`` of a slot "
+           "of its own (the slot order at every step of the hold, R21b) and every side "
+           "between angular neighbours within ``formation_tol * l`` of ``l`` (with time "
+           "spacing the slot test takes the sides' place, R28), and the slot order is "
+           "right at the end"),
     Metric("time_to_formation", "s", "that ``t_f`` in seconds, or null", streamed=True),
     Metric("formation_time_1pct", "s", "the first time from which every side error stays "
-           "below 1 % of ``l`` to the end, or null", streamed=True),
+           "below 1 % of ``l`` (time spacing: every slot error below 1 % of a slot, SPEC "
+           "R28) to the end, or null", streamed=True),
     Metric("slot_order_ok", "", "the followers end in their slots' order (SPEC R21), "
            "checked at the last step; ``formation_reached`` requires it"),
     Metric("final_radius_error_max", "m", "the largest absolute radius error at the last "
            "step"),
     Metric("final_side_error_max", "m", "the largest absolute side error at the last step"),
+    Metric("final_slot_error_max", "slots", "the largest follower's distance from its slot "
+           "at the last step, in slots (``2 pi / n``; by angle, or by time phase with time "
+           "spacing, SPEC R21, R28); null unless every agent has a rank"),
     Metric("min_interagent_distance", "m", "over the whole run (in space in 3D)",
            streamed=True),
     Metric("min_obstacle_clearance", "m", "smallest distance from any agent to any true "
@@ -52,11 +59,18 @@ METRICS = (
     Metric("turn_saturation_fraction", "", "share of agent-steps with a turn rate within "
            "1e-6 of ``omega_max`` (0 for a vehicle that turns at once; null for one whose "
            "turn rates are not known)", streamed=True),
-    Metric("ground_speed_min", "m/s", "least ground speed, from each step's displacement "
-           "over ``dt`` (SPEC R18; not yet the vehicle's velocity that SPEC R21b asks for)",
-           streamed=True),
+    Metric("ground_speed_min", "m/s", "least ground speed: the vehicle's velocity, its air "
+           "velocity along the heading flown plus the mean wind (and its climb; SPEC R18, "
+           "R21b)", streamed=True),
     Metric("ground_speed_max", "m/s", "greatest ground speed, likewise (SPEC R18)",
            streamed=True),
+    Metric("airspeed_min", "m/s", "least horizontal airspeed flown: ``vbar`` (less the "
+           "climb in 3D) unless ``vehicle.airspeed_range`` lets it vary (SPEC R27)",
+           streamed=True),
+    Metric("airspeed_max", "m/s", "greatest horizontal airspeed flown, likewise",
+           streamed=True),
+    Metric("airspeed_saturation_fraction", "", "share of agent-steps flown at an end of "
+           "the airspeed band (within 1e-6; 0 without a band, SPEC R27)", streamed=True),
     Metric("ranks", "", "per agent, 0 = never entered ``B(p_g, D)``"),
     Metric("sim_time", "s", "simulated seconds"),
     Metric("steps", "", "Euler steps", streamed=True),

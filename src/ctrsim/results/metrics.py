@@ -8,67 +8,21 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..scenario.world import cell_indices, obstacle_grid
+from .formed import (
+    formation_ok,
+    held_rows,
+    radius_errors,
+    side_errors,
+    slot_errors,
+    slot_order_ok,
+    target_states,
+    wrapped,
+)
+from .trajectory import PHASE_FORMATION
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
     from .result import Result
-
-
-def radius_errors(positions: np.ndarray, target: np.ndarray, radius: float) -> np.ndarray:
-    """| ||p_i - p_g|| - L_g | for every step and agent, shape (T, n)."""
-    offset = positions[..., :2] - np.asarray(target)[:2]
-    return np.abs(np.hypot(offset[..., 0], offset[..., 1]) - radius)
-
-
-def neighbour_pairs(positions: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Indices (T, m, 2) of angular neighbours around the target: the polygon's sides."""
-    offset = positions[..., :2] - np.asarray(target)[:2]
-    order = np.argsort(np.arctan2(offset[..., 1], offset[..., 0]), axis=-1, kind="stable")
-    n = positions.shape[-2]
-    m = 1 if n == 2 else n
-    nxt = np.roll(order, -1, axis=-1)
-    return np.stack([order[..., :m], nxt[..., :m]], axis=-1)
-
-
-def side_errors(positions: np.ndarray, target: np.ndarray, side: float) -> np.ndarray:
-    """| ||p_i - p_j|| - l | for each pair of angular neighbours, shape (T, m)."""
-    pairs = neighbour_pairs(positions, target)
-    a = np.take_along_axis(positions[..., :2], pairs[..., 0, None], axis=-2)
-    b = np.take_along_axis(positions[..., :2], pairs[..., 1, None], axis=-2)
-    d = a - b
-    return np.abs(np.hypot(d[..., 0], d[..., 1]) - side)
-
-
-def formation_ok(
-    scenario: Scenario, positions: np.ndarray, sides: np.ndarray | None = None
-) -> np.ndarray:
-    """Per step: every agent within tol_r of C(p_g, L_g) and every side within tol_l of l
-    (sides: the side errors of these steps, if already computed)."""
-    tol = scenario.sim.formation_tol
-    target = np.asarray(scenario.target.position)
-    r_ok = (radius_errors(positions, target, scenario.formation.radius)
-            <= tol * scenario.formation.radius).all(axis=-1)  # fmt: skip
-    if sides is None:
-        sides = side_errors(positions, target, scenario.side)
-    s_ok = (sides <= tol * scenario.side).all(axis=-1)
-    if scenario.dim == 3:  # in 3D the polygon must also lie in the plane z = z_d
-        z_err = np.abs(positions[..., 2] - scenario.formation.altitude)
-        r_ok &= (z_err <= tol * scenario.formation.radius).all(axis=-1)
-    return r_ok & s_ok
-
-
-def held_rows(s: Scenario, hold_time: float | None = None) -> float:
-    """The steps in a row in formation that count as the formation reached: those of
-    hold_time (s; default s.hold_time), both ends included (inf when hold_time is inf).
-    The metrics, the env's termination and the bridge's end of a flight all count so."""
-    hold = (s.hold_time if hold_time is None else hold_time) / s.sim.dt
-    return math.ceil(hold - 1e-9) + 1 if math.isfinite(hold) else math.inf
-
-
-def wrapped(angles: np.ndarray) -> np.ndarray:
-    """Angles (rad, any shape) wrapped into [-pi, pi) (numpy; ctrsim.angles.wrap_kernel
-    is the compiled form, into (-pi, pi], for the step)."""
-    return (angles + np.pi) % (2.0 * np.pi) - np.pi
 
 
 CHUNK_ROWS = 4096  # steps a Tally takes at once: its temporaries stay a few MB
@@ -76,13 +30,21 @@ SATURATED = 1e-6  # a turn rate within this share of omega_max counts as saturat
 # lagged turn rate only approaches its clipped command)
 
 
+# the columns a Tally takes, with the width of a row (n times this) and whether a
+# column has one row per step flown (ctrsim.results.trajectory)
+TALLIED = (("heading", 1, False), ("turn_rate", 1, True), ("phase", 1, False),
+           ("airspeed", 1, True))  # fmt: skip
+
+
 class Tally:
     """The figures of SPEC section 6 that need every step, taken in order a chunk of
     consecutive steps at a time, so that a run that records only every k-th step
     (sim.record_every) still reports them over all its steps: the first step of a
-    formation held for hold_time, the least inter-agent distance (m, in space in 3D),
-    the least distance to a true obstacle cell (m, 0 inside; None without obstacles),
-    the steps with an agent inside one, and each agent's path length (m)."""
+    formation held for hold_time (the slot order too, SPEC R21b), the least inter-agent
+    distance (m, in space in 3D), the least distance to a true obstacle cell (m, 0
+    inside; None without obstacles), the steps with an agent inside one, each agent's
+    path length (m), ground speeds (from the vehicles' velocities, R21b), turn rates and
+    airspeeds (R27)."""
 
     def __init__(self, s: Scenario) -> None:
         self.s = s
@@ -92,30 +54,31 @@ class Tally:
         self.rows = 0  # steps taken so far
         self.streak = 0  # steps in formation at the end of what was taken
         self.found: int | None = None
-        self.last_loose = -1  # the last step with a side error of 1 % of l or more
+        self.last_loose = -1  # the last step off by 1 % of a side (time spacing: a slot)
         self.pair = math.inf
         self.clearance = math.inf
         self.inside = 0
         self.length = np.zeros(s.n_agents)
         self.last: np.ndarray | None = None  # the last step taken (packed), for the motion
         self.ground = (math.inf, 0.0)  # least and greatest ground speed, m/s
+        self.air = (math.inf, 0.0)  # least and greatest airspeed, m/s (R27)
         self.turn_max = -math.inf  # the greatest turn rate from the headings, rad/s
         self.rated = self.saturated = 0  # agent-steps with a turn rate, and at omega_max
+        self.flown = self.air_saturated = 0  # agent-steps flown, and at the band's ends
         self.pending: list[np.ndarray] = []  # steps taken but not yet worked on
         self.held = 0
 
-    def add(
-        self, positions: np.ndarray, heading: np.ndarray | None = None,
-        turn: np.ndarray | None = None,
-    ) -> None:  # fmt: skip
-        """Take the next steps of the run: positions (m, n, dim), m >= 0, with the
-        headings flown (m, n, rad) and the turn rates (m or m - 1 rows, rad/s) if known.
+    def add(self, rows: dict[str, np.ndarray], rank: np.ndarray) -> None:
+        """Take the next steps of the run: rows of its columns (ctrsim.results.trajectory)
+        by name, positions (m, n, dim), m >= 0, and those of TALLIED it has (the turn
+        rates and airspeeds: m or m - 1 rows), with the run's ranks (n,) as they stand
+        (an agent in phase 2 at a step has its rank then: ranks do not change).
 
         Steps are worked on in blocks of CHUNK_ROWS counted from step 0, whatever the
         sizes handed in, so that the figures (the path lengths' float sums too) do not
         depend on how a run was cut; a partial block is copied until it fills."""
-        rows = (positions, heading, turn)
-        m, begin = len(positions), 0
+        self.rank = np.asarray(rank, np.int64).copy()
+        m, begin = len(rows["positions"]), 0
         if self.held:
             begin = min(CHUNK_ROWS - self.held, m)
             self._hold_back(self._pack(rows, 0, begin))
@@ -130,18 +93,24 @@ class Tally:
         """Steps taken so far (worked on or held back)."""
         return self.rows + self.held
 
-    def _pack(self, rows: tuple, a: int, b: int) -> np.ndarray:
-        """Steps a .. b - 1 as one array (b - a, n (dim + 2)): positions, headings and
-        turn rates side by side, nan where not known."""
-        positions, heading, turn = rows
+    def _pack(self, rows: dict[str, np.ndarray], a: int, b: int) -> np.ndarray:
+        """Steps a .. b - 1 as one array (b - a, n (dim + len(TALLIED))): positions, then
+        each column of TALLIED side by side, nan where not known."""
         n, dim = self.s.n_agents, self.s.dim
-        out = np.full((b - a, n * (dim + 2)), np.nan)
-        out[:, : n * dim] = positions[a:b].reshape(b - a, n * dim)
-        if heading is not None:
-            out[:, n * dim : n * (dim + 1)] = heading[a:b]
-        if turn is not None and min(b, len(turn)) > a:
-            out[: min(b, len(turn)) - a, n * (dim + 1) :] = turn[a:b]
+        out = np.full((b - a, n * (dim + len(TALLIED))), np.nan)
+        out[:, : n * dim] = rows["positions"][a:b].reshape(b - a, n * dim)
+        for c, (name, _, _) in enumerate(TALLIED):
+            column = rows.get(name)
+            if column is not None and min(b, len(column)) > a:
+                at = n * (dim + c)
+                out[: min(b, len(column)) - a, at : at + n] = column[a:b]
         return out
+
+    def _column(self, packed: np.ndarray, name: str) -> np.ndarray:
+        """The rows (m, n) of a TALLIED column in packed rows."""
+        n, dim = self.s.n_agents, self.s.dim
+        at = n * (dim + [c[0] for c in TALLIED].index(name))
+        return packed[:, at : at + n]
 
     def _hold_back(self, rows: np.ndarray) -> None:
         """Keep rows until the block fills; then work on the block."""
@@ -155,41 +124,87 @@ class Tally:
         self.pending, self.held = [], 0
 
     def _add(self, packed: np.ndarray) -> None:
-        n, dim = self.s.n_agents, self.s.dim
+        s = self.s
+        n, dim = s.n_agents, s.dim
         pos = packed[:, : n * dim].reshape(len(packed), n, dim)
-        sides = side_errors(pos, np.asarray(self.s.target.position), self.s.side)
-        bad = np.flatnonzero(sides.max(axis=-1) >= 0.01 * self.s.side)
+        where = target_states(s, np.arange(self.rows, self.rows + len(packed)))
+        target, velocity = where[:, :2], where[:, 2:]
+        ranks = np.where(self._column(packed, "phase") == PHASE_FORMATION, self.rank, 0)
+        if s.spacing == "time":  # SPEC R28: slots by time phase, in place of the sides
+            loose = slot_errors(s, pos, ranks, target, velocity).max(axis=-1) >= 0.01
+            sides = None
+        else:
+            sides = side_errors(pos, target, s.side)
+            loose = sides.max(axis=-1) >= 0.01 * s.side
+        bad = np.flatnonzero(loose)
         if len(bad):
             self.last_loose = self.rows + int(bad[-1])
         if self.found is None and self.need is not None:
-            self._hold(formation_ok(self.s, pos, sides))
+            self._hold(formation_ok(s, pos, ranks, target, velocity, sides))
         self.pair = min(self.pair, _pairwise_min(pos))
-        if self.s.obstacles:
-            self.clearance = min(self.clearance, _obstacle_clearance(self.s, pos))
-        self.inside += _steps_inside(self.s, self.grid, pos)
+        if s.obstacles:
+            self.clearance = min(self.clearance, _obstacle_clearance(s, pos))
+        self.inside += _steps_inside(s, self.grid, pos)
         joined = packed if self.last is None else np.concatenate([self.last[None], packed])
         self._motion(joined, n, dim)
         self.last = packed[-1].copy()
         self.rows += len(packed)
 
     def _motion(self, joined: np.ndarray, n: int, dim: int) -> None:
-        """Path lengths, ground speeds, turn rates and saturation of these steps (joined:
-        packed rows, the last step before them first)."""
+        """Path lengths, ground speeds, airspeeds, turn rates and saturation of the steps
+        between joined's rows (packed rows, the last step before them first)."""
+        s, dt = self.s, self.s.sim.dt
         pos = joined[:, : n * dim].reshape(len(joined), n, dim)
-        flown = np.sqrt((np.diff(pos, axis=0) ** 2).sum(axis=-1))
+        step = np.diff(pos, axis=0)
+        flown = np.sqrt((step**2).sum(axis=-1))
         self.length += flown.sum(axis=0)
+        fresh = joined[1 if self.last is not None else 0 :]
         if len(flown):
-            speeds = flown / self.s.sim.dt
+            speeds = self._ground_speeds(joined[:-1], step, flown)
             self.ground = (min(self.ground[0], float(speeds.min())),
                            max(self.ground[1], float(speeds.max())))  # fmt: skip
-        turns = np.diff(joined[:, n * dim : n * (dim + 1)], axis=0)
-        turns = np.abs(wrapped(turns)) / self.s.sim.dt
+            air = self._airspeeds(joined[:-1], step)
+            self.air = (min(self.air[0], float(air.min())), max(self.air[1], float(air.max())))
+            self.flown += air.size
+            band = s.vehicle.airspeed_range
+            if band is not None:
+                lo, hi = band
+                edge = (air <= lo * (1.0 + SATURATED)) | (air >= hi * (1.0 - SATURATED))
+                self.air_saturated += int(edge.sum())
+        turns = np.diff(self._column(joined, "heading"), axis=0)
+        turns = np.abs(wrapped(turns)) / dt
         if np.isfinite(turns).any():
             self.turn_max = max(self.turn_max, float(np.nanmax(turns)))
-        rates = np.abs(joined[1 if self.last is not None else 0 :, n * (dim + 1) :])
+        rates = np.abs(self._column(fresh, "turn_rate"))
         known = np.isfinite(rates)
         self.rated += int(known.sum())
-        self.saturated += int((rates[known] >= self.s.max_turn_rate * (1.0 - SATURATED)).sum())
+        self.saturated += int((rates[known] >= s.max_turn_rate * (1.0 - SATURATED)).sum())
+
+    def _airspeeds(self, before: np.ndarray, step: np.ndarray) -> np.ndarray:
+        """The horizontal airspeed flown in each step (m, n), m/s: the recorded one with a
+        band (R27), else vbar less the climb (R16: sqrt(vbar^2 - v_z^2))."""
+        if self.s.has_airspeed_band:
+            return self._column(before, "airspeed")
+        speed = self.s.agents.speed
+        if self.s.dim == 2:
+            return np.full(step.shape[:2], speed)
+        climb = step[..., 2] / self.s.sim.dt
+        return np.sqrt(np.maximum(speed * speed - climb * climb, 0.0))
+
+    def _ground_speeds(self, before: np.ndarray, step: np.ndarray,
+                       flown: np.ndarray) -> np.ndarray:  # fmt: skip
+        """Each agent's ground speed in each step (m, n), m/s (SPEC R21b): its velocity,
+        the air velocity along the heading flown plus the mean wind (and the climb), not
+        the chord over dt, which reads low in a turn; the chord where no heading is
+        known."""
+        dt, (wx, wy) = self.s.sim.dt, self.s.wind.velocity
+        psi = self._column(before, "heading")
+        air = self._airspeeds(before, step)
+        vx, vy = air * np.cos(psi) + wx, air * np.sin(psi) + wy
+        speed = np.hypot(vx, vy)
+        if self.s.dim == 3:
+            speed = np.hypot(speed, step[..., 2] / dt)
+        return np.where(np.isfinite(psi), speed, flown / dt)
 
     def _hold(self, ok: np.ndarray) -> None:
         """The first step from which ok holds for `need` steps in a row, across chunks."""
@@ -209,8 +224,9 @@ class Tally:
         return self.saturated / self.rated if self.rated else None
 
     def _tight_from(self) -> float | None:
-        """The first time (s) from which every side error stays below 1 % of l to the
-        last step taken; None if it is not below at that step."""
+        """The first time (s) from which every side error (time spacing: slot error)
+        stays below 1 % (of l, of a slot) to the last step taken; None if it is not
+        below at that step."""
         if self.last_loose == self.rows - 1:
             return None
         return (self.last_loose + 1) * self.s.sim.dt
@@ -219,6 +235,7 @@ class Tally:
         """The figures as metrics.json names them (time_to_formation in s, None if never)."""
         if self.held:
             self._flush()
+        moved = self.rows > 1
         return {
             "time_to_formation": None if self.found is None else self.found * self.s.sim.dt,
             "formation_time_1pct": self._tight_from(),
@@ -228,8 +245,11 @@ class Tally:
             "path_length": [float(x) for x in self.length],
             "max_turn_rate": None if self.turn_max == -math.inf else self.turn_max,
             "turn_saturation_fraction": self._saturation(),
-            "ground_speed_min": self.ground[0] if self.rows > 1 else None,
-            "ground_speed_max": self.ground[1] if self.rows > 1 else None,
+            "ground_speed_min": self.ground[0] if moved else None,
+            "ground_speed_max": self.ground[1] if moved else None,
+            "airspeed_min": self.air[0] if moved else None,
+            "airspeed_max": self.air[1] if moved else None,
+            "airspeed_saturation_fraction": self.air_saturated / self.flown if moved else None,
             "steps": self.rows - 1,
         }
 
@@ -274,19 +294,15 @@ def _steps_inside(scenario: Scenario, grid: np.ndarray, positions: np.ndarray) -
     return int(in_obstacle(scenario, grid, positions).any(axis=-1).sum())
 
 
-def slot_order_ok(s: Scenario, final: np.ndarray, rank: np.ndarray) -> bool:
-    """SPEC R21: at the end every follower of rank k lies within formation_tol * 2 pi / n
-    of the angle -2 pi (k - 1) / n from the leader, about p_g (final: positions (n, dim),
-    rank (n,), 0 for an agent that never entered: then False)."""
-    n = s.n_agents
-    if sorted(int(k) for k in rank) != list(range(1, n + 1)):
-        return False
-    gx, gy = s.target.position
-    angle = np.arctan2(final[:, 1] - gy, final[:, 0] - gx)
-    leader = angle[int(np.flatnonzero(rank == 1)[0])]
-    want = leader - 2.0 * np.pi * (np.asarray(rank) - 1) / n
-    off = wrapped(angle - want)
-    return bool(np.all(np.abs(off) <= s.sim.formation_tol * 2.0 * np.pi / n))
+def _final_slot_error(s: Scenario, final: np.ndarray, rank: np.ndarray,
+                      target: np.ndarray) -> float | None:  # fmt: skip
+    """The largest follower's slot error at the end, in slots (SPEC R21, R28: by angle or
+    by time phase); None unless every agent has a rank."""
+    if sorted(int(k) for k in rank) != list(range(1, s.n_agents + 1)):
+        return None
+    errors = slot_errors(s, final[None], np.asarray(rank)[None], target[None, :2],
+                         target[None, 2:])  # fmt: skip
+    return float(errors.max())
 
 
 def compute_metrics(result: Result) -> dict[str, Any]:
@@ -296,14 +312,16 @@ def compute_metrics(result: Result) -> dict[str, Any]:
     k-th step (sim.record_every > 1), else from a Tally of result.positions."""
     s = result.scenario
     pos = result.positions
-    target = np.asarray(s.target.position)
     figures = result.streamed
     if figures is None:
         tally = Tally(s)
-        tally.add(pos, result.heading, result.turn_rate)
+        tally.add({c: getattr(result, c) for c in ("positions", *(c[0] for c in TALLIED))},
+                  result.rank)  # fmt: skip
         figures = tally.figures()
     kinds = [e.kind for e in result.events]
-    order_ok = slot_order_ok(s, pos[-1], result.rank)
+    last = target_states(s, np.array([round(result.t[-1] / s.sim.dt)]))[0]
+    target = last[:2]
+    order_ok = slot_order_ok(s, pos[-1], result.rank, target, last[2:])
     out = {
         "formation_reached": figures["time_to_formation"] is not None and order_ok,
         "time_to_formation": figures["time_to_formation"],
@@ -311,6 +329,7 @@ def compute_metrics(result: Result) -> dict[str, Any]:
         "slot_order_ok": order_ok,
         "final_radius_error_max": float(radius_errors(pos[-1], target, s.formation.radius).max()),
         "final_side_error_max": float(side_errors(pos[-1], target, s.side).max()),
+        "final_slot_error_max": _final_slot_error(s, pos[-1], result.rank, last),
         "min_interagent_distance": figures["min_interagent_distance"],
         "min_obstacle_clearance": figures["min_obstacle_clearance"],
         "steps_inside_obstacle": figures["steps_inside_obstacle"],
@@ -322,6 +341,9 @@ def compute_metrics(result: Result) -> dict[str, Any]:
         "turn_saturation_fraction": figures["turn_saturation_fraction"],
         "ground_speed_min": figures["ground_speed_min"],
         "ground_speed_max": figures["ground_speed_max"],
+        "airspeed_min": figures["airspeed_min"],
+        "airspeed_max": figures["airspeed_max"],
+        "airspeed_saturation_fraction": figures["airspeed_saturation_fraction"],
         "ranks": [int(r) for r in result.rank],
         "sim_time": float(result.t[-1]),
         "steps": figures["steps"],

@@ -78,6 +78,8 @@ class Result:
         SPEC R16).
     turn_rate : numpy.ndarray or None, shape (T - 1, n)
         A fixed-wing's turn rate in each step (rad/s).
+    airspeed : numpy.ndarray or None, shape (T - 1, n)
+        The airspeed flown in each step (m/s), with an airspeed band (SPEC R27).
     estimate : numpy.ndarray or None, shape (T, n, dim)
         Each agent's estimate of its own position (m), with ``own_position_noise > 0``
         (SPEC R22).
@@ -105,6 +107,7 @@ class Result:
     streamed: dict[str, Any] | None = None  # metrics over every step (ctrsim.results.metrics.Tally)
     heading: np.ndarray | None = None  # (T, n) rad: the air heading flown from each step
     turn_rate: np.ndarray | None = None  # (T - 1, n) rad/s: fixed-wing only
+    airspeed: np.ndarray | None = None  # (T - 1, n) m/s: with an airspeed band (R27)
     estimate: np.ndarray | None = None  # (T, n, dim) m: own estimates (own_position_noise)
 
     @property
@@ -128,8 +131,8 @@ class Result:
         --------
         >>> import ctrsim
         >>> m = ctrsim.simulate(ctrsim.load_scenario("paper-fig1")).metrics()
-        >>> m["formation_reached"], m["time_to_formation"], m["steps_inside_obstacle"]
-        (True, 265.5, 0)
+        >>> m["formation_reached"], round(m["time_to_formation"], 6), m["steps_inside_obstacle"]
+        (True, 320.7, 0)
         """
         from .metrics import compute_metrics
 

@@ -20,6 +20,8 @@ import numpy as np
 if TYPE_CHECKING:
     from ..scenario import Scenario
 
+PHASE_TRANSIT = 1  # phase 1: motion towards the target (Section III-A)
+PHASE_FORMATION = 2  # phase 2: reconnaissance near the target (Section III-B)
 RING_STEPS = 2048  # steps the ring holds between two takes (a multiple of the run's CHUNK)
 TIME_BYTES = 8  # t, float64, one per recorded step
 
@@ -74,6 +76,15 @@ COLUMNS = (
         "rad/s",
         "the turn rate flown in step k (a vehicle with a turn-rate state, SPEC R16)",
         when="records_turn_rate",
+        between_steps=True,
+    ),
+    Column(
+        "airspeed",
+        np.float64,
+        ("n",),
+        "m/s",
+        "the airspeed flown in step k (an airspeed band, SPEC R27)",
+        when="has_airspeed_band",
         between_steps=True,
     ),
     Column(

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import math
-import warnings
 from typing import TYPE_CHECKING
 
-from ..errors import ScenarioWarning
 from ..results.trajectory import RING_STEPS, kept_count, row_bytes
 from ..values import fmt_value as _fmt
-from .vehicle_checks import check_geo_origin, check_sensing, check_vehicle, warn_wind_circle
+from .vehicle_checks import check_geo_origin, check_sensing, check_vehicle
 from .world import cell_index
 
 if TYPE_CHECKING:
@@ -61,6 +59,7 @@ def _check_bounds(s: Scenario) -> list[str]:
     if not bad & {"agents.speed", "sim.dt"}:
         _check_motion(s, p, grid_ok)
         _check_3d(s, p)
+        p.extend(s.target_slot.check(s))  # the target's motion (SPEC R26)
     if "formation.radius" not in bad:
         p.extend(s.law_slot.check(s))  # the law's own keys (ctrsim.registry)
     if not bad & {"agents.speed", "formation.radius"}:
@@ -157,7 +156,9 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
                 "(SPEC section 6)"
             )
     wind = math.hypot(*s.wind.velocity)  # the ground speed reaches speed + |w|
-    reach = (a.speed + wind) * sim.dt
+    band = s.vehicle.airspeed_range  # (or the band's v_max + |w|, SPEC R27)
+    fastest = band[1] if band is not None and len(band) == 2 else a.speed
+    reach = (max(fastest, a.speed) + wind) * sim.dt
     if a.detection_radius > 0 and not reach < a.detection_radius:
         by = "agents.speed * sim.dt" if wind == 0 else "(agents.speed + |wind.velocity|) * sim.dt"
         p.append(
@@ -355,40 +356,3 @@ def _check_spacing(s: Scenario, p: list[str]) -> None:
                     f"{bound:g} m, the least distance the formation keeps between agents "
                     "(Lemma 2); spread the starts"
                 )
-
-
-def _warn_obstacles_near_target(s: Scenario) -> None:
-    """SPEC R14: obstacles are not avoided inside B(p_g, D); warn when one is there.
-
-    Also warn when the formation circle (with the avoidance band) leaves the area: the
-    agents would fly outside Omega_E, where a map marks them on the nearest border cell.
-    """
-    gx, gy = s.target.position
-    (x0, y0), (L, W) = s.world.origin, s.world.size
-    reach = s.formation.radius + s.formation.eps_g + s.side / 2
-    if min(gx - x0, x0 + L - gx, gy - y0, y0 + W - gy) < reach:
-        warnings.warn(
-            f"{s.name}: the formation circle L_g + eps_g + l/2 = {reach:g} around the target "
-            "reaches outside the area; agents may leave it",
-            ScenarioWarning,
-            stacklevel=3,
-        )
-    warn_wind_circle(s)
-    D = s.switch_radius
-    near = []
-    for k, o in enumerate(s.obstacles):
-        xmin, ymin, xmax, ymax = o.inflated(s.agents.rho)
-        dx = max(xmin - gx, 0.0, gx - xmax)
-        dy = max(ymin - gy, 0.0, gy - ymax)
-        if math.hypot(dx, dy) <= D:
-            near.append(f"obstacles[{k}]")
-    if near:  # one warning: a geographic polygon is many rectangles
-        which = (
-            ", ".join(near) if len(near) <= 4 else f"{', '.join(near[:3])} and {len(near) - 3} more"
-        )
-        warnings.warn(
-            f"{s.name}: {which} inflated by rho {'meet' if len(near) > 1 else 'meets'} "
-            f"B(p_g, D = {D:g}); phase 2 does not avoid obstacles (SPEC R14)",
-            ScenarioWarning,
-            stacklevel=3,
-        )

@@ -8,7 +8,7 @@ from typing import Any
 
 from ..errors import ScenarioError
 from . import geo_obstacles
-from .checks import MAX_CELLS, _check_bounds, _warn_obstacles_near_target
+from .checks import MAX_CELLS, _check_bounds
 from .model import (
     OPTIONAL_TABLES,
     Agents,
@@ -28,6 +28,7 @@ from .reader import (
     read_toml_text,
 )
 from .vehicle_checks import origin_problems
+from .warn import warn_scenario
 
 _SECTIONS: dict[str, type] = {
     "world": World,
@@ -74,7 +75,7 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
     ]
     if problems:
         raise ScenarioError(problems, source)
-    _warn_obstacles_near_target(scenario)
+    warn_scenario(scenario)
     return scenario
 
 

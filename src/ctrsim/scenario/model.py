@@ -7,10 +7,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import ScenarioError
-from .checks import _check_bounds, _warn_obstacles_near_target
+from .checks import _check_bounds
 from .reader import dump_toml
 from .tables import default_params as _default_params
 from .tables import table_to_dict as _table_to_dict
+from .warn import warn_scenario
 
 MEMORY_MODES = ("none", "static")  # SPEC R2
 REPLAN_POLICIES = ("on-change", "on-conflict")  # SPEC R6
@@ -58,9 +59,15 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class Target:
-    """The stationary target p_g, known to every agent."""
+    """The target p_g, known to every agent: at position at t = 0, then still (the
+    paper's), moving at a constant velocity (m/s) or along a path of [t, x, y] points
+    (s, m, m; piecewise linear from position at t = 0, held after the last point), SPEC
+    R26."""
 
     position: Vec2 = field(metadata=_kind("vec2"))
+    velocity: Vec2 | None = field(default=None, metadata=_kind("vec2"))
+    path: tuple[tuple[float, float, float], ...] | None = field(
+        default=None, metadata=_kind("timed_points"))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -87,6 +94,9 @@ class Vehicle:
     model: str = field(default="point", metadata=_kind("slot", slot="vehicle",
                                                        omit_default=True))  # fmt: skip
     params: Any = field(default=None, metadata=_kind("params"))  # the model's own keys
+    # [v_min, v_max] (m/s): the airspeed varies within it to hold the speed vbar relative
+    # to the frame of the law (SPEC R27); None: the airspeed is vbar always
+    airspeed_range: tuple[float, ...] | None = field(default=None, metadata=_kind("floats"))
 
     def __post_init__(self) -> None:
         _default_params(self, "vehicle", self.model)
@@ -260,11 +270,12 @@ class Scenario:
 
     @property
     def target_slot(self) -> Any:
-        """The target's motion (ctrsim.registry.TARGETS): still, the paper's, until SPEC
-        R26 gives [target] its keys."""
+        """The target's motion (ctrsim.registry.TARGETS): still (the paper's) unless
+        target.velocity or target.path is given (SPEC R26)."""
         from ..registry import module
 
-        return module("target", "still")
+        t = self.target
+        return module("target", "still" if t.velocity is None and t.path is None else "moving")
 
     @property
     def link_slot(self) -> Any:
@@ -312,14 +323,28 @@ class Scenario:
         return self.has("records_turn_rate")
 
     @property
+    def spacing(self) -> str:
+        """How the slots are spaced: "angle" (SPEC R11) or, with a law that has the key
+        formation.spacing set so, "time" (R28)."""
+        return getattr(self.formation.params, "spacing", "angle")
+
+    @property
+    def has_airspeed_band(self) -> bool:
+        """The airspeed varies within vehicle.airspeed_range (SPEC R27), and is recorded."""
+        return self.vehicle.airspeed_range is not None
+
+    @property
     def records_estimate(self) -> bool:
         """Each agent's own position estimate is recorded (own_position_noise > 0, R22)."""
         return self.sensing.own_position_noise > 0
 
     @property
     def calm(self) -> bool:
-        """No wind and no gusts: the point model's velocity is its command (SPEC R16)."""
-        return self.wind.velocity == (0.0, 0.0) and self.wind.gust == 0.0
+        """No wind, no gusts, a target that never moves relative to the air and no airspeed
+        band: the point model's velocity is its command (SPEC R16, R26, R27)."""
+        from .vehicle_checks import effective_wind
+
+        return self.wind.gust == 0.0 and not self.has_airspeed_band and effective_wind(self) == 0
 
     @property
     def waypoint_reach(self) -> float:
@@ -350,7 +375,7 @@ class Scenario:
         if problems:
             raise ScenarioError(problems, self.name)
         if warn:
-            _warn_obstacles_near_target(self)
+            warn_scenario(self)
         return self
 
     def to_dict(self) -> dict[str, Any]:

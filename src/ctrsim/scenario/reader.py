@@ -120,6 +120,21 @@ class _Reader:
             return None
         return tuple(p for p in pts if p is not None)
 
+    def timed_points(self, path: str, value: Any) -> tuple[tuple[float, ...], ...] | None:
+        if not isinstance(value, list | tuple) or not value:
+            self.problems.append(f"{path} = {value!r} must be a list of [t, x, y] points")
+            return None
+        rows = []
+        for k, v in enumerate(value):
+            if not isinstance(v, list | tuple) or len(v) != 3:
+                self.problems.append(f"{path}[{k}] = {v!r} must be a list of 3 numbers [t, x, y]")
+                return None
+            row = tuple(self.number(f"{path}[{k}][{c}]", x) for c, x in enumerate(v))
+            if any(x is None for x in row):
+                return None
+            rows.append(row)
+        return tuple(rows)
+
     def floats(self, path: str, value: Any) -> tuple[float, ...] | None:
         if not isinstance(value, list | tuple):
             self.problems.append(f"{path} = {value!r} must be a list of numbers")
@@ -141,6 +156,8 @@ class _Reader:
             return self.points(path, value)
         if kind == "floats":
             return self.floats(path, value)
+        if kind == "timed_points":
+            return self.timed_points(path, value)
         if kind in ("choice", "slot"):
             choices = meta["choices"] if kind == "choice" else _slot_names(meta["slot"])
             if value not in choices:
@@ -240,6 +257,7 @@ _STAND_IN = {
     "vec2": (0.0, 0.0),
     "points": ((0.0, 0.0), (1.0, 1.0)),
     "floats": None,
+    "timed_points": None,
 }
 
 

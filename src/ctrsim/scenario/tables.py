@@ -36,7 +36,7 @@ def table_to_dict(obj: Any) -> dict[str, Any]:
             continue
         if value is None or (f.metadata.get("omit_default") and value == f.default):
             continue
-        if f.metadata["kind"] == "points":
+        if f.metadata["kind"] in ("points", "timed_points"):
             value = [list(p) for p in value]
         elif f.metadata["kind"] in ("vec2", "floats"):
             value = list(value)

@@ -1,5 +1,6 @@
-"""Validation of the optional tables: the vehicle model and the wind (SPEC R16-R18b),
-with the warning for a circle the fixed-wing cannot fly in the wind, and imperfect
+"""Validation of the optional tables: the vehicle model, its airspeed band and the wind
+(SPEC R16-R18b, R27), with the warnings for a circle the fixed-wing cannot fly in the
+wind and a band the wind leaves, and imperfect
 sensing (R22), and the area's place on the Earth (R23)."""
 
 from __future__ import annotations
@@ -7,6 +8,8 @@ from __future__ import annotations
 import math
 import warnings
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 from ..errors import ScenarioWarning
 from ..values import fmt_value as _fmt
@@ -29,6 +32,12 @@ def check_vehicle(s: Scenario, p: list[str]) -> None:
         )
     if w.gust < 0:
         p.append(f"wind.gust = {_fmt(w.gust)} must be >= 0 (the sigma of the gusts, m/s)")
+    band = s.vehicle.airspeed_range
+    if band is not None and len(band) != 2:
+        p.append(f"vehicle.airspeed_range = {_fmt(band)} must be [v_min, v_max] (m/s, SPEC R27)")
+    elif band is not None and not 0 < band[0] <= s.agents.speed <= band[1]:
+        p.append(f"vehicle.airspeed_range = {_fmt(band)} must hold 0 < v_min <= agents.speed = "
+                 f"{_fmt(s.agents.speed)} <= v_max (m/s, SPEC R27)")  # fmt: skip
     headings = s.agents.headings
     if headings is not None and not s.has("turn_rate_state"):
         from ..registry import VEHICLES
@@ -40,6 +49,30 @@ def check_vehicle(s: Scenario, p: list[str]) -> None:
     elif headings is not None and len(headings) != s.n_agents:
         p.append(f"agents.headings has {len(headings)} values; one per agent "
                  f"({s.n_agents} starts) is needed")  # fmt: skip
+
+
+def effective_wind(s: Scenario) -> float:
+    """The strongest effective wind |w - v_T| (m/s) of the run (SPEC R26): |w| for a still
+    target."""
+    track = s.target_slot.track(s)
+    (wx, wy) = s.wind.velocity
+    return float(np.hypot(wx - track[:, 3], wy - track[:, 4]).max())
+
+
+def warn_band(s: Scenario) -> None:
+    """SPEC R27: warn when vbar +- |w_eff| leaves the airspeed band (it will saturate)."""
+    band, need = s.vehicle.airspeed_range, effective_wind(s)
+    if (
+        band is not None
+        and not band[0] <= s.agents.speed - need <= s.agents.speed + need <= band[1]
+    ):
+        warnings.warn(
+            f"{s.name}: vehicle.airspeed_range = {_fmt(band)} does not hold agents.speed +- "
+            f"|w_eff| = {s.agents.speed - need:g} .. {s.agents.speed + need:g} m/s (SPEC R27): "
+            "the airspeed will saturate and the speed along the track fall short",
+            ScenarioWarning,
+            stacklevel=3,
+        )
 
 
 def circle_turn_rate(s: Scenario) -> float:

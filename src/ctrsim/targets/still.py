@@ -1,8 +1,8 @@
 """The still target of the paper (SPEC section 1; R26's default): p_g never moves.
 
-A slot of ctrsim.registry.TARGETS. A moving target (R26: `[target] velocity` or `path`)
-is another module of this form: its kernel moves team.target (and its velocity) to
-step k, and the laws, which read team.target, follow it.
+A slot of ctrsim.registry.TARGETS. A moving target (R26) is ctrsim.targets.moving: its
+kernel moves team.target and its velocity to step k, and the laws, which read
+team.target, follow it.
 """
 
 from __future__ import annotations
@@ -10,12 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
 from numba import njit
 
 from ..values import no_kernel_values, no_problems
 
 if TYPE_CHECKING:
-    pass
+    from ..scenario import Scenario
 
 NAME = "still"
 CAPABILITIES: frozenset[str] = frozenset()
@@ -31,7 +32,12 @@ check = no_problems  # no bounds of its own
 kernel_values = no_kernel_values  # no scalars of its own
 
 
+def track(s: Scenario) -> np.ndarray:
+    """The track (1, 5) of ctrsim.targets.moving's form: at target.position, still."""
+    return np.array([[0.0, *s.target.position, 0.0, 0.0]])
+
+
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def move_target(k, params, target):
-    """p_g at step k into target (2,), m: where it was."""
+def move_target(k, params, target, velocity, track):
+    """p_g at step k into target (2,), m, and its velocity (2,), m/s: where they were."""
     return

@@ -38,9 +38,10 @@ def min_turn_radius(s: Scenario) -> float:
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row, forced):
+def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row, forced, frame):
     """Explicit Euler (SPEC R15 (4)): nxt = p + dt v, v the command (n, dim, m/s) in still
-    air, else the air velocity along R17's heading plus the wind (its mean plus this
+    air (params.calm), else the air velocity along R17's heading for the wind of the
+    agent's frame (frame (n, 2), m/s: R26) plus the wind blowing (its mean plus this
     step's gust blow (n, 2)). The heading flown (rad) goes to heading_row and psi (n,);
     the point model turns instantly, so omega, turn_row and forced are left alone."""
     dt = params.dt
@@ -50,8 +51,8 @@ def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row, force
                 nxt[i, c] = p[i, c] + dt * command[i, c]
             h = math.atan2(command[i, 1], command[i, 0])
         else:
-            dx, dy, h = point_kernel(command[i, 0], command[i, 1], params.wind_x,
-                                     params.wind_y, params.wind_x + blow[i, 0],
+            dx, dy, h = point_kernel(command[i, 0], command[i, 1], frame[i, 0],
+                                     frame[i, 1], params.wind_x + blow[i, 0],
                                      params.wind_y + blow[i, 1], dt)  # fmt: skip
             displace(p, nxt, i, dx, dy, command, dt)
         heading_row[i] = h
