@@ -19,6 +19,7 @@ METRIC_KEYS = {
     "no_path_events", "deadlocks", "path_length", "ranks", "sim_time", "steps", "wall_time",
     "formation_time_1pct", "slot_order_ok", "max_turn_rate", "turn_saturation_fraction",
     "ground_speed_min", "ground_speed_max", "final_slot_error_max", "airspeed_min",
+    "formation_held_fraction",
     "airspeed_max", "airspeed_saturation_fraction",
 }  # fmt: skip
 

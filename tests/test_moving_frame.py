@@ -266,3 +266,22 @@ def test_the_band_is_validated(band, message) -> None:
 def test_a_band_the_wind_leaves_warns() -> None:
     with pytest.warns(ctrsim.ScenarioWarning, match="airspeed_range"):
         fig1(**{"vehicle.airspeed_range": [0.9, 1.1], "wind.velocity": [0.3, 0.0]})
+
+
+def test_the_bridge_setpoint_about_a_moving_target_adds_its_velocity() -> None:
+    """The velocities the MAVLink bridge sends (Simulation.law_velocities): a phase-2
+    agent flies vbar u_d relative to a moving target, so vbar u_d + v_T over the ground;
+    a phase-1 agent vbar u_d."""
+    s = ctrsim.load_scenario("convoy")
+    sim = Simulation(s)
+    sim.run(until=150.0)
+    state = sim.state
+    velocity = sim.law_velocities()
+    command = sim._run.state.team.command
+    assert set(state.phases) == {1, 2} or set(state.phases) == {2}
+    v_t = moving.states(s, np.array([state.step]))[0, 2:]
+    assert np.linalg.norm(v_t) == pytest.approx(0.3)
+    for i, phase in enumerate(state.phases):
+        want = command[i] + (v_t if phase == 2 else 0.0)
+        np.testing.assert_array_equal(velocity[i], want)
+    np.testing.assert_array_equal(state.target_velocity, v_t)

@@ -85,6 +85,7 @@ _KIND_TYPES = {
     "vec2": "[x, y]",
     "points": "list of [x, y]",
     "floats": "list of numbers",
+    "timed_points": "list of [t, x, y]",
 }
 
 

@@ -20,6 +20,7 @@ from ..errors import RunMemoryError
 from ..geometry import BLACK
 from ..results.formed import target_states
 from ..results.result import Event, Result
+from ..results.trajectory import PHASE_FORMATION
 from ..scenario import Scenario, with_overrides
 from ..scenario.checks import run_bytes
 from ..scenario.world import cell_index
@@ -205,9 +206,15 @@ class Simulation:
         """The velocity each agent's law commands in the next step, vbar u_d (and in 3D
         the climb): shape (n, dim), agent and axis, m/s in the scenario's frame; what the
         MAVLink bridge sends as velocity setpoints (SPEC R24). Pauses the next step after
-        its laws, as law_commands does."""
+        its laws, as law_commands does. About a moving target (SPEC R26) a phase-2
+        agent's law flies in the target's frame: its velocity is vbar u_d + v_T, the
+        ground velocity that holds vbar along u_d relative to the target."""
         self.law_commands()
-        return self._run.state.team.command.copy()
+        team = self._run.state.team
+        velocity = team.command.copy()
+        in_frame = team.phase == PHASE_FORMATION
+        velocity[in_frame, :2] += team.target_velocity
+        return velocity
 
     def place(self, positions: Any, headings: Any = None) -> None:
         """Put the agents at positions, shape (n, dim), m, for the next step, in place of

@@ -34,6 +34,9 @@ METRICS = (
     Metric("formation_time_1pct", "s", "the first time from which every side error stays "
            "below 1 % of ``l`` (time spacing: every slot error below 1 % of a slot, SPEC "
            "R28) to the end, or null", streamed=True),
+    Metric("formation_held_fraction", "", "share of the steps from ``time_to_formation`` "
+           "to the end in which the formation test holds (1: it never broke; a moving "
+           "target's turns or gusts break it for a while), or null", streamed=True),
     Metric("slot_order_ok", "", "the followers end in their slots' order (SPEC R21), "
            "checked at the last step; ``formation_reached`` requires it"),
     Metric("final_radius_error_max", "m", "the largest absolute radius error at the last "

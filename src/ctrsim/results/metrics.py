@@ -54,6 +54,7 @@ class Tally:
         self.rows = 0  # steps taken so far
         self.streak = 0  # steps in formation at the end of what was taken
         self.found: int | None = None
+        self.held_after = 0  # steps in formation from the first formed one on
         self.last_loose = -1  # the last step off by 1 % of a side (time spacing: a slot)
         self.pair = math.inf
         self.clearance = math.inf
@@ -139,8 +140,12 @@ class Tally:
         bad = np.flatnonzero(loose)
         if len(bad):
             self.last_loose = self.rows + int(bad[-1])
-        if self.found is None and self.need is not None:
-            self._hold(formation_ok(s, pos, ranks, target, velocity, sides))
+        if self.need is not None:
+            ok = formation_ok(s, pos, ranks, target, velocity, sides)
+            if self.found is None:
+                self._hold(ok)
+            if self.found is not None:  # the steps in formation from t_f on
+                self.held_after += int(ok[max(0, self.found - self.rows) :].sum())
         self.pair = min(self.pair, _pairwise_min(pos))
         if s.obstacles:
             self.clearance = min(self.clearance, _obstacle_clearance(s, pos))
@@ -239,6 +244,9 @@ class Tally:
         return {
             "time_to_formation": None if self.found is None else self.found * self.s.sim.dt,
             "formation_time_1pct": self._tight_from(),
+            "formation_held_fraction": None
+            if self.found is None
+            else self.held_after / (self.rows - self.found),
             "min_interagent_distance": self.pair,
             "min_obstacle_clearance": self.clearance if self.s.obstacles else None,
             "steps_inside_obstacle": self.inside,
@@ -326,6 +334,7 @@ def compute_metrics(result: Result) -> dict[str, Any]:
         "formation_reached": figures["time_to_formation"] is not None and order_ok,
         "time_to_formation": figures["time_to_formation"],
         "formation_time_1pct": figures["formation_time_1pct"],
+        "formation_held_fraction": figures["formation_held_fraction"],
         "slot_order_ok": order_ok,
         "final_radius_error_max": float(radius_errors(pos[-1], target, s.formation.radius).max()),
         "final_side_error_max": float(side_errors(pos[-1], target, s.side).max()),

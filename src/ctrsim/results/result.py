@@ -138,6 +138,16 @@ class Result:
 
         return compute_metrics(self)
 
+    @property
+    def targets(self) -> np.ndarray:
+        """Where the target is at each recorded step, shape (T, 4): x, y (m) and its
+        velocity vx, vy (m/s), as the run's step placed it (SPEC R26; a still target's
+        rows all alike)."""
+        from .formed import target_states
+
+        s = self.scenario
+        return target_states(s, np.rint(self.t / s.sim.dt).astype(np.int64))
+
     def events_of(self, kind: str, agent: int | None = None) -> list[Event]:
         """Events of one kind, optionally of one agent.
 

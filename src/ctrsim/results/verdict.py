@@ -16,28 +16,48 @@ __all__ = ["verdicts"]
 
 def _formation(result: Result, m: dict[str, Any]) -> str:
     """Formation reached (when), and the final errors against their tolerances (SPEC R15;
-    in 3D the altitude error too); when it was not reached, why, as far as these tell."""
+    in 3D the altitude error too; with time spacing the slot error in place of the
+    side's, R28); when it was not reached, why, as far as these tell."""
     s = result.scenario
     tol = s.sim.formation_tol
     tol_r, tol_l = tol * s.formation.radius, tol * s.side
-    checks = [("radius", m["final_radius_error_max"], tol_r),
-              ("side", m["final_side_error_max"], tol_l)]  # fmt: skip
+    checks = [("radius", m["final_radius_error_max"], tol_r, "m")]
+    if s.spacing == "time":
+        slot = m["final_slot_error_max"]
+        checks.append(("slot", float("inf") if slot is None else slot, tol, "slots"))
+    else:
+        checks.append(("side", m["final_side_error_max"], tol_l, "m"))
     if s.dim == 3:
-        checks.append(("altitude", m["final_altitude_error_max"], tol_r))
-    errors = ", ".join(f"{name} error {v:.3g} m {'<=' if v <= bound else '>'} {bound:.3g} m"
-                       for name, v, bound in checks)  # fmt: skip
+        checks.append(("altitude", m["final_altitude_error_max"], tol_r, "m"))
+    errors = ", ".join(f"{name} error {v:.3g} {unit} {'<=' if v <= bound else '>'} {bound:.3g} "
+                       f"{unit}" for name, v, bound, unit in checks)  # fmt: skip
     errors = "final " + errors
+    frame = _frame(s)
     if m["formation_reached"]:
-        return f"reached at t = {m['time_to_formation']:.1f} s; {errors}"
+        return f"reached at t = {m['time_to_formation']:.1f} s{frame}; {errors}"
     arrived = all(int(r) > 0 for r in result.rank)
     if arrived and not m["slot_order_ok"]:
         why = "; the agents end out of their rank order"
-    elif arrived and all(v <= bound for _, v, bound in checks):
+    elif arrived and all(v <= bound for _, v, bound, _ in checks):
         why = (f"; the errors are within tolerance at the end, but the formation has not "
                f"held for T_hold = {s.hold_time:.3g} s by t_max")  # fmt: skip
     else:
         why = ""
-    return f"NOT reached; {errors}{why}"
+    return f"NOT reached{frame}; {errors}{why}"
+
+
+def _frame(s: Any) -> str:
+    """What the formation was held in, when it is not the paper's still air about a still
+    target: the slots' spacing (SPEC R28), a moving target (R26), the airspeed band (R27)."""
+    parts = []
+    if s.spacing == "time":
+        parts.append("slots spaced in time")
+    if s.target.velocity is not None or s.target.path is not None:
+        parts.append("about the moving target")
+    if s.vehicle.airspeed_range is not None:
+        lo, hi = s.vehicle.airspeed_range
+        parts.append(f"airspeed in [{lo:g}, {hi:g}] m/s")
+    return f" ({', '.join(parts)})" if parts else ""
 
 
 def _safety(result: Result, m: dict[str, Any]) -> str:

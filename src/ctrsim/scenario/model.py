@@ -64,8 +64,11 @@ class Target:
     (s, m, m; piecewise linear from position at t = 0, held after the last point), SPEC
     R26."""
 
-    position: Vec2 = field(metadata=_kind("vec2"))
+    position: Vec2 = field(metadata=_kind("vec2"))  # m: p_g at t = 0
+    # m/s: a constant velocity (SPEC R26); None: still, unless a path is given
     velocity: Vec2 | None = field(default=None, metadata=_kind("vec2"))
+    # [t, x, y] points (s, m, m), t increasing from > 0: piecewise linear from position at
+    # t = 0, held after the last point (SPEC R26); None: still, unless a velocity is given
     path: tuple[tuple[float, float, float], ...] | None = field(
         default=None, metadata=_kind("timed_points"))  # fmt: skip
 

@@ -111,10 +111,15 @@ class _Frames:
                 extent=(x0, x0 + nx * res, y0, y0 + ny * res),
                 zorder=1.5,
             )
-        g = s.target.position
-        ax.add_patch(Circle(g, s.formation.radius, fill=False, ls="--", ec="0.3"))
-        ax.add_patch(Circle(g, s.switch_radius, fill=False, ls=":", ec="0.6"))
-        ax.plot(*g, marker="*", color="gold", markersize=14, markeredgecolor="black")
+        self.targets = result.targets  # the target moves with the frames (R26)
+        g = self.targets[0, :2]
+        if s.target.velocity is not None or s.target.path is not None:
+            ax.plot(self.targets[:, 0], self.targets[:, 1], color="goldenrod", lw=1.0,
+                    ls="--", zorder=1.8)  # fmt: skip
+        self.circle = ax.add_patch(Circle(g, s.formation.radius, fill=False, ls="--", ec="0.3"))
+        self.ball = ax.add_patch(Circle(g, s.switch_radius, fill=False, ls=":", ec="0.6"))
+        self.star = ax.plot(*g, marker="*", color="gold", markersize=14,
+                            markeredgecolor="black")[0]  # fmt: skip
         ax.set_xlim(x0, x0 + L)
         ax.set_ylim(y0, y0 + W)
         ax.set_aspect("equal")
@@ -200,6 +205,10 @@ class _Frames:
         if self.agent is not None:
             self._draw_map(k)
         stride = max(1, (k - k0) // 120)
+        g = self.targets[k, :2]
+        self.circle.set_center(g)
+        self.ball.set_center(g)
+        self.star.set_data([g[0]], [g[1]])
         for i, art in enumerate(self.agents):
             p = r.positions[k, i]
             trail = r.positions[k0 : k + 1 : stride, i, :2]

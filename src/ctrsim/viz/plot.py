@@ -133,64 +133,85 @@ def _draw_sensing(ax, result: Result) -> None:
 
 def _draw_inset(fig, result: Result, formed: bool) -> None:
     """An inset zoomed on the formation: C(p_g, L_g), the last part of each path and,
-    when formed, the final polygon."""
+    when formed, the final polygon; about a moving target in its frame (SPEC R26), and
+    with time spacing the slots' places on the circle at the end (R28)."""
     from matplotlib.patches import Circle
 
     s = result.scenario
-    g, r = np.asarray(s.target.position), s.formation.radius
+    where = result.targets
+    moving = s.target.velocity is not None or s.target.path is not None
+    g, r = where[-1, :2], s.formation.radius
     ax = fig.add_axes((0.8, 0.07, 0.17, 0.28))
-    last = result.positions[max(0, len(result.t) - 2000) :: 4]  # about the last 2000 rows
+    rows = slice(max(0, len(result.t) - 2000), None, 4)  # about the last 2000 rows
+    last = result.positions[rows, :, :2]
+    if moving:  # the paths relative to the target, drawn about where it ends
+        last = last - where[rows, None, :2] + g
     for i in range(s.n_agents):
         ax.plot(last[:, i, 0], last[:, i, 1], lw=0.8, **agent_style(i))
         ax.plot(*result.positions[-1, i, :2], "s", ms=5, color=agent_style(i)["color"], mec="black")
     ax.add_patch(Circle(g, r, fill=False, ls="--", ec="0.2"))
     if formed:
         _draw_final_polygon(ax, result)
+    if s.spacing == "time" and all(int(k) > 0 for k in result.rank):
+        slots = time_slot_angles(result)
+        ax.plot(g[0] + r * np.cos(slots), g[1] + r * np.sin(slots), "o", ms=6, mfc="none",
+                mec="magenta", mew=1.2, zorder=7)  # fmt: skip
     ax.plot(*g, marker="*", color="gold", ms=10, mec="black")
     ax.set_xlim(g[0] - 1.6 * r, g[0] + 1.6 * r)
     ax.set_ylim(g[1] - 1.6 * r, g[1] + 1.6 * r)
     ax.set_aspect("equal")
     ax.tick_params(labelsize=6)
     ax.yaxis.tick_right()  # clear of the main axes on its left
-    ax.set_title("near the target [m]", fontsize=7)
+    title = "in the target's frame [m]" if moving else "near the target [m]"
+    ax.set_title(title + (", o: time slots" if s.spacing == "time" else ""), fontsize=7)
 
 
-def _draw_target(ax, s: Scenario) -> None:
-    """The target, the circle C(p_g, L_g) and the ball B(p_g, D)."""
+def time_slot_angles(result: Result) -> np.ndarray:
+    """The angles (rad, about p_g) of the n slots at the last step under time spacing
+    (SPEC R28): where the time phase is the leader's less (k - 1) / n, found on a fine
+    circle of angles by the phases the law flies by."""
+    from ..results.formed import phases
+
+    s = result.scenario
+    where = result.targets[-1:]
+    theta = np.linspace(-np.pi, np.pi, 7201)[:-1]
+    ring = np.column_stack([np.cos(theta), np.sin(theta)]) * s.formation.radius + where[0, :2]
+    tau = phases(s, ring[None], where[:, :2], where[:, 2:])[0]
+    final = phases(s, result.positions[-1:], where[:, :2], where[:, 2:])[0]
+    lead = final[int(np.flatnonzero(result.rank == 1)[0])]
+    want = (lead - np.arange(s.n_agents) / s.n_agents) % 1.0
+    gap = np.abs((tau[None] - want[:, None] + 0.5) % 1.0 - 0.5)
+    return theta[gap.argmin(axis=1)]
+
+
+def _draw_target(ax, result: Result) -> None:
+    """The target at the end, the circle C(p_g, L_g) and the ball B(p_g, D) about it;
+    a moving target's path, its start and its velocity (SPEC R26)."""
     from matplotlib.patches import Circle
 
-    target = s.target.position
-    ax.plot(
-        *target,
-        marker="*",
-        color="gold",
-        markersize=15,
-        markeredgecolor="black",
-        zorder=5,
-        label="target",
-    )
-    ax.add_patch(
-        Circle(
-            target,
-            s.formation.radius,
-            fill=False,
-            linestyle="--",
-            edgecolor="0.2",
-            zorder=4,
-            label=f"C(p_g, L_g = {s.formation.radius:g} m)",
-        )
-    )
-    ax.add_patch(
-        Circle(
-            target,
-            s.switch_radius,
-            fill=False,
-            linestyle=":",
-            edgecolor="0.5",
-            zorder=4,
-            label=f"B(p_g, D = {s.switch_radius:.3g} m)",
-        )
-    )
+    s = result.scenario
+    where = result.targets
+    target = where[-1, :2]
+    if s.target.velocity is not None or s.target.path is not None:
+        ax.plot(where[:, 0], where[:, 1], color="goldenrod", lw=1.5, ls="--", zorder=4,
+                label="target's path")  # fmt: skip
+        ax.plot(*where[0, :2], marker="*", color="gold", markersize=9, markeredgecolor="0.4",
+                alpha=0.6, zorder=5)  # fmt: skip
+        v = where[-1, 2:]
+        if np.hypot(*v) > 0:
+            ax.annotate(
+                "",
+                xy=target + 20.0 * v / s.agents.speed,
+                xytext=target,
+                zorder=6,
+                arrowprops={"arrowstyle": "-|>", "color": "goldenrod", "lw": 1.5},
+            )
+    ax.plot(*target, marker="*", color="gold", markersize=15, markeredgecolor="black",
+            zorder=5, label="target")  # fmt: skip
+    ax.add_patch(Circle(target, s.formation.radius, fill=False, linestyle="--", edgecolor="0.2",
+                        zorder=4, label=f"C(p_g, L_g = {s.formation.radius:g} m)"))  # fmt: skip
+    ax.add_patch(Circle(target, s.switch_radius, fill=False, linestyle=":", edgecolor="0.5",
+                        zorder=4, label=f"B(p_g, D = {s.switch_radius:.3g} m)"))  # fmt: skip
 
 
 def _draw_headings_and_wind(ax, result: Result) -> None:
@@ -211,7 +232,7 @@ def _draw_final_polygon(ax, result: Result) -> None:
     from matplotlib.patches import Polygon
 
     final = result.positions[-1, :, :2]
-    order = np.argsort(np.arctan2(*(final - np.asarray(result.scenario.target.position)).T[::-1]))
+    order = np.argsort(np.arctan2(*(final - result.targets[-1, :2]).T[::-1]))
     ax.add_patch(
         Polygon(
             final[order],
@@ -262,7 +283,7 @@ def trajectory_figure(result: Result) -> Figure:
     ax.add_patch(Rectangle((x0, y0), L, W, fill=False, edgecolor="0.3", linewidth=1.0))
     _draw_obstacles(ax, s)
     _draw_paths(ax, result)
-    _draw_target(ax, s)
+    _draw_target(ax, result)
     m = result.metrics()
     if m["formation_reached"]:  # no "final formation" where none was reached
         _draw_final_polygon(ax, result)

@@ -67,6 +67,16 @@ def _rounded(values: np.ndarray, decimals: int = DECIMALS) -> list:
     return np.round(values, decimals).tolist()
 
 
+def _target_track(result: Result, take: np.ndarray) -> dict[str, list[float]] | None:
+    """A moving target's place at the frames take (m): {"x": [...], "y": [...]}; None for
+    a still target (SPEC R26)."""
+    s = result.scenario
+    if s.target.velocity is None and s.target.path is None:
+        return None
+    where = result.targets[take]
+    return {"x": _rounded(where[:, 0], 3), "y": _rounded(where[:, 1], 3)}
+
+
 def map_layer(result: Result, take: np.ndarray,
               max_changes: int = MAX_MAP_CHANGES) -> dict[str, Any]:  # fmt: skip
     """Every agent's own map at the frames `take` (recorded rows), as the page steps it:
@@ -136,6 +146,7 @@ def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
         "no_fly_outline": no_fly_outline(s).tolist(),
         "rho": s.agents.rho,
         "target": list(s.target.position),
+        "target_track": _target_track(result, take),  # a moving target's (SPEC R26)
         "radius": s.formation.radius,
         "switch_radius": s.switch_radius,
         "detection_radius": s.sensing_reach,  # r_d, drawn no larger than the area needs

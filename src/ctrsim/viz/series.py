@@ -7,7 +7,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..results.metrics import radius_errors, side_errors
+from ..results.formed import radius_errors, side_errors, slot_errors
+from ..results.trajectory import PHASE_FORMATION
 from .style import agent_colour, agent_style, drawn_rows, title_name
 
 if TYPE_CHECKING:
@@ -24,7 +25,8 @@ def _errors(ax_r, ax_s, result: Result) -> None:
     s = result.scenario
     take = drawn_rows(len(result.t), MAX_POINTS)
     t = result.t[take]
-    target = np.asarray(s.target.position)
+    where = result.targets[take]  # the target at each row (SPEC R26)
+    target = where[:, :2]
     rad = radius_errors(result.positions[take], target, s.formation.radius)
     for i in range(s.n_agents):
         ax_r.plot(t, rad[:, i], label=f"agent {i}", linewidth=1.0, **agent_style(i))
@@ -35,13 +37,24 @@ def _errors(ax_r, ax_s, result: Result) -> None:
     ax_r.set_ylim(bottom=0.0)
     ax_r.set_ylabel("| ||p_i - p_g|| - L_g | [m]")
     ax_r.legend(fontsize=7, ncol=2, loc="upper right")
-    side = side_errors(result.positions[take], target, s.side)
-    ax_s.plot(t, side.max(axis=1), color="tab:red", linewidth=1.0, label="largest side error")
-    ax_s.plot(t, side.min(axis=1), color="tab:blue", linewidth=0.8, label="smallest side error")
-    ax_s.axhline(tol * s.side, color="black", linestyle="--", linewidth=0.8, label="tolerance")
+    if s.spacing == "time":  # SPEC R28: the slot errors take the sides' place
+        ranks = np.where(result.phase[take] == PHASE_FORMATION, result.rank, 0)
+        slots = slot_errors(s, result.positions[take], ranks, target, where[:, 2:])
+        slots = np.where(np.isfinite(slots), slots, np.nan)
+        ax_s.plot(t, np.nanmax(slots, axis=1), color="tab:red", linewidth=1.0,
+                  label="largest slot error")  # fmt: skip
+        ax_s.axhline(tol, color="black", linestyle="--", linewidth=0.8, label="tolerance")
+        ax_s.set_ylabel("follower's time-phase error [slots]")
+    else:
+        side = side_errors(result.positions[take], target, s.side)
+        ax_s.plot(t, side.max(axis=1), color="tab:red", linewidth=1.0, label="largest side error")
+        ax_s.plot(t, side.min(axis=1), color="tab:blue", linewidth=0.8,
+                  label="smallest side error")  # fmt: skip
+        ax_s.axhline(tol * s.side, color="black", linestyle="--", linewidth=0.8,
+                     label="tolerance")  # fmt: skip
+        ax_s.set_ylabel("| ||p_i - p_j|| - l |, neighbours [m]")
     ax_s.set_yscale("symlog", linthresh=0.01)
     ax_s.set_ylim(bottom=0.0)
-    ax_s.set_ylabel("| ||p_i - p_j|| - l |, neighbours [m]")
     ax_s.legend(fontsize=7, loc="upper right")
 
 
