@@ -201,7 +201,7 @@ def test_without_effective_wind_time_spacing_is_angle_spacing() -> None:
 
 def test_time_spacing_needs_the_phase_lock_law() -> None:
     with pytest.raises(
-        ctrsim.ScenarioError, match='only meaningful with formation.law = "phase-lock"'
+        ctrsim.ScenarioError, match=r'only meaningful with formation\.law = "phase-lock"'
     ):
         fig1(**{"formation.spacing": "time"})
 
