@@ -10,6 +10,7 @@ and said so.
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import tempfile
 from pathlib import Path
@@ -74,7 +75,9 @@ def sweeps(tmp: Path, workers: int) -> None:
     """The deadlock-study and law-study reports, their tables and PNGs, into docs/."""
     from ctrsim.viz.sweep_report import write_sweep_report
 
-    for name in ("deadlock-study", "law-study", "robustness-study"):
+    studies = ("deadlock-study", "law-study", "robustness-study", "wind-study",
+               "target-speed-study")  # fmt: skip
+    for name in studies:
         out = tmp / name
         run_sweep(load_sweep(name), out, workers=workers, progress=None)
         write_sweep_report(out)
@@ -82,7 +85,81 @@ def sweeps(tmp: Path, workers: int) -> None:
         target.mkdir(exist_ok=True)
         for f in [out / "report.md", *out.glob("by-*.png")]:
             shutil.copy(f, target / f.name)
+        if name in LINES:
+            lines_figure(out, *LINES[name]).savefig(target / "lines.png", dpi=110)
         print(f"{name}: done")
+
+
+LINES = {  # a study's line figure: the x axis, the keys of one line, the panel key
+    "wind-study": ("wind.velocity", ("formation.spacing", "vehicle"), "vehicle"),
+    "target-speed-study": ("target.path", ("formation.spacing", "vehicle"), "agents.starts"),
+}
+
+
+def _label(key: str, value: object) -> str:
+    """A grid value (as the sweep's rows hold it: JSON for a table or a list) as a study
+    figure names it."""
+    if isinstance(value, str) and value[:1] in "[{":
+        value = json.loads(value)
+    if key == "vehicle":
+        name = value["model"] + (f" {value['min_turn_radius']:g} m" if "min_turn_radius" in value
+                                 else "")  # fmt: skip
+        return name + (" band" if "airspeed_range" in value else "")
+    if key == "wind.velocity":
+        return f"{value[0]:g}"
+    if key == "target.path":  # the road's first 90 m over the first point's time
+        return "0" if len(value) == 1 else f"{90.0 / value[0][0]:g}"
+    if key == "agents.starts":
+        return f"n = {len(value)}"
+    return str(value)
+
+
+def lines_figure(folder: Path, x_key: str, line_keys: tuple[str, ...], panel_key: str):
+    """For a study: one column per value of panel_key, against x_key with one line per
+    combination of line_keys: the share of runs formed, the median final slot error
+    (time spacing) or side error (angle spacing), and the median formation_held_fraction."""
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from ctrsim.sweep.store import read_rows
+
+    _, rows = read_rows(folder)
+    rows = [r for r in rows if r["status"] == "ok"]
+    panels = sorted({_label(panel_key, r[panel_key]) for r in rows}, key=lambda v: (len(v), v))
+    xs = sorted({_label(x_key, r[x_key]) for r in rows}, key=float)
+    fig = Figure(figsize=(3.2 * len(panels), 7.8), layout="constrained")
+    axes = fig.subplots(3, len(panels), sharex=True, sharey="row", squeeze=False)
+    for col, panel in enumerate(panels):
+        mine = [r for r in rows if _label(panel_key, r[panel_key]) == panel]
+        combos = sorted({tuple(_label(k, r[k]) for k in line_keys if k != panel_key)
+                         for r in mine})  # fmt: skip
+        for combo in combos:
+            rate, error, held = [], [], []
+            for x in xs:
+                cell = [
+                    r
+                    for r in mine
+                    if _label(x_key, r[x_key]) == x
+                    and tuple(_label(k, r[k]) for k in line_keys if k != panel_key) == combo
+                ]
+                rate.append(np.mean([bool(r["formation_reached"]) for r in cell]))
+                which = "final_slot_error_max" if "time" in combo else "final_side_error_max"
+                error.append(np.median([r[which] or np.nan for r in cell]))
+                kept = [r["formation_held_fraction"] for r in cell]
+                held.append(np.median([np.nan if k is None else k for k in kept]))
+            label = ", ".join(combo)
+            axes[0, col].plot(xs, rate, marker="o", label=label)
+            axes[1, col].plot(xs, error, marker="o", label=label)
+            axes[2, col].plot(xs, held, marker="o", label=label)
+        axes[0, col].set_title(panel, fontsize=9)
+        axes[1, col].set_yscale("log")
+        axes[2, col].set_xlabel(x_key.replace("target.path", "target speed [vbar]")
+                                .replace("wind.velocity", "wind [vbar]"))  # fmt: skip
+    axes[0, 0].set_ylabel("share of runs formed")
+    axes[1, 0].set_ylabel("final error (median): slots (time), m (angle)")
+    axes[2, 0].set_ylabel("formation held after t_f (median share)")
+    axes[0, -1].legend(fontsize=7, loc="lower left")
+    return fig
 
 
 def main() -> None:

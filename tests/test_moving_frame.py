@@ -285,3 +285,15 @@ def test_the_bridge_setpoint_about_a_moving_target_adds_its_velocity() -> None:
         want = command[i] + (v_t if phase == 2 else 0.0)
         np.testing.assert_array_equal(velocity[i], want)
     np.testing.assert_array_equal(state.target_velocity, v_t)
+
+
+def test_with_a_band_time_phases_are_angles() -> None:
+    """An airspeed band holds vbar relative to the frame, so the circle is flown at a
+    uniform speed and its time phases are its angles: time spacing with a band flies as
+    angle spacing with it, and forms in wind."""
+    base = {"formation.law": "phase-lock", "wind.velocity": [0.3, 0.0],
+            "vehicle.airspeed_range": [0.65, 1.35], "sim.t_max": 500.0}  # fmt: skip
+    angle = ctrsim.simulate(fig1(**base))
+    time = ctrsim.simulate(fig1(**base, **{"formation.spacing": "time"}))
+    np.testing.assert_allclose(time.positions, angle.positions, atol=1e-6)
+    assert time.metrics()["formation_reached"]

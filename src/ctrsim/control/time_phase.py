@@ -55,6 +55,17 @@ def time_phase_kernel(theta, table):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
+def table_wind_kernel(band, wx, wy, vx, vy):
+    """The wind (m/s) of the circle as it is flown, for the time-phase table: the
+    effective wind w_eff = w - v_T at constant airspeed (R28); none with an airspeed band,
+    which holds the speed vbar relative to the target (R27), so that time phases are
+    angles there (band: whether the run has one; w, v_T in m/s)."""
+    if band:
+        return 0.0, 0.0
+    return wx - vx, wy - vy
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
 def wrap_half_kernel(x):
     """x wrapped into (-1/2, 1/2] (a phase difference in turns)."""
     return x - math.ceil(x - 0.5)
@@ -71,11 +82,18 @@ def new_table() -> np.ndarray:
     return np.zeros(TABLE_STEPS + 1)
 
 
+def table_wind(band: bool, wind: tuple[float, float], velocity: np.ndarray) -> tuple[float, float]:
+    """table_wind_kernel for a run with or without an airspeed band, the mean wind and
+    the target's velocity (2,), m/s."""
+    return table_wind_kernel(bool(band), float(wind[0]), float(wind[1]), float(velocity[0]),
+                             float(velocity[1]))  # fmt: skip
+
+
 def time_phases(theta: np.ndarray, wind: tuple[float, float], speed: float,
                 radius: float) -> np.ndarray:  # fmt: skip
     """tau (same shape as theta) of angles theta (rad) on the circle of radius (m) flown
-    at airspeed speed (m/s) in the wind (m/s) of the target's frame, as the law computes
-    them."""
+    at airspeed speed (m/s) in the wind (m/s) of the table (table_wind), as the law
+    computes them."""
     table = new_table()
     fill_table(float(wind[0]), float(wind[1]), float(speed), float(radius), table)
     flat = np.ascontiguousarray(theta, np.float64).reshape(-1)

@@ -10,7 +10,7 @@ import math
 from numba import njit
 
 from ..control.phases import PHASE_FORMATION
-from ..control.time_phase import fill_table
+from ..control.time_phase import fill_table, table_wind_kernel
 from ..registry import LINKS, TARGETS, dispatch
 
 # move_target(params.target_motion, k, params, target, velocity, track): p_g at step k
@@ -59,10 +59,11 @@ def airspeeds(params, command, frame_wind, airspeed_row):
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def refresh_table(params, target_velocity, table_wind, table):
     """With time spacing (SPEC R28), the time-phase table (ctrsim.control.time_phase) of
-    the effective wind w_eff = w - v_T (its mean) into table, made anew when w_eff is
-    not table_wind's (2,), m/s (the first step, and each new stretch of a path)."""
-    wx = params.wind_x - target_velocity[0]
-    wy = params.wind_y - target_velocity[1]
+    the circle as flown (the effective wind w_eff = w - v_T, its mean, or none with an
+    airspeed band) into table, made anew when that wind is not table_wind's (2,), m/s
+    (the first step, and each new stretch of a path)."""
+    wx, wy = table_wind_kernel(params.band, params.wind_x, params.wind_y, target_velocity[0],
+                               target_velocity[1])  # fmt: skip
     if wx != table_wind[0] or wy != table_wind[1]:
         fill_table(wx, wy, params.speed, params.radius, table)
         table_wind[0] = wx

@@ -56,22 +56,24 @@ def wrapped(angles: np.ndarray) -> np.ndarray:
 def phases(s: Scenario, positions: np.ndarray, target: np.ndarray,
            velocity: np.ndarray) -> np.ndarray:  # fmt: skip
     """Each agent's phase on the circle in turns, (T, n): its angle about p_g over 2 pi
-    (angle spacing, SPEC R11), or its time phase tau in the effective wind w - v_T of
-    that step (time spacing, R28; ctrsim.control.time_phase, as the law has it).
+    (angle spacing, SPEC R11), or its time phase tau on the circle as flown at that step
+    (time spacing, R28: in w_eff = w - v_T, or none with an airspeed band, R27;
+    ctrsim.control.time_phase, as the law has it).
     positions (T, n, dim), target and velocity (T, 2): the target at those steps."""
     offset = _offset(positions, target)
     theta = np.arctan2(offset[..., 1], offset[..., 0])
     if s.spacing != "time":
         return theta / (2.0 * np.pi)
-    from ..control.time_phase import time_phases  # numba: only for time spacing
+    from ..control.time_phase import table_wind, time_phases  # numba: only for time spacing
 
     out = np.empty_like(theta)
-    winds = np.asarray(s.wind.velocity, np.float64) - np.asarray(velocity)[..., :2]
-    unique, which = np.unique(winds.reshape(-1, 2), axis=0, return_inverse=True)
+    unique, which = np.unique(np.asarray(velocity)[..., :2].reshape(-1, 2), axis=0,
+                              return_inverse=True)  # fmt: skip
     which = which.reshape(theta.shape[:-1])
-    for u, wind in enumerate(unique):
+    for u, v_t in enumerate(unique):
         rows = which == u
-        out[rows] = time_phases(theta[rows], tuple(wind), s.agents.speed, s.formation.radius)
+        wind = table_wind(s.has_airspeed_band, s.wind.velocity, v_t)
+        out[rows] = time_phases(theta[rows], wind, s.agents.speed, s.formation.radius)
     return out
 
 

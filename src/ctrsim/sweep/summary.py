@@ -88,14 +88,16 @@ def _quartiles(values: list[float]) -> dict[str, float | None]:
 
 def _spread(ok: list[dict[str, Any]]) -> dict[str, Any]:
     """Over the completed runs: medians and IQRs of the formation times (of the runs that
-    reached them), the median final side error, the least inter-agent distance, the most
-    steps inside an obstacle and the mean turn saturation."""
+    reached them), the median final side, slot and radius errors, the least inter-agent
+    distance, the most steps inside an obstacle and the mean turn saturation."""
     out: dict[str, Any] = {}
     for key in ("time_to_formation", "formation_time_1pct"):
         stats = _quartiles([r[key] for r in ok if r.get(key) is not None])
         out[f"{key}_median"], out[f"{key}_iqr"] = stats["median"], stats["iqr"]
-    sides = [r["final_side_error_max"] for r in ok if r.get("final_side_error_max") is not None]
-    out["final_side_error_median"] = float(np.median(sides)) if sides else None
+    for key in ("side", "slot", "radius"):  # SPEC R28: the slot's with time spacing
+        errors = [r[f"final_{key}_error_max"] for r in ok
+                  if r.get(f"final_{key}_error_max") is not None]  # fmt: skip
+        out[f"final_{key}_error_median"] = float(np.median(errors)) if errors else None
     gaps = [r["min_interagent_distance"] for r in ok if r.get("min_interagent_distance")]
     out["min_interagent_distance_min"] = min(gaps) if gaps else None
     out["steps_inside_obstacle_max"] = max((r.get("steps_inside_obstacle") or 0 for r in ok),
