@@ -1,6 +1,7 @@
 """Simulation benchmark: bench-fig1 (both replan policies) against the reference engine,
-bench-fig1 with the phase-lock law, with fixed-wings and with imperfect sensing against
-the paper's point model (targets: 1.3x for the laws and models, 1.2x for the noise),
+bench-fig1 with the phase-lock law, with fixed-wings, with imperfect sensing and with a
+moving target and time spacing (SPEC R26, R28) against the paper's point model (targets:
+1.3x for the laws and models, 1.2x for the noise and for the moving frame),
 bench-swarm (20 agents, 1000 x 1000 cells), and the first run's numba compile cost.
 
 Run on demand: python benchmarks/bench_sim.py [--fig1 PATH] [--no-reference] [--no-swarm]
@@ -138,6 +139,10 @@ VARIANTS = {  # against the paper's law on the point model, in still air
                                  "sensing.agent_miss_probability": 0.1},
     "sensing: noisy positions": {"sensing.position_noise": 0.3, "sensing.own_position_noise": 0.3},
     "sensing: missed cells 0.1": {"sensing.miss_probability": 0.1},
+    "moving target 0.1 m/s": {"target.velocity": [0.0, -0.1]},
+    "time spacing (phase-lock)": {"formation.law": "phase-lock", "formation.spacing": "time"},
+    "moving target, time spacing": {"target.velocity": [0.0, -0.1], "formation.law": "phase-lock",
+                                    "formation.spacing": "time"},
 }  # fmt: skip
 
 

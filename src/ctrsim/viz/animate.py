@@ -24,6 +24,7 @@ from .style import (
     no_fly_outline,
     title_name,
 )
+from .timeline import DEFAULT_SECONDS, formed_end, frame_times
 from .writers import GifWriter, Mp4Writer, ffmpeg
 
 if TYPE_CHECKING:
@@ -31,36 +32,7 @@ if TYPE_CHECKING:
     from ..scenario import Scenario
 
 TRAIL_SECONDS = 40.0  # simulated seconds of fading trail behind each agent
-DEFAULT_SECONDS = 20.0  # an animation's length at the default speed, s
-
-
-def formed_end(result: Result) -> float:
-    """When an animation that stops once the formation holds ends (s): t_f plus the hold
-    time (SPEC R15: by then it has held), or the run's end if it never formed."""
-    t_f = result.metrics()["time_to_formation"]
-    end = float(result.t[-1])
-    return end if t_f is None else min(end, t_f + result.scenario.hold_time)
-
-
-def frame_times(result: Result, fps: float, speed: float | None,
-                end: float | None = None) -> np.ndarray:  # fmt: skip
-    """Simulated times of the frames: speed simulated seconds per second of animation,
-    up to end (s; default the run's end).
-
-    The default speed plays the whole (or the cut) run in 20 s. There are
-    floor(T / speed * fps) + 1 frames, the first at t = 0.
-    """
-    if not 0 < fps <= 50:
-        raise ValueError(f"fps = {fps} must lie in (0, 50] (GIF delays are whole 1/100 s)")
-    last = float(result.t[-1]) if end is None else min(float(end), float(result.t[-1]))
-    total = last - float(result.t[0])
-    if total <= 0:
-        raise ValueError("the run has no duration to animate (it stopped at its first step)")
-    speed = total / DEFAULT_SECONDS if speed is None else speed
-    if not speed > 0:
-        raise ValueError(f"speed = {speed} must be > 0 (simulated seconds per second)")
-    n = math.floor(total / speed * fps + 1e-9) + 1
-    return result.t[0] + np.arange(n) * (speed / fps)
+__all__ = ["DEFAULT_SECONDS", "animate", "formed_end", "frame_times", "render_frames", "save_map"]
 
 
 def _plans(result: Result) -> list[tuple[np.ndarray, list[np.ndarray]]]:
@@ -111,15 +83,7 @@ class _Frames:
                 extent=(x0, x0 + nx * res, y0, y0 + ny * res),
                 zorder=1.5,
             )
-        self.targets = result.targets  # the target moves with the frames (R26)
-        g = self.targets[0, :2]
-        if s.target.velocity is not None or s.target.path is not None:
-            ax.plot(self.targets[:, 0], self.targets[:, 1], color="goldenrod", lw=1.0,
-                    ls="--", zorder=1.8)  # fmt: skip
-        self.circle = ax.add_patch(Circle(g, s.formation.radius, fill=False, ls="--", ec="0.3"))
-        self.ball = ax.add_patch(Circle(g, s.switch_radius, fill=False, ls=":", ec="0.6"))
-        self.star = ax.plot(*g, marker="*", color="gold", markersize=14,
-                            markeredgecolor="black")[0]  # fmt: skip
+        self._draw_target(ax, result)
         ax.set_xlim(x0, x0 + L)
         ax.set_ylim(y0, y0 + W)
         ax.set_aspect("equal")
@@ -144,6 +108,22 @@ class _Frames:
         self._legend(ax, s)
         self.plans = _plans(result)
         self.entry = [self._entry_time(i) for i in range(s.n_agents)]
+
+    def _draw_target(self, ax, result: Result) -> None:
+        """The target, C(p_g, L_g) and B(p_g, D) at the first frame, moved by draw (SPEC
+        R26), and a moving target's path, dashed."""
+        from matplotlib.patches import Circle
+
+        s = result.scenario
+        self.targets = result.targets  # the target moves with the frames (R26)
+        g = self.targets[0, :2]
+        if s.target.velocity is not None or s.target.path is not None:
+            ax.plot(self.targets[:, 0], self.targets[:, 1], color="goldenrod", lw=1.0,
+                    ls="--", zorder=1.8)  # fmt: skip
+        self.circle = ax.add_patch(Circle(g, s.formation.radius, fill=False, ls="--", ec="0.3"))
+        self.ball = ax.add_patch(Circle(g, s.switch_radius, fill=False, ls=":", ec="0.6"))
+        self.star = ax.plot(*g, marker="*", color="gold", markersize=14,
+                            markeredgecolor="black")[0]  # fmt: skip
 
     @staticmethod
     def _legend(ax, s) -> None:
