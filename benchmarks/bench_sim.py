@@ -146,6 +146,8 @@ VARIANTS = {  # against the paper's law on the point model, in still air
 }  # fmt: skip
 
 
+TIGHT = ("sensing", "moving", "time")  # the variants whose target is 1.2x
+
 WORK = {  # bench-fig1 as given, and with memory static, where both models plan as often
     "": {},
     " static": {"sim.memory": "static"},
@@ -171,7 +173,7 @@ def bench_variants(path: Path, repeats: int, rounds: int) -> None:
             print(f"bench-fig1{memory:7s} {name:27s} {r['wall']:7.3f} s, {r['fresh']:5d} A* "
                   f"plans, against the point model's {point['wall']:.3f} s, "
                   f"{point['fresh']:5d} A* plans: {r['wall'] / point['wall']:.3f}x "
-                  f"(target <= {1.2 if name.startswith('sensing') else 1.3}x)")  # fmt: skip
+                  f"(target <= {1.2 if name.startswith(TIGHT) else 1.3}x)")  # fmt: skip
 
 
 def bench_swarm(baseline: Path | None, rounds: int) -> None:
