@@ -79,8 +79,9 @@ def circle_turn_rate(s: Scenario) -> float:
     """The largest turn rate (rad/s) a steady circle of radius r needs in the wind:
     (vbar + |w|)^2 / (vbar r), where the ground track runs downwind (SPEC R18b; the
     derivation is in docs/model/vehicles.md, "Fixed-wing aircraft and wind"), for the smallest
-    circle a follower flies."""
-    speed, wind = s.agents.speed, math.hypot(*s.wind.velocity)
+    circle a follower flies; about a moving target the strongest effective wind |w - v_T|
+    (R26) takes w's place."""
+    speed, wind = s.agents.speed, effective_wind(s)
     return (speed + wind) ** 2 / (speed * smallest_circle(s))
 
 
@@ -95,7 +96,7 @@ def warn_wind_circle(s: Scenario) -> None:
     if s.has("turn_rate_state") and circle_turn_rate(s) > s.max_turn_rate:
         warnings.warn(
             f"{s.name}: a steady circle of radius {smallest_circle(s):g} m in a wind of "
-            f"{math.hypot(*s.wind.velocity):g} m/s needs up to {circle_turn_rate(s):.4g} rad/s "
+            f"{effective_wind(s):g} m/s needs up to {circle_turn_rate(s):.4g} rad/s "
             f"downwind, more than omega_max = {s.max_turn_rate:.4g} rad/s (SPEC R18b): the "
             "formation will not hold there",
             ScenarioWarning,

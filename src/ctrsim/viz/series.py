@@ -41,7 +41,7 @@ def _errors(ax_r, ax_s, result: Result) -> None:
         ranks = np.where(result.phase[take] == PHASE_FORMATION, result.rank, 0)
         slots = slot_errors(s, result.positions[take], ranks, target, where[:, 2:])
         slots = np.where(np.isfinite(slots), slots, np.nan)
-        ax_s.plot(t, np.nanmax(slots, axis=1), color="tab:red", linewidth=1.0,
+        ax_s.plot(t, np.fmax.reduce(slots, axis=1), color="tab:red", linewidth=1.0,
                   label="largest slot error")  # fmt: skip
         ax_s.axhline(tol, color="black", linestyle="--", linewidth=0.8, label="tolerance")
         ax_s.set_ylabel("follower's time-phase error [slots]")
