@@ -489,7 +489,7 @@ def test_paths_equal_reference_cell_for_cell(seed: int) -> None:
     On 60 x 60 grids of random rectangles many open cells are reached again by a shorter
     way (their heap entry is lowered in place), and many cells tie on (f, h).
     """
-    from ctrsim.oracle.engine import _search
+    from ctrsim.oracle.planner import _search
 
     rng = np.random.default_rng(40 + seed)
     for _ in range(8):
@@ -527,7 +527,7 @@ def test_every_mode_and_the_planner_equal_the_reference(seed: int) -> None:
     waypoints) equal the reference engine's, cell for cell: the order of expansion, in
     which the stash, the heap's first entry and keys lowered in place all take part, is
     the reference's (f, h, index) order exactly."""
-    from ctrsim.oracle.engine import ReferencePlanner, _search
+    from ctrsim.oracle.planner import ReferencePlanner, _search
     from ctrsim.planning.astar import GOAL_BALL, GOAL_CELL, GOAL_WHITE, Workspace, run_search
 
     def same(a: np.ndarray | list | None, b: list | None) -> bool:

@@ -64,3 +64,34 @@ def test_compiled_equals_reference_on_generated_worlds(seed: int) -> None:
     assert fast.positions.tobytes() == slow.positions.tobytes()
     np.testing.assert_array_equal(fast.phase, slow.phase)
     assert fast.events == slow.events
+
+
+MOVING = [  # SPEC R26-R28 on a small world: a target on a path, time spacing, a band
+    ({"target.path": [[40.0, 40.5, 32.0], [90.0, 46.0, 38.0]], "formation.law": "phase-lock",
+      "formation.spacing": "time", "wind.velocity": [0.1, 0.05]}),
+    ({"target.velocity": [-0.1, 0.05], "vehicle.airspeed_range": [0.7, 1.3],
+      "wind.velocity": [0.15, 0.0], "formation.law": "phase-lock"}),
+    ({"target.velocity": [-0.1, 0.0], "vehicle.model": "fixed-wing",
+      "vehicle.min_turn_radius": 1.5, "formation.law": "phase-lock",
+      "formation.spacing": "time"}),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("overrides", MOVING, ids=["path-time", "band", "fixed-wing-time"])
+def test_compiled_equals_reference_about_a_moving_target(overrides: dict) -> None:
+    """A moving target (its goal cell, stale plans, the target's frame), time spacing's
+    tables and the airspeed band: the reference engine's own plain-Python step gives the
+    compiled engine's run bit for bit, airspeeds too."""
+    from ctrsim.generate import random_scenario
+
+    base = random_scenario(np.random.default_rng(4), size=(80.0, 80.0), n_agents=3,
+                           obstacle_density=0.08, target=(40.5, 40.5), radius=5.0,
+                           t_max=150.0, min_start_spacing=8.0)  # fmt: skip
+    s = with_overrides(base, overrides)
+    fast, slow = ctrsim.simulate(s), ctrsim.simulate(s, engine="reference")
+    assert fast.positions.tobytes() == slow.positions.tobytes()
+    np.testing.assert_array_equal(fast.phase, slow.phase)
+    assert fast.events == slow.events
+    if s.has_airspeed_band:
+        assert fast.airspeed.tobytes() == slow.airspeed.tobytes()
+    assert fast.rank.min() > 0  # every agent reached phase 2, where the frame is the target's

@@ -10,7 +10,7 @@ import ctrsim
 from ctrsim.engine import run as sim
 from ctrsim.engine import stepper
 from ctrsim.engine.state import ROWS_PER_AGENT, Log, new_plans
-from ctrsim.oracle.engine import ReferencePlanner
+from ctrsim.oracle.planner import ReferencePlanner
 from ctrsim.planning import PlanMemo, Planner
 from ctrsim.scenario import with_overrides
 

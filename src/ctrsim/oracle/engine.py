@@ -1,21 +1,24 @@
-"""The reference engine, the test oracle: SPEC R1-R15 in plain Python, slowly and plainly.
+"""The reference engine, the test oracle: SPEC R1-R15 in plain Python, slowly and plainly,
+with the vehicle models (R16-R18b) and the moving frame (R26-R28: a moving target, its
+goal cell, the target's frame, time phases, the airspeed band).
 
 `simulate(scenario, engine="reference")` runs simulate_reference: a Python loop over
-the steps of R15, a plain-Python A* (heapq), maps recoloured whole at every step with
-numpy, a fresh plan whenever R6 asks for one (no reuse), the R8 detector in lists. It
+the steps of R15, a plain-Python A* (heapq, ctrsim.oracle.planner), maps recoloured
+whole at every step with numpy, a fresh plan whenever R6 asks for one (no reuse), the
+R8 detector in lists. It
 shares no step rule with the compiled engine (ctrsim.engine.stepper) and must give the same
 trajectories, phases, ranks and events bit for bit (the tests compare them); the
 benchmarks time it to measure the speed-up.
 
 Where bit-equality needs the compiled engine's floats it calls compiled float kernels:
-the laws' scalar kernels (ctrsim.control) and `_hypot` below, libm's hypot (Python's
-math.hypot rounds differently). Algorithm 1 and the supercover test run as the plain
+the laws' scalar kernels (ctrsim.control), the vehicles' (ctrsim.vehicles.kernels), the
+target's track (ctrsim.targets.moving.state_kernel), the time-phase table and `_hypot`,
+libm's hypot (Python's math.hypot rounds differently). Algorithm 1 and the supercover test run as the plain
 Python of their kernels (`.py_func`).
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 import time
 from collections.abc import Callable
@@ -24,23 +27,21 @@ import numpy as np
 from scipy import ndimage
 
 from ..control.formation import GUARD
-from ..control.time_phase import fill_table, new_table
+from ..control.time_phase import fill_table, new_table, table_wind
 from ..engine.deadlock import MAX_GROWTH
 from ..engine.events import deadlock, no_path, phase_switch, replanned, resolution
 from ..engine.recording import Recorder
 from ..engine.state import params_of
-from ..geometry import BLACK, GRAY, WHITE, cell_centre
-from ..planning import Plan, plan_clear
+from ..geometry import BLACK, GRAY, WHITE
+from ..planning import Plan
 from ..planning.plan import planning_world
-from ..planning.waypoints import prune
 from ..results.result import Event, Result
 from ..results.trajectory import COLUMNS
 from ..scenario import Scenario
 from ..scenario.world import obstacle_grid
-from .laws import _hypot, plant, transit
-
-SQRT2 = math.sqrt(2.0)
-_MOVES = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
+from ..targets.moving import state_kernel
+from .laws import _hypot, airspeed, plant, transit
+from .planner import ReferencePlanner
 
 
 class ReferenceMap:
@@ -83,105 +84,6 @@ class ReferenceMap:
         self.planned = self.colour.copy()
 
 
-def _heuristic(i: int, j: int, goal: tuple[int, int] | None, ball: np.ndarray | None):
-    """(h, straight part, diagonal part): octile to a cell, distance to a ball, or 0."""
-    if goal is not None:
-        dx, dy = abs(i - goal[0]), abs(j - goal[1])
-        lo = min(dx, dy)
-        return (max(dx, dy) - lo) + lo * SQRT2, max(dx, dy) - lo, lo
-    if ball is not None:
-        x0, y0, res, gx, gy, radius = ball
-        cx, cy = x0 + (i + 0.5) * res - gx, y0 + (j + 0.5) * res - gy
-        return max(0.0, math.sqrt(cx * cx + cy * cy) - radius) / res, 0, 0
-    return 0.0, 0, 0
-
-
-def _search(colour, max_pass, start, goal=None, ball=None) -> list[tuple[int, int]] | None:
-    """A* (or Dijkstra to the nearest white cell when neither goal nor ball) with heapq."""
-    nx, ny = colour.shape
-    g = {start: (0, 0)}
-    parent = {start: None}
-    h0 = _heuristic(*start, goal, ball)[0]
-    heap = [(h0, h0, start[0] * ny + start[1])]
-    closed = set()
-    while heap:
-        _, _, node = heapq.heappop(heap)
-        if node in closed:
-            continue
-        closed.add(node)
-        i, j = divmod(node, ny)
-        if _is_goal(colour, i, j, goal, ball):
-            path = [(i, j)]
-            while parent[path[-1]] is not None:
-                path.append(parent[path[-1]])
-            return path[::-1]
-        gs, gd = g[(i, j)]
-        for di, dj in _MOVES:
-            a, b = i + di, j + dj
-            if not (0 <= a < nx and 0 <= b < ny) or colour[a, b] > max_pass:
-                continue
-            diagonal = di != 0 and dj != 0
-            if diagonal and (colour[a, j] > max_pass or colour[i, b] > max_pass):
-                continue
-            if a * ny + b in closed:
-                continue
-            ns, nd = (gs, gd + 1) if diagonal else (gs + 1, gd)
-            old = g.get((a, b))
-            if old is not None and ns + nd * SQRT2 >= old[0] + old[1] * SQRT2:
-                continue
-            g[(a, b)] = (ns, nd)
-            parent[(a, b)] = (i, j)
-            h, hs, hd = _heuristic(a, b, goal, ball)
-            f = (ns + hs) + (nd + hd) * SQRT2 if goal is not None else ns + nd * SQRT2 + h
-            heapq.heappush(heap, (f, h, a * ny + b))
-    return None
-
-
-def _is_goal(colour, i, j, goal, ball) -> bool:
-    if goal is not None:
-        return (i, j) == goal
-    if colour[i, j] != WHITE:
-        return False
-    if ball is None:
-        return True
-    x0, y0, res, gx, gy, radius = ball
-    cx, cy = x0 + (i + 0.5) * res - gx, y0 + (j + 0.5) * res - gy
-    return cx * cx + cy * cy <= radius * radius
-
-
-class ReferencePlanner:
-    """R4, R4b and R5 in plain Python; the same interface as planning.Planner."""
-
-    def __init__(self, shape: tuple[int, int], world: np.ndarray, goal: tuple[int, int]) -> None:
-        self.world = np.asarray(world, np.float64)
-        self.goal = goal
-
-    def plan(self, colour: np.ndarray, start: tuple[int, int]) -> Plan | None:
-        """A fresh plan from start on colour, or None when no path exists."""
-        prefix: list[tuple[int, int]] = []
-        if colour[start] != WHITE:
-            escape = _search(colour, GRAY, start)
-            if escape is None:
-                return None
-            prefix, start = escape[:-1], escape[-1]
-        if colour[self.goal] == WHITE:
-            rest = _search(colour, WHITE, start, goal=self.goal)
-        else:
-            rest = _search(colour, WHITE, start, ball=self.world)
-        if rest is None:
-            return None
-        cells = np.array(prefix + rest, np.int64)
-        out = np.empty(len(cells) + 1, np.int64)
-        n_wp = prune.py_func(cells, len(prefix), colour, out)
-        w = cells[out[:n_wp]]
-        return Plan(cells, len(prefix), w, cell_centre(w, self.world[:2], self.world[2]))
-
-    def clear_from(self, plan: Plan, leg: int, colour: np.ndarray, cell: tuple[int, int]) -> bool:
-        """Is the rest of plan, from the agent's cell through W_leg, unobstructed?"""
-        free = plan.cells[: plan.n_escape]
-        return bool(plan_clear.py_func(colour, plan.waypoints, leg, cell[0], cell[1], free))
-
-
 class _Agent:
     """One agent's planning state and plan (SPEC R6-R8)."""
 
@@ -193,6 +95,7 @@ class _Agent:
         self.growth = 0
         self.plan: Plan | None = None
         self.leg = 0
+        self.plan_goal: tuple[int, int] | None = None  # the goal cell of its last attempt
 
 
 class _ReferenceRun:
@@ -205,7 +108,10 @@ class _ReferenceRun:
         self.origin = np.asarray(s.world.origin, np.float64)
         self.target = np.asarray(s.target.position, np.float64)
         self.D = s.switch_radius
-        self.planner = ReferencePlanner(s.world.shape, *planning_world(s))
+        self.planner = ReferencePlanner(s.world.shape, *planning_world(s), moving=s.has("moves"))
+        self.track = s.target_slot.track(s)  # SPEC R26: where the target is, step by step
+        self.target_velocity = np.zeros(2)
+        self.goal = self.planner.goal
         truth = obstacle_grid(s)
         self.maps = [ReferenceMap(truth, s) for _ in range(self.n)]
         self.agents = [_Agent(s.sim.memory == "static") for _ in range(self.n)]
@@ -233,13 +139,39 @@ class _ReferenceRun:
         self.history: list[list[float]] = []
         self.since = [0] * self.n
         self.params = params_of(s)  # the scalars the laws' kernels read
-        self.table = new_table()  # SPEC R28's time phases in the (still) wind
-        fill_table(*s.wind.velocity, s.agents.speed, s.formation.radius, self.table)
+        self.table, self.table_wind = new_table(), None  # SPEC R28's time phases
+        self.airspeed_log = np.full((s.steps + 1, self.n), np.nan)
+
+    def move_target(self, k: int) -> None:
+        """SPEC R26: p_g and v_T at step k (the track's compiled kernel, for its floats),
+        p_g's cell (the plans' goal) and, with time spacing, the time phases of the
+        circle as flown (R28: in w - v_T, or in no wind with an airspeed band)."""
+        s = self.s
+        if s.has("moves"):
+            x, y, vx, vy = state_kernel(k * s.sim.dt, self.track)
+            self.target = np.array([x, y])
+            self.target_velocity = np.array([vx, vy])
+            last = np.array(s.world.shape) - 1
+            self.goal = (
+                min(max(math.floor((x - self.origin[0]) / self.res), 0), last[0]),
+                min(max(math.floor((y - self.origin[1]) / self.res), 0), last[1]),
+            )
+        wind = table_wind(s.has_airspeed_band, s.wind.velocity, self.target_velocity)
+        if s.spacing == "time" and wind != self.table_wind:
+            fill_table(*wind, s.agents.speed, s.formation.radius, self.table)
+            self.table_wind = wind
+
+    def frames(self) -> list[tuple[float, float]]:
+        """The wind each agent's heading corrects for: w, or w - v_T in phase 2 (R26)."""
+        wx, wy = self.s.wind.velocity
+        vx, vy = self.target_velocity
+        return [(wx - vx, wy - vy) if ph == 2 else (wx, wy) for ph in self.phase]
 
     def step(self, k: int) -> None:
         """Step k of SPEC R15; the last step only switches phases."""
         p = self.positions[k]
         t = float(self.t[k])
+        self.move_target(k)
         last = np.array(self.s.world.shape) - 1
         cells = [(min(max(math.floor((p[i, 0] - self.origin[0]) / self.res), 0), last[0]),
                   min(max(math.floor((p[i, 1] - self.origin[1]) / self.res), 0), last[1]))
@@ -258,8 +190,15 @@ class _ReferenceRun:
         v = np.array([self.velocity(i, p) for i in range(self.n)])
         gust = (self.gusts.normal(0.0, self.s.wind.gust, (self.n, 2)) if self.gusts
                 else np.zeros((self.n, 2)))  # fmt: skip
-        self.positions[k + 1], self.heading_log[k], turn = plant(self.s, p, v, self.psi,
-                                                                 self.omega, gust)  # fmt: skip
+        frames = self.frames()
+        if self.s.has_airspeed_band:  # SPEC R27: the command scaled to the band's airspeed
+            for i in range(self.n):
+                air, h = airspeed(self.s, v[i], frames[i]), _hypot(v[i, 0], v[i, 1])
+                if h > 0.0:
+                    v[i, 0], v[i, 1] = v[i, 0] / h * air, v[i, 1] / h * air
+                self.airspeed_log[k, i] = air
+        self.positions[k + 1], self.heading_log[k], turn = plant(
+            self.s, p, v, self.psi, self.omega, gust, frames)  # fmt: skip
         if self.s.records_turn_rate:
             self.turn_log[k] = turn
 
@@ -312,7 +251,7 @@ class _ReferenceRun:
         a, amap = self.agents[i], self.maps[i]
         amap.sense(p[i], np.array(self.agent_cells(i, p, cells), np.int64), a.remember)
         cell = cells[i]
-        if not a.attempted:
+        if not a.attempted or a.plan_goal != self.goal:  # R26: the goal cell moved
             due = True
         elif a.failed:
             due = amap.changed or cell != a.failed_cell
@@ -325,9 +264,9 @@ class _ReferenceRun:
         reason = "initial" if not a.attempted else "map-change"
         if a.plan is not None and self.s.sim.replan == "on-conflict":
             reason = "conflict"
-        plan = self.planner.plan(amap.colour, cell)
+        plan = self.planner.plan(amap.colour, cell, self.goal)
         amap.mark_planned()
-        a.attempted = True
+        a.attempted, a.plan_goal = True, self.goal
         a.failed = plan is None
         if plan is None:
             a.failed_cell = cell
@@ -342,7 +281,7 @@ class _ReferenceRun:
         SPEC sections 4, 5 and 9), called on the ranks this engine assigned."""
         speed = self.s.agents.speed
         if self.phase[i] == 1:
-            vx, vy = transit(self.s, self.agents[i], p, i, self.heading[i])
+            vx, vy = transit(self.s, self.agents[i], p, i, self.heading[i], self.target)
             self.heading[i] = (vx / speed, vy / speed)
             return (vx, vy) if self.dim == 2 else (vx, vy, 0.0)
         order = sorted(range(self.n), key=lambda j: (self.rank[j] == 0, self.rank[j], j))
@@ -361,11 +300,6 @@ def simulate_reference(
     if scenario.noisy:
         raise ValueError("the reference engine has no imperfect sensing (SPEC R22): run "
                          "a scenario with [sensing] noise on the compiled engine")  # fmt: skip
-    if scenario.has("moves") or scenario.has_airspeed_band:
-        raise ValueError(
-            "the reference engine has no moving target (SPEC R26) and no "
-            "airspeed band (R27): run such a scenario on the compiled engine"
-        )
     began = time.perf_counter()
     run = _ReferenceRun(scenario)
     for k in range(scenario.steps + 1):
@@ -373,7 +307,7 @@ def simulate_reference(
             progress(k, scenario.steps)
         run.step(k)
     logs = {"positions": run.positions, "phase": run.phase_log, "heading": run.heading_log,
-            "turn_rate": run.turn_log}  # fmt: skip
+            "turn_rate": run.turn_log, "airspeed": run.airspeed_log}  # fmt: skip
     fields = {c.name: (logs[c.name][:-1] if c.between_steps else logs[c.name])
               if c.present(scenario) else None for c in COLUMNS}  # fmt: skip
     fields["t"] = run.t
