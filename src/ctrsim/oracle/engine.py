@@ -13,8 +13,8 @@ benchmarks time it to measure the speed-up.
 Where bit-equality needs the compiled engine's floats it calls compiled float kernels:
 the laws' scalar kernels (ctrsim.control), the vehicles' (ctrsim.vehicles.kernels), the
 target's track (ctrsim.targets.moving.state_kernel), the time-phase table and `_hypot`,
-libm's hypot (Python's math.hypot rounds differently). Algorithm 1 and the supercover test run as the plain
-Python of their kernels (`.py_func`).
+libm's hypot (Python's math.hypot rounds differently). Algorithm 1 and the supercover
+test run as the plain Python of their kernels (`.py_func`).
 """
 
 from __future__ import annotations
