@@ -30,6 +30,7 @@ RUNS = {  # picture name: (built-in or scenario file, overrides)
     "pocket-static": ("pocket", {"sim.memory": "static"}),
     "ring-6": ("ring-6", {}),
     "paper-fig3": ("paper-fig3", {}),
+    "convoy": ("convoy", {}),
     "on-the-map": (str(DOCS / "on-the-map" / "on-the-map.toml"), {}),
 }
 

@@ -297,3 +297,28 @@ def test_with_a_band_time_phases_are_angles() -> None:
     time = ctrsim.simulate(fig1(**base, **{"formation.spacing": "time"}))
     np.testing.assert_allclose(time.positions, angle.positions, atol=1e-6)
     assert time.metrics()["formation_reached"]
+
+
+def test_the_env_observes_the_moving_target_in_the_agents_frame() -> None:
+    """PettingZoo observations: the target's offset and its velocity, both in the
+    agent's own frame (x along its heading), where the target is at that step."""
+    pytest.importorskip("pettingzoo", reason='the rl extra: pip install "ctrsim[rl]"')
+    from ctrsim.env import parallel_env
+
+    env = parallel_env("convoy")
+    observations, _ = env.reset(seed=0)
+    for _ in range(30):
+        observations, *_ = env.step({})
+    state = env.sim.state
+    for i, agent in enumerate(env.agents):
+        psi = state.headings[i]
+        c, s = math.cos(psi), math.sin(psi)
+        frame = np.array([[c, s], [-s, c]])
+        np.testing.assert_allclose(observations[agent]["target_velocity"],
+                                   frame @ state.target_velocity, atol=1e-12)  # fmt: skip
+        np.testing.assert_allclose(
+            observations[agent]["target"],
+            frame @ (state.target - state.positions[i, :2]),
+            atol=1e-9,
+        )
+    assert np.linalg.norm(state.target_velocity) == pytest.approx(0.3)
