@@ -130,7 +130,7 @@ def slot_order_ok(s: Scenario, final: np.ndarray, rank: np.ndarray, target: np.n
 def target_states(s: Scenario, steps: np.ndarray) -> np.ndarray:
     """The target at steps (m,) of a run of s: (m, 4) rows (x, y, vx, vy), m and m/s, as
     the step computes them (SPEC R26: its motion's kernel, ctrsim.targets)."""
-    if s.target.velocity is None and s.target.path is None:  # still: no kernel to load
+    if not s.moving_target:  # still: no kernel to load
         out = np.zeros((len(steps), 4))
         out[:, :2] = s.target.position
         return out

@@ -165,10 +165,10 @@ class Tally:
         self.length += flown.sum(axis=0)
         fresh = joined[1 if self.last is not None else 0 :]
         if len(flown):
-            speeds = self._ground_speeds(joined[:-1], step, flown)
+            air = self._airspeeds(joined[:-1], step)
+            speeds = self._ground_speeds(joined[:-1], step, flown, air)
             self.ground = (min(self.ground[0], float(speeds.min())),
                            max(self.ground[1], float(speeds.max())))  # fmt: skip
-            air = self._airspeeds(joined[:-1], step)
             self.air = (min(self.air[0], float(air.min())), max(self.air[1], float(air.max())))
             self.flown += air.size
             band = s.vehicle.airspeed_range
@@ -196,15 +196,14 @@ class Tally:
         climb = step[..., 2] / self.s.sim.dt
         return np.sqrt(np.maximum(speed * speed - climb * climb, 0.0))
 
-    def _ground_speeds(self, before: np.ndarray, step: np.ndarray,
-                       flown: np.ndarray) -> np.ndarray:  # fmt: skip
+    def _ground_speeds(self, before: np.ndarray, step: np.ndarray, flown: np.ndarray,
+                       air: np.ndarray) -> np.ndarray:  # fmt: skip
         """Each agent's ground speed in each step (m, n), m/s (SPEC R21b): its velocity,
         the air velocity along the heading flown plus the mean wind (and the climb), not
         the chord over dt, which reads low in a turn; the chord where no heading is
-        known."""
+        known (air: the airspeeds of those steps, _airspeeds)."""
         dt, (wx, wy) = self.s.sim.dt, self.s.wind.velocity
         psi = self._column(before, "heading")
-        air = self._airspeeds(before, step)
         vx, vy = air * np.cos(psi) + wx, air * np.sin(psi) + wy
         speed = np.hypot(vx, vy)
         if self.s.dim == 3:

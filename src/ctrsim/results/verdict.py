@@ -52,7 +52,7 @@ def _frame(s: Any) -> str:
     parts = []
     if s.spacing == "time":
         parts.append("slots spaced in time")
-    if s.target.velocity is not None or s.target.path is not None:
+    if s.moving_target:
         parts.append("about the moving target")
     if s.vehicle.airspeed_range is not None:
         lo, hi = s.vehicle.airspeed_range

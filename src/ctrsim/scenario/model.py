@@ -59,10 +59,8 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class Target:
-    """The target p_g, known to every agent: at position at t = 0, then still (the
-    paper's), moving at a constant velocity (m/s) or along a path of [t, x, y] points
-    (s, m, m; piecewise linear from position at t = 0, held after the last point), SPEC
-    R26."""
+    """The target p_g, known to every agent: still (the paper's), or moving at a constant
+    velocity or along a path (SPEC R26)."""
 
     position: Vec2 = field(metadata=_kind("vec2"))  # m: p_g at t = 0
     # m/s: a constant velocity (SPEC R26); None: still, unless a path is given
@@ -277,8 +275,12 @@ class Scenario:
         target.velocity or target.path is given (SPEC R26)."""
         from ..registry import module
 
-        t = self.target
-        return module("target", "still" if t.velocity is None and t.path is None else "moving")
+        return module("target", "moving" if self.moving_target else "still")
+
+    @property
+    def moving_target(self) -> bool:
+        """target.velocity or target.path is given (SPEC R26); known without numba."""
+        return self.target.velocity is not None or self.target.path is not None
 
     @property
     def link_slot(self) -> Any:
@@ -327,8 +329,7 @@ class Scenario:
 
     @property
     def spacing(self) -> str:
-        """How the slots are spaced: "angle" (SPEC R11) or, with a law that has the key
-        formation.spacing set so, "time" (R28)."""
+        """How the slots are spaced: "angle" (SPEC R11) or "time" (R28)."""
         return getattr(self.formation.params, "spacing", "angle")
 
     @property
@@ -345,7 +346,7 @@ class Scenario:
     def calm(self) -> bool:
         """No wind, no gusts, a target that never moves relative to the air and no airspeed
         band: the point model's velocity is its command (SPEC R16, R26, R27)."""
-        from .vehicle_checks import effective_wind
+        from .vehicle_checks import effective_wind  # the target's track: the registry's
 
         return self.wind.gust == 0.0 and not self.has_airspeed_band and effective_wind(self) == 0
 

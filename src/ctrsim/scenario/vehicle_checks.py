@@ -9,9 +9,8 @@ import math
 import warnings
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from ..errors import ScenarioWarning
+from ..targets import strongest_effective_wind
 from ..values import fmt_value as _fmt
 
 if TYPE_CHECKING:
@@ -54,9 +53,7 @@ def check_vehicle(s: Scenario, p: list[str]) -> None:
 def effective_wind(s: Scenario) -> float:
     """The strongest effective wind |w - v_T| (m/s) of the run (SPEC R26): |w| for a still
     target."""
-    track = s.target_slot.track(s)
-    (wx, wy) = s.wind.velocity
-    return float(np.hypot(wx - track[:, 3], wy - track[:, 4]).max())
+    return strongest_effective_wind(s.target_slot.track(s), s.wind.velocity)
 
 
 def warn_band(s: Scenario) -> None:

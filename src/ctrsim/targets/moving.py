@@ -13,7 +13,6 @@ A slot of ctrsim.registry.TARGETS (chosen when target.velocity or target.path is
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -21,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from ..values import fmt_value, no_kernel_values
+from . import strongest_effective_wind
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -112,8 +112,7 @@ def check(s: Scenario) -> list[str]:
         if not (x0 <= x < x0 + size_x and y0 <= y < y0 + size_y):
             p.append(f"{where} = [{x:g}, {y:g}] lies outside the area [{x0:g}, {x0 + size_x:g})"
                      f" x [{y0:g}, {y0 + size_y:g}] (SPEC R26)")  # fmt: skip
-    speed, (wx, wy) = s.agents.speed, s.wind.velocity
-    worst = max(math.hypot(wx - vx, wy - vy) for vx, vy in rows[:, 3:5])
+    speed, worst = s.agents.speed, strongest_effective_wind(rows, s.wind.velocity)
     if speed > 0 and not worst < speed:
         p.append(f"target: the effective wind |wind.velocity - target velocity| reaches "
                  f"{worst:g} m/s; it must stay < agents.speed = {fmt_value(speed)} (SPEC R26: "

@@ -117,7 +117,7 @@ class _Frames:
         s = result.scenario
         self.targets = result.targets  # the target moves with the frames (R26)
         g = self.targets[0, :2]
-        if s.target.velocity is not None or s.target.path is not None:
+        if s.moving_target:
             ax.plot(self.targets[:, 0], self.targets[:, 1], color="goldenrod", lw=1.0,
                     ls="--", zorder=1.8)  # fmt: skip
         self.circle = ax.add_patch(Circle(g, s.formation.radius, fill=False, ls="--", ec="0.3"))

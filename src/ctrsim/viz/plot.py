@@ -139,7 +139,7 @@ def _draw_inset(fig, result: Result, formed: bool) -> None:
 
     s = result.scenario
     where = result.targets
-    moving = s.target.velocity is not None or s.target.path is not None
+    moving = s.moving_target
     g, r = where[-1, :2], s.formation.radius
     ax = fig.add_axes((0.8, 0.07, 0.17, 0.28))
     rows = slice(max(0, len(result.t) - 2000), None, 4)  # about the last 2000 rows
@@ -192,7 +192,7 @@ def _draw_target(ax, result: Result) -> None:
     s = result.scenario
     where = result.targets
     target = where[-1, :2]
-    if s.target.velocity is not None or s.target.path is not None:
+    if s.moving_target:
         ax.plot(where[:, 0], where[:, 1], color="goldenrod", lw=1.5, ls="--", zorder=4,
                 label="target's path")  # fmt: skip
         ax.plot(*where[0, :2], marker="*", color="gold", markersize=9, markeredgecolor="0.4",

@@ -71,7 +71,7 @@ def _target_track(result: Result, take: np.ndarray) -> dict[str, list[float]] | 
     """A moving target's place at the frames take (m): {"x": [...], "y": [...]}; None for
     a still target (SPEC R26)."""
     s = result.scenario
-    if s.target.velocity is None and s.target.path is None:
+    if not s.moving_target:
         return None
     where = result.targets[take]
     return {"x": _rounded(where[:, 0], 3), "y": _rounded(where[:, 1], 3)}
