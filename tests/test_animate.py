@@ -155,41 +155,39 @@ def test_report_command_and_run_flag(short_run, tmp_path, capsys) -> None:
     assert (out / "report.html").stat().st_size > 10_000
 
 
-def test_remaining_waypoints_replays_the_leg_rule() -> None:
+def test_remaining_plan_replays_the_leg_rule() -> None:
     """The plan drawn is the rest of law (9)'s route: no waypoint skipped before reached."""
-    from ctrsim.viz.animate import remaining_waypoints
+    from ctrsim.viz.animate import remaining_plan
 
     s = ctrsim.load_scenario("paper-fig1")  # eps_w = 0.5, the point model
     w = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
     on_the_way = np.array([[0.0, 0.0], [4.0, 0.0], [8.0, 0.0]])
-    np.testing.assert_array_equal(
-        remaining_waypoints(w, on_the_way, s), [[8, 0], [10, 0], [10, 10]]
-    )
+    np.testing.assert_array_equal(remaining_plan(w, on_the_way, s), [[8, 0], [10, 0], [10, 10]])
     past_corner = np.array([[0.0, 0.0], [10.0, 0.2], [10.0, 3.0]])
-    np.testing.assert_array_equal(remaining_waypoints(w, past_corner, s), [[10, 3], [10, 10]])
+    np.testing.assert_array_equal(remaining_plan(w, past_corner, s), [[10, 3], [10, 10]])
 
 
-def test_remaining_waypoints_of_a_fixed_wing_follow_the_engines_reach_and_crossing() -> None:
+def test_remaining_plan_of_a_fixed_wing_follow_the_engines_reach_and_crossing() -> None:
     """A fixed-wing counts a waypoint reached within max(eps_w, R_min) or once past it
     (SPEC R18b), as the step does: 2 m from W_2 with R_min = 3 m, or beyond the line
     through it, W_2 is done (the point model, eps_w = 0.5 m, still flies to it)."""
-    from ctrsim.viz.animate import remaining_waypoints
+    from ctrsim.viz.animate import remaining_plan
 
     point = ctrsim.load_scenario("paper-fig1")
     wing = ctrsim.load_scenario("fixed-wing-fig1")  # R_min = 3 m
     w = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
     near = np.array([[0.0, 0.0], [8.0, 0.0]])  # 2 m short of W_2
-    np.testing.assert_array_equal(remaining_waypoints(w, near, point), [[8, 0], [10, 0], [10, 10]])
-    np.testing.assert_array_equal(remaining_waypoints(w, near, wing), [[8, 0], [10, 10]])
+    np.testing.assert_array_equal(remaining_plan(w, near, point), [[8, 0], [10, 0], [10, 10]])
+    np.testing.assert_array_equal(remaining_plan(w, near, wing), [[8, 0], [10, 10]])
     beyond = np.array([[0.0, 0.0], [6.0, -5.0], [11.0, -5.0]])  # past x = 10, 5 m off
-    np.testing.assert_array_equal(remaining_waypoints(w, beyond, wing), [[11, -5], [10, 10]])
-    assert len(remaining_waypoints(w, beyond, point)) == 3
+    np.testing.assert_array_equal(remaining_plan(w, beyond, wing), [[11, -5], [10, 10]])
+    assert len(remaining_plan(w, beyond, point)) == 3
 
 
-def test_remaining_waypoints_agree_with_the_engines_leg_along_a_run() -> None:
+def test_remaining_plan_agree_with_the_engines_leg_along_a_run() -> None:
     """Replayed along the recorded path from each plan, the rule gives the leg the
     compiled step flew to, at every 50th step of a fixed-wing run in wind."""
-    from ctrsim.viz.animate import remaining_waypoints
+    from ctrsim.viz.animate import remaining_plan
 
     s = with_overrides(ctrsim.load_scenario("fixed-wing-fig1"), {"sim.t_max": 150.0})
     sim = ctrsim.Simulation(s)
@@ -205,7 +203,7 @@ def test_remaining_waypoints_agree_with_the_engines_leg_along_a_run() -> None:
                 continue
             waypoints = np.array(made[-1].detail["waypoints"])
             since = round(made[-1].time / s.sim.dt)
-            ahead = remaining_waypoints(waypoints, result.positions[since:k, i, :2], s)
+            ahead = remaining_plan(waypoints, result.positions[since:k, i, :2], s)
             assert len(ahead) - 1 == len(waypoints) - int(plans.leg[i]), (k, i)
             checked += 1
     assert checked > 10

@@ -20,7 +20,7 @@ METRIC_KEYS = {
     "formation_time_1pct", "slot_order_ok", "max_turn_rate", "turn_saturation_fraction",
     "ground_speed_min", "ground_speed_max", "final_slot_error_max", "airspeed_min",
     "formation_held_fraction",
-    "airspeed_max", "airspeed_saturation_fraction",
+    "airspeed_max", "airspeed_saturation_fraction", "plan_curvature_max", "cross_track_max",
 }  # fmt: skip
 
 

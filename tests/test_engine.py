@@ -8,7 +8,7 @@ import pytest
 
 import ctrsim
 from ctrsim import registry
-from ctrsim.engine import stepper
+from ctrsim.engine import stepper, warmup
 from ctrsim.engine.run import Run
 from ctrsim.engine.state import Params, RunState, params_of
 from ctrsim.scenario import with_overrides
@@ -64,7 +64,7 @@ def test_the_plant_moves_each_agent_by_its_command() -> None:
     the positions moved by dt times the commands the laws wrote, of norm vbar."""
     s = ctrsim.load_scenario("paper-fig1")
     run = Run(s)
-    ctrsim.engine.warmup.ensure_compiled()
+    warmup.ensure_compiled()
     positions, command = run.state.trajectory.positions, run.state.team.command
     for k in range(0, 3000, 300):
         run.advance(k + 1)

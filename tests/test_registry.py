@@ -51,7 +51,7 @@ def test_names_and_kernel_fields_are_unique() -> None:
         assert len(set(registry.names(kind))) == len(registry.names(kind))
     fields = registry.kernel_fields()
     assert set(fields) <= set(Params._fields)
-    assert not set(fields) & set(ctrsim.engine.state.CoreParams._fields)
+    assert not set(fields) & set(ctrsim.engine.params.CoreParams._fields)
 
 
 def test_an_unknown_name_lists_the_choices() -> None:

@@ -83,7 +83,8 @@ def test_the_wind_correction_keeps_the_ground_track_on_u_d(seed: int) -> None:
     psi, omega = angle + 2.0, 0.0
     for _ in range(2000):
         dx, dy, _, omega, psi = fixed_wing_kernel(u[0], u[1], psi, omega, w[0], w[1], w[0],
-                                                  w[1], 0.4, 0.5, 0.0, 0.1, np.nan)  # fmt: skip
+                                                  w[1], 0.4, 0.5, 0.0, 0.1, np.nan,
+                                                  0.0)  # fmt: skip
     assert abs(dx * u[1] - dy * u[0]) < 1e-12 and dx * u[0] + dy * u[1] > 0
     assert abs(wrap_kernel(psi - heading_kernel(u[0], u[1], 1.0, w[0], w[1]))) < 1e-9
 

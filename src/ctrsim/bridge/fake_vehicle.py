@@ -94,6 +94,7 @@ class FakeVehicle:
         given = s.initial_headings  # the vehicle's state, as the step's Craft holds it
         self.psi = np.array([given[agent] if given is not None else math.nan])
         self.omega, self.forced = np.zeros(1), np.full(1, math.nan)
+        self.no_feed = np.zeros(1)  # no feed-forward turn rate (the laws' own, SPEC R25)
         self.command, self.commanded = np.zeros((1, s.dim)), False
         self.heading_row, self.turn_row = np.zeros(1), np.zeros(1)
         self.no_gusts = np.zeros((1, 2))  # no gusts: the scenario's mean wind only
@@ -137,7 +138,7 @@ class FakeVehicle:
         s.vehicle_slot.move(self.p[None, : s.dim].copy(), command, self.params,
                             self.psi.copy(), self.omega.copy(), self.no_gusts,
                             np.empty((1, s.dim)), np.zeros(1), np.zeros(1),
-                            self.forced.copy(), self.frame)  # fmt: skip
+                            self.forced.copy(), self.frame, self.no_feed)  # fmt: skip
 
     def _fly(self) -> None:
         """One physics step (1 / rate s) by the scenario's vehicle model (SPEC R16-R18, the
@@ -161,7 +162,7 @@ class FakeVehicle:
         here, after = self.p[None, : s.dim].copy(), np.empty((1, s.dim))
         s.vehicle_slot.move(here, self.command, self.params, self.psi, self.omega,
                             self.no_gusts, after, self.heading_row, self.turn_row,
-                            self.forced, self.frame)  # fmt: skip
+                            self.forced, self.frame, self.no_feed)  # fmt: skip
         airspeed, psi = math.hypot(*self.command[0, :2]), float(self.psi[0])
         wx, wy = s.wind.velocity  # its velocity now (SPEC R21b), not the chord over dt
         self.v[:2] = (airspeed * math.cos(psi) + wx, airspeed * math.sin(psi) + wy)

@@ -34,9 +34,11 @@ def team_commands(p, params, team, plans):
     for i in range(p.shape[0]):
         q = view[i] if params.noisy else p
         if phase[i] == PHASE_TRANSIT:
-            vx, vy = transit_command(i, q, wps, n_wps, leg, target, heading, params)
+            vx, vy = transit_command(i, q, wps, n_wps, leg, target, heading, params,
+                                     plans.arcs, team.feed)  # fmt: skip
             vz, hx, hy = 0.0, vx / params.speed, vy / params.speed
         else:
+            team.feed[i] = 0.0
             vx, vy, vz, hx, hy = _formation_command(params.law, i, q, rank, by_rank, heading,
                                                     target, params, team.phase_table)  # fmt: skip
         command[i, 0] = vx

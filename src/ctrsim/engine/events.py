@@ -18,6 +18,7 @@ DEADLOCK = 1  # x: the best distance
 RESOLUTION = 2  # a: the growth in cells
 REPLAN = 3  # a: the reason (REASONS), b: the memo slot of the plan
 NO_PATH = 4  # a: 1 when a previous plan is kept, 0 when the agent flies at the target
+AVOID = 5  # a: 1 as a separating turn starts, 0 as it ends; x: the predicted least distance
 REASONS = ("initial", "map-change", "conflict")
 
 
@@ -49,14 +50,24 @@ def resolution(t: float, i: int, growth: int) -> Event:
     return Event(t, i, "deadlock_resolution", {"growth_cells": growth, "memory": "static"})
 
 
-def replanned(t: float, i: int, reason: str, targets: list) -> Event:
-    """Agent i flies a new plan with waypoints `targets` ([[x, y], ...], m)."""
-    return Event(t, i, "replan", {"reason": reason, "waypoints": targets})
+def replanned(t: float, i: int, reason: str, targets: list, arcs: list | None = None) -> Event:
+    """Agent i flies a new plan with waypoints `targets` ([[x, y], ...], m); a hybrid
+    plan (SPEC R25) also gives its arcs ([[psi, curvature, length], ...]: rad, 1/m, m,
+    the arc flown from each point)."""
+    detail = {"reason": reason, "waypoints": targets}
+    return Event(t, i, "replan", detail if arcs is None else detail | {"arcs": arcs})
 
 
 def no_path(t: float, i: int, had_plan: bool) -> Event:
     """SPEC R7: the agent keeps its previous plan, or flies straight at the target."""
     return Event(t, i, "no_path", {"fallback": "previous-plan" if had_plan else "direct"})
+
+
+def avoided(t: float, i: int, started: bool, gap: float) -> Event:
+    """SPEC R25b: agent i starts (or ends) a separating turn; gap (m) is the least
+    distance predicted under its law's command then."""
+    return Event(t, i, "avoid", {"state": "start" if started else "end",
+                                 "predicted_distance": gap})  # fmt: skip
 
 
 def drain(log: Log, dt: float, window: float, kept: list) -> list[Event]:
@@ -77,6 +88,8 @@ def drain(log: Log, dt: float, window: float, kept: list) -> list[Event]:
             out.append(resolution(t, i, a))
         elif kind == REPLAN:
             out.append(replanned(t, i, REASONS[a], kept[b].targets.tolist()))
+        elif kind == AVOID:
+            out.append(avoided(t, i, bool(a), x))
         else:
             out.append(no_path(t, i, bool(a)))
     log.cursor[N_LOG] = 0

@@ -10,10 +10,11 @@ from ..registry import VEHICLES, dispatch
 # and the commands (n, dim, m/s), with the headings psi and turn rates omega (n,) of
 # state.Craft, this step's gusts blow (n, 2, m/s), the trajectory's heading and turn-rate
 # rows (n,) of the step, the callers' turn-rate commands forced (n, rad/s, nan for none)
-# and the wind each agent's heading corrects for, frame (n, 2, m/s: R17, R26)
+# the wind each agent's heading corrects for, frame (n, 2, m/s: R17, R26), and the laws'
+# feed-forward turn rates feed (n, rad/s: R25)
 move = dispatch(
     [m.move for m in VEHICLES],
     ("p", "command", "params", "psi", "omega", "blow", "nxt", "heading_row", "turn_row",
-     "forced", "frame"),
+     "forced", "frame", "feed"),
     "vehicle model",
 )  # fmt: skip

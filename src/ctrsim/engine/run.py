@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from ..planning import Plan, PlanMemo, planner_for
+from ..planning import HybridPlanner, Plan, PlanMemo, planner_for
 from ..results.result import Event, Result
 from ..results.trajectory import COLUMNS
 from ..scenario import Scenario
@@ -24,6 +24,7 @@ from .gridmap import mark_planned
 from .recording import Recorder
 from .state import AGENT, FINGERPRINT, STEP, RunState, build, flat
 
+_NO_ARCS = np.zeros((0, 3))  # a grid plan's arcs: none
 CHUNK = 100  # steps per compiled call: progress is reported, and Ctrl-C seen, between them
 
 
@@ -34,6 +35,7 @@ class Run:
         s = scenario
         self.scenario = s
         self.memo = PlanMemo(planner_for(s), s.world.shape)
+        self.hybrid = HybridPlanner(s) if s.planning.method == "hybrid" else None
         self.state = build(s, self.memo.memo)  # and its flat form, for the compiled step
         self.recorder = Recorder(s) if s.sim.record_every > 1 else None
         self.gusts = np.random.default_rng(s.sim.seed) if s.wind.gust > 0 else None
@@ -101,7 +103,10 @@ class Run:
         reason = REASONS[stepper.replan_reason(agents.attempted[i], st.params.on_conflict,
                                                had_plan)]  # fmt: skip
         goal = (int(st.team.goal[0]), int(st.team.goal[1]))
-        plan = self.memo.plan(maps.colour[i], cell, int(maps.status[i, FINGERPRINT]), goal)
+        if self.hybrid is not None:
+            plan = self.hybrid.plan(maps.colour[i], self._pose(i), goal)
+        else:
+            plan = self.memo.plan(maps.colour[i], cell, int(maps.status[i, FINGERPRINT]), goal)
         mark_planned(maps, i)
         agents.attempted[i] = True
         agents.plan_goal[i] = goal
@@ -112,7 +117,21 @@ class Run:
             return
         agents.failed[i] = False
         self._install(i, plan)
-        self.events.append(replanned(t, i, reason, plan.targets.tolist()))
+        arcs = plan.arcs.tolist() if plan.arcs is not None else None
+        self.events.append(replanned(t, i, reason, plan.targets.tolist(), arcs))
+
+    def _pose(self, i: int) -> np.ndarray:
+        """Agent i's pose (x, y, course) now, where a hybrid plan starts (SPEC R25): the
+        course of its ground track, vbar (cos psi, sin psi) + w; before it has a heading,
+        the direction to the target (its law's first, R14)."""
+        st, s = self.state, self.scenario
+        positions = st.trajectory.positions
+        x, y = positions[self.k % len(positions), i, :2]
+        psi = float(st.craft.psi[i])
+        if psi != psi:
+            return np.array([x, y, np.arctan2(st.team.heading[i, 1], st.team.heading[i, 0])])
+        (wx, wy), v = s.wind.velocity, s.agents.speed
+        return np.array([x, y, np.arctan2(v * np.sin(psi) + wy, v * np.cos(psi) + wx)])
 
     def _install(self, i: int, plan: Plan) -> None:
         """Agent i flies plan from its first leg; the plan arrays grow to hold it."""
@@ -122,11 +141,13 @@ class Run:
             size = max(m, e, 2 * plans.wps.shape[1])
             plans = plans._replace(wps=widened(plans.wps, size),
                                    wcell=widened(plans.wcell, size),
-                                   escape=widened(plans.escape, size))  # fmt: skip
+                                   escape=widened(plans.escape, size),
+                                   arcs=widened(plans.arcs, size))  # fmt: skip
             self.state = self.state._replace(plans=plans)
-        stepper.install_plan(i, plan.targets, plan.waypoints, plan.cells[:e], plans.wps,
+        arcs = plan.arcs if plan.arcs is not None else _NO_ARCS
+        stepper.install_plan(i, plan.targets, plan.waypoints, plan.cells[:e], arcs, plans.wps,
                              plans.wcell, plans.n_wps, plans.leg, plans.escape,
-                             plans.n_escape)  # fmt: skip
+                             plans.n_escape, plans.arcs)  # fmt: skip
 
     def record(self, end: int, now: bool = False) -> None:
         """Hand steps up to end (exclusive) to the recorder, if the run has one, when now

@@ -21,12 +21,12 @@ import numpy as np
 from ..control.phases import PHASE_TRANSIT
 from ..control.time_phase import new_table
 from ..geometry import cell_of
-from ..registry import index, kernel_fields
 from ..results.trajectory import COLUMNS, ring_rows
-from ..scenario import DEADLOCK_MODES, Scenario
+from ..scenario import Scenario
 from ..scenario.world import obstacle_grid
 from .arrays import lazy_zeros
 from .deadlock import MAX_GROWTH
+from .params import Params, params_of
 from .recording import GUST_ROWS
 
 DIRTY_CAPACITY = 1 << 16  # cells an agent's map lists as changed since its last plan
@@ -35,56 +35,7 @@ STEP, AGENT, N_LOG, PAUSE = range(4)  # Log.cursor: the step in progress, the ag
 # used, and the pause of ctrsim.Simulation.law_commands (PAUSE_ASKED, then PAUSED)
 PAUSE_ASKED, PAUSED = 1, 2
 KEEP = 128  # waypoints and escape cells of a plan the memo keeps (and the plan arrays hold)
-ROWS_PER_AGENT = 4  # event rows an agent may log in one step
-
-
-class CoreParams(NamedTuple):
-    """The scalars of a run every law and vehicle model shares (SI units: m, s, m/s);
-    Params adds the slot modules' own (ctrsim.registry.kernel_fields)."""
-
-    dt: float  # s
-    steps: int  # the run records steps + 1 positions
-    speed: float  # vbar
-    eps_w: float  # waypoint reached within this (law 9)
-    radius: float  # L_g
-    eps_g: float
-    l_a: float
-    eps_a: float
-    altitude: float  # z_d (3D)
-    eps_z: float
-    climb: float  # vbar_z
-    switch_radius: float  # D = 2 l + L_g
-    r_d2: float  # detection radius squared
-    on_conflict: bool  # SPEC R6 policy
-    deadlock: int  # 0 off, 1 detect, 2 resolve (SPEC R8)
-    window: int  # T_dl / dt steps
-    threshold: float  # vbar T_dl / 10
-    law: int  # index into registry.LAWS (formation.law)
-    model: int  # index into registry.VEHICLES (vehicle.model)
-    target_motion: int  # index into registry.TARGETS (SPEC R26)
-    link: int  # index into registry.LINKS (SPEC R29)
-    wp_reach: float  # a waypoint counts reached within this: eps_w, max(eps_w, R_min) (R18b)
-    cross: bool  # also when the agent crosses the line through it (R18b)
-    calm: bool  # no wind and no gusts: the point model's velocity is its command
-    wind_x: float  # m/s, the mean wind (R18)
-    wind_y: float
-    omega_max: float  # rad/s, vbar / R_min (R16; inf for a model that turns at once)
-    band: bool  # an airspeed band (SPEC R27): the airspeed varies within [v_min, v_max]
-    v_min: float  # m/s
-    v_max: float  # m/s
-    noisy: bool  # any imperfect sensing (SPEC R22): the step draws its noise
-    seed: int  # sim.seed, the noise's (ctrsim.engine.noise)
-    position_noise: float  # m, sigma on the other agents' positions as sensed
-    own_noise: float  # m, sigma on an agent's estimate of its own position
-    miss: float  # probability of missing an obstacle cell within r_d, per step
-    agent_miss: float  # probability of missing a sensed agent, per step
-
-
-# The scalars of a run: CoreParams' and every slot module's (its KERNEL_FIELDS, by name).
-Params = NamedTuple(
-    "Params",
-    [*CoreParams.__annotations__.items(), *((k, type(v)) for k, v in kernel_fields().items())],
-)
+ROWS_PER_AGENT = 5  # event rows an agent may log in one step
 
 
 class Maps(NamedTuple):
@@ -130,6 +81,7 @@ class Plans(NamedTuple):
     leg: np.ndarray  # (n,) int64: the waypoint being flown to
     escape: np.ndarray  # (n, m, 2) int64: the R4b escape prefix
     n_escape: np.ndarray  # (n,) int64
+    arcs: np.ndarray  # (n, m, 3) float64: a hybrid plan's (SPEC R25) psi, curvature, length
 
 
 class Team(NamedTuple):
@@ -158,6 +110,10 @@ class Team(NamedTuple):
     # for (R17): w in phase 1, w_eff = w - v_T in the target's frame in phase 2 (R26)
     phase_table: np.ndarray  # (TABLE_STEPS + 1,) float64: time phases in w_eff (R28)
     table_wind: np.ndarray  # (2,) float64, m/s: the w_eff of phase_table (nan: none yet)
+    feed: np.ndarray  # (n,) float64, rad/s: the laws' feed-forward turn rate (SPEC R25)
+    avoid: np.ndarray  # (n,) float64, rad/s: the turn rate flown in place of the heading
+    # controller's (a caller's, or R25b's separating turn; nan: none)
+    avoiding: np.ndarray  # (n,) bool: in a separating turn (SPEC R25b)
 
 
 class Detector(NamedTuple):
@@ -232,46 +188,6 @@ def flat(state: RunState) -> tuple:
     return tuple(tuple(record) for record in state)
 
 
-def params_of(s: Scenario) -> Params:
-    """The scalars of scenario s."""
-    f, a, sim = s.formation, s.agents, s.sim
-    window, threshold = 1, 0.0
-    if sim.deadlock != "off":  # a window longer than the run never closes: steps + 1
-        ratio = sim.deadlock_window / sim.dt
-        window = max(1, round(ratio)) if ratio <= s.steps else s.steps + 1
-        threshold = a.speed * sim.deadlock_window / 10.0
-    three, band = s.dim == 3, s.vehicle.airspeed_range
-    return Params(
-        dt=float(sim.dt), steps=int(s.steps), speed=float(a.speed), eps_w=float(a.eps_w),
-        radius=float(f.radius), eps_g=float(f.eps_g), l_a=float(s.l_a), eps_a=float(f.eps_a),
-        altitude=float(f.altitude) if three else 0.0, eps_z=float(f.eps_z) if three else 0.0,
-        climb=float(a.climb_speed) if three else 0.0, switch_radius=float(s.switch_radius),
-        r_d2=float(a.detection_radius * a.detection_radius),
-        on_conflict=sim.replan == "on-conflict",
-        deadlock=DEADLOCK_MODES.index(sim.deadlock), window=int(window),
-        threshold=float(threshold), law=index("law", f.law),
-        model=index("vehicle", s.vehicle.model), target_motion=index("target", s.target_slot.NAME),
-        link=index("link", s.link_slot.NAME),
-        wp_reach=float(s.waypoint_reach), cross=s.has("passes_waypoints"), calm=s.calm,
-        wind_x=float(s.wind.velocity[0]), wind_y=float(s.wind.velocity[1]),
-        omega_max=float(s.max_turn_rate), band=band is not None,
-        v_min=float(band[0]) if band else 0.0, v_max=float(band[1]) if band else 0.0,
-        noisy=s.noisy,
-        seed=int(sim.seed), position_noise=float(s.sensing.position_noise),
-        own_noise=float(s.sensing.own_position_noise), miss=float(s.sensing.miss_probability),
-        agent_miss=float(s.sensing.agent_miss_probability),
-        **(kernel_fields() | _slot_values(s)),
-    )  # fmt: skip
-
-
-def _slot_values(s: Scenario) -> dict[str, object]:
-    """The kernel scalars of scenario s's slot modules (ctrsim.registry)."""
-    out: dict[str, object] = {}
-    for slot in (s.law_slot, s.vehicle_slot, s.target_slot, s.link_slot):
-        out |= slot.kernel_values(s)
-    return out
-
-
 def new_craft(s: Scenario, gust_rows: int) -> Craft:
     """Headings from agents.headings (Scenario.initial_headings) or none yet (nan); no
     turn; no gusts drawn."""
@@ -328,6 +244,7 @@ def new_plans(n: int, size: int = KEEP) -> Plans:
         wps=np.zeros((n, size, 2)), wcell=np.zeros((n, size, 2), np.int64),
         n_wps=np.zeros(n, np.int64), leg=np.zeros(n, np.int64),
         escape=np.zeros((n, size, 2), np.int64), n_escape=np.zeros(n, np.int64),
+        arcs=np.zeros((n, size, 3)),
     )  # fmt: skip
 
 
@@ -353,6 +270,7 @@ def new_team(s: Scenario) -> Team:
         table_wind=np.full(2, np.nan),
         goal=np.array(cell_of(target, np.asarray(s.world.origin), s.world.resolution,
                                  s.world.shape), np.int64), frame_wind=np.zeros((n, 2)),
+        feed=np.zeros(n), avoid=np.full(n, np.nan), avoiding=np.zeros(n, np.bool_),
     )  # fmt: skip
 
 

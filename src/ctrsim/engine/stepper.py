@@ -28,11 +28,13 @@ from ..control.phases import PHASE_FORMATION, PHASE_TRANSIT
 from ..control.transit import first_leg
 from ..geometry import clipped_cell_kernel
 from ..planning import memo_reuse, plan_clear
+from ..planning.hybrid import arcs_clear
 from .deadlock import MAX_GROWTH, detect
 from .events import DEADLOCK, NO_PATH, PHASE_SWITCH, REPLAN, RESOLUTION, log_event
 from .gridmap import sense_agent, sync_plan
 from .perception import perceive, sensed_cells
 from .plant import move
+from .separation import separate
 from .stages import airspeeds, frame_winds, hear, move_target, refresh_table
 from .state import (
     AGENT,
@@ -153,11 +155,13 @@ def _check_deadlocks(k, distance, in_transit, best, ring, since, hits, params, g
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed, colour, wcell,
-                n_wps, leg, escape, n_escape, plan_goal, goal):  # fmt: skip
+                n_wps, leg, escape, n_escape, plan_goal, goal, wps, arcs, world,
+                hybrid):  # fmt: skip
     """SPEC R6: is a fresh plan due (changed: the map differs from the last attempt's)?
     A failed attempt (R7) is retried once the map or the agent's cell has changed, since
     on the same map from the same cell it would fail again. Any attempt is stale once
-    the goal cell has moved since it was made (R26: a moving target)."""
+    the goal cell has moved since it was made (R26: a moving target). A hybrid plan's
+    arcs (hybrid) are checked sampled (R25), world the map's (x0, y0, res)."""
     if not attempted[i]:
         return True
     if plan_goal[i, 0] != goal[0] or plan_goal[i, 1] != goal[1]:
@@ -166,13 +170,16 @@ def _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed,
         return changed or ci != failed_cell[i, 0] or cj != failed_cell[i, 1]
     if not on_conflict:
         return changed
+    if hybrid:  # SPEC R25: the arcs still to fly, sampled
+        return not arcs_clear(colour, world[0], world[1], world[2], ci, cj, wps[i], arcs[i],
+                              leg[i], n_wps[i])  # fmt: skip
     free = escape[i, : n_escape[i]]
     return not plan_clear(colour, wcell[i, : n_wps[i]], leg[i], ci, cj, free)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, wps, wcell,
-                 n_wps, leg, escape, n_escape, kept_n_wp, kept_wp, kept_xy, kept_n_escape,
+                 n_wps, leg, escape, n_escape, arcs, kept_n_wp, kept_wp, kept_xy, kept_n_escape,
                  kept_escape, rows, xs, cursor, plan_goal, goal):  # fmt: skip
     """Give agent i the plan of memo slot s (SPEC R6: it equals a fresh one) to the goal
     cell goal (2,) and log it; a kept 'no path' is handled as R7. The arrays are the
@@ -190,8 +197,8 @@ def install_kept(i, s, k, ci, cj, on_conflict, attempted, failed, failed_cell, w
         log_event(rows, xs, cursor, k, i, NO_PATH, 1 if n_wps[i] > 0 else 0, 0, 0.0)
         return
     failed[i] = False
-    install_plan(i, kept_xy[s, :m], kept_wp[s, :m], kept_escape[s, : kept_n_escape[s]], wps,
-                 wcell, n_wps, leg, escape, n_escape)  # fmt: skip
+    install_plan(i, kept_xy[s, :m], kept_wp[s, :m], kept_escape[s, : kept_n_escape[s]],
+                 kept_xy[s, :0], wps, wcell, n_wps, leg, escape, n_escape, arcs)  # fmt: skip
     log_event(rows, xs, cursor, k, i, REPLAN, reason, s, 0.0)
 
 
@@ -206,21 +213,26 @@ def replan_reason(attempted, on_conflict, had_plan):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def install_plan(i, targets, cells, escape_cells, wps, wcell, n_wps, leg, escape, n_escape):
+def install_plan(i, targets, cells, escape_cells, arc_rows, wps, wcell, n_wps, leg, escape,
+                 n_escape, arcs):  # fmt: skip
     """Agent i flies a plan from its first leg (law (9) heads for W_2, SPEC R5): its
     waypoints targets (m, 2), in m, in cells (m, 2) and its R4b escape prefix escape_cells
-    (e, 2), into the rows i of a state.Plans' arrays (room for them is the caller's)."""
+    (e, 2), into the rows i of a state.Plans' arrays (room for them is the caller's). A
+    hybrid plan (SPEC R25) gives its arcs, arc_rows (m, 3: psi, curvature, length; (0,
+    3) for a grid plan), and is flown from its first arc, the agent's own pose."""
     m, e = targets.shape[0], escape_cells.shape[0]
     for r in range(m):
         for c in range(2):
             wps[i, r, c] = targets[r, c]
             wcell[i, r, c] = cells[r, c]
+        for c in range(arc_rows.shape[1] if arc_rows.shape[0] == m else 0):
+            arcs[i, r, c] = arc_rows[r, c]
     for r in range(e):
         for c in range(2):
             escape[i, r, c] = escape_cells[r, c]
     n_escape[i] = e
     n_wps[i] = m
-    leg[i] = first_leg(m)
+    leg[i] = 0 if arc_rows.shape[0] == m else first_leg(m)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -240,21 +252,26 @@ def _steer(speed, steer, steered, heading, command):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _fly(k, params, team, craft, trajectory):
+def _fly(k, params, team, craft, trajectory, log):
     """Stage (4) of step k: a caller's directions in place of the steered agents' laws,
     each agent's frame (R26) and airspeed (R27), then the vehicle model moves every
     agent from its row k to row k + 1 (state.Team, state.Craft and state.Trajectory
-    records)."""
+    records; a separating turn of SPEC R25b is logged in the state.Log log)."""
     positions, turns, air = trajectory.positions, trajectory.turn_rate, trajectory.airspeed
     held = positions.shape[0]
     _steer(params.speed, team.steer, team.steered, team.heading, team.command)
     frame_winds(params, team.phase, team.target_velocity, team.frame_wind)
     if params.band:
         airspeeds(params, team.command, team.frame_wind, air[k % air.shape[0]])
+    if params.separation:  # SPEC R25b: turn-limited agents keep apart by prediction
+        separate(k, positions[k % held], params, team.command, team.frame_wind, team.feed,
+                 craft.psi, craft.omega, craft.forced, team.avoid, team.avoiding, log.rows,
+                 log.x, log.cursor)  # fmt: skip
+    rates = team.avoid if params.separation else craft.forced
     move(params.model, positions[k % held], team.command, params, craft.psi, craft.omega,
          craft.gusts[k % craft.gusts.shape[0]], positions[(k + 1) % held],
-         trajectory.heading[k % held], turns[k % turns.shape[0]], craft.forced,
-         team.frame_wind)  # fmt: skip
+         trajectory.heading[k % held], turns[k % turns.shape[0]], rates, team.frame_wind,
+         team.feed)  # fmt: skip
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -295,7 +312,7 @@ def run_steps(flat_state, k, first, k_end):
     n, held = positions.shape[1], positions.shape[0]  # step k's row: k % held (recording)
     if cursor[PAUSE] == PAUSED:  # a step paused after its laws resumes with its flight
         cursor[PAUSE] = 0
-        _fly(k, params, team, craft, trajectory)
+        _fly(k, params, team, craft, trajectory, log)
         k += 1
     while k < k_end:
         cursor[STEP] = k
@@ -346,25 +363,28 @@ def run_steps(flat_state, k, first, k_end):
             ci, cj = cells[i, 0], cells[i, 1]
             changed = status[i, N_DIFF] > 0
             if not _needs_plan(i, ci, cj, params.on_conflict, attempted, failed, failed_cell,
-                               changed, colour[i], wcell, n_wps, leg, escape,
-                               n_escape, agents.plan_goal, team.goal):  # fmt: skip
+                               changed, colour[i], wcell, n_wps, leg, escape, n_escape,
+                               agents.plan_goal, team.goal, wps, plans.arcs,
+                               (maps.x0, maps.y0, maps.res), params.hybrid):  # fmt: skip
                 continue
-            s = memo_reuse(keys, tags, slots, copies, counts, status[i, FINGERPRINT], ci, cj,
-                           team.goal[0], team.goal[1], colour[i])  # fmt: skip
+            s = -1  # a hybrid plan starts from the agent's pose: planned in Python (R25)
+            if not params.hybrid:
+                s = memo_reuse(keys, tags, slots, copies, counts, status[i, FINGERPRINT], ci,
+                               cj, team.goal[0], team.goal[1], colour[i])  # fmt: skip
             if s < 0:
                 cursor[AGENT] = i
                 return EXIT_REPLAN
             sync_plan(colour[i], plan[i], dirty[i], dirty_list[i], status[i])
             install_kept(i, s, k, ci, cj, params.on_conflict, attempted, failed, failed_cell,
-                         wps, wcell, n_wps, leg, escape, n_escape, kept_n_wp, kept_wp, kept_xy,
-                         kept_n_escape, kept_escape, rows, xs, cursor, agents.plan_goal,
-                         team.goal)  # fmt: skip
+                         wps, wcell, n_wps, leg, escape, n_escape, plans.arcs, kept_n_wp,
+                         kept_wp, kept_xy, kept_n_escape, kept_escape, rows, xs, cursor,
+                         agents.plan_goal, team.goal)  # fmt: skip
         first = 0
         team_commands(p, params, team, plans)  # (3) the laws: each agent's command
         if cursor[PAUSE] == PAUSE_ASKED:  # the laws' commands, before they are flown
             cursor[PAUSE] = PAUSED
             return EXIT_PAUSED
-        _fly(k, params, team, craft, trajectory)  # (4) the vehicle model moves them
+        _fly(k, params, team, craft, trajectory, log)  # (4) the vehicle model moves them
         k += 1
     cursor[STEP] = k
     return EXIT_DONE

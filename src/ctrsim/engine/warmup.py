@@ -84,7 +84,7 @@ def compile_plant() -> None:
     stepper._fly: every vehicle model's kernel through its dispatch), one of the
     smallest, called as the step calls it, with the probe state's records."""
     _, st = probe()
-    stepper._fly(0, st.params, st.team, st.craft, st.trajectory)
+    stepper._fly(0, st.params, st.team, st.craft, st.trajectory, st.log)
 
 
 def compile_laws() -> None:
@@ -105,8 +105,9 @@ def compile_bookkeeping() -> None:
                maps.colour[0])  # fmt: skip
     mark_planned(maps, 0)
     plans, cells = st.plans, np.zeros((2, 2), np.int64)  # a fresh plan's arrays, as a Plan
-    stepper.install_plan(0, np.zeros((2, 2)), cells, cells[:0], plans.wps, plans.wcell,
-                         plans.n_wps, plans.leg, plans.escape, plans.n_escape)  # fmt: skip
+    stepper.install_plan(0, np.zeros((2, 2)), cells, cells[:0], np.zeros((0, 3)), plans.wps,
+                         plans.wcell, plans.n_wps, plans.leg, plans.escape, plans.n_escape,
+                         plans.arcs)  # fmt: skip
 
 
 def compile_sensing() -> None:

@@ -300,6 +300,10 @@ def simulate_reference(
     if scenario.noisy:
         raise ValueError("the reference engine has no imperfect sensing (SPEC R22): run "
                          "a scenario with [sensing] noise on the compiled engine")  # fmt: skip
+    if scenario.planning.method != "grid":
+        raise ValueError(f"the reference engine plans by the grid only (SPEC R4-R5): run "
+                         f'planning.method = "{scenario.planning.method}" on the compiled '
+                         "engine; tests hold the hybrid A* to its own checks")  # fmt: skip
     began = time.perf_counter()
     run = _ReferenceRun(scenario)
     for k in range(scenario.steps + 1):

@@ -54,7 +54,7 @@ def plant(
         if turning:  # SPEC R16's fixed-wing: a heading and a turn rate of its own
             dx, dy, heading[i], turn[i], psi[i] = fixed_wing_kernel(
                 v[i, 0], v[i, 1], psi[i], omega[i], fx, fy, ex, ey, own["heading_gain"],
-                s.max_turn_rate, own["lag"], dt, math.nan)  # fmt: skip
+                s.max_turn_rate, own["lag"], dt, math.nan, 0.0)  # fmt: skip
             omega[i] = turn[i]
         elif s.calm:
             out[i] = p[i] + dt * v[i]

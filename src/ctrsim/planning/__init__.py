@@ -2,13 +2,14 @@
 
 from .astar import astar
 from .memo import KEPT, N_COPIES, N_KEYS, PlanMemo, memo_reuse
-from .plan import Plan, Planner, plan_clear, planner_for
+from .plan import HybridPlanner, Plan, Planner, plan_clear, planner_for
 from .waypoints import waypoints
 
 __all__ = [
     "KEPT",
     "N_COPIES",
     "N_KEYS",
+    "HybridPlanner",
     "Plan",
     "PlanMemo",
     "Planner",

@@ -74,8 +74,9 @@ def workspace_for(shape: tuple[int, int]) -> Workspace:
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _before(f1, h1, n1, f2, h2, n2):
-    """Heap order: smaller f, then smaller h (deeper), then smaller cell index."""
+def heap_before(f1, h1, n1, f2, h2, n2):
+    """Heap order: smaller f, then smaller h (deeper), then smaller index (of a cell; in
+    the hybrid A*, of a node)."""
     if f1 != f2:
         return f1 < f2
     if h1 != h2:
@@ -92,7 +93,7 @@ def _sift_up(heap, pos, k, f, h, node):
     """
     while k > 0:
         parent = (k - 1) >> 1
-        if not _before(f, h, node, heap[parent, 0], heap[parent, 1], heap[parent, 2]):
+        if not heap_before(f, h, node, heap[parent, 0], heap[parent, 1], heap[parent, 2]):
             break
         heap[k, 0] = heap[parent, 0]
         heap[k, 1] = heap[parent, 1]
@@ -123,7 +124,7 @@ def _pop(heap, pos, size):
             break
         best = first
         c = first + 1
-        if c < size and _before(heap[c, 0], heap[c, 1], heap[c, 2],
+        if c < size and heap_before(heap[c, 0], heap[c, 1], heap[c, 2],
                                 heap[first, 0], heap[first, 1], heap[first, 2]):  # fmt: skip
             best = c
         heap[k, 0] = heap[best, 0]
@@ -230,7 +231,7 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
     held_f, held_h = _key(si, sj, 0, 0, mode, gi, gj, world)
     held_node, held, size = si * ny + sj, True, 0
     while held or size > 0:
-        if held and (size == 0 or _before(held_f, held_h, held_node,
+        if held and (size == 0 or heap_before(held_f, held_h, held_node,
                                           heap[0, 0], heap[0, 1], heap[0, 2])):  # fmt: skip
             node, held = held_node, False
         else:
@@ -267,10 +268,10 @@ def search(colour, max_pass, si, sj, mode, gi, gj, world, info, pos, heap, path,
             else:
                 info[nb, _STAMP] = opened
                 if held:  # the smaller of the two stays in the stash, the other is pushed
-                    if _before(f, h, nb, held_f, held_h, held_node):
+                    if heap_before(f, h, nb, held_f, held_h, held_node):
                         f, h, held_f, held_h = held_f, held_h, f, h
                         entry, held_node = held_node, nb
-                elif size == 0 or _before(f, h, nb, heap[0, 0], heap[0, 1], heap[0, 2]):
+                elif size == 0 or heap_before(f, h, nb, heap[0, 0], heap[0, 1], heap[0, 2]):
                     held_f, held_h, held_node, held = f, h, nb, True
                     continue
                 k = size  # a new entry goes in at the end

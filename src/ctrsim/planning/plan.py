@@ -1,4 +1,5 @@
-"""A plan (SPEC R4, R4b, R5): A* on an agent's map, its escape prefix, Algorithm 1."""
+"""A plan (SPEC R4, R4b, R5): A* on an agent's map, its escape prefix, Algorithm 1; or
+a hybrid A* plan of arcs a fixed-wing can fly (R25)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,9 @@ from numba import njit
 
 from ..geometry import GRAY, WHITE, cell_centre, cell_of, segment_clear
 from ..scenario import Scenario
+from ..scenario.planning import plan_radius, primitive_step
 from .astar import GOAL_BALL, GOAL_CELL, GOAL_WHITE, Workspace, search
+from .hybrid import C_GX, C_GY, CURVATURE, LENGTH, PSI, HybridWorkspace, X, Y
 from .waypoints import prune
 
 
@@ -75,12 +78,16 @@ def plan_clear(colour, w, leg, ci, cj, free):
 @dataclass(frozen=True)
 class Plan:
     """A planned path S (cells), its R4b escape prefix length, its waypoints W (cells),
-    and W's cell centres in world coordinates (what law (9) flies to)."""
+    and W's cell centres in world coordinates (what law (9) flies to). A hybrid plan
+    (SPEC R25) has arcs, (m, 3): each row's heading psi (rad), the curvature (1/m) and
+    length (m) of the arc flown from it; its targets are the arcs' start points (m, 2),
+    its waypoints and cells their cells, with no escape prefix."""
 
     cells: np.ndarray
     n_escape: int
     waypoints: np.ndarray
     targets: np.ndarray
+    arcs: np.ndarray | None = None
 
 
 class Planner:
@@ -138,3 +145,33 @@ def planning_world(s: Scenario) -> tuple[np.ndarray, tuple[int, int]]:
 def planner_for(s: Scenario) -> Planner:
     """The planner of scenario s's world and target (every agent of a run shares it)."""
     return Planner(s.world.shape, *planning_world(s), moving=s.has("moves"))
+
+
+class HybridPlanner:
+    """Hybrid A* plans (SPEC R25) on any agent map of one world, from an agent's pose to
+    B(p_g, D) about the target's position or, for a moving target, its cell's centre
+    (as Planner)."""
+
+    def __init__(self, s: Scenario) -> None:
+        world, goal = planning_world(s)
+        self.ws = HybridWorkspace(s.world.shape, s.planning.headings)
+        self.conf = np.array([*world, primitive_step(s), 1.0 / plan_radius(s),
+                              s.planning.headings, s.planning.curvatures], np.float64)  # fmt: skip
+        self.moving = s.moving_target
+        self.goal = goal
+
+    def plan(self, colour: np.ndarray, pose: np.ndarray, goal: tuple[int, int]) -> Plan | None:
+        """A fresh plan on colour from pose (x, y, psi; m, rad) to the goal cell goal, or
+        None when no path exists (R7)."""
+        if self.moving and tuple(goal) != self.goal:
+            self.goal = (int(goal[0]), int(goal[1]))
+            self.conf[[C_GX, C_GY]] = cell_centre(np.array(self.goal), self.conf[:2],
+                                                  self.conf[2])  # fmt: skip
+        rows = self.ws.search(colour, self.conf, np.asarray(pose, np.float64))
+        if rows is None:
+            return None
+        x0, y0, res = self.conf[:3]
+        xy = rows[:, [X, Y]]
+        cells = np.array([cell_of(p, (x0, y0), res, colour.shape) for p in xy],
+                         np.int64).reshape(-1, 2)  # fmt: skip
+        return Plan(cells, 0, cells, xy, rows[:, [PSI, CURVATURE, LENGTH]])

@@ -56,6 +56,11 @@ METRICS = (
     Metric("no_path_events", "", "planning attempts that found no path (SPEC R7)"),
     Metric("deadlocks", "", "``deadlock`` events: phase-1 agents caught in cyclic behaviour "
            "(SPEC R8)"),
+    Metric("plan_curvature_max", "1/m", "the largest curvature of a hybrid plan's arcs "
+           "(SPEC R25: at most ``1 / R_plan``); null for grid plans"),
+    Metric("cross_track_max", "m", "the largest distance of a phase-1 agent from the "
+           "hybrid plan it flies, at the recorded steps (SPEC R25's tracking error); null "
+           "for grid plans"),
     Metric("path_length", "m", "distance flown, per agent", streamed=True),
     Metric("max_turn_rate", "rad/s", "the greatest turn rate, from the headings (SPEC "
            "R18b)", streamed=True),

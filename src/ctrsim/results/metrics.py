@@ -18,6 +18,7 @@ from .formed import (
     target_states,
     wrapped,
 )
+from .plans import plan_figures
 from .trajectory import PHASE_FORMATION
 
 if TYPE_CHECKING:
@@ -344,6 +345,7 @@ def compute_metrics(result: Result) -> dict[str, Any]:
         "replans": kinds.count("replan"),
         "no_path_events": kinds.count("no_path"),
         "deadlocks": kinds.count("deadlock"),
+        **plan_figures(result),
         "path_length": figures["path_length"],
         "max_turn_rate": figures["max_turn_rate"],
         "turn_saturation_fraction": figures["turn_saturation_fraction"],

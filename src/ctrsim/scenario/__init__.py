@@ -25,6 +25,7 @@ from .model import (
     Wind,
     World,
 )
+from .planning import Planning
 from .reader import dump_toml, packaged_names, read_toml_source
 
 __all__ = [
@@ -41,6 +42,7 @@ __all__ = [
     "Agents",
     "Formation",
     "Obstacle",
+    "Planning",
     "Scenario",
     "Sensing",
     "Sim",

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 from ..results.trajectory import RING_STEPS, kept_count, row_bytes
 from ..values import fmt_value as _fmt
+from .planning import check_planning
 from .vehicle_checks import check_geo_origin, check_sensing, check_vehicle
 from .world import cell_index
 
@@ -65,6 +66,7 @@ def _check_bounds(s: Scenario) -> list[str]:
     if not bad & {"agents.speed", "formation.radius"}:
         check_vehicle(s, p)
     check_sensing(s, p)
+    check_planning(s, p)
     check_geo_origin(s, p)
     _check_agents(s, p)
     if s.n_agents >= 2 and not bad & {"agents.rho", "formation.radius", "formation.eps_a"}:

@@ -8,6 +8,7 @@ from typing import Any
 
 from ..errors import ScenarioError
 from .checks import _check_bounds
+from .planning import Planning
 from .reader import dump_toml
 from .tables import default_params as _default_params
 from .tables import table_to_dict as _table_to_dict
@@ -155,7 +156,8 @@ class Sim:
 
 
 # the tables a file may leave out (and a sweep vary whole), and the class of each
-OPTIONAL_TABLES: dict[str, type] = {"vehicle": Vehicle, "wind": Wind, "sensing": Sensing}
+OPTIONAL_TABLES: dict[str, type] = {"vehicle": Vehicle, "wind": Wind, "sensing": Sensing,
+                                     "planning": Planning}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -172,7 +174,7 @@ class Scenario:
         The required tables.
     obstacles : tuple of Obstacle
         The ``[[obstacles]]`` tables (geographic ones already turned into rectangles).
-    vehicle, wind, sensing : Vehicle, Wind, Sensing
+    vehicle, wind, sensing, planning : Vehicle, Wind, Sensing, Planning
         The optional tables, at their defaults when the file leaves them out.
 
     Examples
@@ -201,6 +203,7 @@ class Scenario:
     # the registry (and so numba), which importing this module does not load
     wind: Wind = Wind()
     sensing: Sensing = Sensing()
+    planning: Planning = field(default_factory=Planning)
 
     @property
     def n_agents(self) -> int:
@@ -217,9 +220,8 @@ class Scenario:
         """Starts as (x, y) or, in 3D, (x, y, z)."""
         if self.agents.altitudes is None:
             return self.agents.starts
-        return tuple(
-            (*p, z) for p, z in zip(self.agents.starts, self.agents.altitudes, strict=False)
-        )
+        return tuple((*p, z) for p, z in zip(self.agents.starts, self.agents.altitudes,
+                                             strict=False))  # fmt: skip
 
     @property
     def side(self) -> float:
@@ -358,11 +360,9 @@ class Scenario:
 
     @property
     def sensing_reach(self) -> float:
-        """The detection radius r_d as the maps sense static obstacles with it (m, in the
-        plane), and as a view draws it: r_d, or, when r_d is larger, a distance past which
-        no cell can be (the area's diagonal, and the circle's band around the target on
-        both sides): the same sensing, and no overflow in the sensing window's cell
-        arithmetic however large r_d is. Agents are sensed with r_d itself, in space."""
+        """r_d as the maps sense static obstacles with it (m, in the plane) and a view draws
+        it: r_d, or a distance past which no cell can be when that is less (the same
+        sensing, no overflow in the window's cell arithmetic); agents: r_d, in space."""
         (L, W), res = self.world.size, self.world.resolution
         far = math.hypot(L, W) + 2.0 * (self.switch_radius + self.formation.radius) + res
         return float(min(self.agents.detection_radius, far))

@@ -84,7 +84,7 @@ def turn_command(s: Scenario, psi: float, cx: float, cy: float) -> float:
     (wx, wy) = s.wind.velocity
     psi_d = heading_kernel(cx / airspeed, cy / airspeed, airspeed, wx, wy)
     psi = psi if psi == psi else psi_d  # no heading yet: its first desired one (R16)
-    return turn_command_kernel(psi, psi_d, heading_gain(s), s.max_turn_rate)
+    return turn_command_kernel(psi, psi_d, heading_gain(s), s.max_turn_rate, 0.0)
 
 
 def check(s: Scenario) -> list[str]:
@@ -121,18 +121,20 @@ def check(s: Scenario) -> list[str]:
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row, forced, frame):
+def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row, forced, frame,
+         feed):  # fmt: skip
     """One step for every agent: the positions after dt into nxt (n, dim) from p and the
     commands (n, dim, m/s; in 3D the climb is the command's); the heading (rad) at the
     step's start into heading_row, the turn rate flown (rad/s) into turn_row, and the
     state psi, omega (n,) moved on; forced (n, rad/s): turn-rate commands, nan for none;
-    frame (n, 2, m/s): the wind each heading corrects for (R17, R26)."""
+    frame (n, 2, m/s): the wind each heading corrects for (R17, R26); feed (n, rad/s):
+    the laws' feed-forward turn rates (R25)."""
     dt = params.dt
     for i in range(p.shape[0]):
         dx, dy, flown, rate, after = fixed_wing_kernel(
             command[i, 0], command[i, 1], psi[i], omega[i], frame[i, 0], frame[i, 1],
             params.wind_x + blow[i, 0], params.wind_y + blow[i, 1], params.heading_gain,
-            params.omega_max, params.lag, dt, forced[i])  # fmt: skip
+            params.omega_max, params.lag, dt, forced[i], feed[i])  # fmt: skip
         displace(p, nxt, i, dx, dy, command, dt)
         heading_row[i] = flown
         turn_row[i] = rate

@@ -38,23 +38,26 @@ def point_kernel(
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def turn_command_kernel(psi: float, psi_d: float, gain: float, omega_max: float) -> float:
-    """The heading controller's turn-rate command omega_c = clip(k_psi wrap(psi_d - psi),
-    -omega_max, omega_max) (rad/s, SPEC R17)."""
-    return min(omega_max, max(-omega_max, gain * wrap_kernel(psi_d - psi)))
+def turn_command_kernel(psi: float, psi_d: float, gain: float, omega_max: float,
+                        feed: float) -> float:  # fmt: skip
+    """The heading controller's turn-rate command omega_c = clip(k_psi wrap(psi_d - psi)
+    + feed, -omega_max, omega_max) (rad/s, SPEC R17; feed: the law's feed-forward turn
+    rate, SPEC R25, 0 for none)."""
+    return min(omega_max, max(-omega_max, gain * wrap_kernel(psi_d - psi) + feed))
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
 def turn_kernel(
     psi: float, omega: float, psi_d: float, gain: float, omega_max: float, lag: float,
-    forced: float,
+    forced: float, feed: float,
 ) -> float:  # fmt: skip
     """The fixed-wing's turn rate for the step (rad/s, SPEC R16-R17): the command
-    omega_c = clip(k_psi wrap(psi_d - psi), -omega_max, omega_max), or clip(forced, ...)
+    omega_c = clip(k_psi wrap(psi_d - psi) + feed, -omega_max, omega_max) (feed: the
+    law's feed-forward, SPEC R25), or clip(forced, ...)
     when a caller commands the turn rate (forced not nan), followed through the
     first-order lag (lag = exp(-dt / tau), 0 for tau = 0), then clipped."""
     if forced != forced:
-        command = turn_command_kernel(psi, psi_d, gain, omega_max)
+        command = turn_command_kernel(psi, psi_d, gain, omega_max, feed)
     else:
         command = min(omega_max, max(-omega_max, forced))
     rate = command + (omega - command) * lag
@@ -80,17 +83,19 @@ def arc_kernel(psi: float, omega: float, airspeed: float, dt: float) -> tuple[fl
 def fixed_wing_kernel(
     cx: float, cy: float, psi: float, omega: float, wx: float, wy: float, ex: float,
     ey: float, gain: float, omega_max: float, lag: float, dt: float, forced: float,
+    feed: float,
 ) -> tuple[float, float, float, float, float]:  # fmt: skip
     """One fixed-wing step (SPEC R16-R17) for the planar command (cx, cy) = a u_d (m/s, a
     the horizontal airspeed), heading psi and turn rate omega (nan psi: none yet, the
     first desired heading is taken), the mean wind w and the wind blowing (ex, ey), and
-    a caller's turn-rate command forced (rad/s; nan: the heading controller's):
+    a caller's turn-rate command forced (rad/s; nan: the heading controller's, with the
+    law's feed-forward turn rate feed added, SPEC R25):
     (dx, dy, the heading flown, the turn rate, the heading after)."""
     airspeed = math.hypot(cx, cy)
     psi_d = heading_kernel(cx / airspeed, cy / airspeed, airspeed, wx, wy)
     if psi != psi:  # no heading given: the agent's first desired direction (SPEC R16)
         psi = psi_d
-    rate = turn_kernel(psi, omega, psi_d, gain, omega_max, lag, forced)
+    rate = turn_kernel(psi, omega, psi_d, gain, omega_max, lag, forced, feed)
     dx, dy, after = arc_kernel(psi, rate, airspeed, dt)
     return dx + dt * ex, dy + dt * ey, psi, rate, after
 

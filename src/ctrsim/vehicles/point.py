@@ -38,7 +38,8 @@ def min_turn_radius(s: Scenario) -> float:
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row, forced, frame):
+def move(p, command, params, psi, omega, blow, nxt, heading_row, turn_row, forced, frame,
+         feed):  # fmt: skip
     """Explicit Euler (SPEC R15 (4)): nxt = p + dt v, v the command (n, dim, m/s) in still
     air (params.calm), else the air velocity along R17's heading for the wind of the
     agent's frame (frame (n, 2), m/s: R26) plus the wind blowing (its mean plus this

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..results.plans import arc_points, plan_rows
 from ..terminal import show_progress
 from .style import (
     FADED,
@@ -36,12 +37,15 @@ __all__ = ["DEFAULT_SECONDS", "animate", "formed_end", "frame_times", "render_fr
 
 
 def _plans(result: Result) -> list[tuple[np.ndarray, list[np.ndarray]]]:
-    """Per agent: times of its replans and the waypoints of each."""
+    """Per agent: times of its replans and the waypoints of each (m, 2), or a hybrid
+    plan's rows (r, 5: x, y, psi, curvature, length; SPEC R25)."""
     out = []
     for i in range(result.scenario.n_agents):
         events = result.events_of("replan", i)
         times = np.array([e.time for e in events])
-        out.append((times, [np.asarray(e.detail["waypoints"]) for e in events]))
+        plans = [plan_rows(e.detail) for e in events]
+        out.append((times, [np.asarray(e.detail["waypoints"]) if rows is None else rows
+                            for e, rows in zip(events, plans, strict=True)]))  # fmt: skip
     return out
 
 
@@ -214,9 +218,10 @@ class _Frames:
             j = int(np.searchsorted(times, r.t[k], side="right")) - 1
             if phase1 and j >= 0:
                 since = self._row(times[j])
-                ahead = remaining_waypoints(plans[j], r.positions[since : k + 1, i, :2],
-                                            r.scenario)  # fmt: skip
+                ahead = remaining_plan(plans[j], r.positions[since : k + 1, i, :2],
+                                       r.scenario)  # fmt: skip
                 art["plan"].set_data(ahead[:, 0], ahead[:, 1])
+                art["plan"].set_marker("" if plans[j].shape[1] == 5 else ".")  # arcs: none
             else:
                 art["plan"].set_data([], [])
             rank = int(r.rank[i]) if not phase1 else 0
@@ -237,19 +242,25 @@ def _rgb(colour: str) -> np.ndarray:
     return np.array(to_rgb(colour))
 
 
-def remaining_waypoints(waypoints: np.ndarray, path: np.ndarray, s: Scenario) -> np.ndarray:
-    """The agent's position and the waypoints (m) still ahead of it, (k, 2).
+def remaining_plan(plan: np.ndarray, path: np.ndarray, s: Scenario) -> np.ndarray:
+    """The agent's position and the plan (m) still ahead of it, (k, 2).
 
     path (m, 2) holds the agent's positions (m) from the plan's time to now; the step's
-    own waypoint rule of law (9) (ctrsim.control.transit, with the vehicle's reach and,
-    for a fixed-wing, the crossing of SPEC R18b) is replayed along it from W_2 on.
+    own rule is replayed along it: law (9)'s waypoint rule (ctrsim.control.transit, with
+    the vehicle's reach and, for a fixed-wing, the crossing of SPEC R18b) from W_2 on for
+    waypoints plan (w, 2); a hybrid plan's rows (r, 5, SPEC R25) by arc length, its arcs
+    ahead drawn as points a quarter cell apart.
     """
-    from ..control.transit import replayed_leg_kernel  # numba: only once drawn
+    from ..control.transit import replayed_arc_kernel, replayed_leg_kernel  # numba: drawn
 
     path = np.ascontiguousarray(path, np.float64)
-    wps = np.ascontiguousarray(waypoints, np.float64)
+    if plan.shape[1] == 5:
+        leg = replayed_arc_kernel(path, np.ascontiguousarray(plan[:, :2]),
+                                  np.ascontiguousarray(plan[:, 2:]))  # fmt: skip
+        return np.vstack([path[-1], arc_points(plan[leg:], 0.25 * s.world.resolution)])
+    wps = np.ascontiguousarray(plan, np.float64)
     leg = replayed_leg_kernel(path, wps, float(s.waypoint_reach), s.has("passes_waypoints"))
-    return np.vstack([path[-1], waypoints[leg:]])
+    return np.vstack([path[-1], plan[leg:]])
 
 
 def _bar(done: int, total: int) -> None:

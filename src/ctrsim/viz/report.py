@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..results.plans import arc_points, plan_rows
 from ..results.result import Event, Result
 from .series import kinds_of, series_figure
 from .style import FADED, agent_colour, no_fly_outline
@@ -53,12 +54,19 @@ def _headings(positions: np.ndarray) -> np.ndarray:
 
 
 def _plans(result: Result, agent: int) -> list[list[Any]]:
-    """[time, flat waypoint coordinates] of each replan of agent; repeats of a plan dropped."""
+    """[time, flat waypoint coordinates] of each replan of agent, repeats of a plan
+    dropped; a hybrid plan (SPEC R25) as [time, flat points along its arcs half a
+    cell apart, its number of arcs]."""
     plans: list[list[Any]] = []
+    spacing = 0.5 * result.scenario.world.resolution
     for e in result.events_of("replan", agent):
-        flat = np.round(np.asarray(e.detail["waypoints"], float).reshape(-1), DECIMALS).tolist()
+        rows = plan_rows(e.detail)
+        points = np.asarray(e.detail["waypoints"], float) if rows is None else arc_points(
+            rows, spacing)  # fmt: skip
+        flat = np.round(points.reshape(-1), DECIMALS).tolist()
         if not plans or plans[-1][1] != flat:
-            plans.append([round(e.time, TIME_DECIMALS), flat])
+            extra = [] if rows is None else [len(rows) - 1]
+            plans.append([round(e.time, TIME_DECIMALS), flat, *extra])
     return plans
 
 

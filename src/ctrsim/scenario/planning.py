@@ -1,0 +1,103 @@
+"""The [planning] table (SPEC R25, R25b): the phase-1 planner, the hybrid A*'s keys and
+the separation horizon of turn-limited agents, their bounds and derived values."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from ..values import fmt_value, param
+
+if TYPE_CHECKING:
+    from .model import Scenario
+
+METHODS = ("grid", "hybrid")  # SPEC R4-R5 (the paper's), R25
+SEPARATIONS = ("blend", "predict")  # the laws' avoidance only (R12-R13), or R25b too
+CURVATURES = (3, 5)
+MAX_HEADINGS = 720
+CROSS_TRACK_GAIN = 0.5  # k_e R_plan: the approach is 45 degrees at 2 R_plan off the path
+
+
+@dataclass(frozen=True)
+class Planning:
+    """How phase 1 plans (SPEC R25): the paper's grid A* and Algorithm 1, or the hybrid
+    A* of turn-limited arcs, and the fixed-wings' separation (R25b)."""
+
+    method: str = field(default="grid", metadata=param(
+        "choice", "", "grid: the paper's A* and Algorithm 1 (SPEC R4-R5); hybrid: arcs a "
+        "fixed-wing can fly (SPEC R25)", choices=METHODS, omit_default=True))  # fmt: skip
+    headings: int = field(default=72, metadata=param(
+        "integer", "", "heading bins of the hybrid search, each (cell, bin) closed once",
+        omit_default=True))  # fmt: skip
+    step: float | None = field(
+        default=None,
+        metadata=param(
+            "float", "m", "arc length of a hybrid primitive; default 1.5 cell diagonals"
+        ),
+    )
+    curvatures: int = field(default=3, metadata=param(
+        "integer", "", "3: curvatures -k_max, 0, k_max; 5: also +-k_max / 2",
+        omit_default=True))  # fmt: skip
+    separation: str | None = field(default=None, metadata=param(
+        "choice", "", "blend: the laws' avoidance only (SPEC R12-R13); predict: turn-limited "
+        "agents also keep apart by predicted arcs (SPEC R25b); default predict with hybrid "
+        "planning, blend otherwise", choices=SEPARATIONS))  # fmt: skip
+    separation_horizon: float | None = field(default=None, metadata=param(
+        "float", "s", "how far ahead R25b predicts; default pi R_min / vbar, half a "
+        "minimum turn"))  # fmt: skip
+
+
+def is_hybrid(s: Scenario) -> bool:
+    """Does phase 1 fly hybrid A* plans (SPEC R25)?"""
+    return s.planning.method == "hybrid"
+
+
+def plan_radius(s: Scenario) -> float:
+    """R_plan = R_min (1 + |w| / vbar)^2 (m, SPEC R25): a ground-track circle R18b's bound
+    says is flyable in the wind phase 1 flies in (its frame's, R26: w)."""
+    return s.min_turn_radius * (1.0 + math.hypot(*s.wind.velocity) / s.agents.speed) ** 2
+
+
+def separates(s: Scenario) -> bool:
+    """Do turn-limited agents keep apart by prediction (SPEC R25b)? planning.separation,
+    by default with hybrid planning; never for a vehicle that turns at once."""
+    way = s.planning.separation or ("predict" if is_hybrid(s) else "blend")
+    return way == "predict" and s.has("turn_rate_state")
+
+
+def separation_horizon(s: Scenario) -> float:
+    """R25b's horizon (s): planning.separation_horizon, by default pi R_min / vbar."""
+    given = s.planning.separation_horizon
+    return given if given is not None else math.pi * s.min_turn_radius / s.agents.speed
+
+
+def primitive_step(s: Scenario) -> float:
+    """planning.step (m), by default 1.5 cell diagonals."""
+    step = s.planning.step
+    return step if step is not None else 1.5 * math.sqrt(2.0) * s.world.resolution
+
+
+def check_planning(s: Scenario, p: list[str]) -> None:
+    """The [planning] keys' bounds: hybrid needs a turn-limited vehicle; the heading bins,
+    the primitives' number and length."""
+    pl = s.planning
+    if pl.method == "hybrid" and not s.has("turn_rate_state"):
+        p.append(f'planning.method = "hybrid" needs a turn-limited vehicle (vehicle.model = '
+                 f'"fixed-wing"); a {s.vehicle.model} vehicle flies the grid plans '
+                 '(SPEC R25)')  # fmt: skip
+    if not 8 <= pl.headings <= MAX_HEADINGS:
+        p.append(f"planning.headings = {pl.headings} must lie in [8, {MAX_HEADINGS}] (heading "
+                 "bins of the hybrid search)")  # fmt: skip
+    horizon = pl.separation_horizon
+    if horizon is not None and not 0 < horizon <= s.sim.t_max:
+        p.append(f"planning.separation_horizon = {fmt_value(horizon)} must lie in (0, "
+                 f"sim.t_max = {fmt_value(s.sim.t_max)}] s (SPEC R25b)")  # fmt: skip
+    if pl.curvatures not in CURVATURES:
+        p.append(f"planning.curvatures = {pl.curvatures} must be 3 or 5 (SPEC R25)")
+    res = s.world.resolution
+    diagonal = math.sqrt(2.0) * res
+    if pl.step is not None and not diagonal <= pl.step <= 10.0 * res:
+        p.append(f"planning.step = {fmt_value(pl.step)} must lie in [sqrt 2, 10] cells = "
+                 f"[{diagonal:.4g}, {10 * res:g}] m: an arc of a hybrid plan leaves its cell "
+                 "(SPEC R25)")  # fmt: skip
