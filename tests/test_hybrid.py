@@ -18,6 +18,7 @@ from ctrsim.planning.hybrid import (
     C_STEP,
     OCTILE_RATIO,
     SQRT2,
+    STRAIGHT_COST,
     HybridWorkspace,
     arc_point,
     arcs_clear,
@@ -113,11 +114,11 @@ def test_the_heuristic_is_a_lower_bound_of_the_plan_length(seed: int) -> None:
     path = HybridWorkspace(colour.shape, 72).search(colour, conf, start)
     if path is None:
         pytest.skip("no path on this draw")
-    dist = np.zeros(colour.size)
-    cost_to_go(colour, conf, dist, np.zeros((4 * colour.size, 3)))
+    dist = np.zeros(colour.size, np.int64)
+    cost_to_go(colour, conf, dist, np.zeros((colour.size, 2), np.int64))
     for r in range(len(path)):  # from every pose of the plan, the rest of it
         i, j = int(path[r, 0]), int(path[r, 1])
-        bound = (dist[i * colour.shape[1] + j] - SQRT2) / OCTILE_RATIO
+        bound = (dist[i * colour.shape[1] + j] / STRAIGHT_COST - SQRT2) / OCTILE_RATIO
         assert bound <= path[r:, 4].sum() + 1e-9
 
 

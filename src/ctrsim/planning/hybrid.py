@@ -13,9 +13,10 @@ dropped, one reaching an open bin with a smaller cost replaces the one there. No
 expanded in the order (f, h, node number), node numbers in order of creation, so a
 search is deterministic. The heuristic is the larger of the distance to the ball and
 the grid cost-to-go (one Dijkstra from the goal cells per plan, on the non-black
-cells, diagonal moves allowed past corners) scaled down to a lower bound of a path's
-length: divided by the largest ratio of octile to Euclidean distance and less one cell
-diagonal for the start's and the goal's offsets from their cell centres.
+cells, diagonal moves allowed past corners, in integer steps 5 and 7) scaled down to a
+lower bound of a path's length: divided by the largest ratio of octile to Euclidean
+distance and less one cell diagonal for the start's and the goal's offsets from their
+cell centres.
 
 Work arrays grow on demand: a search that runs out of node or bin room returns
 ``ROOM`` and the caller (HybridWorkspace.search) doubles them and searches again.
@@ -32,6 +33,8 @@ from ..geometry import BLACK, WHITE
 from .astar import heap_before as _before
 
 ROOM = -1  # a search that ran out of node or bin room
+STRAIGHT_COST, DIAGONAL_COST = 5, 7  # the cost-to-go's integer steps (7 / 5 < sqrt 2)
+UNREACHED = np.iinfo(np.int64).max  # a cell the cost-to-go does not reach
 SQRT2 = math.sqrt(2.0)
 OCTILE_RATIO = math.sqrt(4.0 - 2.0 * SQRT2)  # the largest octile / Euclidean distance ratio
 # columns of a plan row: pose (x, y, psi), then the arc flown from it: curvature, length
@@ -90,53 +93,82 @@ def _pop(heap, size):
     return size
 
 
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _link(c, b, links, head):
+    """Put cell c first in bucket b (links (n, 2): each cell's previous and next)."""
+    links[c, 0] = -1
+    links[c, 1] = head[b]
+    if head[b] >= 0:
+        links[head[b], 0] = c
+    head[b] = c
+
+
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _unlink(c, b, links, head):
+    """Take cell c out of bucket b."""
+    before, after = links[c, 0], links[c, 1]
+    if before >= 0:
+        links[before, 1] = after
+    else:
+        head[b] = after
+    if after >= 0:
+        links[after, 0] = before
+
+
 @njit(cache=True, no_cfunc_wrapper=True)
-def cost_to_go(colour, conf, dist, heap):
+def cost_to_go(colour, conf, dist, links):
     """Dijkstra from the goal cells (non-black cells that meet B(p_g, D)) over the
-    non-black cells, 8-connected with diagonals allowed past corners, steps 1 and sqrt 2
-    (cells): dist (nx * ny,) gets each cell's cost (inf where unreached). heap (nx * ny
-    * 4, 3) is work room (lazy entries). Returns 0, or ROOM when the heap is full."""
+    non-black cells, 8-connected with diagonals allowed past corners, in integer steps
+    of STRAIGHT_COST and DIAGONAL_COST (7 / 5 < sqrt 2: dist / STRAIGHT_COST is at most
+    the octile cost, in cells): dist (nx * ny,) gets each cell's cost (UNREACHED where
+    none). Dial's buckets, one per cost modulo DIAGONAL_COST + 1, as doubly linked lists
+    in links (nx * ny, 2)."""
     nx, ny = colour.shape
     res, gx, gy, radius = conf[C_RES], conf[C_GX], conf[C_GY], conf[C_D]
-    dist[:] = np.inf
-    size = 0
+    head = np.full(DIAGONAL_COST + 1, -1, np.int64)
+    dist[:] = UNREACHED
+    queued = 0
     for i in range(nx):
         for j in range(ny):
-            if colour[i, j] == BLACK:
-                continue
             lo_x = conf[C_X0] + i * res
             lo_y = conf[C_Y0] + j * res
             dx = max(lo_x - gx, 0.0, gx - lo_x - res)
             dy = max(lo_y - gy, 0.0, gy - lo_y - res)
-            if dx * dx + dy * dy <= radius * radius:
-                dist[i * ny + j] = 0.0
-                if size == heap.shape[0]:
-                    return ROOM
-                size = _push(heap, size, 0.0, 0.0, i * ny + j)
-    while size > 0:
-        d, node = heap[0, 0], np.int64(heap[0, 2])
-        size = _pop(heap, size)
-        if d > dist[node]:
-            continue
+            if colour[i, j] != BLACK and dx * dx + dy * dy <= radius * radius:
+                dist[i * ny + j] = 0
+                _link(i * ny + j, 0, links, head)
+                queued += 1
+    d = 0
+    while queued > 0:
+        while head[d % (DIAGONAL_COST + 1)] < 0:
+            d += 1
+        node = head[d % (DIAGONAL_COST + 1)]
+        _unlink(node, d % (DIAGONAL_COST + 1), links, head)
+        queued -= 1
         i, j = node // ny, node % ny
         for m in range(8):
             a, b = i + _DI[m], j + _DJ[m]
             if a < 0 or a >= nx or b < 0 or b >= ny or colour[a, b] == BLACK:
                 continue
-            nd = d + (1.0 if m < 4 else SQRT2)
-            if nd < dist[a * ny + b]:
-                if size == heap.shape[0]:
-                    return ROOM
-                dist[a * ny + b] = nd
-                size = _push(heap, size, nd, 0.0, a * ny + b)
-    return 0
+            nd = d + (STRAIGHT_COST if m < 4 else DIAGONAL_COST)
+            c = a * ny + b
+            if nd < dist[c]:
+                if dist[c] == UNREACHED:
+                    queued += 1
+                else:
+                    _unlink(c, dist[c] % (DIAGONAL_COST + 1), links, head)
+                dist[c] = nd
+                _link(c, nd % (DIAGONAL_COST + 1), links, head)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _heuristic(x, y, conf, dist, ny, i, j):
     """A lower bound (m) of the path length from (x, y) in cell (i, j) to the ball."""
     ball = max(0.0, math.hypot(x - conf[C_GX], y - conf[C_GY]) - conf[C_D])
-    grid = (dist[i * ny + j] - SQRT2) * conf[C_RES] / OCTILE_RATIO
+    d = dist[i * ny + j]
+    if d == UNREACHED:
+        return np.inf
+    grid = (d / STRAIGHT_COST - SQRT2) * conf[C_RES] / OCTILE_RATIO
     return max(ball, grid)
 
 
@@ -245,18 +277,19 @@ def _open(node, k, colour, conf, dist, heap, nodes, parent, flags, cell_block, p
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def search(colour, conf, start, dist, heap, nodes, parent, flags, cell_block, pool, out):
+def search(colour, conf, start, dist, cell_links, heap, nodes, parent, flags, cell_block, pool,
+           out):  # fmt: skip
     """Hybrid A* (SPEC R25) on colour from start (x, y, psi) to B(p_g, D).
 
-    conf holds the scalars (the C_ columns); dist, heap, nodes (cap, 6), parent (cap,),
+    conf holds the scalars (the C_ columns); dist, cell_links (cost_to_go's), heap,
+    nodes (cap, 6), parent (cap,),
     flags (cap,) (bit 1: closed, 2: dropped, 4: escaping, 8: in the ball), cell_block
     (nx * ny,) and pool (blocks, headings) are work room. Writes the path into out as
     rows (x, y, psi, curvature, length) from the start and returns its row count; 0
     when there is no path, ROOM when the work room ran out.
     """
     nx, ny = colour.shape
-    if cost_to_go(colour, conf, dist, heap) == ROOM:
-        return ROOM
+    cost_to_go(colour, conf, dist, cell_links)
     si, sj = _cell(start[0], start[1], conf[C_X0], conf[C_Y0], conf[C_RES], nx, ny)
     if si < 0 or colour[si, sj] == BLACK:
         return 0
@@ -313,10 +346,11 @@ class HybridWorkspace:
     def __init__(self, shape: tuple[int, int], headings: int) -> None:
         n = shape[0] * shape[1]
         self.shape = shape
-        self.dist = np.zeros(n)
+        self.dist = np.zeros(n, np.int64)
+        self.links = np.zeros((n, 2), np.int64)
         self.cell_block = np.zeros(n, np.int64)
         self.out = np.zeros((0, 5))
-        self._room(1 << 14, max(1024, n // 16), headings, 4 * n)
+        self._room(1 << 14, max(1024, n // 16), headings, 1 << 14)
 
     def _room(self, n_nodes: int, n_blocks: int, headings: int, n_heap: int) -> None:
         """Work room for n_nodes nodes, n_blocks cells' heading bins and n_heap heap rows."""
@@ -332,8 +366,9 @@ class HybridWorkspace:
         while True:
             if self.out.shape[0] < self.nodes.shape[0]:
                 self.out = np.zeros((self.nodes.shape[0], 5))
-            n = search(colour, conf, start, self.dist, self.heap, self.nodes, self.parent,
-                       self.flags, self.cell_block, self.pool, self.out)  # fmt: skip
+            n = search(colour, conf, start, self.dist, self.links, self.heap, self.nodes,
+                       self.parent, self.flags, self.cell_block, self.pool,
+                       self.out)  # fmt: skip
             if n != ROOM:
                 return self.out[:n].copy() if n > 0 else None
             self._room(2 * self.nodes.shape[0], min(2 * self.pool.shape[0], self.dist.shape[0]),
