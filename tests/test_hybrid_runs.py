@@ -4,6 +4,7 @@ what a run records, and R25b's choice against an oracle written here."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -221,3 +222,22 @@ def test_the_replayed_arc_is_the_engines_along_a_run(small: ctrsim.Scenario) -> 
             assert leg == int(plans.leg[i]), (k, i)
             checked += 1
     assert checked > 10
+
+
+def test_the_law_study_draw_that_cut_into_an_obstacle_flies_clear() -> None:
+    """law-study's draw (point 7, run 11: fixed-wings of R_min = 5 m in a wind of 0.3
+    vbar) whose grid plans flew 230 steps inside an obstacle, in its first 200 s (they
+    were at 49.7-134.7 s): the hybrid plans fly none of them."""
+    path = Path(__file__).parent / "fixtures" / "law-study-fixed-wing-draw.toml"
+    s = with_overrides(ctrsim.load_scenario(path), {"sim.t_max": 200.0})
+    grid = ctrsim.simulate(s).metrics()
+    hybrid = ctrsim.simulate(with_overrides(s, {"planning.method": "hybrid"})).metrics()
+    assert grid["steps_inside_obstacle"] == 230
+    assert hybrid["steps_inside_obstacle"] == 0 and hybrid["min_obstacle_clearance"] > 3.0
+
+
+def test_a_margin_below_the_measured_tracking_error_warns(small: ctrsim.Scenario) -> None:
+    with pytest.warns(ctrsim.ScenarioWarning, match=r"agents.rho = 0.2 m is below the largest"):
+        with_overrides(small, {"agents.rho": 0.2})
+    with pytest.warns(ctrsim.ScenarioWarning, match=r"turn_time_constant = 0.5 s"):
+        with_overrides(small, {"vehicle.turn_time_constant": 0.5})

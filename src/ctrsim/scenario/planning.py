@@ -4,9 +4,11 @@ the separation horizon of turn-limited agents, their bounds and derived values."
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from ..errors import ScenarioWarning
 from ..values import fmt_value, param
 
 if TYPE_CHECKING:
@@ -17,6 +19,9 @@ SEPARATIONS = ("blend", "predict")  # the laws' avoidance only (R12-R13), or R25
 CURVATURES = (3, 5)
 MAX_HEADINGS = 720
 CROSS_TRACK_GAIN = 0.5  # k_e R_plan: the approach is 45 degrees at 2 R_plan off the path
+# m: the largest cross_track_max measured (the fixed-wing-safety sweep, 8 runs a point:
+# R_min 1-5 m, still air and 0.3 vbar, 1 m cells, no turn lag), SPEC R25's tracking bound
+MEASURED_TRACKING = 0.47
 
 
 @dataclass(frozen=True)
@@ -76,6 +81,21 @@ def primitive_step(s: Scenario) -> float:
     """planning.step (m), by default 1.5 cell diagonals."""
     step = s.planning.step
     return step if step is not None else 1.5 * math.sqrt(2.0) * s.world.resolution
+
+
+def warn_planning(s: Scenario) -> None:
+    """SPEC R25: warn when hybrid plans fly with a margin rho below the tracking error
+    measured, or with a turn lag the measurement did not have."""
+    if not is_hybrid(s):
+        return
+    lag = s.vehicle.params.turn_time_constant
+    if s.agents.rho < MEASURED_TRACKING or lag:
+        why = (f"agents.rho = {fmt_value(s.agents.rho)} m is below the largest tracking error "
+               f"measured, {MEASURED_TRACKING} m" if not lag else
+               f"vehicle.turn_time_constant = {fmt_value(lag)} s: the tracking error was "
+               f"measured without a turn lag (at most {MEASURED_TRACKING} m)")  # fmt: skip
+        warnings.warn(f"{s.name}: {why}; a hybrid plan's margin may not keep the agents out of "
+                      "the obstacles (SPEC R25)", ScenarioWarning, stacklevel=4)  # fmt: skip
 
 
 def check_planning(s: Scenario, p: list[str]) -> None:

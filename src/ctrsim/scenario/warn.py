@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import ScenarioWarning
 from ..results.formed import target_states
+from .planning import warn_planning
 from .vehicle_checks import warn_band, warn_wind_circle
 
 if TYPE_CHECKING:
@@ -37,6 +38,7 @@ def warn_scenario(s: Scenario) -> None:
         )
     warn_wind_circle(s)
     warn_band(s)
+    warn_planning(s)
     D = s.switch_radius
     near = []
     for k, o in enumerate(s.obstacles):
