@@ -4,11 +4,11 @@ model's grid plans, measured in the same run.
 
 Run on demand: python benchmarks/bench_hybrid.py [--maps 20] [--repeats 5] [--runs 3]
 
-Plans: maps of 200 x 200 cells of 1 m (random rectangles covering 20 %, grown by a gray
-margin of 3 cells, as an agent's map colours them), a start in one corner and the goal
-ball (D = 5 m) in the other; the grid A* of the same colours (R4-R5: A* and Algorithm 1)
-from the start's cell to the goal's. Targets (issue #27): median hybrid plan time at most
-20 ms and at most 5x the grid's.
+Plans: maps of 200 x 200 cells of 1 m (random rectangles covering 10 % and 20 %, each
+grown by a gray margin of 3 cells, as an agent's map colours them), a start in one
+corner and the goal ball (D = 5 m) in the other; the grid A* of the same colours (R4-R5:
+A* and Algorithm 1) from the start's cell to the goal's. Targets: median hybrid plan
+time at most 20 ms and at most 5x the grid's.
 
 bench-fig1: the project's copy of the benchmark scenario (benchmarks/bench-fig1.toml) as
 given (the point model), and with fixed-wings of R_min = 3 m and hybrid planning; the
@@ -63,8 +63,9 @@ def timed(fn, repeats: int) -> tuple[float, object]:
     return statistics.median(times), out
 
 
-def bench_plans(maps: int, repeats: int) -> None:
-    """Per map: the hybrid and the grid plan times (ms), their ratio and lengths (m)."""
+def bench_plans(maps: int, repeats: int, density: float) -> None:
+    """Per map (black rectangles covering density of it): the hybrid and the grid plan
+    times (ms), their ratio and lengths (m)."""
     goal = np.array([N - 4.5, N - 4.5])
     world = np.array([0.0, 0.0, 1.0, *goal, D])
     conf = np.array([*world, 1.5 * math.sqrt(2.0), 1.0 / R_PLAN, 72, 3])
@@ -75,7 +76,7 @@ def bench_plans(maps: int, repeats: int) -> None:
     ours, ratios = [], []
     print(f"{'map':>4} {'hybrid ms':>10} {'grid ms':>8} {'ratio':>6} {'hybrid m':>9} {'grid m':>7}")
     for seed in range(maps):
-        colour = coloured_map(seed)
+        colour = coloured_map(seed, density)
         h_ms, path = timed(lambda c=colour: hybrid.search(c, conf, start), repeats)
         g_ms, plan = timed(lambda c=colour: grid.plan(c, (3, 3)), repeats)
         if path is None or plan is None:
@@ -115,8 +116,11 @@ def main() -> None:
     parser.add_argument("--maps", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--density", type=float, nargs="+", default=[0.1, 0.2])
     args = parser.parse_args()
-    bench_plans(args.maps, args.repeats)
+    for density in args.density:
+        print(f"maps with {density:.0%} black, a margin of {MARGIN} cells around it:")
+        bench_plans(args.maps, args.repeats, density)
     bench_fig1(args.runs)
 
 
