@@ -20,13 +20,13 @@ from __future__ import annotations
 import argparse
 import math
 import statistics
-import time
 from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import binary_dilation
 
 import ctrsim
+from bench_planner import random_rectangles, timed
 from ctrsim.geometry import BLACK, GRAY
 from ctrsim.planning.hybrid import HybridWorkspace
 from ctrsim.planning.plan import Planner
@@ -38,29 +38,14 @@ N, MARGIN, D, R_PLAN = 200, 3, 5.0, 3.0
 
 
 def coloured_map(seed: int, density: float = 0.2) -> np.ndarray:
-    """An N x N map: random black rectangles covering about density of it, a gray margin
-    of MARGIN cells around them, the corners' 8 x 8 cells left white."""
-    rng = np.random.default_rng(seed)
-    black = np.zeros((N, N), bool)
-    while black.mean() < density:
-        w, h = rng.integers(2, N // 12, size=2)
-        i, j = rng.integers(0, N - 1, size=2)
-        black[i : i + w, j : j + h] = True
+    """An N x N map: bench_planner's random black rectangles covering about density of
+    it, a gray margin of MARGIN cells around them, the corners' 8 x 8 cells left white."""
+    black = random_rectangles(N, density, seed)
     near = binary_dilation(black, np.ones((2 * MARGIN + 1, 2 * MARGIN + 1), bool))
     colour = np.where(black, BLACK, np.where(near, GRAY, 0)).astype(np.uint8)
     colour[:8, :8] = 0
     colour[-8:, -8:] = 0
     return colour
-
-
-def timed(fn, repeats: int) -> tuple[float, object]:
-    """Median wall time (ms) of fn() over repeats, and its last result."""
-    times, out = [], None
-    for _ in range(repeats):
-        began = time.perf_counter()
-        out = fn()
-        times.append((time.perf_counter() - began) * 1e3)
-    return statistics.median(times), out
 
 
 def bench_plans(maps: int, repeats: int, density: float) -> None:
