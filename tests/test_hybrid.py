@@ -128,11 +128,11 @@ def test_arcs_clear_sees_a_cell_blocked_on_the_remaining_arcs_only() -> None:
     assert path is not None
     xy, arcs, m = path[:, :2].copy(), path[:, 2:].copy(), len(path)
     i, j = int(start[0]), int(start[1])
-    assert arcs_clear(colour, 0.0, 0.0, 1.0, i, j, xy, arcs, 0, m)
+    assert arcs_clear(colour, 0.0, 0.0, 1.0, i, j, xy, arcs, 0, m, 0.0)
     x, y = _samples(path[m // 2], 1.0)[0]
     colour[int(x), int(y)] = BLACK
-    assert not arcs_clear(colour, 0.0, 0.0, 1.0, i, j, xy, arcs, 0, m)
-    assert arcs_clear(colour, 0.0, 0.0, 1.0, i, j, xy, arcs, m // 2 + 2, m)
+    assert not arcs_clear(colour, 0.0, 0.0, 1.0, i, j, xy, arcs, 0, m, 0.0)
+    assert arcs_clear(colour, 0.0, 0.0, 1.0, i, j, xy, arcs, m // 2 + 2, m, 0.0)
 
 
 @pytest.mark.parametrize("k", [0.0, 0.25, -0.25])
@@ -181,3 +181,30 @@ def test_the_figures_arc_points_are_the_planners_arcs() -> None:
             assert np.allclose(points[at], want, rtol=0, atol=1e-9)
             at += 1
     assert at == len(points)
+
+
+def test_arcs_near_the_worlds_origin_are_checked_too() -> None:
+    """No goal ball in the on-conflict check: a blocked cell within 1 m of (0, 0) is
+    seen (it once counted as inside a ball of radius 1 about the origin)."""
+    colour = np.zeros((20, 20), np.uint8)
+    xy = np.array([[0.2, 0.5], [5.2, 0.5]])
+    arcs = np.array([[0.0, 0.0, 5.0], [0.0, 0.0, 0.0]])
+    assert arcs_clear(colour, 0.0, 0.0, 1.0, 0, 0, xy, arcs, 0, 2, 0.0)
+    colour[0, 0] = BLACK  # the agent's own cell, passed through while escaping
+    colour[1, 0] = BLACK
+    assert not arcs_clear(colour, 0.0, 0.0, 1.0, 0, 0, xy, arcs, 0, 2, 0.0)
+    assert arcs_clear(colour, 0.0, 0.0, 1.0, 0, 0, xy, arcs, 0, 2, 2.0)  # already past it
+
+
+def test_a_start_in_a_black_cell_escapes_as_the_grid_plan_does() -> None:
+    """R4b opens the start cell whatever its colour: a fixed-wing that cut into an
+    obstacle, or shares a cell with an agent it senses, still gets a plan."""
+    colour, conf, start = _world(2)
+    i, j = int(start[0]), int(start[1])
+    colour[i - 1 : i + 2, j - 1 : j + 2] = GRAY
+    colour[i, j] = BLACK
+    path = HybridWorkspace(colour.shape, 72).search(colour, conf, start)
+    assert path is not None
+    seen = [colour[int(x), int(y)] for row in path[:-1] for x, y in _samples(row, 1.0)]
+    left = next(k for k, c in enumerate(seen) if c != BLACK)
+    assert all(c != BLACK for c in seen[left:])

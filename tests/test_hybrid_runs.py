@@ -14,7 +14,7 @@ from ctrsim.engine.params import params_of
 from ctrsim.engine.separation import SAMPLES, TIMES, separate
 from ctrsim.errors import ScenarioError
 from ctrsim.scenario import with_overrides
-from ctrsim.scenario.planning import plan_radius
+from ctrsim.scenario.planning import plan_radius, primitive_step
 from ctrsim.vehicles.kernels import heading_kernel, turn_command_kernel
 
 SMALL = """
@@ -241,3 +241,13 @@ def test_a_margin_below_the_measured_tracking_error_warns(small: ctrsim.Scenario
         with_overrides(small, {"agents.rho": 0.2})
     with pytest.warns(ctrsim.ScenarioWarning, match=r"turn_time_constant = 0.5 s"):
         with_overrides(small, {"vehicle.turn_time_constant": 0.5})
+
+
+def test_an_arc_may_turn_at_most_a_quarter_turn(small: ctrsim.Scenario) -> None:
+    """The following measures progress by the angle turned (SPEC R25): a primitive that
+    turns more than pi/2 is refused; the default step shrinks to fit a tight turn."""
+    with pytest.raises(ScenarioError, match=r"planning.step = 2.828 m turns 2.83 rad on the"):
+        with_overrides(small, {"vehicle.min_turn_radius": 1.0, "world.resolution": 2.0,
+                               "agents.rho": 2.0, "formation.eps_a": 1.0})  # fmt: skip
+    tight = with_overrides(small, {"vehicle.min_turn_radius": 1.0})
+    assert primitive_step(tight) == pytest.approx(0.5 * math.pi)  # under 1.5 diagonals

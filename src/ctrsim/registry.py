@@ -55,7 +55,7 @@ CAPABILITIES = {
     "agents.headings sets the first heading",
     "records_turn_rate": "the trajectory records each step's turn rate; the turn metrics",
     "turn_rate_action": "a caller may command the turn rate (Simulation.step turn_rates, "
-    "the env's actions); the module defines turn_command(scenario, psi, cx, cy)",
+    "the env's actions); the module defines turn_command(scenario, psi, cx, cy, feed)",
     "passes_waypoints": "a waypoint counts reached when the agent crosses the line "
     "through it (SPEC R18b)",
     "forward_only": "cannot hover or stop: a fixed-wing airframe to MAVLink and QGC",

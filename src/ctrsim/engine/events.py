@@ -7,6 +7,8 @@ Events with the same builders.
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from ..results.result import Event
@@ -65,9 +67,10 @@ def no_path(t: float, i: int, had_plan: bool) -> Event:
 
 def avoided(t: float, i: int, started: bool, gap: float) -> Event:
     """SPEC R25b: agent i starts (or ends) a separating turn; gap (m) is the least
-    distance predicted under its law's command then."""
+    distance predicted under its law's command then (None: no agent left in sight)."""
+    predicted = gap if math.isfinite(gap) else None
     return Event(t, i, "avoid", {"state": "start" if started else "end",
-                                 "predicted_distance": gap})  # fmt: skip
+                                 "predicted_distance": predicted})  # fmt: skip
 
 
 def drain(log: Log, dt: float, window: float, kept: list) -> list[Event]:

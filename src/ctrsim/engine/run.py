@@ -121,12 +121,15 @@ class Run:
         self.events.append(replanned(t, i, reason, plan.targets.tolist(), arcs))
 
     def _pose(self, i: int) -> np.ndarray:
-        """Agent i's pose (x, y, course) now, where a hybrid plan starts (SPEC R25): the
-        course of its ground track, vbar (cos psi, sin psi) + w; before it has a heading,
-        the direction to the target (its law's first, R14)."""
+        """Agent i's pose (x, y, course) now, where a hybrid plan starts (SPEC R25): its
+        position (its own estimate of it under R22's noise), the course of its ground
+        track, vbar (cos psi, sin psi) + w; before it has a heading, the direction to the
+        target (its law's first, R14)."""
         st, s = self.state, self.scenario
         positions = st.trajectory.positions
         x, y = positions[self.k % len(positions), i, :2]
+        if s.sensing.own_position_noise > 0:
+            x, y = st.team.views[i, i, :2]
         psi = float(st.craft.psi[i])
         if psi != psi:
             return np.array([x, y, np.arctan2(st.team.heading[i, 1], st.team.heading[i, 0])])

@@ -19,7 +19,7 @@ from ..vehicles.kernels import heading_kernel, turn_command_kernel
 from .events import AVOID, log_event
 
 SAMPLES = 9  # candidate turn rates across [-omega_max, omega_max] (SPEC R25b: at least 9)
-TIMES = 32  # instants of the horizon the least distance is taken at, after now
+TIMES = 32  # the horizon's steps: the least distance is taken now and at TIMES instants after
 
 
 @njit(cache=True, no_cfunc_wrapper=True)

@@ -247,16 +247,17 @@ class Simulation:
     def law_turn_rates(self) -> dict[int, float]:
         """For a vehicle whose turn rate can be commanded (a fixed-wing): the turn rate
         (rad/s) its heading controller commands in the next step to follow its law's
-        direction (SPEC R17), before the turn lag; the command step(turn_rates=...)
-        takes."""
+        direction (SPEC R17) with its feed-forward (R25), before the turn lag; the
+        command step(turn_rates=...) takes. A separating turn of R25b is not in it: a
+        caller's turn rate takes its place."""
         s = self.scenario
         if not s.has("turn_rate_action"):
             raise ValueError(f"law_turn_rates: a {s.vehicle.model} vehicle turns at once (it "
                              "has none)")  # fmt: skip
         self.law_commands()  # the next step, paused after its laws
-        craft, command = self._run.state.craft, self._run.state.team.command
-        out = {i: s.vehicle_slot.turn_command(s, float(craft.psi[i]), float(command[i, 0]),
-                                              float(command[i, 1]))
+        craft, team = self._run.state.craft, self._run.state.team
+        out = {i: s.vehicle_slot.turn_command(s, float(craft.psi[i]), float(team.command[i, 0]),
+                                              float(team.command[i, 1]), float(team.feed[i]))
                for i in range(s.n_agents)}  # fmt: skip
         return out
 

@@ -25,7 +25,7 @@ from numba import njit
 
 from ..control.laws import team_commands
 from ..control.phases import PHASE_FORMATION, PHASE_TRANSIT
-from ..control.transit import first_leg
+from ..control.transit import arc_projection, first_leg
 from ..geometry import clipped_cell_kernel
 from ..planning import memo_reuse, plan_clear
 from ..planning.hybrid import arcs_clear
@@ -161,7 +161,8 @@ def _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed,
     A failed attempt (R7) is retried once the map or the agent's cell has changed, since
     on the same map from the same cell it would fail again. Any attempt is stale once
     the goal cell has moved since it was made (R26: a moving target). A hybrid plan's
-    arcs (hybrid) are checked sampled (R25), world the map's (x0, y0, res)."""
+    arcs (hybrid) are checked sampled (R25) from where the agent is, world the map's
+    (x0, y0, res) and the agent's position (x, y)."""
     if not attempted[i]:
         return True
     if plan_goal[i, 0] != goal[0] or plan_goal[i, 1] != goal[1]:
@@ -170,9 +171,16 @@ def _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed,
         return changed or ci != failed_cell[i, 0] or cj != failed_cell[i, 1]
     if not on_conflict:
         return changed
-    if hybrid:  # SPEC R25: the arcs still to fly, sampled
+    if hybrid:  # SPEC R25: the arcs still to fly, from where the agent is, sampled
+        if not changed:
+            return False  # the same map: the arcs are as free as when last checked
+        r = leg[i]
+        flown = 0.0
+        if r < n_wps[i] - 1:
+            flown = arc_projection(world[3], world[4], wps[i, r, 0], wps[i, r, 1],
+                                   arcs[i, r, 0], arcs[i, r, 1], arcs[i, r, 2])[0]  # fmt: skip
         return not arcs_clear(colour, world[0], world[1], world[2], ci, cj, wps[i], arcs[i],
-                              leg[i], n_wps[i])  # fmt: skip
+                              r, n_wps[i], flown)  # fmt: skip
     free = escape[i, : n_escape[i]]
     return not plan_clear(colour, wcell[i, : n_wps[i]], leg[i], ci, cj, free)
 
@@ -236,13 +244,14 @@ def install_plan(i, targets, cells, escape_cells, arc_rows, wps, wcell, n_wps, l
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _steer(speed, steer, steered, heading, command):
+def _steer(speed, steer, steered, heading, command, feed):
     """A caller's directions (ctrsim.Simulation.step) in place of the steered agents'
     laws: the planar command along u at the law's own horizontal speed (vbar in 2D; in
-    3D what the climb law leaves of it, its vz kept; speed vbar if the law's is 0); the
-    law's memory of its last direction (R14) becomes u."""
+    3D what the climb law leaves of it, its vz kept; vbar if the law's is 0), no R25
+    feed-forward turn rate; the law's memory of its last direction (R14) becomes u."""
     for i in range(steered.shape[0]):
         if steered[i]:
+            feed[i] = 0.0
             h = math.hypot(command[i, 0], command[i, 1])
             h = h if h > 0.0 else speed
             command[i, 0] = h * steer[i, 0]
@@ -259,7 +268,7 @@ def _fly(k, params, team, craft, trajectory, log):
     records; a separating turn of SPEC R25b is logged in the state.Log log)."""
     positions, turns, air = trajectory.positions, trajectory.turn_rate, trajectory.airspeed
     held = positions.shape[0]
-    _steer(params.speed, team.steer, team.steered, team.heading, team.command)
+    _steer(params.speed, team.steer, team.steered, team.heading, team.command, team.feed)
     frame_winds(params, team.phase, team.target_velocity, team.frame_wind)
     if params.band:
         airspeeds(params, team.command, team.frame_wind, air[k % air.shape[0]])
@@ -365,7 +374,8 @@ def run_steps(flat_state, k, first, k_end):
             if not _needs_plan(i, ci, cj, params.on_conflict, attempted, failed, failed_cell,
                                changed, colour[i], wcell, n_wps, leg, escape, n_escape,
                                agents.plan_goal, team.goal, wps, plans.arcs,
-                               (maps.x0, maps.y0, maps.res), params.hybrid):  # fmt: skip
+                               (maps.x0, maps.y0, maps.res, p[i, 0], p[i, 1]),
+                               params.hybrid):  # fmt: skip
                 continue
             s = -1  # a hybrid plan starts from the agent's pose: planned in Python (R25)
             if not params.hybrid:

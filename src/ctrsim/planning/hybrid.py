@@ -64,7 +64,7 @@ def _push(heap, size, f, h, node):
         parent = (k - 1) >> 1
         if not _before(f, h, node, heap[parent, 0], heap[parent, 1], heap[parent, 2]):
             break
-        heap[k] = heap[parent]
+        heap[k, 0], heap[k, 1], heap[k, 2] = heap[parent, 0], heap[parent, 1], heap[parent, 2]
         k = parent
     heap[k, 0] = f
     heap[k, 1] = h
@@ -76,7 +76,7 @@ def _push(heap, size, f, h, node):
 def _pop(heap, size):
     """Remove the heap's first row (read it before); return the new size."""
     size -= 1
-    last = heap[size].copy()
+    lf, lh, ln = heap[size, 0], heap[size, 1], heap[size, 2]
     k = 0
     while True:
         c = 2 * k + 1
@@ -85,11 +85,11 @@ def _pop(heap, size):
         if c + 1 < size and _before(heap[c + 1, 0], heap[c + 1, 1], heap[c + 1, 2],
                                     heap[c, 0], heap[c, 1], heap[c, 2]):  # fmt: skip
             c += 1
-        if not _before(heap[c, 0], heap[c, 1], heap[c, 2], last[0], last[1], last[2]):
+        if not _before(heap[c, 0], heap[c, 1], heap[c, 2], lf, lh, ln):
             break
-        heap[k] = heap[c]
+        heap[k, 0], heap[k, 1], heap[k, 2] = heap[c, 0], heap[c, 1], heap[c, 2]
         k = c
-    heap[k] = last
+    heap[k, 0], heap[k, 1], heap[k, 2] = lf, lh, ln
     return size
 
 
@@ -183,12 +183,15 @@ def _cell(x, y, x0, y0, res, nx, ny):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def fly_arc(colour, x0, y0, res, gx, gy, radius, x, y, psi, k, length, escaping):
+def fly_arc(colour, x0, y0, res, gx, gy, radius, x, y, psi, k, length, escaping, home,
+            skip):  # fmt: skip
     """Fly length (m) on curvature k from (x, y, psi) over colour (origin x0, y0, cells
-    of res m), escaping (through non-black cells until the first white one) or not,
-    sampled at most a quarter cell apart (SPEC R25). Returns (valid, length flown (m),
-    the end pose, escaping at its end, reached the ball B((gx, gy), radius)): the arc
-    ends at its first sample in the ball."""
+    of res m), escaping (through non-black cells, and the start's own cell home (linear
+    index) whatever its colour, until the first white one) or not, sampled at most a
+    quarter cell apart (SPEC R25), the samples within skip (m) of the start left out.
+    Returns (valid, length flown (m), the end pose, escaping at its end, reached the
+    ball B((gx, gy), radius); radius <= 0: none): the arc ends at its first sample in
+    the ball."""
     nx, ny = colour.shape
     samples = max(1, math.ceil(length / (0.25 * res)))
     r2 = radius * radius
@@ -196,29 +199,34 @@ def fly_arc(colour, x0, y0, res, gx, gy, radius, x, y, psi, k, length, escaping)
     for m in range(1, samples + 1):
         s = length * m / samples
         ex, ey, epsi = arc_point(x, y, psi, k, s)
+        if s < skip:
+            continue
         i, j = _cell(ex, ey, x0, y0, res, nx, ny)
         if i < 0:
             return False, s, ex, ey, epsi, escaping, False
         c = colour[i, j]
         if c == WHITE:
             escaping = False
-        elif not escaping or c == BLACK:
+        elif not escaping or (c == BLACK and i * ny + j != home):
             return False, s, ex, ey, epsi, escaping, False
-        if (ex - gx) ** 2 + (ey - gy) ** 2 <= r2 and not escaping:
+        if radius > 0.0 and (ex - gx) ** 2 + (ey - gy) ** 2 <= r2 and not escaping:
             return True, s, ex, ey, epsi, escaping, True
     return True, length, ex, ey, epsi, escaping, False
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def arcs_clear(colour, x0, y0, res, ci, cj, xy, arcs, leg, m):
-    """Are the arcs leg .. m - 2 of a hybrid plan (xy (m, 2) their starts, arcs (m, 3)
-    psi, curvature, length) still free on colour (SPEC R6 on-conflict)? Non-black cells
-    pass until the first white one when the agent's cell (ci, cj) is not white (R4b)."""
+def arcs_clear(colour, x0, y0, res, ci, cj, xy, arcs, leg, m, flown):
+    """Are the arcs of a hybrid plan (xy (m, 2) their starts, arcs (m, 3) psi,
+    curvature, length) still free on colour (SPEC R6 on-conflict) from flown (m) along
+    arc leg, where the agent is, to the end? Non-black cells pass until the first white
+    one when the agent's cell (ci, cj) is not white (R4b), and that cell whatever its
+    colour."""
     escaping = colour[ci, cj] != WHITE
+    home = ci * colour.shape[1] + cj
     for r in range(leg, m - 1):
-        ok, _, _, _, _, escaping, _ = fly_arc(colour, x0, y0, res, 0.0, 0.0, -1.0, xy[r, 0],
-                                              xy[r, 1], arcs[r, 0], arcs[r, 1], arcs[r, 2],
-                                              escaping)  # fmt: skip
+        ok, _, _, _, _, escaping, _ = fly_arc(
+            colour, x0, y0, res, 0.0, 0.0, 0.0, xy[r, 0], xy[r, 1], arcs[r, 0], arcs[r, 1],
+            arcs[r, 2], escaping, home, flown if r == leg else 0.0)  # fmt: skip
         if not ok:
             return False
     return True
@@ -232,16 +240,19 @@ def _bin(psi, headings):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _open(node, k, colour, conf, dist, heap, nodes, parent, flags, cell_block, pool, counts):
+def _open(node, k, colour, conf, dist, heap, nodes, parent, flags, cell_block, pool, counts,
+          home):  # fmt: skip
     """Fly the primitive of curvature k from node and open the node it reaches, one per
     (cell, heading bin): a bin already closed, or open at no more cost, keeps its own.
-    counts holds the heap's size, the nodes' and the bins' counts. Returns False when
-    the work room ran out."""
+    counts holds the heap's size, the nodes' and the bins' counts; home is the start's
+    cell (linear), which an escape may leave whatever its colour (R4b). Returns False
+    when the work room ran out."""
     nx, ny = colour.shape
     x0, y0, res = conf[C_X0], conf[C_Y0], conf[C_RES]
     ok, s, ex, ey, epsi, esc, goal = fly_arc(
         colour, x0, y0, res, conf[C_GX], conf[C_GY], conf[C_D], nodes[node, 0],
-        nodes[node, 1], nodes[node, 2], k, conf[C_STEP], (flags[node] & 4) > 0)  # fmt: skip
+        nodes[node, 1], nodes[node, 2], k, conf[C_STEP], (flags[node] & 4) > 0, home,
+        0.0)  # fmt: skip
     if not ok:
         return True
     i, j = _cell(ex, ey, x0, y0, res, nx, ny)
@@ -291,7 +302,7 @@ def search(colour, conf, start, dist, cell_links, heap, nodes, parent, flags, ce
     nx, ny = colour.shape
     cost_to_go(colour, conf, dist, cell_links)
     si, sj = _cell(start[0], start[1], conf[C_X0], conf[C_Y0], conf[C_RES], nx, ny)
-    if si < 0 or colour[si, sj] == BLACK:
+    if si < 0:
         return 0
     cell_block[:] = -1
     nodes[0, 0], nodes[0, 1], nodes[0, 2] = start[0], start[1], start[2]
@@ -315,7 +326,7 @@ def search(colour, conf, start, dist, cell_links, heap, nodes, parent, flags, ce
         for c in range(n_curves):
             k = conf[C_KMAX] * (2.0 * c / (n_curves - 1) - 1.0)
             if not _open(node, k, colour, conf, dist, heap, nodes, parent, flags, cell_block,
-                         pool, counts):  # fmt: skip
+                         pool, counts, si * ny + sj):  # fmt: skip
                 return ROOM
     return 0
 

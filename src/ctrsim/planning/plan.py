@@ -12,7 +12,7 @@ from ..geometry import GRAY, WHITE, cell_centre, cell_of, segment_clear
 from ..scenario import Scenario
 from ..scenario.planning import plan_radius, primitive_step
 from .astar import GOAL_BALL, GOAL_CELL, GOAL_WHITE, Workspace, search
-from .hybrid import C_GX, C_GY, CURVATURE, LENGTH, PSI, HybridWorkspace, X, Y
+from .hybrid import CURVATURE, LENGTH, PSI, HybridWorkspace, X, Y
 from .waypoints import prune
 
 
@@ -75,6 +75,16 @@ def plan_clear(colour, w, leg, ci, cj, free):
     return True
 
 
+def aim(world: np.ndarray, goal: tuple[int, int], moving: bool) -> tuple[int, int]:
+    """Centre the goal ball of world ((6,) or longer: x0, y0, res, gx, gy, D, ...) on the
+    goal cell's centre when the target moves (SPEC R26: a plan is a function of the goal
+    cell), in place; return the goal cell as ints."""
+    cell = (int(goal[0]), int(goal[1]))
+    if moving:
+        world[3:5] = cell_centre(np.array(cell), world[:2], world[2])
+    return cell
+
+
 @dataclass(frozen=True)
 class Plan:
     """A planned path S (cells), its R4b escape prefix length, its waypoints W (cells),
@@ -111,9 +121,7 @@ class Planner:
 
     def _aim(self, goal: tuple[int, int]) -> None:
         """Plan to goal from now on (a moving target's ball about the goal cell's centre)."""
-        self.goal = (int(goal[0]), int(goal[1]))
-        if self.moving:
-            self.world[3:5] = cell_centre(np.array(self.goal), self.world[:2], self.world[2])
+        self.goal = aim(self.world, goal, self.moving)
         self._args = (self.goal[0], self.goal[1], self.world, *self.ws.arrays,
                       self.ws.generation, self.cells, self.wp, self.wc, self.xy)  # fmt: skip
 
@@ -158,15 +166,13 @@ class HybridPlanner:
         self.conf = np.array([*world, primitive_step(s), 1.0 / plan_radius(s),
                               s.planning.headings, s.planning.curvatures], np.float64)  # fmt: skip
         self.moving = s.moving_target
-        self.goal = goal
+        self.goal = aim(self.conf, goal, self.moving)
 
     def plan(self, colour: np.ndarray, pose: np.ndarray, goal: tuple[int, int]) -> Plan | None:
         """A fresh plan on colour from pose (x, y, psi; m, rad) to the goal cell goal, or
         None when no path exists (R7)."""
         if self.moving and tuple(goal) != self.goal:
-            self.goal = (int(goal[0]), int(goal[1]))
-            self.conf[[C_GX, C_GY]] = cell_centre(np.array(self.goal), self.conf[:2],
-                                                  self.conf[2])  # fmt: skip
+            self.goal = aim(self.conf, goal, self.moving)
         rows = self.ws.search(colour, self.conf, np.asarray(pose, np.float64))
         if rows is None:
             return None

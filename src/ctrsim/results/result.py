@@ -25,10 +25,11 @@ class Event:
         To which agent; -1 for the run as a whole.
     kind : str
         ``phase_switch``, ``replan``, ``no_path``, ``deadlock``,
-        ``deadlock_resolution``, ``error``, and in a flight ``flight``, ``lost``,
-        ``commanded``, ``command_ack``, ``flight_end``.
+        ``deadlock_resolution``, ``avoid`` (SPEC R25b), ``error``, and in a flight
+        ``flight``, ``lost``, ``commanded``, ``command_ack``, ``flight_end``.
     detail : dict
-        What the kind records (a ``replan``'s ``reason`` and ``waypoints``, ...).
+        What the kind records (a ``replan``'s ``reason`` and ``waypoints``, and a hybrid
+        plan's ``arcs``; an ``avoid``'s ``state`` and ``predicted_distance``, ...).
     """
 
     time: float

@@ -78,9 +78,13 @@ def separation_horizon(s: Scenario) -> float:
 
 
 def primitive_step(s: Scenario) -> float:
-    """planning.step (m), by default 1.5 cell diagonals."""
+    """planning.step (m), by default 1.5 cell diagonals, or a quarter turn of the
+    tightest arc, pi R_plan / 2, when that is shorter (but at least a cell diagonal)."""
     step = s.planning.step
-    return step if step is not None else 1.5 * math.sqrt(2.0) * s.world.resolution
+    if step is not None:
+        return step
+    diagonal = math.sqrt(2.0) * s.world.resolution
+    return max(diagonal, min(1.5 * diagonal, 0.5 * math.pi * plan_radius(s)))
 
 
 def warn_planning(s: Scenario) -> None:
@@ -121,3 +125,10 @@ def check_planning(s: Scenario, p: list[str]) -> None:
         p.append(f"planning.step = {fmt_value(pl.step)} must lie in [sqrt 2, 10] cells = "
                  f"[{diagonal:.4g}, {10 * res:g}] m: an arc of a hybrid plan leaves its cell "
                  "(SPEC R25)")  # fmt: skip
+    elif pl.method == "hybrid" and s.min_turn_radius > 0 and s.agents.speed > 0:
+        turn = primitive_step(s) / plan_radius(s)
+        if turn > 0.5 * math.pi:
+            p.append(f"planning.step = {primitive_step(s):.4g} m turns {turn:.3g} rad on the "
+                     f"tightest arc (R_plan = {plan_radius(s):.4g} m); at most pi/2: the "
+                     "following measures its way along an arc by the angle turned (a shorter "
+                     "step, at least a cell diagonal, or a finer world.resolution)")  # fmt: skip

@@ -76,15 +76,16 @@ def kernel_values(s: Scenario) -> dict[str, float]:
     return {"heading_gain": float(heading_gain(s)), "lag": float(turn_lag(s))}
 
 
-def turn_command(s: Scenario, psi: float, cx: float, cy: float) -> float:
+def turn_command(s: Scenario, psi: float, cx: float, cy: float, feed: float = 0.0) -> float:
     """The turn rate (rad/s) the heading controller commands at heading psi (rad; nan:
-    none yet) for the planar command (cx, cy) (m/s) in the mean wind (SPEC R17), before
-    the turn lag: what fixed_wing_kernel commands from the same inputs."""
+    none yet) for the planar command (cx, cy) (m/s) in the mean wind (SPEC R17), with the
+    law's feed-forward turn rate feed (rad/s, SPEC R25), before the turn lag: what
+    fixed_wing_kernel commands from the same inputs."""
     airspeed = math.hypot(cx, cy)
     (wx, wy) = s.wind.velocity
     psi_d = heading_kernel(cx / airspeed, cy / airspeed, airspeed, wx, wy)
     psi = psi if psi == psi else psi_d  # no heading yet: its first desired one (R16)
-    return turn_command_kernel(psi, psi_d, heading_gain(s), s.max_turn_rate, 0.0)
+    return turn_command_kernel(psi, psi_d, heading_gain(s), s.max_turn_rate, feed)
 
 
 def check(s: Scenario) -> list[str]:

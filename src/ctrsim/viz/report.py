@@ -228,7 +228,7 @@ def _series_images(result: Result) -> str:
     return "\n".join(parts)
 
 
-EVENT_KINDS = ("phase_switch", "deadlock", "deadlock_resolution", "no_path", "error")
+EVENT_KINDS = ("phase_switch", "deadlock", "deadlock_resolution", "no_path", "avoid", "error")
 MAX_EVENTS = 1000  # listed in the page; the run folder keeps them all
 
 
@@ -244,6 +244,10 @@ def _event_text(e: Event) -> str:
         return "deadlock resolution: remembers static obstacles"
     if e.kind == "no_path":
         return f"no path: flies {d['fallback']}"
+    if e.kind == "avoid":  # SPEC R25b
+        gap = d["predicted_distance"]
+        seen = "no agent in sight" if gap is None else f"{gap:.3g} m predicted under its law"
+        return f"separating turn {'starts' if d['state'] == 'start' else 'ends'}: {seen}"
     return f"error: {d.get('message', '')}"
 
 
