@@ -21,6 +21,7 @@ METRIC_KEYS = {
     "ground_speed_min", "ground_speed_max", "final_slot_error_max", "airspeed_min",
     "formation_held_fraction",
     "airspeed_max", "airspeed_saturation_fraction", "plan_curvature_max", "cross_track_max",
+    "delivery_ratio", "message_age_mean", "message_age_max", "rank_conflicts",
 }  # fmt: skip
 
 

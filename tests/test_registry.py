@@ -74,7 +74,7 @@ def test_the_law_dispatch_calls_each_laws_kernel(law) -> None:
     team.phase[:] = 2
     team.rank[:] = np.arange(1, s.n_agents + 1)
     heading = team.heading.copy()
-    team_commands(p, st.params, team, plans)
+    team_commands(p, st.params, team, plans, st.link)
     for i in range(s.n_agents):
         own = law.command(
             i, p, team.rank, team.by_rank, heading, team.target, st.params, team.phase_table
@@ -93,7 +93,7 @@ def test_an_index_without_a_branch_raises() -> None:
     wrong = st.params._replace(law=len(registry.LAWS))
     p = np.asarray(s.start_positions, np.float64)
     with pytest.raises(ValueError, match="no formation law of that index"):
-        team_commands(p, wrong, team, plans)
+        team_commands(p, wrong, team, plans, st.link)
 
 
 def test_the_dispatch_generator_keeps_order_and_raises() -> None:

@@ -28,9 +28,10 @@ A new law, model, target motion or link is one module and its line in ``LAWS``,
 ``VEHICLES``, ``TARGETS`` or ``LINKS``: the compiled dispatch (``dispatch``) is
 generated from these tuples. The scenario selects a law by formation.law and a model by
 vehicle.model, the target motion by target.velocity or target.path (ctrsim.targets), and
-the link is the perfect one until SPEC R29 gives it keys. Append, never reorder: an index
-is a run's id of its module, and numba's cache of the step does not see this file change
-(after adding a module, clear the ``__pycache__`` folders of ctrsim once).
+the link by the [comms] table (ctrsim.links: the radio when a key is given). Append,
+never reorder: an index is a run's id of its module, and numba's cache of the step does
+not see this file change (after adding a module, clear the ``__pycache__`` folders of
+ctrsim once).
 """
 
 from __future__ import annotations
@@ -41,14 +42,14 @@ from types import ModuleType
 from numba import njit
 
 from .control import paper, phase_lock
-from .links import perfect
+from .links import perfect, radio
 from .targets import moving, still
 from .vehicles import fixed_wing, point
 
 LAWS: tuple[ModuleType, ...] = (paper, phase_lock)  # formation.law: SPEC sections 4-5, R20
 VEHICLES: tuple[ModuleType, ...] = (point, fixed_wing)  # vehicle.model: SPEC R16
 TARGETS: tuple[ModuleType, ...] = (still, moving)  # how p_g moves: SPEC R26 (still: the paper's)
-LINKS: tuple[ModuleType, ...] = (perfect,)  # what agents hear: SPEC R29 (the paper's)
+LINKS: tuple[ModuleType, ...] = (perfect, radio)  # what agents hear: SPEC R29
 
 CAPABILITIES = {
     "turn_rate_state": "a heading and a turn rate carried from step to step (SPEC R16): "
@@ -59,6 +60,8 @@ CAPABILITIES = {
     "passes_waypoints": "a waypoint counts reached when the agent crosses the line "
     "through it (SPEC R18b)",
     "forward_only": "cannot hover or stop: a fixed-wing airframe to MAVLink and QGC",
+    "hears": "agents know each other by messages (SPEC R29): beliefs, claimed ranks, "
+    "rank conflicts and the link's metrics",
     "moves": "the target moves (SPEC R26): the laws fly in its frame, plans go stale as "
     "its cell moves, and figures draw its path",
 }

@@ -21,18 +21,22 @@ _formation_command = dispatch([law.command for law in LAWS],
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def team_commands(p, params, team, plans):
+def team_commands(p, params, team, plans, link):
     """Write every agent's desired velocity vbar u_d (m/s) for positions p (n, dim) into
     team.command (n, dim), and its law's unit planar direction into team.heading (n, 2:
     the memory of SPEC R14's guards), from the phases, ranks and target of team (a
     state.Team) and the waypoints of plans (a state.Plans). Under imperfect sensing
     (params.noisy) agent i's law sees its own view of the positions, team.views[i] (n,
-    dim; ctrsim.engine.perception). The vehicle model then turns commands into motion."""
+    dim; ctrsim.engine.perception); when agents hear each other (params.hears, SPEC
+    R29) its view and its beliefs of the ranks, link.rank_views[i] and link.order[i] (a
+    state.Link). The vehicle model then turns commands into motion."""
     phase, rank, by_rank, heading = team.phase, team.rank, team.by_rank, team.heading
     target, command, view = team.target, team.command, team.views
     wps, n_wps, leg = plans.wps, plans.n_wps, plans.leg
     for i in range(p.shape[0]):
-        q = view[i] if params.noisy else p
+        q = view[i] if params.noisy or params.hears else p
+        if params.hears:
+            rank, by_rank = link.rank_views[i], link.order[i]
         if phase[i] == PHASE_TRANSIT:
             vx, vy = transit_command(i, q, wps, n_wps, leg, target, heading, params,
                                      plans.arcs, team.feed)  # fmt: skip

@@ -11,6 +11,7 @@ from numba import njit
 from ..values import no_kernel_values, no_problems
 from .altitude import altitude_kernel
 from .formation import follower_kernel, leader_kernel, slot_kernel
+from .ranks import lower_ranked
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -53,8 +54,8 @@ def command(i, p, rank, by_rank, heading, target, params, table):
     else:
         leader = by_rank[0]
         sx, sy = slot_kernel(p[leader, 0], p[leader, 1], gx, gy, params.radius, p.shape[0], k)
-        vx, vy = follower_kernel(px, py, sx, sy, p, by_rank[: k - 1], params.l_a, params.eps_a,
-                                 speed, hx, hy)  # fmt: skip
+        vx, vy = follower_kernel(px, py, sx, sy, p, lower_ranked(i, by_rank), params.l_a,
+                                 params.eps_a, speed, hx, hy)  # fmt: skip
     ux, uy = vx / speed, vy / speed
     if p.shape[1] == 2:
         return vx, vy, 0.0, ux, uy

@@ -29,6 +29,7 @@ from ..angles import wrap_kernel
 from ..values import fmt_value, param
 from .altitude import altitude_kernel, climb_kernel
 from .formation import GUARD, avoidance_kernel, leader_kernel
+from .ranks import lower_ranked
 from .time_phase import time_phase_kernel, wrap_half_kernel
 
 if TYPE_CHECKING:
@@ -141,7 +142,7 @@ def command(i, p, rank, by_rank, heading, target, params, table):
                              p.shape[0], k, params.phase_gain, params.max_offset,
                              params.time_spacing, table)  # fmt: skip
     cx, cy = leader_kernel(px, py, gx, gy, r, params.eps_g, 1.0, hx, hy)  # unit v_c
-    sigma, ax, ay = avoidance_kernel(px, py, p, by_rank[: k - 1], params.l_a, params.eps_a)
+    sigma, ax, ay = avoidance_kernel(px, py, p, lower_ranked(i, by_rank), params.l_a, params.eps_a)
     if sigma < 0.0:  # SPEC R14: on top of another agent, no direction away
         return speed * hx, speed * hy, 0.0, hx, hy
     vz, horizontal = 0.0, speed

@@ -24,7 +24,7 @@ TABLE_STEPS = 3600  # intervals of the table over the circle (SPEC R28: at least
 def fill_table(wx, wy, speed, radius, table):
     """tau at the angles -pi + 2 pi j / (len(table) - 1), j = 0 .. len(table) - 1, into
     table, for the wind (wx, wy) (m/s, |w| < speed) and airspeed speed (m/s) on a circle
-    of radius (m)."""
+    of radius (m); returns the period T (s) of a revolution."""
     m = table.shape[0] - 1
     h = 2.0 * math.pi / m
     before = 0.0
@@ -41,6 +41,7 @@ def fill_table(wx, wy, speed, radius, table):
     period = table[m]
     for j in range(m + 1):
         table[j] /= period
+    return period
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -52,6 +53,25 @@ def time_phase_kernel(theta, table):
     x = (x - math.floor(x)) * m
     j = min(int(x), m - 1)
     return table[j] + (x - j) * (table[j + 1] - table[j])
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def phase_angle_kernel(tau, table):
+    """The angle theta (rad, in [-pi, pi)) of time phase tau (any value: wrapped into
+    [0, 1)) on the table of fill_table: time_phase_kernel's inverse, between the
+    table's angles linear."""
+    m = table.shape[0] - 1
+    tau -= math.floor(tau)
+    lo, hi = 0, m
+    while hi - lo > 1:  # table[lo] <= tau < table[hi]
+        mid = (lo + hi) // 2
+        if table[mid] <= tau:
+            lo = mid
+        else:
+            hi = mid
+    width = table[hi] - table[lo]
+    x = lo + ((tau - table[lo]) / width if width > 0.0 else 0.0)
+    return -math.pi + 2.0 * math.pi * x / m
 
 
 @njit(cache=True, no_cfunc_wrapper=True)

@@ -21,6 +21,8 @@ RESOLUTION = 2  # a: the growth in cells
 REPLAN = 3  # a: the reason (REASONS), b: the memo slot of the plan
 NO_PATH = 4  # a: 1 when a previous plan is kept, 0 when the agent flies at the target
 AVOID = 5  # a: 1 as a separating turn starts, 0 as it ends; x: the predicted least distance
+RANK_CONFLICT = 6  # a: the rank held, b: the agent heard holding it too (SPEC R29)
+RANK_CHANGE = 7  # a: the rank taken, b: the rank held before (SPEC R29)
 REASONS = ("initial", "map-change", "conflict")
 
 
@@ -73,6 +75,17 @@ def avoided(t: float, i: int, started: bool, gap: float) -> Event:
                                  "predicted_distance": predicted})  # fmt: skip
 
 
+def rank_conflict(t: float, i: int, rank: int, other: int) -> Event:
+    """SPEC R29: agent i heard agent `other`, which entered B(p_g, D) before it, holding
+    its rank `rank`."""
+    return Event(t, i, "rank_conflict", {"rank": rank, "other": other})
+
+
+def rank_change(t: float, i: int, rank: int, before: int) -> Event:
+    """SPEC R29: agent i gave up rank `before` for `rank`, the lowest it believes free."""
+    return Event(t, i, "rank_change", {"rank": rank, "previous_rank": before})
+
+
 def drain(log: Log, dt: float, window: float, kept: list) -> list[Event]:
     """The Events of the rows logged in log (emptied); step k's time is k dt (s, as
     t_k of the run), window the deadlock window (s), kept[s] the Plan of memo slot s."""
@@ -93,6 +106,10 @@ def drain(log: Log, dt: float, window: float, kept: list) -> list[Event]:
             out.append(replanned(t, i, REASONS[a], kept[b].targets.tolist()))
         elif kind == AVOID:
             out.append(avoided(t, i, bool(a), x))
+        elif kind == RANK_CONFLICT:
+            out.append(rank_conflict(t, i, a, b))
+        elif kind == RANK_CHANGE:
+            out.append(rank_change(t, i, a, b))
         else:
             out.append(no_path(t, i, bool(a)))
     log.cursor[N_LOG] = 0

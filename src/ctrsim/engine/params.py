@@ -41,6 +41,7 @@ class CoreParams(NamedTuple):
     model: int  # index into registry.VEHICLES (vehicle.model)
     target_motion: int  # index into registry.TARGETS (SPEC R26)
     link: int  # index into registry.LINKS (SPEC R29)
+    hears: bool  # agents know each other by messages (R29): beliefs and claimed ranks
     wp_reach: float  # a waypoint counts reached within this: eps_w, max(eps_w, R_min) (R18b)
     cross: bool  # also when the agent crosses the line through it (R18b)
     calm: bool  # no wind and no gusts: the point model's velocity is its command
@@ -88,7 +89,7 @@ def params_of(s: Scenario) -> Params:
         deadlock=DEADLOCK_MODES.index(sim.deadlock), window=int(window),
         threshold=float(threshold), law=index("law", f.law),
         model=index("vehicle", s.vehicle.model), target_motion=index("target", s.target_slot.NAME),
-        link=index("link", s.link_slot.NAME),
+        link=index("link", s.link_slot.NAME), hears=s.has("hears"),
         wp_reach=float(s.waypoint_reach), cross=s.has("passes_waypoints"), calm=s.calm,
         wind_x=float(s.wind.velocity[0]), wind_y=float(s.wind.velocity[1]),
         omega_max=float(s.max_turn_rate), band=band is not None,

@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from ..planning import HybridPlanner, Plan, PlanMemo, planner_for
+from ..results.comms import link_figures
 from ..results.result import Event, Result
 from ..results.trajectory import COLUMNS
 from ..scenario import Scenario
@@ -207,8 +208,10 @@ class Run:
                       if c.present(s) else None for c in COLUMNS}  # fmt: skip
             fields["t"] = np.arange(last + 1) * s.sim.dt  # s, t_k = k dt
         events = self.events if paused is None else list(self.events)
+        link = link_figures(self.state.link.counts) if s.has("hears") else None
         return Result(scenario=s, rank=self.state.team.rank.copy(), events=events,
-                      wall_time=wall_time, timings=dict(self.timings), **fields)  # fmt: skip
+                      wall_time=wall_time, timings=dict(self.timings), link=link,
+                      **fields)  # fmt: skip
 
     def stopped_at(self, last: int) -> None:
         """Step last is where the run stopped: its row marked as _mark_last does (the

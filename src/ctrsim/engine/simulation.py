@@ -304,12 +304,15 @@ class Simulation:
             else np.zeros((0, 2))
             for i in range(self.scenario.n_agents)
         )  # fmt: skip
-        views = st.team.views.copy() if self.scenario.noisy and self._laws is not None else None
+        s, paused = self.scenario, self._laws is not None
+        views = st.team.views.copy() if (s.noisy or s.has("hears")) and paused else None
+        believed = st.link.rank_views.copy() if s.has("hears") and paused else None
         where = target_states(self.scenario, np.array([k]))[0]
         return SimState(step=k, t=self.t, positions=positions.copy(),
                         headings=st.craft.psi.copy(), phases=st.team.phase.copy(),
                         ranks=st.team.rank.copy(), plans=ahead, views=views,
-                        target=where[:2].copy(), target_velocity=where[2:].copy())  # fmt: skip
+                        target=where[:2].copy(), target_velocity=where[2:].copy(),
+                        rank_views=believed)  # fmt: skip
 
     def agent_map(self, agent: int) -> np.ndarray:
         """Agent's own map now (R1-R3, memory as configured): a copy, shape (nx, ny),

@@ -21,9 +21,12 @@ class SimState:
     a given heading; phases, shape (n,): 1 or 2; ranks, shape (n,): 0 until the agent
     enters B(p_g, D); plans: per agent the waypoints still ahead of it, shape (w, 2), m,
     w = 0 in phase 2 or before its first plan; views, shape (n, n, dim), m: under
-    imperfect sensing (R22), once the next step is paused after its laws, views[i, j] is
-    where agent i believes agent j is, else None; target and target_velocity, shape
-    (2,): p_g at t (m) and its velocity (m/s), SPEC R26.
+    imperfect sensing (R22) or with a [comms] table (R29), once the next step is paused
+    after its laws, views[i, j] is where agent i believes agent j is (nan: it has heard
+    nothing of it), else None; target and target_velocity, shape (2,): p_g at t (m) and
+    its velocity (m/s), SPEC R26; rank_views, shape (n, n): with a [comms] table, once
+    paused, the rank agent i believes agent j holds (0: none; its own as its law flies
+    it: 1 for a follower that believes in no leader), else None.
     """
 
     step: int
@@ -36,6 +39,7 @@ class SimState:
     views: np.ndarray | None = None
     target: np.ndarray | None = None
     target_velocity: np.ndarray | None = None
+    rank_views: np.ndarray | None = None
 
 
 def is_number(value: Any) -> bool:

@@ -1,5 +1,6 @@
-"""The step's stages around the slots: first (SPEC R15 (0)) the target moves (SPEC R26)
-and each agent hears the others (R29), by the run's target motion and link (modules of
+"""The step's stages around the slots: first (SPEC R15 (0)) the target moves (SPEC R26),
+after the phase switches each agent hears the others (R29), by the run's target motion
+and link (modules of
 ctrsim.registry.TARGETS and LINKS), through dispatches generated from the registry;
 before the plant (R15 (4)), the frame each agent flies in (R26) and its airspeed (R27)."""
 
@@ -21,9 +22,10 @@ move_target = dispatch(
     "target motion",
 )
 
-# hear(params.link, k, p, params, views): what each agent knows of the others at step k,
-# from the positions p (n, dim, m), into views (n, n, dim, m) where the link is not perfect
-hear = dispatch([m.hear for m in LINKS], ("k", "p", "params", "views"), "link")
+# hear(params.link, k, p, params, team, link): what each agent knows of the others at step
+# k, from the true positions p (n, dim, m), into team.views (n, n, dim, m), its ranks and
+# the state.Link record link, where the link is not perfect
+hear = dispatch([m.hear for m in LINKS], ("k", "p", "params", "team", "link"), "link")
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
@@ -60,11 +62,11 @@ def airspeeds(params, command, frame_wind, airspeed_row):
 def refresh_table(params, target_velocity, table_wind, table):
     """With time spacing (SPEC R28), the time-phase table (ctrsim.control.time_phase) of
     the circle as flown (the effective wind w_eff = w - v_T, its mean, or none with an
-    airspeed band) into table, made anew when that wind is not table_wind's (2,), m/s
-    (the first step, and each new stretch of a path)."""
+    airspeed band) into table, made anew when that wind is not table_wind's (3,: m/s,
+    then the period T of a revolution, s): the first step, each new stretch of a path."""
     wx, wy = table_wind_kernel(params.band, params.wind_x, params.wind_y, target_velocity[0],
                                target_velocity[1])  # fmt: skip
     if wx != table_wind[0] or wy != table_wind[1]:
-        fill_table(wx, wy, params.speed, params.radius, table)
+        table_wind[2] = fill_table(wx, wy, params.speed, params.radius, table)
         table_wind[0] = wx
         table_wind[1] = wy

@@ -8,7 +8,8 @@ per step, cells (i, j) rows, grids indexed [agent, i, j].
 Records: Params (the scalars), Maps (every agent's map Psi_i, stacked), Agents (each
 agent's planning state), Plans (each agent's waypoints), Team (phases, ranks, the laws'
 memory and outputs), Detector (SPEC R8), Memo (plans kept for reuse), Log (events as
-integer rows), Trajectory (what the run records). RunState holds one of each.
+integer rows), Trajectory (what the run records), Craft (the vehicles' own state), Link
+(what each agent has heard, SPEC R29). RunState holds one of each.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 from ..control.phases import PHASE_TRANSIT
 from ..control.time_phase import new_table
 from ..geometry import cell_of
+from ..links.comms import MESSAGE, hears, slots
 from ..results.trajectory import COLUMNS, ring_rows
 from ..scenario import Scenario
 from ..scenario.world import obstacle_grid
@@ -109,7 +111,8 @@ class Team(NamedTuple):
     frame_wind: np.ndarray  # (n, 2) float64, m/s: the wind each agent's heading corrects
     # for (R17): w in phase 1, w_eff = w - v_T in the target's frame in phase 2 (R26)
     phase_table: np.ndarray  # (TABLE_STEPS + 1,) float64: time phases in w_eff (R28)
-    table_wind: np.ndarray  # (2,) float64, m/s: the w_eff of phase_table (nan: none yet)
+    table_wind: np.ndarray  # (3,) float64: the w_eff of phase_table, m/s (nan: none yet),
+    # and the period T of a revolution in it, s
     feed: np.ndarray  # (n,) float64, rad/s: the laws' feed-forward turn rate (SPEC R25)
     avoid: np.ndarray  # (n,) float64, rad/s: the turn rate flown in place of the heading
     # controller's (a caller's, or R25b's separating turn; nan: none)
@@ -164,6 +167,40 @@ class Craft(NamedTuple):
     forced: np.ndarray  # (n,) float64, rad/s: a caller's turn-rate command (nan: none)
 
 
+class Link(NamedTuple):
+    """What each agent has heard of the others (SPEC R29, ctrsim.links.radio); rows i of
+    an (n, n, ...) array are agent i's, columns j about agent j. With a perfect link,
+    arrays of one row that the step leaves alone."""
+
+    inbox: np.ndarray  # (n, n, slots, MESSAGE) float64: messages in flight to i from j
+    belief: np.ndarray  # (n, n, MESSAGE) float64: the newest message i has of j
+    chain: np.ndarray  # (n, n) int8: the pair's loss chain: -1 no message yet, 0 the last
+    # delivered, 1 the last lost
+    counts: np.ndarray  # (5,) float64: copies sent to agents in range, delivered, the sum
+    # of the ages of beliefs used (s), their number, the largest (s)
+    rank_views: np.ndarray  # (n, n) int64: the ranks as agent i believes them (0: none)
+    order: np.ndarray  # (n, n) int64: agent i's agents by rank (as Team.by_rank)
+    entered: np.ndarray  # (n,) int64: the step each agent entered B(p_g, D) (-1: not yet)
+    news: np.ndarray  # (n, 4) int64: this step's rank claimed (0: none), the agent heard
+    # holding the same rank (-1: none), the rank held and the rank taken
+    last_p: np.ndarray  # (n, dim) float64, m: the positions of the step before (ground
+    # velocities)
+    age: np.ndarray  # (n,) float64, s: the age of the leader belief a law uses (nan: none)
+
+
+def new_link(s: Scenario) -> Link:
+    """Nothing heard yet (SPEC R29): no message in flight or held, no loss drawn."""
+    n, m = (s.n_agents, s.n_agents) if hears(s) else (1, s.n_agents)
+    return Link(
+        inbox=np.full((m if n > 1 else 1, n, slots(s) if n > 1 else 1, MESSAGE), -1.0),
+        belief=np.full((n, n, MESSAGE), -1.0), chain=np.full((n, n), -1, np.int8),
+        counts=np.zeros(5), rank_views=np.zeros((n, m), np.int64),
+        order=np.zeros((n, m), np.int64), entered=np.full(m, -1, np.int64),
+        news=np.zeros((m, 4), np.int64), last_p=np.array(s.start_positions, np.float64),
+        age=np.full(m, np.nan),
+    )  # fmt: skip
+
+
 class RunState(NamedTuple):
     """Everything the compiled step reads and writes."""
 
@@ -177,6 +214,7 @@ class RunState(NamedTuple):
     log: Log
     trajectory: Trajectory
     craft: Craft
+    link: Link
 
 
 def flat(state: RunState) -> tuple:
@@ -263,11 +301,12 @@ def new_team(s: Scenario) -> Team:
         target=target, command=np.zeros((n, s.dim)), cells=np.zeros((n, 2), np.int64),
         distance=np.zeros(n), detected=np.zeros((most_sources(n), 2), np.int64),
         last_cell=np.array(s.world.shape, np.int64) - 1, steer=np.zeros((n, 2)),
-        steered=np.zeros(n, np.bool_), views=np.zeros((n if s.noisy else 1, n, s.dim)),
+        steered=np.zeros(n, np.bool_),
+        views=np.zeros((n if s.noisy or hears(s) else 1, n, s.dim)),
         seen_cells=np.zeros((n, 2), np.int64), missed=np.zeros(n, np.bool_),
         track=s.target_slot.track(s), target_velocity=np.zeros(2),
         phase_table=new_table() if s.spacing == "time" else np.zeros(2),
-        table_wind=np.full(2, np.nan),
+        table_wind=np.full(3, np.nan),
         goal=np.array(cell_of(target, np.asarray(s.world.origin), s.world.resolution,
                                  s.world.shape), np.int64), frame_wind=np.zeros((n, 2)),
         feed=np.zeros(n), avoid=np.full(n, np.nan), avoiding=np.zeros(n, np.bool_),
@@ -309,4 +348,5 @@ def build(s: Scenario, memo: Memo) -> RunState:
         log=Log(np.zeros((log_rows, 5), np.int64), np.zeros(log_rows), np.zeros(4, np.int64)),
         trajectory=Trajectory(**columns),
         craft=new_craft(s, GUST_ROWS),
+        link=new_link(s),
     )

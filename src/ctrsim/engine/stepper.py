@@ -1,14 +1,15 @@
 """The compiled step (SPEC R15): the one implementation of the step rules, in numba.
 
-run_steps runs steps k .. k_end - 1 of a run on its state.RunState, as named stages:
-(1) each agent's cell and distance, phase switches and ranks (R9), the R8 deadlock
-check; (2) the controller: each phase-1 agent senses (R1-R3) and, when R6 says a plan is
-due, takes a plan the memo holds (an equal map, the same cell); (3) the laws (R19: the
-run's law) write each agent's desired velocity; (4) the plant, the run's vehicle model,
-moves the agents. A due plan the memo does not hold returns EXIT_REPLAN with the agent
-in the log's cursor: the caller plans in Python (ctrsim.engine.run) and resumes the same step
-from the next agent. Events go to the integer log (ctrsim.engine.events) that the caller turns
-into Event objects at every return; EXIT_ROOM asks it to empty the log.
+run_steps runs steps k .. k_end - 1 of a run on its state.RunState, as named stages: (1)
+each agent's cell and distance, phase switches and ranks (R9), the link (R29: what each
+agent has heard, the ranks claimed), the R8 deadlock check; (2) the controller: each
+phase-1 agent senses (R1-R3) and, when R6 says a plan is due, takes a plan the memo
+holds (an equal map, the same cell); (3) the laws (R19: the run's law) write each
+agent's desired velocity; (4) the plant, the run's vehicle model, moves the agents. A
+due plan the memo does not hold returns EXIT_REPLAN with the agent in the log's cursor:
+the caller plans in Python (ctrsim.engine.run) and resumes the same step from the next
+agent. Events go to the integer log (ctrsim.engine.events) that the caller turns into
+Event objects at every return; EXIT_ROOM asks it to empty the log.
 
 run_steps reads the records' fields by name once per call and hands the stages the
 arrays they work on. (numba copies a record whole wherever it is passed: a record in a
@@ -24,16 +25,16 @@ import math
 from numba import njit
 
 from ..control.laws import team_commands
-from ..control.phases import PHASE_FORMATION, PHASE_TRANSIT
 from ..control.transit import arc_projection, first_leg
 from ..geometry import clipped_cell_kernel
 from ..planning import memo_reuse, plan_clear
 from ..planning.hybrid import arcs_clear
 from .deadlock import MAX_GROWTH, detect
-from .events import DEADLOCK, NO_PATH, PHASE_SWITCH, REPLAN, RESOLUTION, log_event
+from .events import DEADLOCK, NO_PATH, REPLAN, RESOLUTION, log_event
 from .gridmap import sense_agent, sync_plan
 from .perception import perceive, sensed_cells
 from .plant import move
+from .ranks import log_news, switch_phases
 from .separation import separate
 from .stages import airspeeds, frame_winds, hear, move_target, refresh_table
 from .state import (
@@ -49,6 +50,7 @@ from .state import (
     Agents,
     Craft,
     Detector,
+    Link,
     Log,
     Maps,
     Memo,
@@ -98,43 +100,6 @@ def detected_cells(p, i, r_d2, growth, cells, last_cell, out, missed):
                     out[m, 1] = b
                     m += 1
     return m
-
-
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _order_by_rank(rank, by_rank):
-    """by_rank: the agents by rank, then those without one by index (a stable argsort of
-    rank with no rank last)."""
-    n = rank.shape[0]
-    at = 0
-    for r in range(1, n + 1):
-        for i in range(n):
-            if rank[i] == r:
-                by_rank[at] = i
-                at += 1
-    for i in range(n):
-        if rank[i] == 0:
-            by_rank[at] = i
-            at += 1
-
-
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _switch_phases(k, distance, radius, phase, in_transit, rank, by_rank, rows, xs, cursor):
-    """SPEC R9: phase-1 agents within D of p_g switch to phase 2 and take the next rank;
-    ties in one step go to the lower index."""
-    ranked = 0
-    for i in range(rank.shape[0]):  # not rank.max(): numba's takes a second to compile
-        ranked = max(ranked, rank[i])
-    switched = False
-    for i in range(rank.shape[0]):
-        if phase[i] == PHASE_TRANSIT and distance[i] <= radius:
-            phase[i] = PHASE_FORMATION
-            in_transit[i] = False
-            ranked += 1
-            rank[i] = ranked
-            switched = True
-            log_event(rows, xs, cursor, k, i, PHASE_SWITCH, ranked, 0, 0.0)
-    if switched:
-        _order_by_rank(rank, by_rank)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
@@ -290,15 +255,15 @@ def run_steps(flat_state, k, first, k_end):
     top); return EXIT_DONE, EXIT_REPLAN, EXIT_ROOM or EXIT_PAUSED (a step paused after
     its laws, Simulation.law_commands) with the loop's place in state.log.cursor.
 
-    Each step runs the named stages of SPEC R15: (0) the target moves (R26) and each
-    agent hears the others (R29), by the run's target motion and link; (1) cells and
-    distances, perception (R22), phases and ranks (R9), deadlocks (R8); (2) each phase-1
+    Each step runs the named stages of SPEC R15: (0) the target moves (R26); (1) cells
+    and distances, perception (R22), phases and ranks (R9), what each agent has heard
+    and the ranks it claims (R29, by the run's link), deadlocks (R8); (2) each phase-1
     agent senses and plans when due (R1-R7); (3) the laws, each agent's command; (4)
     the vehicle model moves the agents (R16-R18)."""
     f = flat_state  # the records again, in RunState's order (see state.flat)
     params, maps, agents, plans = Params(*f[0]), Maps(*f[1]), Agents(*f[2]), Plans(*f[3])
     team, detector, memo, log = Team(*f[4]), Detector(*f[5]), Memo(*f[6]), Log(*f[7])
-    trajectory, craft = Trajectory(*f[8]), Craft(*f[9])
+    trajectory, craft, link = Trajectory(*f[8]), Craft(*f[9]), Link(*f[10])
     positions, phase_log = trajectory.positions, trajectory.phase
     heading_log, turn_log, estimate = trajectory.heading, trajectory.turn_rate, trajectory.estimate
     psi = craft.psi
@@ -341,9 +306,11 @@ def run_steps(flat_state, k, first, k_end):
             if params.noisy:  # each agent's view of the team (SPEC R22)
                 perceive(k, p, params, team.views, estimate[k % estimate.shape[0]], cells,
                          maps.x0, maps.y0, maps.res, last_cell)  # fmt: skip
-            hear(params.link, k, p, params, team.views)  # what each agent has heard (R29)
-            _switch_phases(k, distance, params.switch_radius, phase, in_transit, rank, by_rank,
-                           rows, xs, cursor)  # fmt: skip
+            switch_phases(k, distance, params.switch_radius, phase, in_transit, rank, by_rank,
+                          params.hears, link.entered, rows, xs, cursor)  # fmt: skip
+            hear(params.link, k, p, params, team, link)  # what each agent has heard (R29)
+            if params.hears:
+                log_news(k, link.news, rows, xs, cursor)
             for i in range(n):  # not phase_log[k] = phase: seconds of compiling
                 phase_log[k % held, i] = phase[i]
             if k == params.steps:  # the last step: the heading it ends with
@@ -390,7 +357,7 @@ def run_steps(flat_state, k, first, k_end):
                          kept_wp, kept_xy, kept_n_escape, kept_escape, rows, xs, cursor,
                          agents.plan_goal, team.goal)  # fmt: skip
         first = 0
-        team_commands(p, params, team, plans)  # (3) the laws: each agent's command
+        team_commands(p, params, team, plans, link)  # (3) the laws: each agent's command
         if cursor[PAUSE] == PAUSE_ASKED:  # the laws' commands, before they are flown
             cursor[PAUSE] = PAUSED
             return EXIT_PAUSED

@@ -91,7 +91,7 @@ def compile_laws() -> None:
     """Compile (or load) the law stage (the step's stage (3)), called as the step calls
     it, with the probe state's records."""
     _, st = probe()
-    team_commands(st.trajectory.positions[0], st.params, st.team, st.plans)
+    team_commands(st.trajectory.positions[0], st.params, st.team, st.plans, st.link)
 
 
 def compile_bookkeeping() -> None:

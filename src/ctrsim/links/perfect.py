@@ -2,22 +2,16 @@
 knows every other's state at once, at any range, so the laws read the positions of the
 step (or, under imperfect sensing, each agent's view of them, R22) and nothing is heard.
 
-A slot of ctrsim.registry.LINKS. A lossy, delayed link (R29) is another module of this
-form: its kernel writes each agent's belief of the others at step k, which the laws then
-read in place of the true positions.
+A slot of ctrsim.registry.LINKS; ctrsim.links.radio is the lossy, delayed link of R29.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 from numba import njit
 
 from ..values import no_kernel_values, no_problems
-
-if TYPE_CHECKING:
-    pass
 
 NAME = "perfect"
 CAPABILITIES: frozenset[str] = frozenset()
@@ -34,8 +28,8 @@ kernel_values = no_kernel_values  # no scalars of its own
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def hear(k, p, params, views):
+def hear(k, p, params, team, link):
     """What each agent knows of the others at step k, from the positions p (n, dim, m):
-    with a perfect link all of it, at once; views (n, n, dim) are left as the step's
-    perception wrote them."""
+    with a perfect link all of it, at once; team.views (n, n, dim) are left as the step's
+    perception wrote them, and the ranks as R9 gave them."""
     return

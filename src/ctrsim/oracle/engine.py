@@ -304,6 +304,10 @@ def simulate_reference(
         raise ValueError(f"the reference engine plans by the grid only (SPEC R4-R5): run "
                          f'planning.method = "{scenario.planning.method}" on the compiled '
                          "engine; tests hold the hybrid A* to its own checks")  # fmt: skip
+    if scenario.has("hears"):
+        raise ValueError("the reference engine has the paper's perfect link only (SPEC "
+                         "R29): run a scenario with a [comms] table on the compiled engine; "
+                         "tests hold the radio to its own checks")  # fmt: skip
     began = time.perf_counter()
     run = _ReferenceRun(scenario)
     for k in range(scenario.steps + 1):

@@ -28,8 +28,8 @@ METRICS = (
            "where it is then (SPEC R26), every follower within ``formation_tol`` of a slot "
            "of its own (the slot order at every step of the hold, R21b) and every side "
            "between angular neighbours within ``formation_tol * l`` of ``l`` (with time "
-           "spacing the slot test takes the sides' place, R28), and the slot order is "
-           "right at the end"),
+           "spacing the slot test takes the sides' place, R28), the slot order is right "
+           "at the end and no two agents end with one rank (SPEC R29)"),
     Metric("time_to_formation", "s", "that ``t_f`` in seconds, or null", streamed=True),
     Metric("formation_time_1pct", "s", "the first time from which every side error stays "
            "below 1 % of ``l`` (time spacing: every slot error below 1 % of a slot, SPEC "
@@ -79,6 +79,16 @@ METRICS = (
            streamed=True),
     Metric("airspeed_saturation_fraction", "", "share of agent-steps flown at an end of "
            "the airspeed band (within 1e-6; 0 without a band, SPEC R27)", streamed=True),
+    Metric("delivery_ratio", "", "messages delivered over those sent to agents within "
+           "``comms.range`` (SPEC R29); null without a ``[comms]`` table or when none was "
+           "sent"),
+    Metric("message_age_mean", "s", "mean age of the leader belief a follower's law used "
+           "while the leader was beyond ``r_d`` (within it the leader is sensed, SPEC R29); "
+           "null without a ``[comms]`` table or when none was used"),
+    Metric("message_age_max", "s", "the largest such age, likewise"),
+    Metric("rank_conflicts", "", "``rank_conflict`` events: an agent heard one that "
+           "entered ``B(p_g, D)`` first holding its rank (SPEC R29); null without a "
+           "``[comms]`` table"),
     Metric("ranks", "", "per agent, 0 = never entered ``B(p_g, D)``"),
     Metric("sim_time", "s", "simulated seconds"),
     Metric("steps", "", "Euler steps", streamed=True),

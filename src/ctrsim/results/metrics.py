@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..scenario.world import cell_indices, obstacle_grid
+from .comms import comms_figures
 from .formed import (
     formation_ok,
     held_rows,
@@ -330,8 +331,9 @@ def compute_metrics(result: Result) -> dict[str, Any]:
     last = target_states(s, np.array([round(result.t[-1] / s.sim.dt)]))[0]
     target = last[:2]
     order_ok = slot_order_ok(s, pos[-1], result.rank, target, last[2:])
+    unique = len(set(result.rank.tolist())) == s.n_agents  # SPEC R29: no rank held twice
     out = {
-        "formation_reached": figures["time_to_formation"] is not None and order_ok,
+        "formation_reached": figures["time_to_formation"] is not None and order_ok and unique,
         "time_to_formation": figures["time_to_formation"],
         "formation_time_1pct": figures["formation_time_1pct"],
         "formation_held_fraction": figures["formation_held_fraction"],
@@ -354,6 +356,7 @@ def compute_metrics(result: Result) -> dict[str, Any]:
         "airspeed_min": figures["airspeed_min"],
         "airspeed_max": figures["airspeed_max"],
         "airspeed_saturation_fraction": figures["airspeed_saturation_fraction"],
+        **comms_figures(result),
         "ranks": [int(r) for r in result.rank],
         "sim_time": float(result.t[-1]),
         "steps": figures["steps"],

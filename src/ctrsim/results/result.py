@@ -84,6 +84,10 @@ class Result:
     estimate : numpy.ndarray or None, shape (T, n, dim)
         Each agent's estimate of its own position (m), with ``own_position_noise > 0``
         (SPEC R22).
+    link : dict or None
+        With a ``[comms]`` table (SPEC R29), the radio's ``delivery_ratio``,
+        ``message_age_mean`` and ``message_age_max`` (s) over the run; None with the
+        paper's perfect link.
 
     Examples
     --------
@@ -110,6 +114,7 @@ class Result:
     turn_rate: np.ndarray | None = None  # (T - 1, n) rad/s: fixed-wing only
     airspeed: np.ndarray | None = None  # (T - 1, n) m/s: with an airspeed band (R27)
     estimate: np.ndarray | None = None  # (T, n, dim) m: own estimates (own_position_noise)
+    link: dict[str, float | None] | None = None  # the radio's figures (results.comms, R29)
 
     @property
     def completed(self) -> bool:

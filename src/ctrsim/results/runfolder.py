@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import RunFolderError, ScenarioError
 from ..scenario import Scenario, loads_scenario
 from ..values import is_finite_number
+from .comms import LINK_FIGURES
 from .metric_table import STREAMED
 from .trajectory import COLUMNS, REQUIRED
 
@@ -94,8 +95,9 @@ def _events(folder: Path) -> list[dict[str, Any]]:
 
 
 def _metrics(folder: Path, s: Scenario) -> dict[str, Any]:
-    """wall_time (s), and with sim.record_every > 1 the figures over every step that the
-    recorded steps cannot give again (metric_table.STREAMED), from metrics.json."""
+    """wall_time (s), the radio's figures (link, SPEC R29) and with sim.record_every > 1
+    the figures over every step that the recorded steps cannot give again
+    (metric_table.STREAMED), from metrics.json."""
     path = folder / "metrics.json"
     try:
         metrics = json.loads(path.read_text(encoding="utf-8"))
@@ -104,8 +106,15 @@ def _metrics(folder: Path, s: Scenario) -> dict[str, Any]:
     wall = metrics.get("wall_time") if isinstance(metrics, dict) else None
     if not is_finite_number(wall):
         raise RunFolderError(f"{path}: needs an object with a finite number 'wall_time'")
+    out: dict[str, Any] = {"wall_time": float(wall)}
+    if s.has("hears"):  # the radio's figures (SPEC R29), which no recorded step gives again
+        link = {k: metrics.get(k) for k in LINK_FIGURES}
+        if not all(v is None or is_finite_number(v) for v in link.values()):
+            raise RunFolderError(f"{path}: a run with a [comms] table needs "
+                                 f"{', '.join(LINK_FIGURES)}: numbers or null")  # fmt: skip
+        out["link"] = link
     if s.sim.record_every == 1:
-        return {"wall_time": float(wall)}
+        return out
     streamed = {k: metrics.get(k) for k in STREAMED}
     lengths = streamed["path_length"]
     ok = (all(is_finite_number(streamed[k]) for k in ("min_interagent_distance", "steps"))
@@ -121,7 +130,7 @@ def _metrics(folder: Path, s: Scenario) -> dict[str, Any]:
             f"{path}: a run recorded every {s.sim.record_every} steps needs "
             f"{', '.join(STREAMED)} (its figures over every step), as ctrsim writes them"
         )
-    return {"wall_time": float(wall), "streamed": streamed}
+    return out | {"streamed": streamed}
 
 
 def read_run_folder(directory: str | Path) -> dict[str, Any]:

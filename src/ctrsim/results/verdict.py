@@ -95,9 +95,19 @@ def _stragglers(result: Result) -> list[str]:
     return lines
 
 
+def _link(m: dict[str, Any]) -> str:
+    """What the radio delivered, how old the leader beliefs used were, the conflicts."""
+    ratio, mean, most = m["delivery_ratio"], m["message_age_mean"], m["message_age_max"]
+    sent = "nothing sent" if ratio is None else f"{100 * ratio:.1f} % of messages delivered"
+    ages = ("no leader belief used beyond r_d" if mean is None
+            else f"leader beliefs {mean:.3g} s old on average, {most:.3g} s at most")  # fmt: skip
+    return f"{sent}; {ages}; {m['rank_conflicts']} rank conflicts"
+
+
 def verdicts(result: Result, metrics: dict[str, Any] | None = None) -> list[tuple[str, str]]:
     """(question, answer) lines on result: formation, safety, agents that never got to
-    B(p_g, D), planning, ranks and time; metrics are result.metrics() unless given."""
+    B(p_g, D), planning, ranks, the link (with a [comms] table) and time; metrics are
+    result.metrics() unless given."""
     m = result.metrics() if metrics is None else metrics
     lines = [("formation", _formation(result, m)), ("safety", _safety(result, m))]
     lines += [("not arrived", text) for text in _stragglers(result)]
@@ -106,6 +116,7 @@ def verdicts(result: Result, metrics: dict[str, Any] | None = None) -> list[tupl
                      f"{m['deadlocks']} deadlocks"),
         ("ranks", ", ".join(f"agent {i}: {r or 'never entered'}"
                             for i, r in enumerate(m["ranks"]))),
+        *([("link", _link(m))] if result.link is not None else []),
         ("time", f"{m['steps']} steps, {m['sim_time']:g} s "
                  f"{'flown' if result.events_of('flight') else 'simulated'}, "
                  f"{m['wall_time']:.2f} s wall"),

@@ -61,6 +61,7 @@ def _check_bounds(s: Scenario) -> list[str]:
         _check_motion(s, p, grid_ok)
         _check_3d(s, p)
         p.extend(s.target_slot.check(s))  # the target's motion (SPEC R26)
+        p.extend(s.link_slot.check(s))  # the agents' link (SPEC R29)
     if "formation.radius" not in bad:
         p.extend(s.law_slot.check(s))  # the law's own keys (ctrsim.registry)
     if not bad & {"agents.speed", "formation.radius"}:

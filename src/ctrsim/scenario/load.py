@@ -225,8 +225,8 @@ def with_overrides(scenario: Scenario, overrides: dict[str, Any]) -> Scenario:
     problems = []
     for dotted, value in overrides.items():
         section, _, key = dotted.partition(".")
-        if not key:
-            data[section] = value
+        if not key:  # a whole table: a copy, which the keys after it may change
+            data[section] = dict(value) if isinstance(value, dict) else value
         elif isinstance(data.get(section), dict):
             data[section][key] = value
         elif section in OPTIONAL_TABLES:  # absent from to_dict() at their defaults

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import ScenarioError
+from ..links.comms import Comms, hears
 from .checks import _check_bounds
 from .planning import Planning
 from .reader import dump_toml
@@ -157,7 +158,7 @@ class Sim:
 
 # the tables a file may leave out (and a sweep vary whole), and the class of each
 OPTIONAL_TABLES: dict[str, type] = {"vehicle": Vehicle, "wind": Wind, "sensing": Sensing,
-                                     "planning": Planning}  # fmt: skip
+                                     "planning": Planning, "comms": Comms}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -174,7 +175,7 @@ class Scenario:
         The required tables.
     obstacles : tuple of Obstacle
         The ``[[obstacles]]`` tables (geographic ones already turned into rectangles).
-    vehicle, wind, sensing, planning : Vehicle, Wind, Sensing, Planning
+    vehicle, wind, sensing, planning, comms : Vehicle, Wind, Sensing, Planning, Comms
         The optional tables, at their defaults when the file leaves them out.
 
     Examples
@@ -204,6 +205,7 @@ class Scenario:
     wind: Wind = Wind()
     sensing: Sensing = Sensing()
     planning: Planning = field(default_factory=Planning)
+    comms: Comms = field(default_factory=Comms)
 
     @property
     def n_agents(self) -> int:
@@ -286,11 +288,11 @@ class Scenario:
 
     @property
     def link_slot(self) -> Any:
-        """The agents' link (ctrsim.registry.LINKS): perfect, the paper's, until SPEC R29
-        gives [comms] its keys."""
+        """The agents' link (ctrsim.registry.LINKS): the radio of SPEC R29 when a [comms]
+        key is given, else the paper's perfect link."""
         from ..registry import module
 
-        return module("link", "perfect")
+        return module("link", "radio" if hears(self) else "perfect")
 
     def has(self, capability: str) -> bool:
         """Whether one of the scenario's slot modules (its law, vehicle model, target
@@ -387,10 +389,8 @@ class Scenario:
         out: dict[str, Any] = {"name": self.name, "description": self.description}
         for section in ("world", "target", "formation", "agents", "sim"):
             out[section] = _table_to_dict(getattr(self, section))
-        for key in OPTIONAL_TABLES:  # left out when empty
-            table = _table_to_dict(getattr(self, key))
-            if table:
-                out[key] = table
+        tables = {key: _table_to_dict(getattr(self, key)) for key in OPTIONAL_TABLES}
+        out |= {key: table for key, table in tables.items() if table}  # left out when empty
         if self.obstacles:
             out["obstacles"] = [_table_to_dict(o) for o in self.obstacles]
         return out

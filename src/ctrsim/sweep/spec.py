@@ -331,6 +331,7 @@ def build_scenario(sweep: Sweep, point: dict[str, Any], rng: np.random.Generator
         raise SweepError(f"grid point {point}: {exc}") from None
     if sweep.perturb.get("starts"):
         s = _jitter_starts(s, float(sweep.perturb["starts"]), rng)
-    if (s.wind.gust > 0 or s.noisy) and "sim.seed" not in point:  # each run its own draws
+    draws = s.wind.gust > 0 or s.noisy or s.has("hears")  # gusts, noise, a radio's losses
+    if draws and "sim.seed" not in point:  # each run its own draws
         s = with_overrides(s, {"sim.seed": int(rng.integers(2**63))})
     return s

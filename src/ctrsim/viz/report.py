@@ -228,7 +228,8 @@ def _series_images(result: Result) -> str:
     return "\n".join(parts)
 
 
-EVENT_KINDS = ("phase_switch", "deadlock", "deadlock_resolution", "no_path", "avoid", "error")
+EVENT_KINDS = ("phase_switch", "deadlock", "deadlock_resolution", "no_path", "avoid",
+               "rank_conflict", "rank_change", "error")  # fmt: skip
 MAX_EVENTS = 1000  # listed in the page; the run folder keeps them all
 
 
@@ -248,6 +249,10 @@ def _event_text(e: Event) -> str:
         gap = d["predicted_distance"]
         seen = "no agent in sight" if gap is None else f"{gap:.3g} m predicted under its law"
         return f"separating turn {'starts' if d['state'] == 'start' else 'ends'}: {seen}"
+    if e.kind == "rank_conflict":  # SPEC R29
+        return f"rank conflict: hears agent {d['other']}, which entered first, at rank {d['rank']}"
+    if e.kind == "rank_change":
+        return f"rank change: {d['previous_rank']} to {d['rank']}, the lowest it believes free"
     return f"error: {d.get('message', '')}"
 
 
