@@ -54,7 +54,7 @@ def _pair(**comms: float):
 
 def _hear(st, k: int, p: np.ndarray) -> None:
     """The link stage of step k at the true positions p (n, 2), as the step calls it."""
-    radio.hear(k, p, st.params, st.team, st.link)
+    radio.hear(k, p, st.params, st.team, st.link, st.trajectory)
 
 
 def _outcomes(loss: float, burst: float, steps: int) -> np.ndarray:
@@ -289,3 +289,55 @@ def test_a_latency_that_would_not_fit_in_memory_is_refused() -> None:
     s = loads_scenario(PAIR, "pair")
     with pytest.raises(ScenarioError, match=r"messages in flight .* at most 1 GiB"):
         with_overrides(s, {"sim.t_max": 1e9, "sim.dt": 0.001, "comms.latency": 1e7})
+
+
+def test_the_beliefs_are_recorded_and_read_back(tmp_path) -> None:
+    """belief, message_age and heard (ctrsim.results.trajectory) of a lossy run: the
+    ages and deliveries agree with the metrics, a run folder gives them back, and a run
+    kept every 10th step keeps their rows of those steps."""
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"),
+                       {"sim.t_max": 300.0, "comms.loss": 0.5, "comms.latency": 1.0})  # fmt: skip
+    r = ctrsim.simulate(s)
+    n = s.n_agents
+    assert r.belief.shape == (len(r.t), n, 2) and r.heard.shape == (len(r.t), n, n)
+    m = r.metrics()
+    assert np.nanmax(r.message_age) == pytest.approx(m["message_age_max"])
+    assert np.nanmean(r.message_age) == pytest.approx(m["message_age_mean"])
+    off = ~np.eye(n, dtype=bool)
+    assert r.heard[:, off].mean() == pytest.approx(m["delivery_ratio"], abs=0.01)
+    leader = int(np.flatnonzero(r.rank == 1)[0])
+    follower = r.phase[:, 0] == PHASE_FORMATION
+    believed = r.belief[follower, 0] if leader != 0 else r.belief[follower, 1]
+    assert np.isfinite(believed).any() and np.isnan(r.belief[:, leader]).sum() > 0
+    back = ctrsim.Result.load(r.save(tmp_path / "run"))
+    for name in ("belief", "message_age", "heard"):
+        assert np.array_equal(getattr(back, name), getattr(r, name), equal_nan=True)
+    sparse = ctrsim.simulate(with_overrides(s, {"sim.record_every": 10}))
+    assert np.array_equal(sparse.belief, r.belief[::10], equal_nan=True)
+    plain = ctrsim.simulate(with_overrides(s, {"comms": {}}))
+    assert plain.belief is None and plain.heard is None
+
+
+def test_figures_show_the_beliefs_and_the_message_ages() -> None:
+    """The message-age series exists with a [comms] table only; the animation's frame
+    draws each follower's belief of the leader where the run recorded it."""
+    from ctrsim.viz.animate import _Frames
+    from ctrsim.viz.series import kinds_of, series_figure
+
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"),
+                       {"sim.t_max": 400.0, "comms.loss": 0.5, "comms.latency": 1.0})  # fmt: skip
+    r = ctrsim.simulate(s)
+    assert "message-age" in kinds_of(r)
+    assert "message-age" not in kinds_of(ctrsim.simulate(with_overrides(s, {"comms": {}})))
+    fig = series_figure(r, "message-age")
+    drawn = np.concatenate([line.get_ydata() for line in fig.axes[0].lines[: s.n_agents]])
+    assert np.nanmin(drawn) >= 1.0 and np.nanmax(drawn) <= np.nanmax(r.message_age)  # sampled
+    frames = _Frames(r, dpi=40)
+    frames.draw(float(r.t[-1]))
+    k = len(r.t) - 1
+    for i, mark in enumerate(frames.beliefs.marks):
+        x, _ = mark.get_data()
+        assert (len(x) == 1) == bool(np.isfinite(r.belief[k, i, 0]))
+        if len(x):
+            assert x[0] == r.belief[k, i, 0]
+    assert len(frames.beliefs.links.get_segments()) == int(r.heard[k].sum())

@@ -229,3 +229,30 @@ def test_screenshot(page, tmp_path) -> None:
     for data, path in ((whole, tmp_path / "report.png"), (canvas, tmp_path / "canvas.png")):
         assert path.stat().st_size > 10_000
         assert data.startswith(b"\x89PNG\r\n\x1a\n")
+
+
+def test_beliefs_layer_of_a_run_with_a_radio(browser, tmp_path) -> None:
+    """With a [comms] table (SPEC R29) the page offers the beliefs layer, which changes
+    the canvas in phase 2 (faded rings where the followers believe the leader is, lines
+    of the messages received); without one the control is hidden."""
+    radio = {"sim.t_max": 400.0, "comms.loss": 0.5, "comms.latency": 1.0}
+    scenario = with_overrides(ctrsim.load_scenario("paper-fig1"), radio)
+    run_dir = ctrsim.simulate(scenario).save(tmp_path / "run")
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    errors: list[str] = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    page.goto(write_report(run_dir).as_uri())
+    page.wait_for_selector("#agents tbody tr")
+    assert page.is_visible("#layer-beliefs")
+    _seek(page, int(page.get_attribute("#slider", "max")) - 1)
+    shown = page.evaluate(CANVAS)
+    page.uncheck("#layer-beliefs")
+    assert page.evaluate(CANVAS) != shown
+    page.check("#layer-beliefs")
+    assert page.evaluate(CANVAS) == shown
+    page.close()
+    assert errors == []
+
+
+def test_no_beliefs_control_without_a_radio(page) -> None:
+    assert not page.is_visible("#layer-beliefs")

@@ -22,10 +22,12 @@ move_target = dispatch(
     "target motion",
 )
 
-# hear(params.link, k, p, params, team, link): what each agent knows of the others at step
-# k, from the true positions p (n, dim, m), into team.views (n, n, dim, m), its ranks and
-# the state.Link record link, where the link is not perfect
-hear = dispatch([m.hear for m in LINKS], ("k", "p", "params", "team", "link"), "link")
+# hear(params.link, k, p, params, team, link, trajectory): what each agent knows of the
+# others at step k, from the true positions p (n, dim, m), into team.views (n, n, dim, m),
+# its ranks, the state.Link record link and the trajectory's link columns, where the link
+# is not perfect
+hear = dispatch([m.hear for m in LINKS], ("k", "p", "params", "team", "link", "trajectory"),
+                "link")  # fmt: skip
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")

@@ -308,7 +308,7 @@ def run_steps(flat_state, k, first, k_end):
                          maps.x0, maps.y0, maps.res, last_cell)  # fmt: skip
             switch_phases(k, distance, params.switch_radius, phase, in_transit, rank, by_rank,
                           params.hears, link.entered, rows, xs, cursor)  # fmt: skip
-            hear(params.link, k, p, params, team, link)  # what each agent has heard (R29)
+            hear(params.link, k, p, params, team, link, trajectory)  # what each heard (R29)
             if params.hears:
                 log_news(k, link.news, rows, xs, cursor)
             for i in range(n):  # not phase_log[k] = phase: seconds of compiling

@@ -28,8 +28,8 @@ kernel_values = no_kernel_values  # no scalars of its own
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def hear(k, p, params, team, link):
+def hear(k, p, params, team, link, trajectory):
     """What each agent knows of the others at step k, from the positions p (n, dim, m):
     with a perfect link all of it, at once; team.views (n, n, dim) are left as the step's
-    perception wrote them, and the ranks as R9 gave them."""
+    perception wrote them, the ranks as R9 gave them, and nothing is recorded."""
     return

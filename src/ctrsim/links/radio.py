@@ -108,15 +108,18 @@ def _send(k, p, params, team, link):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _deliver(k, link):
-    """Step 2: the messages due by step k into link.belief, the newest of each sender."""
+def _deliver(k, link, heard):
+    """Step 2: the messages due by step k into link.belief, the newest of each sender;
+    heard (n, n) is 1 where i received one from j."""
     inbox, belief = link.inbox, link.belief
     n = inbox.shape[0]
     for i in range(n):
         for j in range(n):
+            heard[i, j] = 0
             for s in range(inbox.shape[2]):
                 m = inbox[i, j, s]
                 if 0 <= m[ARRIVAL] <= k:
+                    heard[i, j] = 1
                     if m[STAMP] > belief[i, j, STAMP]:
                         belief[i, j, :] = m
                     m[ARRIVAL] = -1.0
@@ -222,10 +225,11 @@ def _propagated(k, m, params, team, out):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _views(k, p, params, team, link):
+def _views(k, p, params, team, link, believed):
     """Step 4: each agent's view of the others' positions (team.views), of their ranks
     (link.rank_views) and its order (link.order); the age of the leader belief each
-    follower's law uses into link.age (s; nan: none) and link.counts."""
+    follower's law uses into link.age (s; nan: none) and link.counts; where each agent
+    believes the leader is into believed (n, 2; nan: itself or none)."""
     n = p.shape[0]
     views, belief, ranks, counts = team.views, link.belief, link.rank_views, link.counts
     for i in range(n):
@@ -247,6 +251,10 @@ def _views(k, p, params, team, link):
                 views[i, j, :] = math.nan
         ranks[i, i] = 1 if team.rank[i] > 1 and not leader else team.rank[i]
         order_by_rank(ranks[i], link.order[i])
+        lead = link.order[i, 0]
+        held = lead != i and ranks[i, lead] == 1
+        believed[i, 0] = views[i, lead, 0] if held else math.nan
+        believed[i, 1] = views[i, lead, 1] if held else math.nan
         link.age[i] = math.nan
         if ranks[i, i] > 1:
             j = link.order[i, 0]
@@ -259,13 +267,16 @@ def _views(k, p, params, team, link):
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def hear(k, p, params, team, link):
+def hear(k, p, params, team, link, trajectory):
     """What each agent has heard at step k (SPEC R29; the module docstring's steps 1-4),
-    from the true positions p (n, dim, m), into team (views, ranks, by_rank) and link."""
+    from the true positions p (n, dim, m), into team (views, ranks, by_rank) and link;
+    the trajectory's row k of belief, message_age and heard (ctrsim.results.trajectory)."""
+    believed = trajectory.belief[k % trajectory.belief.shape[0]]
     _send(k, p, params, team, link)
-    _deliver(k, link)
+    _deliver(k, link, trajectory.heard[k % trajectory.heard.shape[0]])
     _claim(k, team, link)
     _sent_ranks(k, team, link)
-    _views(k, p, params, team, link)
+    _views(k, p, params, team, link, believed)
+    trajectory.message_age[k % trajectory.message_age.shape[0]] = link.age
     order_by_rank(team.rank, team.by_rank)
     link.last_p[:, :] = p

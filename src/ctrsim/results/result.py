@@ -84,6 +84,11 @@ class Result:
     estimate : numpy.ndarray or None, shape (T, n, dim)
         Each agent's estimate of its own position (m), with ``own_position_noise > 0``
         (SPEC R22).
+    belief, message_age, heard : numpy.ndarray or None, shapes (T, n, 2), (T, n), (T, n, n)
+        With a ``[comms]`` table (SPEC R29): where each agent believes the leader is (m;
+        nan where it believes itself the leader or in none), the age of the leader
+        belief a follower's law uses (s; nan where none is used: it leads, or the
+        leader is within ``r_d``), and 1 where agent i received a message from agent j.
     link : dict or None
         With a ``[comms]`` table (SPEC R29), the radio's ``delivery_ratio``,
         ``message_age_mean`` and ``message_age_max`` (s) over the run; None with the
@@ -114,6 +119,9 @@ class Result:
     turn_rate: np.ndarray | None = None  # (T - 1, n) rad/s: fixed-wing only
     airspeed: np.ndarray | None = None  # (T - 1, n) m/s: with an airspeed band (R27)
     estimate: np.ndarray | None = None  # (T, n, dim) m: own estimates (own_position_noise)
+    belief: np.ndarray | None = None  # (T, n, 2) m: each agent's belief of the leader (R29)
+    message_age: np.ndarray | None = None  # (T, n) s: the age of that belief as used (R29)
+    heard: np.ndarray | None = None  # (T, n, n) int8: messages received in each step (R29)
     link: dict[str, float | None] | None = None  # the radio's figures (results.comms, R29)
 
     @property

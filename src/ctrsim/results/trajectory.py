@@ -4,7 +4,7 @@ run folder and the memory estimate).
 
 A run records step k = 0 .. steps at t_k = k dt (SPEC R15): each column below has one
 row per recorded step (turn_rate: one per step flown between two of them, so one fewer),
-each row of the shape its axes name: "n" the agents, "dim" 2 or 3. A column that a run
+each row of the shape its axes name: "n" the agents, "dim" 2 or 3, "xy" 2. A column that a run
 does not record is absent (None in a Result, no member in trajectory.npz). With
 sim.record_every = k > 1 a run keeps every k-th step and the last (kept_count), recorded
 through a ring of RING_STEPS steps.
@@ -39,14 +39,17 @@ class Column:
     doc: str
     when: str | None = None
     between_steps: bool = False  # one row per step flown: one fewer than the steps
+    needs: str | None = None  # a capability of the run's slot modules (ctrsim.registry)
 
     def present(self, s: Scenario) -> bool:
         """Whether a run of s records this column."""
+        if self.needs is not None and not s.has(self.needs):
+            return False
         return self.when is None or bool(getattr(s, self.when))
 
     def row_shape(self, s: Scenario) -> tuple[int, ...]:
         """The shape of one row for scenario s."""
-        sizes = {"n": s.n_agents, "dim": s.dim}
+        sizes = {"n": s.n_agents, "dim": s.dim, "xy": 2}
         return tuple(sizes[a] for a in self.axes)
 
     def shape(self, s: Scenario, recorded: int) -> tuple[int, ...]:
@@ -95,9 +98,37 @@ COLUMNS = (
         "each agent's estimate of its own position at t_k (SPEC R22)",
         when="records_estimate",
     ),
+    Column(
+        "belief",
+        np.float64,
+        ("n", "xy"),
+        "m",
+        "where each agent believes the leader (the agent it believes holds rank 1) is at "
+        "t_k, as its law would use it; nan where it believes itself the leader or in none "
+        "(SPEC R29)",
+        needs="hears",
+    ),
+    Column(
+        "message_age",
+        np.float64,
+        ("n",),
+        "s",
+        "the age at t_k of the leader belief a follower's law uses, the leader beyond r_d; "
+        "nan where none is used (SPEC R29)",
+        needs="hears",
+    ),
+    Column(
+        "heard",
+        np.int8,
+        ("n", "n"),
+        "",
+        "1 where agent i received a message from agent j at step k (SPEC R29)",
+        needs="hears",
+    ),
 )
 BY_NAME = {c.name: c for c in COLUMNS}
-REQUIRED = tuple(c.name for c in COLUMNS if c.when is None and c.name != "heading")
+REQUIRED = tuple(c.name for c in COLUMNS
+                 if c.when is None and c.needs is None and c.name != "heading")  # fmt: skip
 # (folders written before the vehicle models (SPEC R16) have no heading)
 
 

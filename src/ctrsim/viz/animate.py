@@ -16,6 +16,7 @@ import numpy as np
 
 from ..results.plans import arc_points, plan_rows
 from ..terminal import show_progress
+from .beliefs import Beliefs, legend_handles
 from .style import (
     FADED,
     NO_FLY_EDGE,
@@ -109,6 +110,7 @@ class _Frames:
                 "label": ax.text(0, 0, "", fontsize=7, color=colour, fontweight="bold"),
                 "rgb": _rgb(colour),
             })  # fmt: skip
+        self.beliefs = Beliefs(ax, result)  # SPEC R29: where each believes the leader is
         self._legend(ax, s)
         self.plans = _plans(result)
         self.entry = [self._entry_time(i) for i in range(s.n_agents)]
@@ -142,6 +144,7 @@ class _Frames:
             Line2D([], [], ls="--", color="0.3", label="C(p_g, L_g)"),
             Line2D([], [], ls=":", color="0.6", label="B(p_g, D)"),
             Line2D([], [], ls="--", marker=".", color="0.4", label="plan ahead"),
+            *legend_handles(s),
         ]
         ax.legend(handles=handles, loc="upper right", fontsize=6, framealpha=0.85,
                   ncol=2 if s.n_agents > 4 else 1).set_zorder(10)  # fmt: skip
@@ -230,6 +233,7 @@ class _Frames:
                 text += f", z = {p[2]:.0f}"
             art["label"].set_position(self._label_place(p))
             art["label"].set_text(text)
+        self.beliefs.draw(k)
         whose = "" if self.agent is None else f"   agent {self.agent}'s map"
         self.time.set_text(f"{title_name(r.scenario.name)}   t = {r.t[k]:7.1f} s{whose}")
         self.canvas.draw()

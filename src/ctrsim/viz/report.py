@@ -123,6 +123,20 @@ def map_layer(result: Result, take: np.ndarray,
     return layer
 
 
+def _beliefs(result: Result, take: np.ndarray, i: int) -> dict[str, Any]:
+    """Agent i's belief of the leader at the frames take ({"x", "y"}: m, null where it
+    holds none) and the agents it received a message from in each ("heard_from"), with
+    a [comms] table (SPEC R29); nulls without one."""
+    if result.belief is None or result.heard is None:
+        return {"belief": None, "heard_from": None}
+    b = np.round(result.belief[take, i], DECIMALS)
+    xy = [[None if v != v else float(v) for v in b[:, c]] for c in (0, 1)]
+    return {
+        "belief": {"x": xy[0], "y": xy[1]},
+        "heard_from": [np.flatnonzero(row).tolist() for row in result.heard[take, i]],
+    }
+
+
 def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
     """The replay as JSON-ready data: the scene, the decimated frames and each agent's plans."""
     from matplotlib.colors import to_hex
@@ -144,6 +158,7 @@ def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
             "phase": "".join(str(int(p)) for p in result.phase[take, i]),
             "rank": int(entry_rank.get(i, result.rank[i])),
             "plans": _plans(result, i),
+            **_beliefs(result, take, i),
         })  # fmt: skip
     return {
         "name": s.name,

@@ -1,4 +1,5 @@
-"""Time series of a run: formation errors, pairwise distances, the phase and rank timeline."""
+"""Time series of a run: formation errors, pairwise distances, the phase and rank timeline,
+turn rates, altitudes and message ages."""
 
 from __future__ import annotations
 
@@ -16,7 +17,8 @@ if TYPE_CHECKING:
 
     from ..results.result import Result
 
-KINDS = ("errors", "distances", "phases", "turn-rate", "altitude")  # fixed-wing only; 3D only
+# turn-rate: fixed-wing only; altitude: 3D only; message-age: with a [comms] table (R29)
+KINDS = ("errors", "distances", "phases", "turn-rate", "altitude", "message-age")
 PHASE_BINS = 200  # the phases plot counts replans in at most this many time bins
 MAX_POINTS = 4000  # samples drawn per curve; the data itself is never decimated
 
@@ -130,12 +132,28 @@ def _altitudes(ax, result: Result) -> None:
     ax.legend(fontsize=7, ncol=2, loc="upper right")
 
 
+def _ages(ax, result: Result) -> None:
+    """The age of the leader belief each follower's law uses, the leader beyond r_d,
+    against the link's latency (SPEC R29); gaps where none is used."""
+    s = result.scenario
+    take = drawn_rows(len(result.t), MAX_POINTS)
+    for i in range(s.n_agents):
+        ax.plot(result.t[take], result.message_age[take, i], linewidth=0.9,
+                label=f"agent {i}", **agent_style(i))  # fmt: skip
+    latency = s.comms.latency or 0.0
+    ax.axhline(latency, color="black", linestyle="--", linewidth=0.8,
+               label=f"comms.latency = {latency:g} s")  # fmt: skip
+    ax.set_ylabel("age of the leader belief used [s]")
+    ax.legend(fontsize=7, ncol=2, loc="upper right")
+
+
 def kinds_of(result: Result) -> tuple[str, ...]:
     """The kinds of series a run has: "turn-rate" only for a fixed-wing run of a step or
-    more, "altitude" only for a 3D run."""
-    turns = result.turn_rate is not None and len(result.turn_rate) > 0
-    return tuple(k for k in KINDS if (k != "turn-rate" or turns)
-                 and (k != "altitude" or result.scenario.dim == 3))  # fmt: skip
+    more, "altitude" only for a 3D run, "message-age" only with a [comms] table."""
+    has = {"turn-rate": result.turn_rate is not None and len(result.turn_rate) > 0,
+           "altitude": result.scenario.dim == 3,
+           "message-age": result.message_age is not None}  # fmt: skip
+    return tuple(k for k in KINDS if has.get(k, True))
 
 
 def series_figure(result: Result, kind: str) -> Figure:
@@ -144,13 +162,15 @@ def series_figure(result: Result, kind: str) -> Figure:
     Parameters
     ----------
     result : ctrsim.Result
-    kind : {"errors", "distances", "phases", "altitude", "turn-rate"}
+    kind : {"errors", "distances", "phases", "altitude", "turn-rate", "message-age"}
         ``"errors"``: each agent's radius error and the side errors against their
         tolerances (m); ``"distances"``: every pairwise distance against
         ``l_a - eps_a`` and ``l`` (m); ``"phases"``: the phase and rank timeline with
         the replans; ``"altitude"`` (3D runs): the altitudes against ``z_d`` (m);
         ``"turn-rate"`` (fixed-wing runs): the turn rates against ``+-omega_max``
-        (rad/s). A formed run's plots mark ``t_f``.
+        (rad/s); ``"message-age"`` (runs with a ``[comms]`` table, SPEC R29): the age
+        of the leader belief each follower's law uses (s). A formed run's plots mark
+        ``t_f``.
 
     Returns
     -------
@@ -166,7 +186,8 @@ def series_figure(result: Result, kind: str) -> Figure:
     if kind not in KINDS:
         raise ValueError(f"kind = {kind!r} must be one of {', '.join(KINDS)}")
     if kind not in kinds_of(result):
-        has = "turn rates (a fixed-wing run has)" if kind == "turn-rate" else "altitudes (3D)"
+        has = {"turn-rate": "turn rates (a fixed-wing run has)", "altitude": "altitudes (3D)",
+               "message-age": "message ages (a run with a [comms] table has)"}[kind]  # fmt: skip
         raise ValueError(f"kind = {kind!r}: this run has no {has}")
     fig = Figure(figsize=(9.0, 6.0 if kind == "errors" else 4.5), dpi=100)
     if kind == "errors":
@@ -176,7 +197,7 @@ def series_figure(result: Result, kind: str) -> Figure:
     else:
         ax = fig.add_subplot()
         draw = {"distances": _distances, "phases": _phases, "turn-rate": _turns,
-                "altitude": _altitudes}[kind]  # fmt: skip
+                "altitude": _altitudes, "message-age": _ages}[kind]  # fmt: skip
         draw(ax, result)
     t_f = result.metrics()["time_to_formation"] if kind != "phases" else None
     for a in fig.axes if t_f is not None else ():  # when the formation was reached
