@@ -1,11 +1,12 @@
 """Simulation benchmark: bench-fig1 (both replan policies) against the reference engine,
 bench-fig1 with the phase-lock law, with fixed-wings, with imperfect sensing and with a
-moving target and time spacing (SPEC R26, R28) against the paper's point model (targets:
-1.3x for the laws and models, 1.2x for the noise and for the moving frame),
+moving target and time spacing (SPEC R26, R28) and with a radio link (R29) against the
+paper's point model (targets: 1.3x for the laws, models and the radio, 1.2x for the noise
+and for the moving frame),
 bench-swarm (20 agents, 1000 x 1000 cells), and the first run's numba compile cost.
 
 Run on demand: python benchmarks/bench_sim.py [--fig1 PATH] [--no-reference] [--no-swarm]
-[--no-laws] [--no-compile] [--baseline TREE]. Every compiled run is timed in fresh
+[--no-laws] [--no-compile] [--only TEXT] [--baseline TREE]. Every compiled run is timed in fresh
 processes (the fastest of --repeats runs, after one untimed, in each of --rounds
 processes); the reference engine
 (plain-Python A*, whole-map recolouring) runs in this process, so the speed-up ratios
@@ -143,6 +144,10 @@ VARIANTS = {  # against the paper's law on the point model, in still air
     "time spacing (phase-lock)": {"formation.law": "phase-lock", "formation.spacing": "time"},
     "moving target, time spacing": {"target.velocity": [0.0, -0.1], "formation.law": "phase-lock",
                                     "formation.spacing": "time"},
+    "radio: a perfect link": {"comms.loss": 0.0},  # SPEC R29: the link stage, nothing lost
+    "radio: loss 0.5, latency 1 s": {"comms.loss": 0.5, "comms.latency": 1.0},
+    "radio: bursts, jitter, range": {"comms.loss": 0.5, "comms.burst": 5.0, "comms.latency": 1.0,
+                                     "comms.jitter": 0.5, "comms.range": 60.0},
 }  # fmt: skip
 
 
@@ -154,21 +159,23 @@ WORK = {  # bench-fig1 as given, and with memory static, where both models plan 
 }
 
 
-def bench_variants(path: Path, repeats: int, rounds: int) -> None:
+def bench_variants(path: Path, repeats: int, rounds: int, only: str = "") -> None:
     """bench-fig1 (on-change) with another law or vehicle model, in fresh processes
     alternating with the paper's law on the point model: the target is 1.3x its wall time.
     With the fresh A* plans of each run, and again with memory static, so that the
-    vehicle model's own cost shows apart from the planning its path asks for."""
+    vehicle model's own cost shows apart from the planning its path asks for. only: the
+    variants whose name holds it (all by default)."""
+    variants = {name: o for name, o in VARIANTS.items() if only in name}
     best: dict[str, dict] = {}
     for _ in range(rounds):
         for memory, base in WORK.items():
-            for name, overrides in {"paper": {}, **VARIANTS}.items():
+            for name, overrides in {"paper": {}, **variants}.items():
                 r = child(str(path), {**base, **overrides}, repeats)
                 key = name + memory
                 best[key] = r if key not in best or r["wall"] < best[key]["wall"] else best[key]
     for memory in WORK:
         point = best["paper" + memory]
-        for name in VARIANTS:
+        for name in variants:
             r = best[name + memory]
             print(f"bench-fig1{memory:7s} {name:27s} {r['wall']:7.3f} s, {r['fresh']:5d} A* "
                   f"plans, against the point model's {point['wall']:.3f} s, "
@@ -221,6 +228,8 @@ def main() -> None:
     parser.add_argument("--no-swarm", action="store_true")
     parser.add_argument("--no-laws", action="store_true")
     parser.add_argument("--no-compile", action="store_true")
+    parser.add_argument("--only", default="", metavar="TEXT",
+                        help="time only the variants whose name holds TEXT (radio)")  # fmt: skip
     parser.add_argument("--baseline", type=Path, metavar="TREE",
                         help="a source tree of another version to time alongside")  # fmt: skip
     args = parser.parse_args()
@@ -229,7 +238,7 @@ def main() -> None:
         bench_compile()
     bench_fig1(args.fig1, not args.no_reference, args.repeats, args.baseline, args.rounds)
     if not args.no_laws:
-        bench_variants(args.fig1, args.repeats, args.rounds)
+        bench_variants(args.fig1, args.repeats, args.rounds, args.only)
     if not args.no_swarm:
         bench_swarm(args.baseline, args.rounds)
 

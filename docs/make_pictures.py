@@ -77,7 +77,7 @@ def sweeps(tmp: Path, workers: int) -> None:
     from ctrsim.viz.sweep_report import write_sweep_report
 
     studies = ("deadlock-study", "law-study", "robustness-study", "wind-study",
-               "target-speed-study")  # fmt: skip
+               "target-speed-study", "comms-study")  # fmt: skip
     for name in studies:
         out = tmp / name
         run_sweep(load_sweep(name), out, workers=workers, progress=None)
@@ -88,6 +88,8 @@ def sweeps(tmp: Path, workers: int) -> None:
             shutil.copy(f, target / f.name)
         if name in LINES:
             lines_figure(out, *LINES[name]).savefig(target / "lines.png", dpi=110)
+        if name == "comms-study":
+            comms_figure(out).savefig(target / "lines.png", dpi=110)
         print(f"{name}: done")
 
 
@@ -159,6 +161,44 @@ def lines_figure(folder: Path, x_key: str, line_keys: tuple[str, ...], panel_key
     axes[0, 0].set_ylabel("share of runs formed")
     axes[1, 0].set_ylabel("final error (median): slots (time), m (angle)")
     axes[2, 0].set_ylabel("formation held after t_f (median share)")
+    axes[0, -1].legend(fontsize=7, loc="lower left")
+    return fig
+
+
+def comms_figure(folder: Path):
+    """The comms-study (SPEC R29): one column per law and range, against the loss, one
+    line per latency (solid: independent losses, dashed: bursts): the median time to
+    formation of the runs that formed, and the median final side error."""
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from ctrsim.sweep.store import read_rows
+
+    _, rows = read_rows(folder)
+    rows = [r for r in rows if r["status"] == "ok"]
+    panels = [(law, rng) for law in ("paper", "phase-lock") for rng in ("{}", '{"range": 20.0}')]
+    losses = sorted({r["comms.loss"] for r in rows})
+    fig = Figure(figsize=(12.8, 6.4), layout="constrained")
+    axes = fig.subplots(2, len(panels), sharex=True, sharey="row", squeeze=False)
+    for col, (law, rng) in enumerate(panels):
+        mine = [r for r in rows if r["formation.law"] == law and r["comms"] == rng]
+        for j, latency in enumerate(sorted({r["comms.latency"] for r in mine})):
+            for burst, style in ((1.0, "-"), (5.0, "--")):
+                cells = [[r for r in mine if r["comms.loss"] == loss
+                          and r["comms.latency"] == latency and r["comms.burst"] == burst]
+                         for loss in losses]  # fmt: skip
+                times = [np.median([r["time_to_formation"] for r in c if r["formation_reached"]]
+                                   or [np.nan]) for c in cells]  # fmt: skip
+                errors = [np.median([r["final_side_error_max"] for r in c]) for c in cells]
+                label = f"latency {latency:g} s" + (", bursts x5" if burst > 1 else "")
+                axes[0, col].plot(losses, times, style, marker="o", color=f"C{j}", label=label)
+                axes[1, col].plot(losses, errors, style, marker="o", color=f"C{j}", label=label)
+        where = "unlimited range" if rng == "{}" else "range 2 L_g = 20 m"
+        axes[0, col].set_title(f"{law}, {where}", fontsize=9)
+        axes[1, col].set_yscale("log")
+        axes[1, col].set_xlabel("comms.loss")
+    axes[0, 0].set_ylabel("time to formation [s] (median, formed runs)")
+    axes[1, 0].set_ylabel("final side error [m] (median)")
     axes[0, -1].legend(fontsize=7, loc="lower left")
     return fig
 

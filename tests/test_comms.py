@@ -16,39 +16,19 @@ from ctrsim.links import radio
 from ctrsim.links.comms import loss_chain, slots
 from ctrsim.planning import PlanMemo, planner_for
 from ctrsim.scenario import loads_scenario, with_overrides
+from texts import BASE_TOML
 
 PERFECT = {"comms.loss": 0.0, "comms.latency": 0.0, "comms.rate": 10.0}  # dt = 0.1 s
 
-PAIR = """\
-name = "pair"
-description = "Two agents far apart in an empty world, for the link's kernels."
-[world]
-origin = [0.0, 0.0]
-size = [200.0, 200.0]
-resolution = 1.0
-[target]
-position = [100.0, 100.0]
-[formation]
-radius = 10.0
-eps_g = 0.5
-eps_a = 0.5
-[agents]
-speed = 1.0
-detection_radius = 5.0
-rho = 1.0
-eps_w = 0.3
-starts = [[20.0, 20.0], [20.0, 60.0]]
-[sim]
-dt = 0.1
-t_max = 10000.0
-"""
+# two agents 40 m apart, beyond each other's r_d (10 m), clear of BASE_TOML's obstacle
+PAIR = {"agents.starts": [[20.0, 20.0], [20.0, 60.0]], "sim.t_max": 10000.0}
 
 
 def _pair(**comms: float):
     """The PAIR scenario with these [comms] keys (loss 0 when none is given: the radio
     is modelled), and its run state at t = 0."""
     keys = {f"comms.{k}": v for k, v in (comms or {"loss": 0.0}).items()}
-    s = with_overrides(loads_scenario(PAIR, "pair"), keys)
+    s = with_overrides(loads_scenario(BASE_TOML, "pair"), PAIR | keys)
     return s, build(s, PlanMemo(planner_for(s), s.world.shape).memo)
 
 
@@ -111,36 +91,35 @@ def test_a_lossy_delayed_run_is_reproducible_however_it_is_stepped() -> None:
     sim.run()
     chunked = sim.result()
     assert np.array_equal(whole.positions, chunked.positions)
+    assert whole.events == chunked.events
+    for name in ("belief", "message_age", "heard"):
+        assert np.array_equal(getattr(whole, name), getattr(chunked, name), equal_nan=True)
     assert whole.metrics()["delivery_ratio"] == chunked.metrics()["delivery_ratio"]
     other = ctrsim.simulate(with_overrides(s, {"sim.seed": s.sim.seed + 1}))
     assert other.metrics()["delivery_ratio"] != whole.metrics()["delivery_ratio"]
 
 
-@pytest.mark.parametrize("loss", [0.2, 0.5])
-@pytest.mark.parametrize("burst", [1.0, 4.0])
-def test_losses_and_their_bursts_have_the_stated_statistics(loss: float, burst: float) -> None:
+@pytest.mark.parametrize(
+    ("loss", "burst", "fresh", "stay"),
+    [(0.2, 1.0, 0.2, 0.2), (0.5, 1.0, 0.5, 0.5), (0.2, 4.0, 0.05, 0.8), (0.5, 4.0, 0.125, 0.875)],
+)
+def test_losses_and_their_bursts_have_the_stated_statistics(
+    loss: float, burst: float, fresh: float, stay: float
+) -> None:
     """The stationary loss is `loss` and a burst lasts burst / (1 - loss) messages on
-    average (ctrsim.links.comms.loss_chain), within 5 standard errors of 40,000 draws."""
+    average (ctrsim.links.comms.loss_chain: P(lost | delivered) and P(lost | lost) worked
+    out by hand here), within 5 standard errors of 40,000 draws."""
     lost = _outcomes(loss, burst, 40_000)
-    fresh, stay = loss_chain(
-        with_overrides(loads_scenario(PAIR, "p"), {"comms.loss": loss, "comms.burst": burst})
-    )
-    assert stay == pytest.approx(fresh if burst == 1.0 else 1 - (1 - loss) / burst)
+    assert loss_chain(_pair(loss=loss, burst=burst)[0]) == pytest.approx((fresh, stay))
     # a burst's length is geometric with mean 1 / (1 - stay); losses are correlated over
     # about that many messages, so the standard error grows by sqrt(2 mean - 1)
     mean = burst / (1.0 - loss)
     spread = math.sqrt(loss * (1 - loss) * (2 * mean - 1) / lost.size)
     assert abs(lost.mean() - loss) < 5 * spread
-    starts = np.flatnonzero(lost[1:] & ~lost[:-1]) + 1
-    ends = np.flatnonzero(~lost[1:] & lost[:-1]) + 1
-    lengths = (
-        ends[ends > starts[0]][: len(starts) - 1]
-        - starts[: len(ends[ends > starts[0]])][: len(starts) - 1]
-    )
-    assert (
-        abs(lengths.mean() - mean)
-        < 5 * math.sqrt(mean * (mean - 1) + 1e-12) / math.sqrt(lengths.size) + 0.02 * mean
-    )
+    edges = np.diff(np.concatenate([[0], lost.astype(np.int8), [0]]))
+    lengths = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)  # each burst's
+    sd = math.sqrt(stay) / (1.0 - stay)  # of a geometric length with P(go on) = stay
+    assert abs(lengths.mean() - mean) < 5 * sd / math.sqrt(lengths.size)
 
 
 @pytest.mark.parametrize(("latency", "steps"), [(0.5, 5), (0.25, 3), (0.3, 3), (0.0, 0)])
@@ -200,8 +179,9 @@ def test_a_belief_is_propagated_to_now() -> None:
         angle = (k - 12) * 0.1 * s.agents.speed / radius
         p[1] = g + radius * np.array([math.cos(angle), math.sin(angle)])
         _hear(st, k, p)
-    # heard from step 19 (0.07 rad), one second old: 0.1 rad further on, as at step 29
-    expected = g + radius * np.array([math.cos(0.17), math.sin(0.17)])
+    # heard from step 19, one second old: turned on by vbar / L_g for 1 s, as at step 29
+    turned = 17 * 0.1 * s.agents.speed / radius
+    expected = g + radius * np.array([math.cos(turned), math.sin(turned)])
     assert st.team.views[0, 1] == pytest.approx(expected, abs=1e-9)
 
 
@@ -266,11 +246,14 @@ def test_a_run_beyond_range_logs_conflicts_and_ends_with_unique_ranks() -> None:
 
 
 def test_a_lossy_run_reports_its_delivery_and_ages() -> None:
+    """With independent losses the newest message is latency + G dt old, G the losses
+    since it (geometric: mean loss / (1 - loss) steps): 0.6 s at loss 0.5, latency 0.5."""
     s = with_overrides(ctrsim.load_scenario("paper-fig1"),
                        {"comms.loss": 0.5, "comms.latency": 0.5})  # fmt: skip
     m = ctrsim.simulate(s).metrics()
     assert 0.45 < m["delivery_ratio"] < 0.55
-    assert m["message_age_mean"] >= 0.5 and m["message_age_max"] >= m["message_age_mean"]
+    assert m["message_age_mean"] == pytest.approx(0.5 + 0.1 * 0.5 / 0.5, rel=0.05)
+    assert m["message_age_max"] > m["message_age_mean"]
 
 
 @pytest.mark.parametrize(
@@ -286,7 +269,7 @@ def test_bad_comms_keys_are_named_with_their_bounds(key: str, value: float, boun
 
 
 def test_a_latency_that_would_not_fit_in_memory_is_refused() -> None:
-    s = loads_scenario(PAIR, "pair")
+    s = with_overrides(loads_scenario(BASE_TOML, "pair"), PAIR)
     with pytest.raises(ScenarioError, match=r"messages in flight .* at most 1 GiB"):
         with_overrides(s, {"sim.t_max": 1e9, "sim.dt": 0.001, "comms.latency": 1e7})
 
@@ -303,12 +286,15 @@ def test_the_beliefs_are_recorded_and_read_back(tmp_path) -> None:
     m = r.metrics()
     assert np.nanmax(r.message_age) == pytest.approx(m["message_age_max"])
     assert np.nanmean(r.message_age) == pytest.approx(m["message_age_mean"])
-    off = ~np.eye(n, dtype=bool)
-    assert r.heard[:, off].mean() == pytest.approx(m["delivery_ratio"], abs=0.01)
+    off = ~np.eye(n, dtype=bool)  # every step each agent sends to the n - 1 others
+    assert r.heard[:, off].sum() / (len(r.t) * n * (n - 1)) == m["delivery_ratio"]
     leader = int(np.flatnonzero(r.rank == 1)[0])
-    follower = r.phase[:, 0] == PHASE_FORMATION
-    believed = r.belief[follower, 0] if leader != 0 else r.belief[follower, 1]
-    assert np.isfinite(believed).any() and np.isnan(r.belief[:, leader]).sum() > 0
+    led = r.phase[:, leader] == PHASE_FORMATION  # the leader believes itself the leader
+    assert led.any() and np.isnan(r.belief[led, leader]).all()
+    for f in set(range(n)) - {leader}:  # a follower in phase 2 knows where the leader is
+        both = led & (r.phase[:, f] == PHASE_FORMATION)
+        off_by = np.linalg.norm(r.belief[both, f] - r.positions[both, leader, :2], axis=1)
+        assert both.any() and np.nanmedian(off_by) < 0.1  # propagated along the circle
     back = ctrsim.Result.load(r.save(tmp_path / "run"))
     for name in ("belief", "message_age", "heard"):
         assert np.array_equal(getattr(back, name), getattr(r, name), equal_nan=True)
@@ -341,3 +327,68 @@ def test_figures_show_the_beliefs_and_the_message_ages() -> None:
         if len(x):
             assert x[0] == r.belief[k, i, 0]
     assert len(frames.beliefs.links.get_segments()) == int(r.heard[k].sum())
+
+
+def test_the_comms_study_pairs_its_draws_and_varies_the_link() -> None:
+    """The built-in comms-study: 160 points; a run's link seed comes from its own draw,
+    the same for a repetition at every point (a paired comparison); the grid's whole
+    [comms] table (the range) and its keys combine, and the grid is left as it was."""
+    from ctrsim.sweep.spec import build_scenario, load_sweep, run_seed
+
+    sweep = load_sweep("comms-study")
+    assert len(sweep.points) == 160 and sweep.total == 1600
+    a, b = sweep.points[0], sweep.points[-1]
+    sa = build_scenario(sweep, a, np.random.default_rng(run_seed(sweep, 0, 2)))
+    sb = build_scenario(sweep, b, np.random.default_rng(run_seed(sweep, 159, 2)))
+    assert sa.sim.seed == sb.sim.seed and sa.agents.starts == sb.agents.starts
+    assert sa.comms.range is None and sb.comms.range == 20.0
+    assert (sb.comms.loss, sb.comms.latency, sb.comms.burst) == (0.9, 2.0, 5.0)
+    assert b["comms"] == {"range": 20.0}  # with_overrides copies a whole table it is given
+
+
+def test_a_broadcast_rate_spaces_each_agents_messages() -> None:
+    """rate 2 Hz at dt 0.1 s: a broadcast every 5 steps, agent i at offset i (SPEC R29)."""
+    s, st = _pair(rate=2.0)
+    p = np.array(s.start_positions)
+    stamps: dict[int, set] = {0: set(), 1: set()}
+    for k in range(50):
+        _hear(st, k, p)
+        stamps[0].add(float(st.link.belief[1, 0, radio.STAMP]))
+        stamps[1].add(float(st.link.belief[0, 1, radio.STAMP]))
+    assert stamps[0] == set(map(float, range(0, 50, 5)))
+    assert stamps[1] == {-1.0, *map(float, range(1, 50, 5))}  # nothing heard at step 0
+    assert st.link.counts[0] == 20  # 10 broadcasts each, one copy each
+
+
+@pytest.mark.parametrize("wind", [(0.0, 0.0), (0.3, 0.0)])
+def test_a_belief_follows_the_time_phase_under_time_spacing(wind) -> None:
+    """Under time spacing (SPEC R28) a circling sender is propagated along its time phase:
+    in still air that is the uniform rotation at vbar / L_g; in wind, a belief one period
+    old is back where it was heard."""
+    from ctrsim.control.time_phase import fill_table
+
+    s = with_overrides(loads_scenario(BASE_TOML, "pair"), PAIR | {
+        "comms.latency": 0.0, "formation.law": "phase-lock", "formation.spacing": "time",
+        "wind.velocity": list(wind)})  # fmt: skip
+    st = build(s, PlanMemo(planner_for(s), s.world.shape).memo)
+    period = fill_table(*wind, s.agents.speed, s.formation.radius, st.team.phase_table)
+    st.team.table_wind[:] = (*wind, period)
+    g, radius = np.array(s.target.position), s.formation.radius
+    heard = g + radius * np.array([math.cos(0.3), math.sin(0.3)])
+    st.team.phase[1] = PHASE_FORMATION
+    _hear(st, 0, np.array([s.start_positions[0], heard]))
+    far = np.array([s.start_positions[0], [0.0, 99.0]])  # beyond r_d: heard only
+    for age in (7.0, period):
+        k = round(age / s.sim.dt)
+        radio._views(k, far, st.params, st.team.rank, st.team.target, st.team.phase_table,
+                     st.team.table_wind, st.team.views, st.link.belief, st.link.rank_views,
+                     st.link.order, st.link.age, st.link.counts, np.zeros((2, 2)))  # fmt: skip
+        angle = 0.3 + k * s.sim.dt * s.agents.speed / radius
+        if wind == (0.0, 0.0):
+            expected = g + radius * np.array([math.cos(angle), math.sin(angle)])
+            assert st.team.views[0, 1] == pytest.approx(expected, abs=1e-3)
+        elif age == period:
+            assert st.team.views[0, 1] == pytest.approx(heard, abs=0.05)
+        else:  # seven seconds on in wind: not where a uniform rotation would put it
+            uniform = g + radius * np.array([math.cos(angle), math.sin(angle)])
+            assert np.linalg.norm(st.team.views[0, 1] - uniform) > 0.05

@@ -424,3 +424,16 @@ def test_fake_vehicles_report_global_positions(tmp_path) -> None:
     flight = ctrsim.Result.load(out)
     assert np.allclose(flight.positions[0], ctrsim.load_scenario("paper-fig1").agents.starts,
                        atol=0.02)  # fmt: skip
+
+
+def test_a_flight_hears_through_the_radio() -> None:
+    """With a [comms] table (SPEC R29) the bridge's agents know each other by the same
+    link model, from the vehicles' reported positions: the flight records the link's
+    figures and the agents' beliefs; agents out of range hear nothing."""
+    s = _two_agents(**{"comms.loss": 0.5, "comms.latency": 0.3})
+    result = _fly_against(_endpoints(s), s)
+    assert result.link is not None and result.belief is not None
+    assert 0.2 < result.metrics()["delivery_ratio"] < 0.8  # about 20 messages each way
+    apart = float(np.linalg.norm(np.subtract(*s.agents.starts[:2])))
+    far = _two_agents(**{"comms.range": apart / 2})
+    assert _fly_against(_endpoints(far), far).heard.sum() == 0

@@ -22,7 +22,7 @@ import numpy as np
 from ..control.phases import PHASE_TRANSIT
 from ..control.time_phase import new_table
 from ..geometry import cell_of
-from ..links.comms import MESSAGE, hears, slots
+from ..links.comms import MESSAGE, slots
 from ..results.trajectory import COLUMNS, ring_rows
 from ..scenario import Scenario
 from ..scenario.world import obstacle_grid
@@ -176,7 +176,7 @@ class Link(NamedTuple):
     belief: np.ndarray  # (n, n, MESSAGE) float64: the newest message i has of j
     chain: np.ndarray  # (n, n) int8: the pair's loss chain: -1 no message yet, 0 the last
     # delivered, 1 the last lost
-    counts: np.ndarray  # (5,) float64: copies sent to agents in range, delivered, the sum
+    counts: np.ndarray  # (5,) float64: copies sent to agents in range, arrived, the sum
     # of the ages of beliefs used (s), their number, the largest (s)
     rank_views: np.ndarray  # (n, n) int64: the ranks as agent i believes them (0: none)
     order: np.ndarray  # (n, n) int64: agent i's agents by rank (as Team.by_rank)
@@ -190,7 +190,7 @@ class Link(NamedTuple):
 
 def new_link(s: Scenario) -> Link:
     """Nothing heard yet (SPEC R29): no message in flight or held, no loss drawn."""
-    n, m = (s.n_agents, s.n_agents) if hears(s) else (1, s.n_agents)
+    n, m = (s.n_agents, s.n_agents) if s.has("hears") else (1, s.n_agents)
     return Link(
         inbox=np.full((m if n > 1 else 1, n, slots(s) if n > 1 else 1, MESSAGE), -1.0),
         belief=np.full((n, n, MESSAGE), -1.0), chain=np.full((n, n), -1, np.int8),
@@ -302,7 +302,7 @@ def new_team(s: Scenario) -> Team:
         distance=np.zeros(n), detected=np.zeros((most_sources(n), 2), np.int64),
         last_cell=np.array(s.world.shape, np.int64) - 1, steer=np.zeros((n, 2)),
         steered=np.zeros(n, np.bool_),
-        views=np.zeros((n if s.noisy or hears(s) else 1, n, s.dim)),
+        views=np.zeros((n if s.noisy or s.has("hears") else 1, n, s.dim)),
         seen_cells=np.zeros((n, 2), np.int64), missed=np.zeros(n, np.bool_),
         track=s.target_slot.track(s), target_velocity=np.zeros(2),
         phase_table=new_table() if s.spacing == "time" else np.zeros(2),

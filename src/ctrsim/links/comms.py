@@ -69,7 +69,9 @@ def period(s: Scenario) -> int:
 
 
 def delay_steps(latency: float, dt: float) -> int:
-    """ceil(latency / dt) (steps), a quotient within ROUNDING of a whole number taken as it."""
+    """ceil(latency / dt) (steps), a quotient within ROUNDING of a whole number taken as
+    it: a message's delay, for the messages in flight and (compiled by
+    ctrsim.links.radio) in the radio's kernel."""
     return max(0, math.ceil(latency / dt - ROUNDING))
 
 

@@ -35,7 +35,9 @@ from ..control.phases import PHASE_FORMATION
 from ..control.ranks import order_by_rank
 from ..control.time_phase import phase_angle_kernel, time_phase_kernel
 from ..engine.noise import uniform
-from .comms import Comms, check_comms, loss_chain, period, slots
+from .comms import Comms, check_comms, delay_steps, loss_chain, period, slots
+
+_delay_steps = njit(cache=True, no_cfunc_wrapper=True)(delay_steps)  # the one rule, compiled
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -67,15 +69,15 @@ def kernel_values(s: Scenario) -> dict[str, object]:
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _send(k, p, params, team, link):
-    """Step 1 of the module docstring: the broadcasts due at step k, into link.inbox."""
+def _send(k, slot, p, params, views, phase, rank, target, inbox, chain, counts, last_p,
+          entered):  # fmt: skip
+    """Step 1 of the module docstring: the broadcasts due at step k, into inbox's slot
+    (the arrays of state.Team and state.Link of those names; target: p_g)."""
     n, dim = p.shape
-    inbox, chain, counts = link.inbox, link.chain, link.counts
-    slot = (k // params.period) % params.inbox_slots
     for j in range(n):
         if k % params.period != j % params.period:
             continue
-        own = team.views[j, j] if params.noisy else p[j]
+        own = views[j, j] if params.noisy else p[j]
         for i in range(n):
             if i == j:
                 continue
@@ -92,26 +94,24 @@ def _send(k, p, params, team, link):
             chain[i, j] = 1 if lost else 0
             if lost:
                 continue
-            counts[1] += 1.0
             wait = params.latency + params.jitter * uniform(params.seed, k, i, DELAY, j)
             m = inbox[i, j, slot]
-            m[ARRIVAL] = k + max(0, math.ceil(wait / params.dt - 1e-9))
+            m[ARRIVAL] = k + _delay_steps(wait, params.dt)
             m[STAMP] = k
             for c in range(3):
                 m[X + c] = own[c] if c < dim else 0.0
-                m[VX + c] = (p[j, c] - link.last_p[j, c]) / params.dt if c < dim else 0.0
-            m[PHASE] = team.phase[j]
-            m[RANK] = team.rank[j]  # as held before this step's claims (see _sent_ranks)
-            m[ENTERED] = link.entered[j]
-            m[GX] = team.target[0]
-            m[GY] = team.target[1]
+                m[VX + c] = (p[j, c] - last_p[j, c]) / params.dt if c < dim else 0.0
+            m[PHASE] = phase[j]
+            m[RANK] = rank[j]  # as held before this step's claims (see _sent_ranks)
+            m[ENTERED] = entered[j]
+            m[GX] = target[0]
+            m[GY] = target[1]
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _deliver(k, link, heard):
-    """Step 2: the messages due by step k into link.belief, the newest of each sender;
-    heard (n, n) is 1 where i received one from j."""
-    inbox, belief = link.inbox, link.belief
+def _deliver(k, inbox, belief, heard, counts):
+    """Step 2: the messages of inbox due by step k into belief, the newest of each
+    sender; heard (n, n) is 1 where i received one from j; counts[1] counts them."""
     n = inbox.shape[0]
     for i in range(n):
         for j in range(n):
@@ -120,6 +120,7 @@ def _deliver(k, link, heard):
                 m = inbox[i, j, s]
                 if 0 <= m[ARRIVAL] <= k:
                     heard[i, j] = 1
+                    counts[1] += 1.0
                     if m[STAMP] > belief[i, j, STAMP]:
                         belief[i, j, :] = m
                     m[ARRIVAL] = -1.0
@@ -133,16 +134,15 @@ def _before(a_step, a, b_step, b):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _claim(k, team, link):
-    """Step 3: ranks claimed by the agents that entered at step k, and conflicts resolved;
-    what happened into link.news (n, 4): rank claimed, the agent heard holding its rank
-    (-1: none), the rank it held, the rank it took."""
-    belief, rank, news, entered = link.belief, team.rank, link.news, link.entered
+def _claim(phase, rank, belief, news, entered):
+    """Step 3: ranks claimed by the agents that entered B(p_g, D) and hold none, and
+    conflicts resolved; what happened into news (n, 4): rank claimed, the agent heard
+    holding its rank (-1: none), the rank it held, the rank it took."""
     n = rank.shape[0]
     news[:, 0] = 0
     news[:, 1] = -1
     for i in range(n):
-        if team.phase[i] != PHASE_FORMATION or rank[i] != 0:
+        if phase[i] != PHASE_FORMATION or rank[i] != 0:
             continue
         ahead = 0
         for j in range(n):
@@ -166,17 +166,15 @@ def _claim(k, team, link):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _sent_ranks(k, team, link):
-    """The messages of step k carry their senders' ranks as the link stage leaves them:
-    at zero latency the step's entries are heard before the claims, and the claims go
-    out in the same step (so a perfect link ranks as R9 does)."""
-    inbox, belief, rank = link.inbox, link.belief, team.rank
+def _sent_ranks(k, slot, rank, inbox, belief):
+    """The messages of step k (in inbox's slot) carry their senders' ranks as the link
+    stage leaves them: at zero latency the step's entries are heard before the claims,
+    and the claims go out in the same step (so a perfect link ranks as R9 does)."""
     n = rank.shape[0]
     for i in range(n):
         for j in range(n):
-            for s in range(inbox.shape[2]):
-                if inbox[i, j, s, STAMP] == k:
-                    inbox[i, j, s, RANK] = rank[j]
+            if inbox[i, j, slot, STAMP] == k:
+                inbox[i, j, slot, RANK] = rank[j]
             if belief[i, j, STAMP] == k:
                 belief[i, j, RANK] = rank[j]
 
@@ -197,8 +195,9 @@ def _lowest_free(i, belief):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _propagated(k, m, params, team, out):
-    """The position (dim,) of message m's sender at step k, by step 4's rule, into out."""
+def _propagated(k, m, params, target, table, table_wind, out):
+    """The position (dim,) of message m's sender at step k, by step 4's rule, into out
+    (target: p_g now; table, table_wind: state.Team's phase_table and table_wind)."""
     dim = out.shape[0]
     age = (k - m[STAMP]) * params.dt
     if age == 0.0:
@@ -209,14 +208,13 @@ def _propagated(k, m, params, team, out):
     r = math.hypot(qx, qy)
     if m[PHASE] == PHASE_FORMATION and abs(r - params.radius) <= params.eps_g:
         theta = math.atan2(qy, qx)
-        table = team.phase_table
         if params.time_spacing:  # along its time phase, a period T in table_wind[2]
-            tau = time_phase_kernel(theta, table) + age / team.table_wind[2]
-            theta = phase_angle_kernel(tau, table)
+            theta = phase_angle_kernel(time_phase_kernel(theta, table) + age / table_wind[2],
+                                       table)  # fmt: skip
         else:
             theta += params.speed / params.radius * age
-        out[0] = team.target[0] + r * math.cos(theta)
-        out[1] = team.target[1] + r * math.sin(theta)
+        out[0] = target[0] + r * math.cos(theta)
+        out[1] = target[1] + r * math.sin(theta)
         if dim == 3:
             out[2] = m[Z]
         return
@@ -225,13 +223,22 @@ def _propagated(k, m, params, team, out):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _views(k, p, params, team, link, believed):
-    """Step 4: each agent's view of the others' positions (team.views), of their ranks
-    (link.rank_views) and its order (link.order); the age of the leader belief each
-    follower's law uses into link.age (s; nan: none) and link.counts; where each agent
-    believes the leader is into believed (n, 2; nan: itself or none)."""
+def _sensed(p, i, j, r_d2):
+    """Is agent j within r_d of agent i (in space in 3D, SPEC R1)?"""
+    d2 = 0.0
+    for c in range(p.shape[1]):
+        d2 += (p[i, c] - p[j, c]) ** 2
+    return d2 <= r_d2
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def _views(k, p, params, rank, target, table, table_wind, views, belief, ranks, order, age,
+           counts, believed):  # fmt: skip
+    """Step 4: each agent's view of the others' positions (views), of their ranks (ranks)
+    and its order (order); the age of the leader belief each follower's law uses into
+    age (s; nan: none) and counts; where each agent believes the leader is into believed
+    (n, 2; nan: itself or none). The arrays are those of state.Team and state.Link."""
     n = p.shape[0]
-    views, belief, ranks, counts = team.views, link.belief, link.rank_views, link.counts
     for i in range(n):
         if not params.noisy:
             views[i, i, :] = p[i]
@@ -242,41 +249,43 @@ def _views(k, p, params, team, link, believed):
             b = belief[i, j]
             ranks[i, j] = int(b[RANK]) if b[STAMP] >= 0 else 0
             leader = leader or ranks[i, j] == 1
-            if (p[i, 0] - p[j, 0]) ** 2 + (p[i, 1] - p[j, 1]) ** 2 <= params.r_d2:
+            if _sensed(p, i, j, params.r_d2):
                 if not params.noisy:  # sensed (under R22 noise: perceive's view)
                     views[i, j, :] = p[j]
             elif b[STAMP] >= 0:
-                _propagated(k, b, params, team, views[i, j])
+                _propagated(k, b, params, target, table, table_wind, views[i, j])
             else:
                 views[i, j, :] = math.nan
-        ranks[i, i] = 1 if team.rank[i] > 1 and not leader else team.rank[i]
-        order_by_rank(ranks[i], link.order[i])
-        lead = link.order[i, 0]
+        ranks[i, i] = 1 if rank[i] > 1 and not leader else rank[i]
+        order_by_rank(ranks[i], order[i])
+        lead = order[i, 0]
         held = lead != i and ranks[i, lead] == 1
         believed[i, 0] = views[i, lead, 0] if held else math.nan
         believed[i, 1] = views[i, lead, 1] if held else math.nan
-        link.age[i] = math.nan
-        if ranks[i, i] > 1:
-            j = link.order[i, 0]
-            if (p[i, 0] - p[j, 0]) ** 2 + (p[i, 1] - p[j, 1]) ** 2 > params.r_d2:
-                age = (k - belief[i, j, STAMP]) * params.dt
-                link.age[i] = age
-                counts[2] += age
-                counts[3] += 1.0
-                counts[4] = max(counts[4], age)
+        age[i] = math.nan
+        if ranks[i, i] > 1 and not _sensed(p, i, lead, params.r_d2):
+            age[i] = (k - belief[i, lead, STAMP]) * params.dt
+            counts[2] += age[i]
+            counts[3] += 1.0
+            counts[4] = max(counts[4], age[i])
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def hear(k, p, params, team, link, trajectory):
     """What each agent has heard at step k (SPEC R29; the module docstring's steps 1-4),
     from the true positions p (n, dim, m), into team (views, ranks, by_rank) and link;
-    the trajectory's row k of belief, message_age and heard (ctrsim.results.trajectory)."""
-    believed = trajectory.belief[k % trajectory.belief.shape[0]]
-    _send(k, p, params, team, link)
-    _deliver(k, link, trajectory.heard[k % trajectory.heard.shape[0]])
-    _claim(k, team, link)
-    _sent_ranks(k, team, link)
-    _views(k, p, params, team, link, believed)
+    the trajectory's row k of belief, message_age and heard (ctrsim.results.trajectory).
+    The stages take arrays, not records (see ctrsim.engine.stepper)."""
+    inbox, belief, rank, entered = link.inbox, link.belief, team.rank, link.entered
+    slot = (k // params.period) % params.inbox_slots  # where step k's messages go
+    _send(k, slot, p, params, team.views, team.phase, rank, team.target, inbox, link.chain,
+          link.counts, link.last_p, entered)  # fmt: skip
+    _deliver(k, inbox, belief, trajectory.heard[k % trajectory.heard.shape[0]], link.counts)
+    _claim(team.phase, rank, belief, link.news, entered)
+    _sent_ranks(k, slot, rank, inbox, belief)
+    _views(k, p, params, rank, team.target, team.phase_table, team.table_wind, team.views,
+           belief, link.rank_views, link.order, link.age, link.counts,
+           trajectory.belief[k % trajectory.belief.shape[0]])  # fmt: skip
     trajectory.message_age[k % trajectory.message_age.shape[0]] = link.age
-    order_by_rank(team.rank, team.by_rank)
+    order_by_rank(rank, team.by_rank)
     link.last_p[:, :] = p

@@ -15,9 +15,9 @@ LINK_FIGURES = ("delivery_ratio", "message_age_mean", "message_age_max")
 
 def link_figures(counts: np.ndarray) -> dict[str, float | None]:
     """delivery_ratio, message_age_mean (s) and message_age_max (s) from the link's
-    counters (5,: copies sent to agents in range, delivered, the sum of the ages of the
-    leader beliefs used, s, their number, the largest, s; state.Link.counts); None where
-    nothing was sent or no belief used."""
+    counters (5,: copies sent to agents in range, arrived by the end, the sum of the ages
+    of the leader beliefs used, s, their number, the largest, s; state.Link.counts);
+    None where nothing was sent or no belief used."""
     sent, delivered, total, used, most = (float(c) for c in counts)
     return {"delivery_ratio": delivered / sent if sent > 0 else None,
             "message_age_mean": total / used if used > 0 else None,

@@ -79,9 +79,9 @@ METRICS = (
            streamed=True),
     Metric("airspeed_saturation_fraction", "", "share of agent-steps flown at an end of "
            "the airspeed band (within 1e-6; 0 without a band, SPEC R27)", streamed=True),
-    Metric("delivery_ratio", "", "messages delivered over those sent to agents within "
-           "``comms.range`` (SPEC R29); null without a ``[comms]`` table or when none was "
-           "sent"),
+    Metric("delivery_ratio", "", "messages delivered by the end of the run over those sent "
+           "to agents within ``comms.range`` (SPEC R29; those still in flight count as not "
+           "delivered); null without a ``[comms]`` table or when none was sent"),
     Metric("message_age_mean", "s", "mean age of the leader belief a follower's law used "
            "while the leader was beyond ``r_d`` (within it the leader is sensed, SPEC R29); "
            "null without a ``[comms]`` table or when none was used"),

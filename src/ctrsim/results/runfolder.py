@@ -109,7 +109,8 @@ def _metrics(folder: Path, s: Scenario) -> dict[str, Any]:
     out: dict[str, Any] = {"wall_time": float(wall)}
     if s.has("hears"):  # the radio's figures (SPEC R29), which no recorded step gives again
         link = {k: metrics.get(k) for k in LINK_FIGURES}
-        if not all(v is None or is_finite_number(v) for v in link.values()):
+        if not all(k in metrics for k in LINK_FIGURES) or not all(
+                v is None or is_finite_number(v) for v in link.values()):  # fmt: skip
             raise RunFolderError(f"{path}: a run with a [comms] table needs "
                                  f"{', '.join(LINK_FIGURES)}: numbers or null")  # fmt: skip
         out["link"] = link

@@ -146,7 +146,8 @@ def replay_data(result: Result, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
     pos = result.positions[take]
     flown = result.heading if result.heading is not None else _headings(result.positions)
     heading = flown[take]
-    entry_rank = {e.agent: e.detail["rank"] for e in result.events_of("phase_switch")}
+    ranked = ("phase_switch", "rank_change")  # the rank claimed, or the last changed to
+    entry_rank = {e.agent: e.detail["rank"] for e in result.events if e.kind in ranked}
     agents = []
     for i in range(s.n_agents):
         agents.append({
