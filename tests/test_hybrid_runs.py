@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import ctrsim
+from ctrsim.angles import wrap_kernel
 from ctrsim.engine.params import params_of
 from ctrsim.engine.separation import SAMPLES, TIMES, separate
 from ctrsim.errors import ScenarioError
@@ -251,3 +252,22 @@ def test_an_arc_may_turn_at_most_a_quarter_turn(small: ctrsim.Scenario) -> None:
                                "agents.rho": 2.0, "formation.eps_a": 1.0})  # fmt: skip
     tight = with_overrides(small, {"vehicle.min_turn_radius": 1.0})
     assert primitive_step(tight) == pytest.approx(0.5 * math.pi)  # under 1.5 diagonals
+
+
+def test_a_fixed_wing_with_no_heading_yet_plans_any_start_heading() -> None:
+    """fixed-wing-safety's draw 9 (R_min = 5 m): agent 0 starts 7 m before an obstacle
+    with the target behind it. From the direction to the target no flyable arc clears
+    the obstacle, and the first plans found no path (R7 then flew it 246 steps into the
+    obstacle); with no heading yet the search starts from every heading bin (the vehicle
+    takes its first desired heading, R16), and the run plans at once and flies clear."""
+    path = Path(__file__).parent / "fixtures" / "fixed-wing-start-by-a-wall.toml"
+    s = ctrsim.load_scenario(path)
+    assert s.planning.method == "hybrid" and s.initial_headings is None
+    result = ctrsim.simulate(s)
+    m = result.metrics()
+    assert m["steps_inside_obstacle"] == 0 and m["no_path_events"] == 0
+    first = result.events_of("replan", agent=0)[0]
+    assert first.time == 0.0
+    to_target = np.subtract(s.target.position, s.agents.starts[0])
+    course = first.detail["arcs"][0][0]  # the plan's first course (rad)
+    assert abs(wrap_kernel(course - math.atan2(to_target[1], to_target[0]))) > 0.5

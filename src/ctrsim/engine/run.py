@@ -124,8 +124,8 @@ class Run:
     def _pose(self, i: int) -> np.ndarray:
         """Agent i's pose (x, y, course) now, where a hybrid plan starts (SPEC R25): its
         position (its own estimate of it under R22's noise), the course of its ground
-        track, vbar (cos psi, sin psi) + w; before it has a heading, the direction to the
-        target (its law's first, R14)."""
+        track, vbar (cos psi, sin psi) + w; before it has a heading, nan: the search
+        chooses it (the vehicle takes its first desired heading, R16)."""
         st, s = self.state, self.scenario
         positions = st.trajectory.positions
         x, y = positions[self.k % len(positions), i, :2]
@@ -133,7 +133,7 @@ class Run:
             x, y = st.team.views[i, i, :2]
         psi = float(st.craft.psi[i])
         if psi != psi:
-            return np.array([x, y, np.arctan2(st.team.heading[i, 1], st.team.heading[i, 0])])
+            return np.array([x, y, np.nan])
         (wx, wy), v = s.wind.velocity, s.agents.speed
         return np.array([x, y, np.arctan2(v * np.sin(psi) + wy, v * np.cos(psi) + wx)])
 

@@ -290,7 +290,9 @@ def _open(node, k, colour, conf, dist, heap, nodes, parent, flags, cell_block, p
 @njit(cache=True, no_cfunc_wrapper=True)
 def search(colour, conf, start, dist, cell_links, heap, nodes, parent, flags, cell_block, pool,
            out):  # fmt: skip
-    """Hybrid A* (SPEC R25) on colour from start (x, y, psi) to B(p_g, D).
+    """Hybrid A* (SPEC R25) on colour from start (x, y, psi) to B(p_g, D); psi nan (an
+    agent with no heading yet, which takes its first desired one, R16): any heading, the
+    search starts from one per heading bin.
 
     conf holds the scalars (the C_ columns); dist, cell_links (cost_to_go's), heap,
     nodes (cap, 6), parent (cap,),
@@ -305,15 +307,20 @@ def search(colour, conf, start, dist, cell_links, heap, nodes, parent, flags, ce
     if si < 0:
         return 0
     cell_block[:] = -1
-    nodes[0, 0], nodes[0, 1], nodes[0, 2] = start[0], start[1], start[2]
-    nodes[0, 3], nodes[0, 4], nodes[0, 5] = 0.0, 0.0, 0.0
-    parent[0] = -1
-    flags[0] = 4 if colour[si, sj] != WHITE else 0
-    if math.hypot(start[0] - conf[C_GX], start[1] - conf[C_GY]) <= conf[C_D]:
-        return _trace(0, nodes, parent, out)
+    free = start[2] != start[2]  # no heading yet: a start node per heading bin
+    seeds = pool.shape[1] if free else 1
     h0 = _heuristic(start[0], start[1], conf, dist, ny, si, sj)
     counts = np.zeros(3, np.int64)
-    counts[_SIZE], counts[_NODES] = _push(heap, 0, h0, h0, 0), 1
+    for b in range(seeds):
+        nodes[b, 0], nodes[b, 1] = start[0], start[1]
+        nodes[b, 2] = 2.0 * math.pi * b / seeds if free else start[2]
+        nodes[b, 3], nodes[b, 4], nodes[b, 5] = 0.0, 0.0, 0.0
+        parent[b] = -1
+        flags[b] = 4 if colour[si, sj] != WHITE else 0
+        counts[_SIZE] = _push(heap, counts[_SIZE], h0, h0, b)
+    counts[_NODES] = seeds
+    if math.hypot(start[0] - conf[C_GX], start[1] - conf[C_GY]) <= conf[C_D]:
+        return _trace(0, nodes, parent, out)
     n_curves = int(conf[C_CURVES])
     while counts[_SIZE] > 0:
         node = np.int64(heap[0, 2])
