@@ -4,6 +4,7 @@ beliefs, claimed ranks and conflicts, and the link's metrics."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -392,3 +393,14 @@ def test_a_belief_follows_the_time_phase_under_time_spacing(wind) -> None:
         else:  # seven seconds on in wind: not where a uniform rotation would put it
             uniform = g + radius * np.array([math.cos(angle), math.sin(angle)])
             assert np.linalg.norm(st.team.views[0, 1] - uniform) > 0.05
+
+
+def test_a_range_within_the_circles_width_warns() -> None:
+    """comms.range at most 2 (L_g + eps_g): opposite agents on the circle may never hear
+    each other (the comms-study's two leaders); a wider range does not warn."""
+    s = ctrsim.load_scenario("paper-fig1")  # L_g = 10 m, eps_g = 1 m
+    with pytest.warns(ctrsim.ScenarioWarning, match=r"comms.range = 22 m is not above 2 \("):
+        with_overrides(s, {"comms.range": 22.0})
+    with warnings.catch_warnings():
+        warnings.filterwarnings("error", message=".*comms.range", category=ctrsim.ScenarioWarning)
+        with_overrides(s, {"comms.range": 22.5})

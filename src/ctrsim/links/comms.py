@@ -9,9 +9,11 @@ unlimited range, rate 1 / dt) and gives the same results.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING
 
+from ..errors import ScenarioWarning
 from ..values import fmt_value, param
 
 if TYPE_CHECKING:
@@ -119,3 +121,21 @@ def check_comms(s: Scenario) -> list[str]:
                      f"{s.n_agents} agents, {size / 2**30:.3g} GiB; at most "
                      f"{MAX_INBOX / 2**30:g} GiB (a lower latency or rate)")  # fmt: skip
     return p
+
+
+def warn_comms(s: Scenario) -> None:
+    """Warn where two agents on opposite sides of the formation circle can be out of each
+    other's range: comms.range at most 2 (L_g + eps_g). Ranks are claimed from what each
+    agent hears directly (SPEC R29), so two that entered unheard by each other can hold
+    one rank for good, and R12's avoidance, which rests on the ranks, then fails between
+    them (measured in the comms-study: docs/studies/comms.md)."""
+    c, f = s.comms, s.formation
+    across = 2.0 * (f.radius + f.eps_g)
+    if c.range is not None and c.range <= across:
+        warnings.warn(
+            f"{s.name}: comms.range = {fmt_value(c.range)} m is not above 2 (L_g + eps_g) = "
+            f"{across:g} m: agents on opposite sides of C(p_g, L_g) may never hear each "
+            "other, and two may hold one rank for good (SPEC R29)",
+            ScenarioWarning,
+            stacklevel=4,
+        )

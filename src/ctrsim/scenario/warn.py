@@ -1,4 +1,5 @@
-"""The scenario's warnings (SPEC R14, R18b, R27): what validates but will not go well."""
+"""The scenario's warnings (SPEC R14, R18b, R27, R29): what validates but will not go
+well."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import ScenarioWarning
+from ..links.comms import warn_comms
 from ..results.formed import target_states
 from .planning import warn_planning
 from .vehicle_checks import warn_band, warn_wind_circle
@@ -39,6 +41,7 @@ def warn_scenario(s: Scenario) -> None:
     warn_wind_circle(s)
     warn_band(s)
     warn_planning(s)
+    warn_comms(s)
     D = s.switch_radius
     near = []
     for k, o in enumerate(s.obstacles):
