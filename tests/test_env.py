@@ -206,3 +206,38 @@ def test_noisy_observations_are_the_agents_views() -> None:
     assert math.hypot(*obs["uav_0"]["target"]) == pytest.approx(math.hypot(*rel))
     true = np.asarray((150.0, 150.0)) - env.sim.state.positions[0, :2]
     assert abs(math.hypot(*rel) - math.hypot(*true)) > 1e-3
+
+
+def _leader_seen(env, obs, agent: int) -> np.ndarray | None:
+    """The world offset from agent to the leader that obs says (None: not known)."""
+    o = obs[f"uav_{agent}"]
+    if not o["leader_known"]:
+        return None
+    c, s = o["heading"]
+    return np.array([[c, -s], [s, c]]) @ o["leader"]  # the agent's frame -> the world
+
+
+def test_the_leader_is_observed_where_the_agent_believes_it_is() -> None:
+    """With the paper's perfect link a follower observes the rank-1 agent where it is,
+    the leader itself observes none; with a radio of 5 m range (SPEC R29) no agent hears
+    another's entry, each claims rank 1, believes itself the leader and observes none."""
+    env = parallel_env("paper-fig1")
+    obs, _ = env.reset(seed=0)
+    while env.agents and env.sim.state.ranks.tolist().count(0) > 1:
+        obs, *_ = env.step(paper_policy(env))
+    state = env.sim.state
+    leader = int(np.flatnonzero(state.ranks == 1)[0])
+    for i in range(3):
+        seen = _leader_seen(env, obs, i)
+        if i == leader:
+            assert seen is None
+        else:
+            assert seen == pytest.approx(state.positions[leader, :2] - state.positions[i, :2])
+    with pytest.warns(ctrsim.ScenarioWarning, match="comms.range"):
+        deaf = with_overrides(ctrsim.load_scenario("paper-fig1"), {"comms.range": 5.0})
+    env = parallel_env(deaf, t_max=400.0)
+    obs, _ = env.reset(seed=0)
+    while env.agents:
+        obs, *_ = env.step(paper_policy(env))
+    assert env.sim.state.ranks.tolist() == [1, 1, 1]
+    assert all(_leader_seen(env, obs, i) is None for i in range(3))

@@ -1,109 +1,23 @@
-"""ctrsim.env: a PettingZoo ParallelEnv over ctrsim.Simulation (the `rl` extra).
-
-Each UAV is an agent ("uav_0", ...). An action replaces its law for one step: a desired
-heading (rad, CCW from +x) for the point model, a turn-rate command in [-1, 1] omega_max
-for a fixed-wing; the vehicle model then flies it (ctrsim.Simulation.step). An agent left
-out of the actions follows its law. Observations are in the agent's own frame (x along
-its heading, y to its left): the target, the agents it senses, its heading, phase and
-rank, and a patch of its own map. Rewards are sums of documented terms (EnvOptions),
-each also in the infos. The episode terminates when the formation has held for
-hold_time, and is truncated at t_max.
-"""
+"""The ParallelEnv of ctrsim.env: its spaces, reset and step, observations and rewards."""
 
 from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import fields
 from typing import Any, ClassVar
 
 import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
 
-try:
-    from gymnasium import spaces
-    from pettingzoo import ParallelEnv
-except ImportError as exc:  # the rl extra
-    raise ImportError(f'ctrsim.env needs the rl extra: pip install "ctrsim[rl]" ({exc})') from None
-
-from .engine.simulation import Simulation
-from .results import metrics
-from .results.formed import formed_at, held_rows, neighbour_pairs, radius_errors, side_errors
-from .scenario import Scenario, load_scenario, with_overrides
-from .scenario.reader import did_you_mean
-from .scenario.world import obstacle_grid
-
-__all__ = ["CtrsimParallelEnv", "EnvOptions", "paper_policy", "parallel_env"]
-
-
-@dataclass(frozen=True)
-class EnvOptions:
-    """What an episode observes and is rewarded for: every field an option of
-    :func:`parallel_env`.
-
-    The reward of an agent in a step is the sum of the terms below, each also given
-    apart in ``infos[agent]["terms"]``.
-
-    Attributes
-    ----------
-    neighbours : int
-        Sensed agents observed, nearest first (zero-padded, with a mask).
-    patch : int
-        Cells on a side of the observed square of the agent's own map (odd).
-    hold_time : float or None
-        How long (s) the formation must hold to end the episode; default the
-        scenario's.
-    t_max : float or None
-        Truncation (s); default the scenario's ``sim.t_max``.
-    progress_weight : float
-        Per metre the agent came closer to ``p_g`` in phase 1.
-    formation_weight : float
-        Per metre its formation error (its radius error plus the mean error of its two
-        sides) shrank in phase 2.
-    obstacle_penalty : float
-        Subtracted in a step it is in a true obstacle cell.
-    proximity_penalty : float
-        Subtracted in a step another agent is closer than ``l_a - eps_a``.
-    formed_bonus : float
-        To every agent in the step the formation has held for ``hold_time`` (the
-        episode then terminates).
-    render_mode : {None, "rgb_array"}
-    """
-
-    neighbours: int = 4  # sensed agents observed, nearest first (padded, masked)
-    patch: int = 15  # cells on a side of the map patch observed (odd)
-    hold_time: float | None = None  # s the formation must hold to end the episode
-    t_max: float | None = None  # s: truncation (default the scenario's sim.t_max)
-    progress_weight: float = 1.0  # per m closer to p_g, phase 1
-    formation_weight: float = 1.0  # per m the formation error shrinks, phase 2
-    obstacle_penalty: float = 10.0  # per step inside a true obstacle cell
-    proximity_penalty: float = 10.0  # per step closer than l_a - eps_a to another agent
-    formed_bonus: float = 100.0  # to each agent when the formation has held
-    render_mode: str | None = None  # "rgb_array" or None
-
-    def checked(self, s: Scenario) -> EnvOptions:
-        """These options, each checked (a ValueError naming it, its value and the bound),
-        with hold_time and t_max filled in from s."""
-        bounds = {"neighbours": self.neighbours >= 1, "patch": self.patch >= 1 and self.patch % 2,
-                  "progress_weight": self.progress_weight >= 0,
-                  "formation_weight": self.formation_weight >= 0,
-                  "obstacle_penalty": self.obstacle_penalty >= 0,
-                  "proximity_penalty": self.proximity_penalty >= 0,
-                  "formed_bonus": self.formed_bonus >= 0}  # fmt: skip
-        for name, ok in bounds.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not ok:
-                need = {"patch": "an odd integer >= 1", "neighbours": "an integer >= 1"}.get(
-                    name, "a number >= 0"
-                )
-                raise ValueError(f"{name} = {value!r} must be {need}")
-        for name in ("hold_time", "t_max"):
-            value = getattr(self, name)
-            if value is not None and not (isinstance(value, int | float) and value > 0):
-                raise ValueError(f"{name} = {value!r} must be > 0 (s) or None")
-        if self.render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode = {self.render_mode!r} must be 'rgb_array' or None")
-        return replace(self, hold_time=self.hold_time or s.hold_time,
-                       t_max=self.t_max or s.sim.t_max)  # fmt: skip
+from ..engine.simulation import Simulation
+from ..results import metrics
+from ..results.formed import formed_at, held_rows, neighbour_pairs, radius_errors, side_errors
+from ..scenario import Scenario, load_scenario, with_overrides
+from ..scenario.reader import did_you_mean
+from ..scenario.world import obstacle_grid
+from .options import EnvOptions
 
 
 def parallel_env(scenario: Scenario | str, **options: Any) -> CtrsimParallelEnv:
@@ -124,8 +38,9 @@ def parallel_env(scenario: Scenario | str, **options: Any) -> CtrsimParallelEnv:
         desired heading in ``[-pi, pi]`` rad (point model) or a turn-rate command in
         ``[-1, 1]`` times ``omega_max`` (fixed-wing). An observation is a ``Dict`` in the
         agent's own frame: ``target`` (m), ``neighbours`` (``(neighbours, 2)`` offsets in
-        m) with ``neighbour_mask``, ``heading``, ``phase``, ``rank`` and ``map`` (a
-        ``(patch, patch)`` square of its own map).
+        m) with ``neighbour_mask``, ``leader`` (m: where it believes the leader is) with
+        ``leader_known``, ``heading``, ``phase``, ``rank`` and ``map`` (a ``(patch,
+        patch)`` square of its own map).
 
     Raises
     ------
@@ -141,8 +56,9 @@ def parallel_env(scenario: Scenario | str, **options: Any) -> CtrsimParallelEnv:
     >>> observations, infos = env.reset(seed=0)
     >>> env.possible_agents
     ['uav_0', 'uav_1', 'uav_2']
-    >>> sorted(observations["uav_0"])
-    ['heading', 'map', 'neighbour_mask', 'neighbours', 'phase', 'rank', 'target', 'target_velocity']
+    >>> sorted(observations["uav_0"])  # doctest: +NORMALIZE_WHITESPACE
+    ['heading', 'leader', 'leader_known', 'map', 'neighbour_mask', 'neighbours', 'phase',
+     'rank', 'target', 'target_velocity']
     >>> observations["uav_0"]["map"].shape  # patch x patch cells of its own map
     (15, 15)
     >>> actions = {a: env.action_space(a).sample() for a in env.agents}  # random headings
@@ -184,7 +100,9 @@ class CtrsimParallelEnv(ParallelEnv):
     def observation_space(self, agent: str) -> spaces.Dict:
         """The observation of agent (the same object on every call): target (2,) m, the
         target's velocity (2,) m/s (SPEC R26) and neighbours (k, 2) m in its frame,
-        neighbour_mask (k,), heading (cos, sin),
+        neighbour_mask (k,), leader (2,) m in its frame: where it believes the leader (rank
+        1) is, with leader_known (0: it leads, none has a rank yet, or, with a [comms]
+        table, it has heard of none; leader then zeros), heading (cos, sin),
         phase (0: phase 1, 1: phase 2), rank (0: none yet) and map (p, p) cells, 0 white,
         1 gray, 2 black (outside the area: black), rows along +x, columns along +y."""
         k, p, n = self.options.neighbours, self.options.patch, self.scenario.n_agents
@@ -193,6 +111,8 @@ class CtrsimParallelEnv(ParallelEnv):
             "target_velocity": spaces.Box(-np.inf, np.inf, (2,), np.float64),
             "neighbours": spaces.Box(-np.inf, np.inf, (k, 2), np.float64),
             "neighbour_mask": spaces.MultiBinary(k),
+            "leader": spaces.Box(-np.inf, np.inf, (2,), np.float64),
+            "leader_known": spaces.Discrete(2),
             "heading": spaces.Box(-1.0, 1.0, (2,), np.float64),
             "phase": spaces.Discrete(2),
             "rank": spaces.Discrete(n + 1),
@@ -255,11 +175,12 @@ class CtrsimParallelEnv(ParallelEnv):
         return observations, rewards, terminations, truncations, infos
 
     def _state(self, state):
-        """The state to observe, state as it is; under imperfect sensing the next step is
-        first run up to its laws (Simulation.law_commands), so that each agent's view of
-        this moment is drawn (it then flies in step()), and the state taken again."""
+        """The state to observe, state as it is; under imperfect sensing or with a [comms]
+        table (SPEC R22, R29) the next step is first run up to its laws
+        (Simulation.law_commands), so that each agent's view of this moment is drawn (it
+        then flies in step()), and the state taken again."""
         assert self.sim is not None
-        if not self.scenario.noisy or self.sim.done:
+        if not (self.scenario.noisy or self.scenario.has("hears")) or self.sim.done:
             return state
         self.sim.law_commands()
         return self.sim.state
@@ -327,11 +248,17 @@ class CtrsimParallelEnv(ParallelEnv):
         neighbours[: len(seen)] = offsets[seen] @ frame.T
         mask = np.zeros(self.options.neighbours, np.int8)
         mask[: len(seen)] = 1
+        ranks = state.ranks if state.rank_views is None else state.rank_views[i]  # R29
+        leads = [j for j in np.flatnonzero(ranks == 1) if j != i and np.isfinite(p[j, 0])]
+        known = bool(leads) and ranks[i] != 1  # the lowest index of those believed rank 1
+        leader = frame @ (p[leads[0], :2] - p[i, :2]) if known else np.zeros(2)
         return {
             "target": frame @ (state.target - p[i, :2]),
             "target_velocity": frame @ state.target_velocity,
             "neighbours": neighbours,
             "neighbour_mask": mask,
+            "leader": leader,
+            "leader_known": int(known),
             "heading": np.array([c, sn]),
             "phase": int(state.phases[i]) - 1,
             "rank": int(state.ranks[i]),
@@ -343,7 +270,7 @@ class CtrsimParallelEnv(ParallelEnv):
         as the animation draws it; None without a render mode."""
         if self.render_mode is None or self.sim is None:
             return None
-        from .viz.animate import render_frames
+        from ..viz.animate import render_frames
 
         result = self.sim.result()
         return next(render_frames(result, np.array([result.t[-1]]), dpi=80))
@@ -352,48 +279,3 @@ class CtrsimParallelEnv(ParallelEnv):
         """End the episode; nothing else is held (no window, no process, no file)."""
         self.sim = None
         self.agents = []
-
-
-def paper_policy(env: CtrsimParallelEnv) -> dict[str, np.ndarray]:
-    """The paper's law's own command for every live agent of an env at its current step.
-
-    From :meth:`ctrsim.Simulation.law_commands`: an episode driven by it flies as
-    :func:`ctrsim.simulate` does (to 1e-9 m: the heading goes through an angle and
-    back).
-
-    Parameters
-    ----------
-    env : CtrsimParallelEnv
-        An env that has been reset.
-
-    Returns
-    -------
-    dict of str to numpy.ndarray
-        Agent name -> an action of shape (1,): the heading its law flies (rad, point
-        model), or the turn rate its heading controller commands as a fraction of
-        ``omega_max`` (fixed-wing).
-
-    Raises
-    ------
-    RuntimeError
-        If the env has not been reset.
-
-    Examples
-    --------
-    >>> from ctrsim.env import paper_policy, parallel_env
-    >>> env = parallel_env("paper-fig1", t_max=20.0)
-    >>> _ = env.reset(seed=0)
-    >>> while env.agents:
-    ...     _ = env.step(paper_policy(env))
-    >>> round(env.sim.t, 6)  # truncated at t_max
-    20.0
-    """
-    if env.sim is None:
-        raise RuntimeError("paper_policy: reset() the env first")
-    commands = env.sim.law_commands()
-    if env.scenario.has("turn_rate_action"):
-        rates = env.sim.law_turn_rates()
-        return {a: np.array([rates[env._index(a)] / env.scenario.max_turn_rate])
-                for a in env.agents}  # fmt: skip
-    return {a: np.array([math.atan2(commands[env._index(a)][1], commands[env._index(a)][0])])
-            for a in env.agents}  # fmt: skip
