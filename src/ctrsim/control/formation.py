@@ -178,3 +178,12 @@ def follower_velocity(
                         points, np.arange(len(points)), float(l_a), float(eps_a), float(speed),
                         float(heading[0]), float(heading[1]))  # fmt: skip
     return np.array(v)
+
+
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def within_kernel(p, i, j, r2):
+    """Is agent j within sqrt(r2) of agent i (p (n, dim), m; in space in 3D, SPEC R1)?"""
+    d2 = 0.0
+    for c in range(p.shape[1]):
+        d2 += (p[i, c] - p[j, c]) * (p[i, c] - p[j, c])
+    return d2 <= r2

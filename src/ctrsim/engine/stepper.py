@@ -24,6 +24,7 @@ import math
 
 from numba import njit
 
+from ..control.formation import within_kernel
 from ..control.laws import team_commands
 from ..control.transit import arc_projection, first_leg
 from ..geometry import clipped_cell_kernel
@@ -81,12 +82,7 @@ def detected_cells(p, i, r_d2, growth, cells, last_cell, out, missed):
     count."""
     m = 0
     for j in range(p.shape[0]):
-        if j == i or missed[j]:
-            continue
-        d2 = 0.0
-        for c in range(p.shape[1]):
-            d2 += (p[i, c] - p[j, c]) * (p[i, c] - p[j, c])
-        if d2 > r_d2:
+        if j == i or missed[j] or not within_kernel(p, i, j, r_d2):
             continue
         g = growth[j]
         for di in range(-g, g + 1):

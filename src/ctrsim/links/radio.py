@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING
 
 from numba import njit
 
+from ..control.formation import within_kernel
 from ..control.phases import PHASE_FORMATION
 from ..control.ranks import order_by_rank
 from ..control.time_phase import phase_angle_kernel, time_phase_kernel
@@ -79,12 +80,7 @@ def _send(k, slot, p, params, views, phase, rank, target, inbox, chain, counts, 
             continue
         own = views[j, j] if params.noisy else p[j]
         for i in range(n):
-            if i == j:
-                continue
-            d2 = 0.0
-            for c in range(dim):
-                d2 += (p[i, c] - p[j, c]) ** 2
-            if d2 > params.comm_range * params.comm_range:
+            if i == j or not within_kernel(p, i, j, params.comm_range * params.comm_range):
                 continue
             counts[0] += 1.0
             state = chain[i, j]
@@ -223,15 +219,6 @@ def _propagated(k, m, params, target, table, table_wind, out):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _sensed(p, i, j, r_d2):
-    """Is agent j within r_d of agent i (in space in 3D, SPEC R1)?"""
-    d2 = 0.0
-    for c in range(p.shape[1]):
-        d2 += (p[i, c] - p[j, c]) ** 2
-    return d2 <= r_d2
-
-
-@njit(cache=True, no_cfunc_wrapper=True)
 def _views(k, p, params, rank, target, table, table_wind, views, belief, ranks, order, age,
            counts, believed):  # fmt: skip
     """Step 4: each agent's view of the others' positions (views), of their ranks (ranks)
@@ -249,7 +236,7 @@ def _views(k, p, params, rank, target, table, table_wind, views, belief, ranks, 
             b = belief[i, j]
             ranks[i, j] = int(b[RANK]) if b[STAMP] >= 0 else 0
             leader = leader or ranks[i, j] == 1
-            if _sensed(p, i, j, params.r_d2):
+            if within_kernel(p, i, j, params.r_d2):
                 if not params.noisy:  # sensed (under R22 noise: perceive's view)
                     views[i, j, :] = p[j]
             elif b[STAMP] >= 0:
@@ -263,7 +250,7 @@ def _views(k, p, params, rank, target, table, table_wind, views, belief, ranks, 
         believed[i, 0] = views[i, lead, 0] if held else math.nan
         believed[i, 1] = views[i, lead, 1] if held else math.nan
         age[i] = math.nan
-        if ranks[i, i] > 1 and not _sensed(p, i, lead, params.r_d2):
+        if ranks[i, i] > 1 and not within_kernel(p, i, lead, params.r_d2):
             age[i] = (k - belief[i, lead, STAMP]) * params.dt
             counts[2] += age[i]
             counts[3] += 1.0
