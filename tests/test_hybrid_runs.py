@@ -4,6 +4,7 @@ what a run records, and R25b's choice against an oracle written here."""
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -271,3 +272,16 @@ def test_a_fixed_wing_with_no_heading_yet_plans_any_start_heading() -> None:
     to_target = np.subtract(s.target.position, s.agents.starts[0])
     course = first.detail["arcs"][0][0]  # the plan's first course (rad)
     assert abs(wrap_kernel(course - math.atan2(to_target[1], to_target[0]))) > 0.5
+
+
+def test_a_reversal_beyond_what_an_agent_sees_warns() -> None:
+    """fixed-wing-safety's world whose agent met an obstacle round a corner too late to
+    turn clear (R_plan = 8.45 m in the wind, r_d = 15 m, rho = 3 m) warns; in still air
+    (2 R_plan + rho = 13 m) it does not."""
+    path = Path(__file__).parent / "fixtures" / "fixed-wing-sensed-late.toml"
+    with pytest.warns(ctrsim.ScenarioWarning, match=r"2 R_plan \+ rho = 19.9 m .*R_plan = "
+                      r"8.45 m in the wind.*detection_radius = 15 m"):  # fmt: skip
+        s = ctrsim.load_scenario(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ctrsim.ScenarioWarning)
+        with_overrides(s, {"wind.velocity": [0.0, 0.0]})

@@ -333,7 +333,8 @@ def test_summary_follows_grid_order(tmp_path) -> None:
     """Tables list grid values in the sweep file's order, not as sorted text."""
     text = SMALL.replace('"sim.t_max" = [30.0, 40.0]', '"sim.t_max" = [5.0, 10.0, 20.5]')
     text = text.replace("runs_per_point = 2", "runs_per_point = 1")
-    sweep = load_sweep(_write(tmp_path, text))
+    with pytest.warns(ctrsim.ScenarioWarning, match="reaches outside"):  # checking the points
+        sweep = load_sweep(_write(tmp_path, text))
     run_sweep(sweep, tmp_path / "out", workers=1, progress=None)
     grid, rows = read_rows(tmp_path / "out")
     from ctrsim.sweep import summarise
@@ -609,3 +610,24 @@ def test_growing_clears_kept_folders_of_unstored_runs(tmp_path) -> None:
     for r in rows:
         kept = ctrsim.Result.load(out / "runs" / f"{r['run_id']:06d}")
         assert kept.scenario.sim.deadlock == r["sim.deadlock"]
+
+
+def test_each_row_keeps_its_scenarios_warnings(tmp_path) -> None:
+    """A run whose scenario validates with a ScenarioWarning stores its text, and the
+    summary counts the runs that warned; a run that did not warn stores none."""
+    text = """
+scenario = "pocket"
+runs_per_point = 1
+seed = 3
+[grid]
+"sim.t_max" = [2.0]
+"target.position" = [[130.0, 130.0], [150.0, 130.0]]
+"""
+    with pytest.warns(ctrsim.ScenarioWarning, match="reaches outside"):  # checking the points
+        sweep = load_sweep(_write(tmp_path, text))
+    run_sweep(sweep, tmp_path / "out", workers=1, progress=None)
+    grid, rows = read_rows(tmp_path / "out")
+    assert rows[0]["warnings"] is None
+    assert "reaches outside the area" in rows[1]["warnings"]
+    table = ctrsim.sweep.summarise(grid, rows, ["target.position"])
+    assert [r["warned"] for r in table] == [0, 1]

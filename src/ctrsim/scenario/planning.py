@@ -90,9 +90,11 @@ def primitive_step(s: Scenario) -> float:
 
 def warn_planning(s: Scenario) -> None:
     """SPEC R25: warn when hybrid plans fly with a margin rho below the tracking error
-    measured, or with a turn lag the measurement did not have."""
+    measured, or with a turn lag the measurement did not have, and when a reversal does
+    not fit in what an agent sees (warn_reversal)."""
     if not is_hybrid(s):
         return
+    warn_reversal(s)
     lag = s.vehicle.params.turn_time_constant
     if s.agents.rho < MEASURED_TRACKING or lag:
         why = (f"agents.rho = {fmt_value(s.agents.rho)} m is below the largest tracking error "
@@ -101,6 +103,21 @@ def warn_planning(s: Scenario) -> None:
                f"measured without a turn lag (at most {MEASURED_TRACKING} m)")  # fmt: skip
         warnings.warn(f"{s.name}: {why}; a hybrid plan's margin may not keep the agents out of "
                       "the obstacles (SPEC R25)", ScenarioWarning, stacklevel=4)  # fmt: skip
+
+
+def warn_reversal(s: Scenario) -> None:
+    """SPEC R25 with R1: warn when 2 R_plan + rho > r_d. An agent sees an obstacle's
+    cells up to r_d away and their gray margin rho nearer; one it meets round a corner
+    may leave no way on but back, and the circle of a reversal reaches 2 R_plan across
+    from where it starts: beyond what the agent has seen free, a plan can find no arc
+    clear of the margin (R7 keeps the blocked one)."""
+    reach = 2.0 * plan_radius(s) + s.agents.rho
+    if reach > s.agents.detection_radius:
+        warnings.warn(f"{s.name}: a reversal of a hybrid plan, 2 R_plan + rho = {reach:.4g} m "
+                      f"(R_plan = {plan_radius(s):.4g} m in the wind), reaches beyond "
+                      f"agents.detection_radius = {fmt_value(s.agents.detection_radius)} m; an "
+                      "agent may sense an obstacle too late to turn clear of it (SPEC R25, "
+                      "R1)", ScenarioWarning, stacklevel=5)  # fmt: skip
 
 
 def check_planning(s: Scenario, p: list[str]) -> None:

@@ -8,6 +8,7 @@ import multiprocessing
 import os
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +18,7 @@ import numpy as np
 
 from ..engine.processes import end_with_parent
 from ..engine.warmup import available_cores, ensure_compiled
-from ..errors import CtrsimError
+from ..errors import CtrsimError, ScenarioWarning
 from ..extras import require
 from ..terminal import show_progress
 from .spec import Sweep, SweepError, build_scenario, run_seed
@@ -48,7 +49,11 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
                            "seed": f"{seq.entropy}:{':'.join(map(str, seq.spawn_key))}",
                            **point}  # fmt: skip
     try:
-        result = simulate(build_scenario(spec.sweep, point, np.random.default_rng(seq)))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ScenarioWarning)
+            s = build_scenario(spec.sweep, point, np.random.default_rng(seq))
+        row["warnings"] = " | ".join(str(w.message) for w in caught) or None
+        result = simulate(s)
         if any(e.detail.get("interrupted") for e in result.events_of("error")):
             raise KeyboardInterrupt  # Ctrl-C stops the sweep; the run is not stored
         if spec.keep_dir is not None:

@@ -43,11 +43,11 @@ class Store:
     def _open(self, sweep: Sweep, directory: Path) -> None:
         self.keys = sweep.keys
         cols = ["run_id INTEGER PRIMARY KEY", "point INTEGER", "rep INTEGER", "seed TEXT",
-                *(f"{_quote(k)}" for k in self.keys), "status TEXT", "error TEXT",
+                *(f"{_quote(k)}" for k in self.keys), "status TEXT", "error TEXT", "warnings TEXT",
                 *(_quote(m) for m in METRIC_COLUMNS)]  # fmt: skip
         self.db.execute(f"CREATE TABLE IF NOT EXISTS runs ({', '.join(cols)})")
         have = {r[1] for r in self.db.execute("PRAGMA table_info(runs)")}
-        for m in METRIC_COLUMNS:  # a folder of an older ctrsim lacks the newer metrics
+        for m in ("warnings", *METRIC_COLUMNS):  # an older ctrsim's folder lacks newer ones
             if m not in have:
                 self.db.execute(f"ALTER TABLE runs ADD COLUMN {_quote(m)}")
         self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
@@ -109,7 +109,7 @@ class Store:
 
     def add(self, row: dict[str, Any]) -> None:
         """Insert one run's row and commit."""
-        names = ["run_id", "point", "rep", "seed", *self.keys, "status", "error",
+        names = ["run_id", "point", "rep", "seed", *self.keys, "status", "error", "warnings",
                  *METRIC_COLUMNS]  # fmt: skip
         values = [_sql_value(row.get(n)) for n in names]
         marks = ", ".join("?" * len(names))
@@ -188,7 +188,8 @@ def read_rows(directory: str | Path) -> tuple[list[tuple[str, list[Any]]], list[
         (dotted key, its values) pairs, in the sweep's order.
     rows : list of dict
         One per run: run id, point, repetition, seed, the grid values, ``status``
-        (``"ok"`` or ``"error"``), the error text and every metric.
+        (``"ok"`` or ``"error"``), the error text, the scenario's warnings (their
+        messages joined by " | ", or None) and every metric.
 
     Raises
     ------

@@ -40,8 +40,9 @@ def bootstrap_mean(values: list[float]) -> tuple[float, float] | None:
 def summarise(
     grid: list[tuple[str, list[Any]]], rows: list[dict[str, Any]], by: list[str]
 ) -> list[dict[str, Any]]:
-    """Per value combination of the keys in `by` (in grid order): runs, errors, rates and
-    means, each with its 95 % interval (`*_ci`: Wilson for rates, bootstrap for means).
+    """Per value combination of the keys in `by` (in grid order): runs, errors, runs
+    whose scenario warned, rates and means, each with its 95 % interval (`*_ci`: Wilson
+    for rates, bootstrap for means).
 
     success_rate counts every run (a run that failed did not form); deadlock_rate is over
     the runs that completed, the mean time to formation over the `formed` ones (those
@@ -66,6 +67,7 @@ def summarise(
             **dict(zip(by, values, strict=True)),
             "runs": len(group),
             "errors": len(group) - len(ok),
+            "warned": sum(bool(r.get("warnings")) for r in group),
             "formed": len(times),
             "success_rate": reached / len(group),
             "success_rate_ci": wilson(reached, len(group)),
