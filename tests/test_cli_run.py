@@ -114,3 +114,24 @@ def test_list_shows_the_built_in_sweeps_too(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     assert "law-study (sweep)" in out and "deadlock-study (sweep)" in out
+
+
+def test_run_computes_the_metrics_once_and_stores_the_trajectory_uncompressed(
+    tmp_path, monkeypatch
+) -> None:
+    """ctrsim run passes one metrics computation to the folder, the figure and the
+    summary (a long run's take seconds), and writes trajectory.npz's arrays stored, not
+    deflated (zlib hardly shrinks them)."""
+    import zipfile
+
+    import ctrsim.results.metrics
+
+    calls = []
+    real = ctrsim.results.metrics.compute_metrics
+    monkeypatch.setattr(ctrsim.results.metrics, "compute_metrics",
+                        lambda result: calls.append(1) or real(result))  # fmt: skip
+    out = tmp_path / "run"
+    assert main(["run", "pocket", "--out", str(out), "--set", "sim.t_max=40"]) == 0
+    assert len(calls) == 1
+    with zipfile.ZipFile(out / "trajectory.npz") as z:
+        assert {i.compress_type for i in z.infolist()} == {zipfile.ZIP_STORED}

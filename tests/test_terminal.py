@@ -95,3 +95,30 @@ def test_co_located_and_too_close_starts_are_refused(tmp_path: Path, capsys) -> 
     assert "agents.starts[0] = [5, 5] and agents.starts[1] = [5, 5] are 0 m apart" in err
     assert "agents.starts[0] = [5, 5] and agents.starts[2] = [5, 7] are 2 m apart" in err
     assert "closer than l_a - eps_a" in err
+
+
+def test_a_run_progress_waits_and_draws_on_a_terminal_only(monkeypatch, capsys) -> None:
+    """RunProgress draws nothing before `after` seconds nor off a terminal; on one it
+    draws the bar with the rate, at most ten times a second, and close() ends the line."""
+    import sys
+
+    from ctrsim import terminal
+
+    clock = iter([0.0, 1.0, 5.0, 5.05, 6.0, 0.0, 10.0])  # the bar, then the quiet one
+    monkeypatch.setattr(terminal.time, "perf_counter", lambda: next(clock))
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    bar = terminal.RunProgress("run ", after=3.0)  # started at 0 s
+    bar(100, 1000)  # 1 s: too soon
+    assert capsys.readouterr().err == ""
+    bar(500, 1000)  # 5 s: drawn
+    bar(600, 1000)  # 5.05 s: too soon after the last
+    bar(700, 1000)  # 6 s: drawn
+    bar.close()
+    err = capsys.readouterr().err
+    assert err.count("\r") == 2 and "500/1000 steps, 100 steps/s" in err
+    assert "700/1000 steps, 117 steps/s" in err and err.endswith("\n")
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: False)
+    quiet = terminal.RunProgress("run ", after=0.0)
+    quiet(10, 20)
+    quiet.close()
+    assert capsys.readouterr().err == ""

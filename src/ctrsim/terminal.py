@@ -4,8 +4,10 @@ line's own value parsers, and the one-line progress bar of the long-running comm
 from __future__ import annotations
 
 import argparse
+import math
 import re
 import sys
+import time
 import tomllib
 from typing import Any
 
@@ -87,3 +89,37 @@ def show_progress(
     sys.stderr.write(f"\r{label}[{'#' * filled}{'.' * (width - filled)}] {done}/{total}"
                      f"{suffix}{end}")  # fmt: skip
     sys.stderr.flush()
+
+
+class RunProgress:
+    """progress(step, steps) for Simulation.run: a bar on stderr once a run has taken
+    `after` seconds (a short run draws none), redrawn at most ten times a second, on a
+    terminal only; close() ends its line.
+
+    Parameters
+    ----------
+    label : str
+        Shown before the bar.
+    after : float, optional
+        Seconds (wall clock) before the first bar.
+    """
+
+    def __init__(self, label: str, after: float = 3.0) -> None:
+        self.label, self.after = label, after
+        self.started = time.perf_counter()
+        self.drawn = False
+        self.last = -math.inf  # when the bar was drawn last (perf_counter, s)
+
+    def __call__(self, step: int, steps: int) -> None:
+        """Redraw the bar at step of steps, with the run's rate (steps/s)."""
+        now = time.perf_counter()
+        elapsed = now - self.started
+        if elapsed >= self.after and step > 0 and now - self.last >= 0.1:
+            show_progress(step, steps, self.label, f" steps, {step / elapsed:,.0f} steps/s")
+            self.drawn, self.last = True, now
+
+    def close(self) -> None:
+        """End the bar's line, if one was drawn."""
+        if self.drawn and sys.stderr.isatty():
+            sys.stderr.write("\n")
+            sys.stderr.flush()

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from types import ModuleType
 from typing import Any
 
@@ -307,14 +307,17 @@ class _Flight:
         self.sim.step()
         return None
 
-    def run(self) -> Result:
+    def run(self, progress: Callable[[int, int], None] | None = None) -> Result:
         """Tick at rate until t_max, the formation held (until_formed), every vehicle
-        lost or Ctrl-C; the Result of the reported positions, with the bridge's events."""
+        lost or Ctrl-C, calling progress(step, steps) after each tick; the Result of the
+        reported positions, with the bridge's events."""
         period = 1.0 / (self.options.rate * self.options.speedup)
         reason, due = "t_max", time.monotonic()
         try:
             while self.sim.steps_done < self.s.steps - 1:
                 stop = self.tick()
+                if progress is not None:
+                    progress(self.sim.steps_done, self.s.steps)
                 if stop is not None:
                     reason = stop
                     break
@@ -340,13 +343,14 @@ class _Flight:
         return result
 
 
-def fly(scenario: Scenario, vehicles: Mapping[int, str],
-        options: FlightOptions | None = None) -> Result:  # fmt: skip
+def fly(scenario: Scenario, vehicles: Mapping[int, str], options: FlightOptions | None = None,
+        progress: Callable[[int, int], None] | None = None) -> Result:  # fmt: skip
     """Fly scenario with MAVLink vehicles (SPEC R24): vehicles maps every agent index to
     a pymavlink connection string (udpin:HOST:PORT, udpout:..., tcp:..., a serial
     device). Starts where the vehicles are once each has reported, and returns the run
     of their reported positions (t (T,), positions (T, n, dim), m), its events with the
-    bridge's: flight, lost, commanded, command_ack, flight_end. Raises CtrsimError for
+    bridge's: flight, lost, commanded, command_ack, flight_end. progress(step, steps),
+    when given, is called after each tick (ctrsim fly's bar). Raises CtrsimError for
     bad options or a vehicle that never reports."""
     mavutil()  # the install hint first
     options = options or FlightOptions()
@@ -356,6 +360,6 @@ def fly(scenario: Scenario, vehicles: Mapping[int, str],
     links = _open(scenario, vehicles, options)
     try:
         _wait(links, options)
-        return _Flight(_started(scenario, links, options), links, options).run()
+        return _Flight(_started(scenario, links, options), links, options).run(progress)
     finally:
         _close(links)

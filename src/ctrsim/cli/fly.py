@@ -75,13 +75,19 @@ def cmd_fly(args: argparse.Namespace) -> int:
 def _fly(scenario, vehicles: dict[int, str], options, fake_vehicles: bool):
     """fly() with the given vehicles, or with a Fleet of fake ones."""
     from ..bridge.mavlink import fly
+    from ..terminal import RunProgress
 
-    if not fake_vehicles:
-        return fly(scenario, vehicles, options)
-    from ..bridge.fake_vehicle import Fleet
+    progress = RunProgress("fly ")
+    try:
+        if not fake_vehicles:
+            return fly(scenario, vehicles, options, progress)
+        from ..bridge.fake_vehicle import Fleet
 
-    with Fleet(scenario, options.speedup, global_position=options.position == "global") as fleet:
-        return fly(scenario, fleet.vehicles, options)
+        with Fleet(scenario, options.speedup,
+                   global_position=options.position == "global") as fleet:  # fmt: skip
+            return fly(scenario, fleet.vehicles, options, progress)
+    finally:
+        progress.close()
 
 
 def cmd_fake_vehicle(args: argparse.Namespace) -> int:

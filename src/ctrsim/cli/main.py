@@ -17,6 +17,7 @@ from ..errors import CtrsimError, ScenarioError, ScenarioWarning
 from ..scenario import builtin_names, load_scenario, with_overrides
 from ..sweep.spec import SweepError
 from ..terminal import (
+    RunProgress,
     folder_name,
     parse_set,
     positive_int,
@@ -40,7 +41,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / folder_name(scenario.name)
     if not writable(out):  # fail before simulating, not after
         return EXIT_FAILED
-    return write_run(simulate(scenario), out, args.animate, args.report)
+    progress = RunProgress("run ")
+    result = simulate(scenario, progress=progress)
+    progress.close()
+    return write_run(result, out, args.animate, args.report)
 
 
 def _load_run(run_dir: str):

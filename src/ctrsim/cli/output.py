@@ -38,10 +38,10 @@ def write_run(result, out: Path, animate: bool = False, report: bool = False) ->
     summary; the exit code (ctrsim run's and ctrsim fly's)."""
     from ..viz.plot import save_figures
 
-    result.save(out)
     metrics = result.metrics()
+    result.save(out, metrics)
     try:
-        save_figures(result, out)
+        save_figures(result, out, metrics)
     except Exception as exc:  # the run folder is written; a figure problem is reported
         print(f"ctrsim: could not draw the figure: {exc!r}", file=sys.stderr)
         return EXIT_FAILED

@@ -162,6 +162,14 @@ class Result:
         s = self.scenario
         return target_states(s, np.rint(self.t / s.sim.dt).astype(np.int64))
 
+    def targets_at(self, rows: slice) -> np.ndarray:
+        """The rows of :attr:`targets` that rows (a slice of the recorded steps) picks,
+        computed for those steps only (the last: ``result.targets_at(slice(-1, None))``)."""
+        from .formed import target_states
+
+        s = self.scenario
+        return target_states(s, np.rint(self.t[rows] / s.sim.dt).astype(np.int64))
+
     def events_of(self, kind: str, agent: int | None = None) -> list[Event]:
         """Events of one kind, optionally of one agent.
 
@@ -178,13 +186,19 @@ class Result:
         """
         return [e for e in self.events if e.kind == kind and (agent is None or e.agent == agent)]
 
-    def save(self, directory: str | Path) -> Path:
+    def save(self, directory: str | Path, metrics: dict[str, Any] | None = None) -> Path:
         """Write the run folder: scenario.toml, trajectory.npz, events.jsonl, metrics.json.
+
+        The trajectory's arrays are stored uncompressed (``np.savez``): a run's positions
+        are floats that zlib hardly shrinks (a 10-million-step run by 18 %) at 20 times the
+        time of writing them out.
 
         Parameters
         ----------
         directory : str or path-like
             Created if needed; files in it of the same names are replaced.
+        metrics : dict, optional
+            :meth:`metrics`, when the caller has them already (a long run's take seconds).
 
         Returns
         -------
@@ -208,12 +222,13 @@ class Result:
         out.mkdir(parents=True, exist_ok=True)
         (out / "scenario.toml").write_text(self.scenario.to_toml(), encoding="utf-8")
         columns = {c.name: getattr(self, c.name) for c in COLUMNS}
-        np.savez_compressed(out / "trajectory.npz", t=self.t, rank=self.rank,
-                            **{k: v for k, v in columns.items() if v is not None})  # fmt: skip
+        np.savez(out / "trajectory.npz", t=self.t, rank=self.rank,
+                 **{k: v for k, v in columns.items() if v is not None})  # fmt: skip
         with open(out / "events.jsonl", "w", encoding="utf-8") as fh:
             fh.writelines(e.to_json() + "\n" for e in self.events)
         (out / "metrics.json").write_text(
-            json.dumps(self.metrics(), indent=2) + "\n", encoding="utf-8"
+            json.dumps(self.metrics() if metrics is None else metrics, indent=2) + "\n",
+            encoding="utf-8",
         )
         return out
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -138,14 +138,13 @@ def _draw_inset(fig, result: Result, formed: bool) -> None:
     from matplotlib.patches import Circle
 
     s = result.scenario
-    where = result.targets
     moving = s.moving_target
-    g, r = where[-1, :2], s.formation.radius
+    g, r = result.targets_at(slice(-1, None))[0, :2], s.formation.radius
     ax = fig.add_axes((0.8, 0.07, 0.17, 0.28))
     rows = slice(max(0, len(result.t) - 2000), None, 4)  # about the last 2000 rows
     last = result.positions[rows, :, :2]
     if moving:  # the paths relative to the target, drawn about where it ends
-        last = last - where[rows, None, :2] + g
+        last = last - result.targets_at(rows)[:, None, :2] + g
     for i in range(s.n_agents):
         ax.plot(last[:, i, 0], last[:, i, 1], lw=0.8, **agent_style(i))
         ax.plot(*result.positions[-1, i, :2], "s", ms=5, color=agent_style(i)["color"], mec="black")
@@ -173,7 +172,7 @@ def time_slot_angles(result: Result) -> np.ndarray:
     from ..results.formed import phases
 
     s = result.scenario
-    where = result.targets[-1:]
+    where = result.targets_at(slice(-1, None))
     theta = np.linspace(-np.pi, np.pi, 7201)[:-1]
     ring = np.column_stack([np.cos(theta), np.sin(theta)]) * s.formation.radius + where[0, :2]
     tau = phases(s, ring[None], where[:, :2], where[:, 2:])[0]
@@ -190,7 +189,7 @@ def _draw_target(ax, result: Result) -> None:
     from matplotlib.patches import Circle
 
     s = result.scenario
-    where = result.targets
+    where = result.targets if s.moving_target else result.targets_at(slice(-1, None))
     target = where[-1, :2]
     if s.moving_target:
         ax.plot(where[:, 0], where[:, 1], color="goldenrod", lw=1.5, ls="--", zorder=4,
@@ -232,7 +231,7 @@ def _draw_final_polygon(ax, result: Result) -> None:
     from matplotlib.patches import Polygon
 
     final = result.positions[-1, :, :2]
-    order = np.argsort(np.arctan2(*(final - result.targets[-1, :2]).T[::-1]))
+    order = np.argsort(np.arctan2(*(final - result.targets_at(slice(-1, None))[0, :2]).T[::-1]))
     ax.add_patch(
         Polygon(
             final[order],
@@ -246,7 +245,7 @@ def _draw_final_polygon(ax, result: Result) -> None:
     )
 
 
-def trajectory_figure(result: Result) -> Figure:
+def trajectory_figure(result: Result, metrics: dict[str, Any] | None = None) -> Figure:
     """The figure of a run, as ``ctrsim run`` writes it to ``trajectory.png``.
 
     Obstacles and no-fly zones with their margins, each path with its rank and time
@@ -257,6 +256,9 @@ def trajectory_figure(result: Result) -> Figure:
     Parameters
     ----------
     result : ctrsim.Result
+    metrics : dict, optional
+        ``result.metrics()``, when the caller has it already (a long run's metrics take
+        seconds).
 
     Returns
     -------
@@ -284,7 +286,7 @@ def trajectory_figure(result: Result) -> Figure:
     _draw_obstacles(ax, s)
     _draw_paths(ax, result)
     _draw_target(ax, result)
-    m = result.metrics()
+    m = result.metrics() if metrics is None else metrics
     if m["formation_reached"]:  # no "final formation" where none was reached
         _draw_final_polygon(ax, result)
     _draw_headings_and_wind(ax, result)
@@ -304,9 +306,11 @@ def trajectory_figure(result: Result) -> Figure:
     return fig
 
 
-def save_trajectory_figure(result: Result, path: str | Path) -> Path:
-    """Write the trajectory figure as PNG."""
-    fig = trajectory_figure(result)
+def save_trajectory_figure(
+    result: Result, path: str | Path, metrics: dict[str, Any] | None = None
+) -> Path:
+    """Write the trajectory figure as PNG (metrics: as for trajectory_figure)."""
+    fig = trajectory_figure(result, metrics)
     fig.savefig(path)
     return Path(path)
 
@@ -369,7 +373,9 @@ def trajectory_figure_3d(result: Result) -> Figure:
     return fig
 
 
-def save_figures(result: Result, directory: str | Path) -> list[Path]:
+def save_figures(
+    result: Result, directory: str | Path, metrics: dict[str, Any] | None = None
+) -> list[Path]:
     """Write the run's figures into a folder.
 
     Parameters
@@ -377,6 +383,8 @@ def save_figures(result: Result, directory: str | Path) -> list[Path]:
     result : ctrsim.Result
     directory : str or path-like
         An existing folder.
+    metrics : dict, optional
+        ``result.metrics()``, when the caller has it already.
 
     Returns
     -------
@@ -385,7 +393,7 @@ def save_figures(result: Result, directory: str | Path) -> list[Path]:
         ``trajectory-3d.png``.
     """
     out = Path(directory)
-    paths = [save_trajectory_figure(result, out / "trajectory.png")]
+    paths = [save_trajectory_figure(result, out / "trajectory.png", metrics)]
     if result.scenario.dim == 3:
         fig = trajectory_figure_3d(result)
         fig.savefig(out / "trajectory-3d.png")
