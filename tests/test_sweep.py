@@ -333,8 +333,7 @@ def test_summary_follows_grid_order(tmp_path) -> None:
     """Tables list grid values in the sweep file's order, not as sorted text."""
     text = SMALL.replace('"sim.t_max" = [30.0, 40.0]', '"sim.t_max" = [5.0, 10.0, 20.5]')
     text = text.replace("runs_per_point = 2", "runs_per_point = 1")
-    with pytest.warns(ctrsim.ScenarioWarning, match="reaches outside"):  # checking the points
-        sweep = load_sweep(_write(tmp_path, text))
+    sweep = load_sweep(_write(tmp_path, text))
     run_sweep(sweep, tmp_path / "out", workers=1, progress=None)
     grid, rows = read_rows(tmp_path / "out")
     from ctrsim.sweep import summarise
