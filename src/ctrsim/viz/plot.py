@@ -232,17 +232,8 @@ def _draw_final_polygon(ax, result: Result) -> None:
 
     final = result.positions[-1, :, :2]
     order = np.argsort(np.arctan2(*(final - result.targets_at(slice(-1, None))[0, :2]).T[::-1]))
-    ax.add_patch(
-        Polygon(
-            final[order],
-            closed=True,
-            fill=False,
-            edgecolor="magenta",
-            linewidth=1.5,
-            zorder=6,
-            label="final formation",
-        )
-    )
+    ax.add_patch(Polygon(final[order], closed=True, fill=False, edgecolor="magenta",
+                         linewidth=1.5, zorder=6, label="final formation"))  # fmt: skip
 
 
 def trajectory_figure(result: Result, metrics: dict[str, Any] | None = None) -> Figure:
