@@ -33,7 +33,8 @@ HERE = Path(__file__).resolve().parent
 FIG1 = HERE / "bench-fig1.toml"  # the project's copy of the benchmark scenario
 
 # times argv[3] runs of scenario argv[1] with overrides argv[2] (JSON), after one untimed;
-# prints the fastest (the machine's noise only ever adds time)
+# prints the fastest (the machine's noise only ever adds time) with that run's own stage
+# timings, so that no share can pass 100 %
 CHILD = """
 import json, resource, sys, time
 import ctrsim
@@ -50,14 +51,16 @@ def counted(run, i):
     replan(run, i)
 Run._replan = counted
 ctrsim.simulate(s)
-walls = []
+best = None  # (wall, result) of the fastest run: its stage timings are of that run
 fresh[0] = 0
 for _ in range(int(sys.argv[3])):
     began = time.perf_counter()
     r = ctrsim.simulate(s)
-    walls.append(time.perf_counter() - began)
+    wall = time.perf_counter() - began
+    best = (wall, r) if best is None or wall < best[0] else best
+wall, r = best
 m = r.metrics()
-print(json.dumps({"wall": min(walls), "replans": m["replans"],
+print(json.dumps({"wall": wall, "replans": m["replans"],
                   "fresh": fresh[0] // int(sys.argv[3]),
                   "steps": m["steps"], "agents": s.n_agents, "timings": r.timings,
                   "formation": m["formation_reached"],
