@@ -249,3 +249,15 @@ def test_the_compiling_helper_ends_when_its_parent_is_killed() -> None:
     while _alive(pid) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not _alive(pid)
+
+
+def test_the_first_run_says_how_long_it_will_take_from_its_first_compile(capsys) -> None:
+    """The cold-cache line scales the plant stage's measured compile time (not a fixed
+    figure) by the ratio measured for a whole first run."""
+    from ctrsim.engine.warmup import REST_PER_PLANT, _announce
+
+    _announce(2.0)
+    _announce(6.0)
+    first, second = capsys.readouterr().err.splitlines()
+    assert f"about {2.0 * REST_PER_PLANT:.0f} s more on this machine" in first
+    assert f"about {6.0 * REST_PER_PLANT:.0f} s more" in second and "took 6.0 s" in second

@@ -1,8 +1,10 @@
 """Compile the numba kernels before a first run, in two processes when the cache is cold.
 
-With an empty numba cache a run would spend about 14 s compiling: numba's front end runs
-in Python, one kernel at a time, whatever the number of cores. ensure_compiled() first
-loads the smallest kernel; if that needed compiling, the cache is cold, and a helper
+With an empty numba cache a run spends half a minute or more compiling (37 s for
+paper-fig1 on this project's 2-core machine): numba's front end runs in Python, one
+kernel at a time, whatever the number of cores. ensure_compiled() first loads the
+smallest kernel; if that needed compiling, the cache is cold (a line on stderr says
+about how long the rest will take, from that kernel's compile time), and a helper
 process compiles an agent's sensing (gridmap.sense_agent) and then the planner (A* and
 Algorithm 1 in one call) while this process compiles the laws, waits for the sensing
 kernel to be cached, and compiles the step (stepper.run_steps) around it, loading that
@@ -26,6 +28,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 from collections.abc import Callable
 
 import numba
@@ -209,10 +212,19 @@ def _compiles(action: Callable[[], None]) -> bool:
     return counter.started > 0
 
 
-def _announce(cores: int) -> None:
-    about = "about 10 s" if cores > 1 else "about 20 s on one core"
-    print(f"ctrsim: compiling the numba kernels once for this installation ({about}); "
-          "later runs load them from numba's cache", file=sys.stderr, flush=True)  # fmt: skip
+# the rest of a cold first run of paper-fig1 (compiling, then the run) over the plant
+# stage's compile: 10.4 to 10.6 with and without the helper process (this project's 2-core
+# x86_64 machine, 2026-12-25: 3.2-3.8 s, then 34-40 s)
+REST_PER_PLANT = 10.5
+
+
+def _announce(plant: float) -> None:
+    """Say on stderr that the kernels compile, and about how long the rest will take
+    here: the plant stage's compile, plant (s), just measured, times REST_PER_PLANT."""
+    print(f"ctrsim: compiling the numba kernels once for this installation: about "
+          f"{plant * REST_PER_PLANT:.0f} s more on this machine (its first kernel took "
+          f"{plant:.1f} s); later runs load them from numba's cache", file=sys.stderr,
+          flush=True)  # fmt: skip
 
 
 def ensure_compiled() -> None:
@@ -232,10 +244,11 @@ def ensure_compiled() -> None:
     helper = None
     cold = False
     try:
+        began = time.perf_counter()
         cold = _compiles(compile_plant)
         if cold:
+            _announce(time.perf_counter() - began)
             cores = available_cores()
-            _announce(cores)
             if cores > 1 and _helpers_allowed():
                 helper = _start_helper(
                     "w.compile_sensing(); print('sensing cached', flush=True); "
