@@ -158,8 +158,8 @@ def test_ctrl_c_as_a_loop_call_returns_keeps_its_steps_and_events(
     switch = round(full.events_of("phase_switch")[0].time / s.sim.dt)  # its step
     real = stepper.run_steps
 
-    def interrupted(state: object, k: int, first: int, k_end: int) -> int:
-        status = real(state, k, first, k_end)
+    def interrupted(state: object, k: int, first: int, k_end: int, hearing: object) -> int:
+        status = real(state, k, first, k_end, hearing)
         if k <= switch < k_end:  # the call that made the first switch
             raise KeyboardInterrupt
         return status

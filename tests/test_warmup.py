@@ -46,6 +46,9 @@ elif sys.argv[1] == "run":
         for policy in ("on-change", "on-conflict"):
             s2 = with_overrides(s, {"sim.t_max": min(s.sim.t_max, 2.0), "sim.replan": policy})
             ctrsim.simulate(s2)
+elif sys.argv[1] == "run-comms":  # a radio (SPEC R29): the step with its link stage
+    s = ctrsim.load_scenario("paper-fig1")
+    ctrsim.simulate(with_overrides(s, {"sim.t_max": 2.0, "comms.range": 50.0}))
 else:
     before, _, parts = sys.argv[1].rpartition("|")
     recording[0] = False
@@ -81,10 +84,12 @@ def test_first_run_fills_the_cache_so_builtins_then_compile_nothing(tmp_path: Pa
     """On an empty cache ensure_compiled() leaves every kernel the built-in scenarios use
     (both replan policies) in the cache under the key a call looks up: a later process
     running them compiles nothing. With two cores the helper compiled the planner and
-    this process the step; it says so once on stderr; no process is left behind."""
-    first, err = report(child("ensure", tmp_path))
+    this process the step; it says so once on stderr; no process is left behind. The
+    radio's kernels (SPEC R29) are not compiled: no built-in has a [comms] table."""
+    first, err = report(child("ensure", tmp_path, "all"))
     top = {name for name, _ in first["compiled"]}
     assert "ctrsim.engine.stepper.run_steps" in top
+    assert not {name for name in top if name.startswith("ctrsim.links.radio.")}
     if warmup.available_cores() > 1:
         assert "ctrsim.planning.plan._make_plan" not in top  # the helper's, loaded here
     assert err.count("compiling the numba kernels once") == 1
@@ -123,13 +128,16 @@ def test_the_two_processes_never_compile_one_kernel_under_two_signatures(
 
 
 def test_the_warmup_command_compiles_everything(tmp_path: Path) -> None:
-    """`ctrsim warmup` on an empty cache: afterwards the built-ins compile nothing."""
+    """`ctrsim warmup` on an empty cache: afterwards the built-ins compile nothing, nor
+    a run with a radio (SPEC R29)."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     done = subprocess.run([sys.executable, "-m", "ctrsim", "warmup"], env=env, text=True,
                           capture_output=True, timeout=600)  # fmt: skip
     assert done.returncode == 0 and "kernels compiled" in done.stdout
     later, _ = report(child("run", tmp_path))
     assert later["compiled"] == []
+    radio, _ = report(child("run-comms", tmp_path))
+    assert radio["compiled"] == []
 
 
 @pytest.fixture

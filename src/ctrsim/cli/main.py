@@ -166,10 +166,10 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_warmup(args: argparse.Namespace) -> int:
     """ctrsim warmup: compile every numba kernel into numba's cache ahead of a first run."""
-    from ..engine.warmup import ensure_compiled
+    from ..engine.warmup import compile_all
 
     began = time.perf_counter()
-    ensure_compiled()
+    compile_all()
     print(f"kernels compiled or loaded from numba's cache in {time.perf_counter() - began:.1f} s")
     return EXIT_OK
 

@@ -23,7 +23,7 @@ from .arrays import widened
 from .events import REASONS, drain, no_path, replanned
 from .gridmap import mark_planned
 from .recording import Recorder
-from .state import AGENT, FINGERPRINT, STEP, RunState, build, flat
+from .state import AGENT, FINGERPRINT, STEP, RunState, build, flat, hearing
 
 _NO_ARCS = np.zeros((0, 3))  # a grid plan's arcs: none
 CHUNK = 100  # steps per compiled call: progress is reported, and Ctrl-C seen, between them
@@ -38,6 +38,7 @@ class Run:
         self.memo = PlanMemo(planner_for(s), s.world.shape)
         self.hybrid = HybridPlanner(s) if s.planning.method == "hybrid" else None
         self.state = build(s, self.memo.memo)  # and its flat form, for the compiled step
+        self._hearing = hearing(s)  # the step's link stage, or None (stepper.run_steps)
         self.recorder = Recorder(s) if s.sim.record_every > 1 else None
         self.gusts = np.random.default_rng(s.sim.seed) if s.wind.gust > 0 else None
         self.blown = 0  # the first step whose gust is not drawn yet
@@ -75,7 +76,7 @@ class Run:
             self.k = int(cursor[STEP])
             began = time.perf_counter()
             try:
-                status = stepper.run_steps(self._flat, self.k, first, k_end)
+                status = stepper.run_steps(self._flat, self.k, first, k_end, self._hearing)
             finally:  # Ctrl-C is raised as the call returns: keep what it computed
                 self.timings["steps"] += time.perf_counter() - began
                 self._drain()

@@ -23,6 +23,7 @@ from ..control.phases import PHASE_TRANSIT
 from ..control.time_phase import new_table
 from ..geometry import cell_of
 from ..links.comms import MESSAGE, slots
+from ..registry import index
 from ..results.trajectory import COLUMNS, ring_rows
 from ..scenario import Scenario
 from ..scenario.world import obstacle_grid
@@ -215,6 +216,12 @@ class RunState(NamedTuple):
     trajectory: Trajectory
     craft: Craft
     link: Link
+
+
+def hearing(s: Scenario) -> np.int64 | None:
+    """stepper.run_steps's hearing: the link slot's index (registry.LINKS) when the
+    agents hear each other (SPEC R29), else None (the step then has no link stage)."""
+    return np.int64(index("link", s.link_slot.NAME)) if s.has("hears") else None
 
 
 def flat(state: RunState) -> tuple:

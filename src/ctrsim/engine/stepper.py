@@ -245,11 +245,16 @@ def _fly(k, params, team, craft, trajectory, log):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def run_steps(flat_state, k, first, k_end):
+def run_steps(flat_state, k, first, k_end, hearing):
     """Run steps k .. k_end - 1 (step `steps` only switches phases) of the run whose
     state.flat(state) is flat_state, starting step k at phase-1 agent `first` (0: from the
     top); return EXIT_DONE, EXIT_REPLAN, EXIT_ROOM or EXIT_PAUSED (a step paused after
     its laws, Simulation.law_commands) with the loop's place in state.log.cursor.
+
+    hearing is the link slot's index (registry.LINKS) when agents hear each other
+    (SPEC R29), else None: numba then prunes the link stage before typing it, so a run
+    with the paper's perfect link compiles none of the radio's kernels (a third of the
+    step's compile).
 
     Each step runs the named stages of SPEC R15: (0) the target moves (R26); (1) cells
     and distances, perception (R22), phases and ranks (R9), what each agent has heard
@@ -304,8 +309,8 @@ def run_steps(flat_state, k, first, k_end):
                          maps.x0, maps.y0, maps.res, last_cell)  # fmt: skip
             switch_phases(k, distance, params.switch_radius, phase, in_transit, rank, by_rank,
                           params.hears, link.entered, rows, xs, cursor)  # fmt: skip
-            hear(params.link, k, p, params, team, link, trajectory)  # what each heard (R29)
-            if params.hears:
+            if hearing is not None:  # what each heard (R29), by the link slot hearing
+                hear(hearing, k, p, params, team, link, trajectory)
                 log_news(k, link.news, rows, xs, cursor)
             for i in range(n):  # not phase_log[k] = phase: seconds of compiling
                 phase_log[k % held, i] = phase[i]

@@ -42,7 +42,7 @@ from ..scenario import Scenario, loads_scenario, with_overrides
 from ..targets import moving
 from . import stepper
 from .gridmap import AgentMap, mark_planned
-from .state import RunState, build, flat
+from .state import RunState, build, flat, hearing
 from .stepper import detected_cells
 
 _HELPER_TIMEOUT = 300.0  # seconds; a helper still compiling then is killed
@@ -123,10 +123,16 @@ def compile_sensing() -> None:
     plan_clear(st.maps.colour[0], plans.wcell[0, :1], 0, 0, 0, plans.escape[0, :0])
 
 
-def compile_step() -> None:
-    """Compile (or load) the step kernel and every stage it calls."""
-    _, st = probe()
-    stepper.run_steps.compile(tuple(numba.typeof(a) for a in (flat(st), 0, 0, 1)))
+def compile_step(hears: bool = False) -> None:
+    """Compile (or load) the step kernel and every stage it calls: with the paper's
+    perfect link, or (hears) with the radio of SPEC R29, whose stage a run without a
+    [comms] table does not compile."""
+    s, st = probe()
+    if hears:
+        s = with_overrides(s, {"comms.range": 100.0})
+        st = build(s, PlanMemo(planner_for(s), s.world.shape).memo)
+    args = (flat(st), 0, 0, 1, hearing(s))
+    stepper.run_steps.compile(tuple(numba.typeof(a) for a in args))
 
 
 def compile_figures() -> None:
@@ -271,3 +277,10 @@ def ensure_compiled() -> None:
         compile_planner()
         compile_figures()
     _done = True
+
+
+def compile_all() -> None:
+    """ensure_compiled(), then what a run compiles only when its scenario asks for it:
+    the step with the radio's link stage (SPEC R29). ctrsim warmup's work."""
+    ensure_compiled()
+    compile_step(hears=True)
