@@ -264,8 +264,9 @@ def test_the_first_run_says_how_long_it_will_take_from_its_first_compile(capsys)
     figure) by the ratio measured for a whole first run."""
     from ctrsim.engine.warmup import REST_PER_PLANT, _announce
 
-    _announce(2.0)
-    _announce(6.0)
+    _announce(2.0, True)
+    _announce(6.0, False)
     first, second = capsys.readouterr().err.splitlines()
-    assert f"about {2.0 * REST_PER_PLANT:.0f} s more on this machine" in first
-    assert f"about {6.0 * REST_PER_PLANT:.0f} s more" in second and "took 6.0 s" in second
+    assert f"about {2.0 * REST_PER_PLANT[True]:.0f} s more on this machine" in first
+    assert f"about {6.0 * REST_PER_PLANT[False]:.0f} s more" in second
+    assert "took 6.0 s" in second

@@ -314,7 +314,7 @@ def _add_scenario_commands(sub) -> None:
         sub, cmd_warmup,
         "warmup", help="compile the numba kernels ahead of time (for images and cluster nodes)",
         description="Compile every numba kernel a run uses into numba's cache, so that the "
-        "first run does not spend half a minute or more compiling them.",
+        "first run does not spend tens of seconds compiling them.",
     )  # fmt: skip
     _command(
         sub,

@@ -1,6 +1,6 @@
 """Compile the numba kernels before a first run, in two processes when the cache is cold.
 
-With an empty numba cache a run spends half a minute or more compiling (37 s for
+With an empty numba cache a run spends tens of seconds compiling (21-24 s for
 paper-fig1 on this project's 2-core machine): numba's front end runs in Python, one
 kernel at a time, whatever the number of cores. ensure_compiled() first loads the
 smallest kernel; if that needed compiling, the cache is cold (a line on stderr says
@@ -219,17 +219,18 @@ def _compiles(action: Callable[[], None]) -> bool:
 
 
 # the rest of a cold first run of paper-fig1 (compiling, then the run) over the plant
-# stage's compile: 10.4 to 10.6 with and without the helper process (this project's 2-core
-# x86_64 machine, 2026-12-25: 3.2-3.8 s, then 34-40 s)
-REST_PER_PLANT = 10.5
+# stage's compile, with the helper process and without it (this project's 2-core x86_64
+# machine, 2026-12-25: the plant 3.1 s, then 18-19 s with the helper, 28 s without)
+REST_PER_PLANT = {True: 6.0, False: 9.1}
 
 
-def _announce(plant: float) -> None:
+def _announce(plant: float, helped: bool) -> None:
     """Say on stderr that the kernels compile, and about how long the rest will take
-    here: the plant stage's compile, plant (s), just measured, times REST_PER_PLANT."""
+    here: the plant stage's compile, plant (s), just measured, times REST_PER_PLANT
+    (helped: a helper process compiles beside this one)."""
     print(f"ctrsim: compiling the numba kernels once for this installation: about "
-          f"{plant * REST_PER_PLANT:.0f} s more on this machine (its first kernel took "
-          f"{plant:.1f} s); later runs load them from numba's cache", file=sys.stderr,
+          f"{plant * REST_PER_PLANT[helped]:.0f} s more on this machine (its first kernel "
+          f"took {plant:.1f} s); later runs load them from numba's cache", file=sys.stderr,
           flush=True)  # fmt: skip
 
 
@@ -253,9 +254,9 @@ def ensure_compiled() -> None:
         began = time.perf_counter()
         cold = _compiles(compile_plant)
         if cold:
-            _announce(time.perf_counter() - began)
-            cores = available_cores()
-            if cores > 1 and _helpers_allowed():
+            helped = available_cores() > 1 and _helpers_allowed()
+            _announce(time.perf_counter() - began, helped)
+            if helped:
                 helper = _start_helper(
                     "w.compile_sensing(); print('sensing cached', flush=True); "
                     "w.compile_planner(); w.compile_figures()"
