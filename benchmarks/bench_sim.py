@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -196,28 +197,44 @@ def bench_swarm(baseline: Path | None, rounds: int) -> None:
           f"(target < 1024); formation reached: {r['formation']}{versus(r, base)}")  # fmt: skip
 
 
-def _ctrsim_run(env: dict, out: str) -> float:
-    """Seconds of `ctrsim run paper-fig1` in a fresh process, starting Python included."""
+def _ctrsim_run(env: dict, out: str) -> tuple[float, float]:
+    """Seconds of `ctrsim run paper-fig1` in a fresh process, starting Python included:
+    wall, and CPU (user and system, its helper process's too)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     began = time.perf_counter()
     subprocess.run([sys.executable, "-m", "ctrsim", "run", "paper-fig1", "--out", out],
                    env=env, check=True, capture_output=True)  # fmt: skip
-    return time.perf_counter() - began
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+    return time.perf_counter() - began, cpu
 
 
-def bench_compile() -> None:
+def bench_compile(baseline: Path | None) -> None:
     """`ctrsim run paper-fig1` with an empty numba cache (parallel, then in one process),
-    then cached."""
-    cold, warm = {}, 0.0
+    then cached; with a baseline tree, its cold first run alternating with this one's and
+    the ratio of their CPU times (issue 29's target: at most 0.5x)."""
+    trees = [None] if baseline is None else [None, baseline]
+    cold: dict = {}
+    warm = 0.0
     for parallel in ("1", "0"):
-        with tempfile.TemporaryDirectory() as cache:
-            env = {**os.environ, "NUMBA_CACHE_DIR": cache, "CTRSIM_PARALLEL_COMPILE": parallel}
-            cold[parallel] = _ctrsim_run(env, str(Path(cache) / "run"))
-            warm = _ctrsim_run(env, str(Path(cache) / "run"))
-    print(
-        f"ctrsim run paper-fig1, empty numba cache {cold['1']:6.2f} s (target <= 12 s; in one "
-        f"process {cold['0']:.2f} s); cached {warm:6.2f} s (starting Python, the figure "
-        "and the run folder included)"
-    )
+        for tree in trees:
+            with tempfile.TemporaryDirectory() as cache:
+                env = {**os.environ, "NUMBA_CACHE_DIR": cache,
+                       "CTRSIM_PARALLEL_COMPILE": parallel}  # fmt: skip
+                if tree is not None:
+                    env["PYTHONPATH"] = str(tree / "src")
+                cold[parallel, tree] = _ctrsim_run(env, str(Path(cache) / "run"))
+                if tree is None:
+                    warm = _ctrsim_run(env, str(Path(cache) / "run"))[0]
+    (wall, cpu), (one, _) = cold["1", None], cold["0", None]
+    print(f"ctrsim run paper-fig1, empty numba cache {wall:6.2f} s, {cpu:.1f} s of CPU (in "
+          f"one process {one:.2f} s); cached {warm:6.2f} s (starting Python, the figure and "
+          "the run folder included)")  # fmt: skip
+    if baseline is not None:
+        (b_wall, b_cpu), (b_one, _) = cold["1", baseline], cold["0", baseline]
+        print(f"  baseline {b_wall:6.2f} s, {b_cpu:.1f} s of CPU (in one process "
+              f"{b_one:.2f} s): {cpu / b_cpu:.3f}x its CPU time (target <= 0.5x), "
+              f"{wall / b_wall:.3f}x its wall time")  # fmt: skip
 
 
 def main() -> None:
@@ -238,7 +255,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"{os.cpu_count()} CPUs, Python {sys.version.split()[0]}")
     if not args.no_compile:
-        bench_compile()
+        bench_compile(args.baseline)
     bench_fig1(args.fig1, not args.no_reference, args.repeats, args.baseline, args.rounds)
     if not args.no_laws:
         bench_variants(args.fig1, args.repeats, args.rounds, args.only)
