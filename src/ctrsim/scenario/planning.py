@@ -19,10 +19,11 @@ SEPARATIONS = ("blend", "predict")  # the laws' avoidance only (R12-R13), or R25
 CURVATURES = (3, 5)
 MAX_HEADINGS = 720
 CROSS_TRACK_GAIN = 0.5  # k_e R_plan: the approach is 45 degrees at 2 R_plan off the path
-# m: the largest cross_track_max measured (the fixed-wing-safety sweep, 40 runs a point,
-# 2026-12-25: R_min 1-5 m, still air and 0.3 vbar, 1 m cells, no turn lag; 0.47 m at 8 runs
-# a point), SPEC R25's tracking bound
-MEASURED_TRACKING = 0.82
+# m: the largest cross_track_max measured (the fixed-wing-safety sweep as shipped, 170
+# worlds in 12 configurations, 2026-12-25: R_min 1-5 m, still air and 0.3 vbar, 1 m cells,
+# no turn lag; 0.53 m where validation does not warn of a reversal), SPEC R25's tracking
+# bound
+MEASURED_TRACKING = 1.05
 
 
 @dataclass(frozen=True)
