@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import warnings
 
+import numpy as np
 import pytest
 
 import ctrsim
@@ -127,3 +128,20 @@ def test_an_altitude_of_1e300_runs_and_measures_without_overflow() -> None:
         m = ctrsim.simulate(s).metrics()
     low = ctrsim.simulate(with_overrides(s, {"agents.altitudes": [1e6, 60.0, 90.0]})).metrics()
     assert m["min_interagent_distance"] == low["min_interagent_distance"] < 1e3
+
+
+def test_a_run_that_meets_a_non_finite_position_ends_readable(tmp_path) -> None:
+    """An own-position sigma of 1e308 validates (its bound is issue 31's) and drives the
+    positions to inf or nan at the first step: the run ends with an error event naming
+    the agent and the time, keeps only finite rows, and its folder reads back."""
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"),
+                       {"sensing.own_position_noise": 1e308, "sim.t_max": 20.0})  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow in the draws
+        result = ctrsim.simulate(s)
+    (error,) = result.events_of("error")
+    assert "position is not finite at t = 0.1 s (step 1)" in error.detail["message"]
+    assert not result.completed and len(result.t) == 1
+    assert np.isfinite(result.positions).all()
+    back = ctrsim.Result.load(result.save(tmp_path / "run"))
+    assert np.array_equal(back.positions, result.positions) and not back.completed

@@ -154,6 +154,23 @@ class Run:
                              plans.wcell, plans.n_wps, plans.leg, plans.escape,
                              plans.n_escape, plans.arcs)  # fmt: skip
 
+    def check_finite(self, k: int, end: int) -> None:
+        """After steps k .. end - 1: raise FloatingPointError, with self.k set to the last
+        step whose positions are all finite, if a later row is not (a non-finite value
+        stays so once in a position: the last row tells, the others say where)."""
+        positions = self.state.trajectory.positions
+        held = positions.shape[0]
+        if np.isfinite(positions[end % held]).all():
+            return
+        rows = positions[np.arange(k + 1, end + 1) % held]
+        bad = k + 1 + int(np.flatnonzero(~np.isfinite(rows).all(axis=(1, 2)))[0])
+        agent = int(np.flatnonzero(~np.isfinite(positions[bad % held]).all(axis=1))[0])
+        self.k = bad - 1
+        raise FloatingPointError(
+            f"agent {agent}'s position is not finite at t = {bad * self.scenario.sim.dt:g} s "
+            f"(step {bad}): the run ends at the step before"
+        )
+
     def record(self, end: int, now: bool = False) -> None:
         """Hand steps up to end (exclusive) to the recorder, if the run has one, when now
         or when the ring would otherwise overwrite them within the next CHUNK steps."""

@@ -29,8 +29,10 @@ def check_vehicle(s: Scenario, p: list[str]) -> None:
             f"{speed:g} m/s; it must be < agents.speed = {_fmt(s.agents.speed)} (SPEC R18: "
             "an agent flying against it could not make headway)"
         )
-    if w.gust < 0:
-        p.append(f"wind.gust = {_fmt(w.gust)} must be >= 0 (the sigma of the gusts, m/s)")
+    if not 0 <= w.gust < s.agents.speed - speed:
+        p.append(f"wind.gust = {_fmt(w.gust)} must lie in [0, agents.speed - |wind.velocity| "
+                 f"= {_fmt(s.agents.speed - speed)}) (the sigma of the gusts, m/s; SPEC R18: a "
+                 "gust of one sigma against an agent must leave it headway)")  # fmt: skip
     band = s.vehicle.airspeed_range
     if band is not None and len(band) != 2:
         p.append(f"vehicle.airspeed_range = {_fmt(band)} must be [v_min, v_max] (m/s, SPEC R27)")
