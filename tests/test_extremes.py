@@ -130,18 +130,27 @@ def test_an_altitude_of_1e300_runs_and_measures_without_overflow() -> None:
     assert m["min_interagent_distance"] == low["min_interagent_distance"] < 1e3
 
 
-def test_a_run_that_meets_a_non_finite_position_ends_readable(tmp_path) -> None:
-    """An own-position sigma of 1e308 validates (its bound is issue 31's) and drives the
-    positions to inf or nan at the first step: the run ends with an error event naming
-    the agent and the time, keeps only finite rows, and its folder reads back."""
-    s = with_overrides(ctrsim.load_scenario("paper-fig1"),
-                       {"sensing.own_position_noise": 1e308, "sim.t_max": 20.0})  # fmt: skip
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # numpy's overflow in the draws
-        result = ctrsim.simulate(s)
+def test_a_run_that_meets_a_non_finite_position_ends_readable(tmp_path, monkeypatch) -> None:
+    """A fault planted in the plant's input (the gust of step 137 made inf: no scenario
+    that validates reaches one) turns agent 0's position non-finite at step 138: the run
+    ends there with an error event naming the agent and the time, keeps only finite rows
+    (steps 0 .. 137), and its folder reads back."""
+    from ctrsim.engine.run import Run
+
+    real = Run.blow
+
+    def faulty(run, end: int) -> None:
+        real(run, end)
+        if end > 137:
+            run.state.craft.gusts[137 % len(run.state.craft.gusts), 0, 0] = np.inf
+
+    monkeypatch.setattr(Run, "blow", faulty)
+    s = with_overrides(ctrsim.load_scenario("fixed-wing-fig1"),
+                       {"wind.gust": 0.05, "sim.t_max": 30.0})  # fmt: skip
+    result = ctrsim.simulate(s)
     (error,) = result.events_of("error")
-    assert "position is not finite at t = 0.1 s (step 1)" in error.detail["message"]
-    assert not result.completed and len(result.t) == 1
+    assert "agent 0's position is not finite at t = 13.8 s (step 138)" in error.detail["message"]
+    assert not result.completed and len(result.t) == 138
     assert np.isfinite(result.positions).all()
     back = ctrsim.Result.load(result.save(tmp_path / "run"))
     assert np.array_equal(back.positions, result.positions) and not back.completed

@@ -26,8 +26,10 @@ def _run(name: str, **overrides) -> ctrsim.Result:
 
 @pytest.mark.parametrize(
     ("key", "value", "said"),
-    [("position_noise", -0.1, "sensing.position_noise = -0.1 must be >= 0"),
-     ("own_position_noise", -1.0, "sensing.own_position_noise = -1 must be >= 0"),
+    [("position_noise", -0.1, "sensing.position_noise = -0.1 must lie in [0, 226.274)"),
+     ("own_position_noise", -1.0, "sensing.own_position_noise = -1 must lie in [0, 226.274)"),
+     ("position_noise", 1e308, "308 must lie in [0, 226.274) .a sigma, m, below the area"),
+     ("own_position_noise", 1e308, "own_position_noise = 1e"),
      ("miss_probability", 1.0, "sensing.miss_probability = 1 must lie in [0, 1)"),
      ("agent_miss_probability", -0.5, "sensing.agent_miss_probability = -0.5 must lie in")],
 )  # fmt: skip

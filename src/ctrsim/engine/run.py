@@ -83,6 +83,8 @@ class Run:
                 self.k = min(int(cursor[STEP]), k_end - 1)
             if status in (stepper.EXIT_DONE, stepper.EXIT_PAUSED):
                 return
+            if status == stepper.EXIT_NONFINITE:
+                self._non_finite(int(cursor[STEP]))
             first = 0
             if status == stepper.EXIT_REPLAN:
                 i = int(cursor[AGENT])
@@ -154,17 +156,12 @@ class Run:
                              plans.wcell, plans.n_wps, plans.leg, plans.escape,
                              plans.n_escape, plans.arcs)  # fmt: skip
 
-    def check_finite(self, k: int, end: int) -> None:
-        """After steps k .. end - 1: raise FloatingPointError, with self.k set to the last
-        step whose positions are all finite, if a later row is not (a non-finite value
-        stays so once in a position: the last row tells, the others say where)."""
+    def _non_finite(self, bad: int) -> None:
+        """Step bad's positions are not finite (the step stopped there, EXIT_NONFINITE):
+        raise FloatingPointError naming the agent, with self.k at the step before."""
         positions = self.state.trajectory.positions
-        held = positions.shape[0]
-        if np.isfinite(positions[end % held]).all():
-            return
-        rows = positions[np.arange(k + 1, end + 1) % held]
-        bad = k + 1 + int(np.flatnonzero(~np.isfinite(rows).all(axis=(1, 2)))[0])
-        agent = int(np.flatnonzero(~np.isfinite(positions[bad % held]).all(axis=1))[0])
+        row = positions[bad % positions.shape[0]]
+        agent = int(np.flatnonzero(~np.isfinite(row).all(axis=1))[0])
         self.k = bad - 1
         raise FloatingPointError(
             f"agent {agent}'s position is not finite at t = {bad * self.scenario.sim.dt:g} s "

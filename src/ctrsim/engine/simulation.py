@@ -109,7 +109,6 @@ class Simulation:
                 stop = min(end, self._k + CHUNK)
                 run.blow(stop)
                 run.advance(stop)
-                run.check_finite(self._k, stop)
                 run.record(stop)
                 self._k = run.k = stop
                 self._laws = None  # a paused step has flown

@@ -61,7 +61,7 @@ from .state import (
     Trajectory,
 )
 
-EXIT_DONE, EXIT_REPLAN, EXIT_ROOM, EXIT_PAUSED = 0, 1, 2, 3
+EXIT_DONE, EXIT_REPLAN, EXIT_ROOM, EXIT_PAUSED, EXIT_NONFINITE = 0, 1, 2, 3, 4
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
@@ -244,12 +244,24 @@ def _fly(k, params, team, craft, trajectory, log):
          team.feed)  # fmt: skip
 
 
+@njit(cache=True, no_cfunc_wrapper=True, inline="always")
+def _all_finite(row):
+    """Is every coordinate of row (n, dim) finite?"""
+    for i in range(row.shape[0]):
+        for d in range(row.shape[1]):
+            if not math.isfinite(row[i, d]):
+                return False
+    return True
+
+
 @njit(cache=True, no_cfunc_wrapper=True)
 def run_steps(flat_state, k, first, k_end, hearing):
     """Run steps k .. k_end - 1 (step `steps` only switches phases) of the run whose
     state.flat(state) is flat_state, starting step k at phase-1 agent `first` (0: from the
-    top); return EXIT_DONE, EXIT_REPLAN, EXIT_ROOM or EXIT_PAUSED (a step paused after
-    its laws, Simulation.law_commands) with the loop's place in state.log.cursor.
+    top); return EXIT_DONE, EXIT_REPLAN, EXIT_ROOM, EXIT_PAUSED (a step paused after
+    its laws, Simulation.law_commands) or EXIT_NONFINITE (a position the plant wrote is
+    not finite: the run stops before any stage takes a cell of it) with the loop's place
+    in state.log.cursor.
 
     hearing is the link slot's index (registry.LINKS) when agents hear each other
     (SPEC R29), else None: numba then prunes the link stage before typing it, so a run
@@ -289,6 +301,9 @@ def run_steps(flat_state, k, first, k_end, hearing):
         cursor[PAUSE] = 0
         _fly(k, params, team, craft, trajectory, log)
         k += 1
+        if not _all_finite(positions[k % held]):
+            cursor[STEP] = k
+            return EXIT_NONFINITE
     while k < k_end:
         cursor[STEP] = k
         p = positions[k % held]
@@ -364,5 +379,8 @@ def run_steps(flat_state, k, first, k_end, hearing):
             return EXIT_PAUSED
         _fly(k, params, team, craft, trajectory, log)  # (4) the vehicle model moves them
         k += 1
+        if not _all_finite(positions[k % held]):
+            cursor[STEP] = k
+            return EXIT_NONFINITE
     cursor[STEP] = k
     return EXIT_DONE

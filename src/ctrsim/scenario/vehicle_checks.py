@@ -104,13 +104,16 @@ def warn_wind_circle(s: Scenario) -> None:
 
 
 def check_sensing(s: Scenario, p: list[str]) -> None:
-    """R22: sigmas >= 0 (m), probabilities in [0, 1) (a sensor that always misses senses
-    nothing: the scheme's premise is gone)."""
+    """R22: sigmas in [0, the area's diagonal) (m: an error beyond the area places a
+    position anywhere, and 1e308 overflowed the draws to inf), probabilities in [0, 1)
+    (a sensor that always misses senses nothing: the scheme's premise is gone)."""
     n = s.sensing
+    diagonal = math.hypot(*s.world.size)
     for key in ("position_noise", "own_position_noise"):
         value = getattr(n, key)
-        if value < 0:
-            p.append(f"sensing.{key} = {_fmt(value)} must be >= 0 (a sigma, m)")
+        if not 0 <= value < diagonal:
+            p.append(f"sensing.{key} = {_fmt(value)} must lie in [0, {diagonal:.6g}) (a "
+                     "sigma, m, below the area's diagonal)")  # fmt: skip
     for key in ("miss_probability", "agent_miss_probability"):
         value = getattr(n, key)
         if not 0 <= value < 1:
