@@ -38,7 +38,7 @@ class Run:
         self.memo = PlanMemo(planner_for(s), s.world.shape)
         self.hybrid = HybridPlanner(s) if s.planning.method == "hybrid" else None
         self.state = build(s, self.memo.memo)  # and its flat form, for the compiled step
-        self._hearing = hearing(s)  # the step's link stage, or None (stepper.run_steps)
+        self._hearing = hearing(self.state)  # the step's link stage, or None (run_steps)
         self.recorder = Recorder(s) if s.sim.record_every > 1 else None
         self.gusts = np.random.default_rng(s.sim.seed) if s.wind.gust > 0 else None
         self.blown = 0  # the first step whose gust is not drawn yet

@@ -23,7 +23,6 @@ from ..control.phases import PHASE_TRANSIT
 from ..control.time_phase import new_table
 from ..geometry import cell_of
 from ..links.comms import MESSAGE, slots
-from ..registry import index
 from ..results.trajectory import COLUMNS, ring_rows
 from ..scenario import Scenario
 from ..scenario.world import obstacle_grid
@@ -218,10 +217,10 @@ class RunState(NamedTuple):
     link: Link
 
 
-def hearing(s: Scenario) -> np.int64 | None:
-    """stepper.run_steps's hearing: the link slot's index (registry.LINKS) when the
-    agents hear each other (SPEC R29), else None (the step then has no link stage)."""
-    return np.int64(index("link", s.link_slot.NAME)) if s.has("hears") else None
+def hearing(state: RunState) -> np.int64 | None:
+    """stepper.run_steps's hearing: the run's link slot index (params.link, registry.LINKS)
+    when the agents hear each other (SPEC R29), else None (the step has no link stage)."""
+    return np.int64(state.params.link) if state.params.hears else None
 
 
 def flat(state: RunState) -> tuple:

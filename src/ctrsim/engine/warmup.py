@@ -131,7 +131,7 @@ def compile_step(hears: bool = False) -> None:
     if hears:
         s = with_overrides(s, {"comms.range": 100.0})
         st = build(s, PlanMemo(planner_for(s), s.world.shape).memo)
-    args = (flat(st), 0, 0, 1, hearing(s))
+    args = (flat(st), 0, 0, 1, hearing(st))
     stepper.run_steps.compile(tuple(numba.typeof(a) for a in args))
 
 

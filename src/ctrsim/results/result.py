@@ -157,10 +157,7 @@ class Result:
         """Where the target is at each recorded step, shape (T, 4): x, y (m) and its
         velocity vx, vy (m/s), as the run's step placed it (SPEC R26; a still target's
         rows all alike)."""
-        from .formed import target_states
-
-        s = self.scenario
-        return target_states(s, np.rint(self.t / s.sim.dt).astype(np.int64))
+        return self.targets_at(slice(None))
 
     def targets_at(self, rows: slice) -> np.ndarray:
         """The rows of :attr:`targets` that rows (a slice of the recorded steps) picks,
