@@ -274,14 +274,18 @@ def test_a_fixed_wing_with_no_heading_yet_plans_any_start_heading() -> None:
     assert abs(wrap_kernel(course - math.atan2(to_target[1], to_target[0]))) > 0.5
 
 
-def test_a_reversal_beyond_what_an_agent_sees_warns() -> None:
+def test_a_loiter_circle_beyond_what_an_agent_knows_warns() -> None:
     """fixed-wing-safety's world whose agent met an obstacle round a corner too late to
-    turn clear (R_plan = 8.45 m in the wind, r_d = 15 m, rho = 3 m) warns; in still air
-    (2 R_plan + rho = 13 m) it does not."""
+    turn clear (R_plan = 8.45 m in the wind) warns: a loiter circle, 2 R_plan across,
+    does not fit in r_d - sqrt 2 (rho + delta_r) = 9.34 m (r_d = 15 m, rho = 3 m, 1 m
+    cells); in still air R_min = 4.5 m fits (9 m) and does not warn, 5 m does."""
     path = Path(__file__).parent / "fixtures" / "fixed-wing-sensed-late.toml"
-    with pytest.warns(ctrsim.ScenarioWarning, match=r"2 R_plan \+ rho = 19.9 m .*R_plan = "
-                      r"8.45 m in the wind.*detection_radius = 15 m"):  # fmt: skip
+    with pytest.warns(ctrsim.ScenarioWarning, match=r"2 R_plan = 16.9 m \(R_plan = 8.45 m in "
+                      r"the wind\), does not fit in the 9.343 m an agent knows"):  # fmt: skip
         s = ctrsim.load_scenario(path)
+    still = {"wind.velocity": [0.0, 0.0], "vehicle.min_turn_radius": 4.5}
     with warnings.catch_warnings():
         warnings.simplefilter("error", ctrsim.ScenarioWarning)
-        with_overrides(s, {"wind.velocity": [0.0, 0.0]})
+        with_overrides(s, still)
+    with pytest.warns(ctrsim.ScenarioWarning, match=r"2 R_plan = 10 m"):
+        with_overrides(s, still | {"vehicle.min_turn_radius": 5.0})

@@ -67,6 +67,12 @@ def no_path(t: float, i: int, had_plan: bool) -> Event:
     return Event(t, i, "no_path", {"fallback": "previous-plan" if had_plan else "direct"})
 
 
+def loitered(t: float, i: int, at: list) -> Event:
+    """SPEC R25's safety: agent i can commit to no plan beyond its committed horizon
+    at = [x, y] (m), and flies a loiter circle from there (ctrsim.planning.horizon)."""
+    return Event(t, i, "loiter", {"at": at})
+
+
 def avoided(t: float, i: int, started: bool, gap: float) -> Event:
     """SPEC R25b: agent i starts (or ends) a separating turn; gap (m) is the least
     distance predicted under its law's command then (None: no agent left in sight)."""

@@ -9,6 +9,8 @@ from ..registry import index, kernel_fields
 from ..scenario import DEADLOCK_MODES, Scenario
 from ..scenario.planning import (
     CROSS_TRACK_GAIN,
+    horizon_ahead,
+    horizon_known,
     is_hybrid,
     plan_radius,
     separates,
@@ -59,6 +61,9 @@ class CoreParams(NamedTuple):
     agent_miss: float  # probability of missing a sensed agent, per step
     hybrid: bool  # phase 1 flies hybrid A* plans (SPEC R25)
     cross_track_gain: float  # k_e (1/m) of their following
+    plan_curvature: float  # k_max = 1 / R_plan (1/m), of their loiter circles
+    known: float  # m, how far the map's white cells are known free (their horizon)
+    ahead: float  # m, a committed horizon this near is due
     separation: bool  # turn-limited agents separate by prediction (SPEC R25b)
     separation_horizon: float  # s, its horizon
 
@@ -99,6 +104,8 @@ def params_of(s: Scenario) -> Params:
         own_noise=float(s.sensing.own_position_noise), miss=float(s.sensing.miss_probability),
         agent_miss=float(s.sensing.agent_miss_probability), hybrid=is_hybrid(s),
         cross_track_gain=CROSS_TRACK_GAIN / plan_radius(s) if is_hybrid(s) else 0.0,
+        plan_curvature=1.0 / plan_radius(s) if is_hybrid(s) else 0.0,
+        known=horizon_known(s), ahead=horizon_ahead(s),
         separation=separates(s), separation_horizon=separation_horizon(s),
         **(kernel_fields() | _slot_values(s)),
     )  # fmt: skip

@@ -13,14 +13,16 @@ import time
 
 import numpy as np
 
+from ..geometry import GRAY, WHITE
 from ..planning import HybridPlanner, Plan, PlanMemo, planner_for
+from ..planning.horizon import NONE, commit_row, horizon_due, loiter_rows, uncommitted_cells
 from ..results.comms import link_figures
 from ..results.result import Event, Result
 from ..results.trajectory import COLUMNS
 from ..scenario import Scenario
 from . import stepper
 from .arrays import widened
-from .events import REASONS, drain, no_path, replanned
+from .events import REASONS, drain, loitered, no_path, replanned
 from .gridmap import mark_planned
 from .recording import Recorder
 from .state import AGENT, FINGERPRINT, STEP, RunState, build, flat, hearing
@@ -37,6 +39,7 @@ class Run:
         self.scenario = s
         self.memo = PlanMemo(planner_for(s), s.world.shape)
         self.hybrid = HybridPlanner(s) if s.planning.method == "hybrid" else None
+        self.unsafe: list[set] = [set() for _ in range(s.n_agents)]  # cells (R25's safety)
         self.state = build(s, self.memo.memo)  # and its flat form, for the compiled step
         self._hearing = hearing(self.state)  # the step's link stage, or None (run_steps)
         self.recorder = Recorder(s) if s.sim.record_every > 1 else None
@@ -107,22 +110,103 @@ class Run:
         reason = REASONS[stepper.replan_reason(agents.attempted[i], st.params.on_conflict,
                                                had_plan)]  # fmt: skip
         goal = (int(st.team.goal[0]), int(st.team.goal[1]))
+        commit, loiter = (NONE, 0), False
         if self.hybrid is not None:
-            plan = self.hybrid.plan(maps.colour[i], self._pose(i), goal)
+            due = plans.commit[i, 0] >= 0 and self._due(i)
+            reason = "horizon" if due else reason
+            plan = self.hybrid.plan(self._avoiding(i), self._pose(i), goal)
+            commit = self._commit(i, plan)
         else:
             plan = self.memo.plan(maps.colour[i], cell, int(maps.status[i, FINGERPRINT]), goal)
         mark_planned(maps, i)
         agents.attempted[i] = True
         agents.plan_goal[i] = goal
+        agents.failed[i] = plan is None
         if plan is None:
-            agents.failed[i] = True
             agents.failed_cell[i] = cell
             self.events.append(no_path(t, i, had_plan))
+        if self.hybrid is not None and commit == (NONE, 0):
+            plan, commit, loiter = self._fallback(i, plan, t)
+        if plan is None:
             return
-        agents.failed[i] = False
         self._install(i, plan)
+        plans = self.state.plans
+        plans.commit[i], plans.loiter[i] = commit, loiter
         arcs = plan.arcs.tolist() if plan.arcs is not None else None
         self.events.append(replanned(t, i, reason, plan.targets.tolist(), arcs))
+
+    def _position(self, i: int) -> tuple[float, float]:
+        """Agent i's position (m) now, as the compiled step takes it."""
+        positions = self.state.trajectory.positions
+        x, y = positions[self.k % len(positions), i, :2]
+        return float(x), float(y)
+
+    def _due(self, i: int) -> bool:
+        """Is agent i within params.ahead of its committed horizon (SPEC R25's safety)?"""
+        plans, params = self.state.plans, self.state.params
+        return bool(horizon_due(*self._position(i), plans.wps[i], plans.arcs[i],
+                                plans.n_wps[i], plans.leg[i], plans.commit[i, 0],
+                                params.ahead)[0])  # fmt: skip
+
+    def _commit(self, i: int, plan: Plan | None) -> tuple[int, int]:
+        """The committed horizon (row, loiter turn) of agent i's fresh hybrid plan from
+        where it is (ctrsim.planning.horizon.commit_row); (NONE, 0): none."""
+        if plan is None:
+            return NONE, 0
+        params, world = self.state.params, self.hybrid.conf
+        x, y = self._pose(i)[:2]
+        row, turn = commit_row(self.state.maps.colour[i], world[0], world[1], world[2], x, y,
+                               params.known, plan.targets, plan.arcs, len(plan.targets), 0, 0.0,
+                               params.ahead, params.plan_curvature, True)  # fmt: skip
+        return int(row), int(turn)
+
+    def _fallback(self, i: int, plan: Plan | None, t: float) -> tuple[Plan | None, tuple, bool]:
+        """SPEC R25's safety: agent i's fresh hybrid plan (None: no path) cannot be
+        committed to. With a committed horizon Q on its plan, it flies there and loiters
+        (and its plans keep out of the way it could not commit to); with a plan known
+        free to B(p_g, D), it keeps that; with neither (a first plan), it flies the fresh
+        one as R25 and R7 have it. Returns (the plan to install or None, its committed
+        horizon, whether it loiters)."""
+        held = (int(self.state.plans.commit[i, 0]), int(self.state.plans.commit[i, 1]))
+        if held[0] >= 0:
+            if plan is not None:  # its way is too narrow to turn in: never that way again
+                self._avoid(i, plan)
+            loiter = self._loiter(i)
+            self.events.append(loitered(t, i, loiter.targets[-1].tolist()))
+            return loiter, (len(loiter.targets) - 1, held[1]), True
+        if held == (NONE, 1):
+            return None, held, False
+        return plan, (NONE, 0), False
+
+    def _avoiding(self, i: int) -> np.ndarray:
+        """Agent i's map as its hybrid plans see it: the white cells of the ways it
+        could not commit to (SPEC R25's safety) gray."""
+        colour = self.state.maps.colour[i]
+        if not self.unsafe[i]:
+            return colour
+        colour = colour.copy()
+        cells = np.array(sorted(self.unsafe[i]), np.int64)
+        marked = colour[cells[:, 0], cells[:, 1]]
+        colour[cells[:, 0], cells[:, 1]] = np.where(marked == WHITE, GRAY, marked)
+        return colour
+
+    def _avoid(self, i: int, plan: Plan) -> None:
+        """Agent i's fresh hybrid plan leads where it cannot commit: its plans keep out of
+        the cells it could not commit to from now on."""
+        params = self.state.params
+        cells = uncommitted_cells(self.state.maps.colour[i], self.hybrid.conf,
+                                  tuple(self._pose(i)[:2]), params.known, params.ahead,
+                                  plan.targets, plan.arcs, plan.cells)  # fmt: skip
+        self.unsafe[i].update(map(tuple, cells.tolist()))
+
+    def _loiter(self, i: int) -> Plan:
+        """Agent i's plan to its committed horizon Q, then the loiter circle from Q
+        (SPEC R25's safety, ctrsim.planning.horizon.loiter_rows)."""
+        plans = self.state.plans
+        m, (c, turn) = int(plans.n_wps[i]), plans.commit[i]
+        xy, arcs = loiter_rows(plans.wps[i, :m], plans.arcs[i, :m], int(plans.leg[i]), int(c),
+                               int(turn), self.state.params.plan_curvature)  # fmt: skip
+        return self.hybrid.as_plan(xy, arcs)
 
     def _pose(self, i: int) -> np.ndarray:
         """Agent i's pose (x, y, course) now, where a hybrid plan starts (SPEC R25): its
@@ -130,8 +214,7 @@ class Run:
         track, vbar (cos psi, sin psi) + w; before it has a heading, nan: the search
         chooses it (the vehicle takes its first desired heading, R16)."""
         st, s = self.state, self.scenario
-        positions = st.trajectory.positions
-        x, y = positions[self.k % len(positions), i, :2]
+        x, y = self._position(i)
         if s.sensing.own_position_noise > 0:
             x, y = st.team.views[i, i, :2]
         psi = float(st.craft.psi[i])

@@ -84,6 +84,8 @@ class Plans(NamedTuple):
     escape: np.ndarray  # (n, m, 2) int64: the R4b escape prefix
     n_escape: np.ndarray  # (n,) int64
     arcs: np.ndarray  # (n, m, 3) float64: a hybrid plan's (SPEC R25) psi, curvature, length
+    commit: np.ndarray  # (n, 2) int64: its committed horizon's row and loiter turn (-1: none)
+    loiter: np.ndarray  # (n,) bool: it ends in a loiter circle, not in B(p_g, D)
 
 
 class Team(NamedTuple):
@@ -288,7 +290,8 @@ def new_plans(n: int, size: int = KEEP) -> Plans:
         wps=np.zeros((n, size, 2)), wcell=np.zeros((n, size, 2), np.int64),
         n_wps=np.zeros(n, np.int64), leg=np.zeros(n, np.int64),
         escape=np.zeros((n, size, 2), np.int64), n_escape=np.zeros(n, np.int64),
-        arcs=np.zeros((n, size, 3)),
+        arcs=np.zeros((n, size, 3)), commit=np.full((n, 2), -1, np.int64),
+        loiter=np.zeros(n, bool),
     )  # fmt: skip
 
 

@@ -29,6 +29,7 @@ from ..control.laws import team_commands
 from ..control.transit import arc_projection, first_leg
 from ..geometry import clipped_cell_kernel
 from ..planning import memo_reuse, plan_clear
+from ..planning.horizon import NONE, commit_row, horizon_due
 from ..planning.hybrid import arcs_clear
 from .deadlock import MAX_GROWTH, detect
 from .events import DEADLOCK, NO_PATH, REPLAN, RESOLUTION, log_event
@@ -116,17 +117,23 @@ def _check_deadlocks(k, distance, in_transit, best, ring, since, hits, params, g
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
 def _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed, colour, wcell,
-                n_wps, leg, escape, n_escape, plan_goal, goal, wps, arcs, world,
-                hybrid):  # fmt: skip
+                n_wps, leg, escape, n_escape, plan_goal, goal, wps, arcs, world, hybrid,
+                commit, loiter, horizon):  # fmt: skip
     """SPEC R6: is a fresh plan due (changed: the map differs from the last attempt's)?
     A failed attempt (R7) is retried once the map or the agent's cell has changed, since
     on the same map from the same cell it would fail again. Any attempt is stale once
     the goal cell has moved since it was made (R26: a moving target). A hybrid plan's
     arcs (hybrid) are checked sampled (R25) from where the agent is, world the map's
-    (x0, y0, res) and the agent's position (x, y)."""
+    (x0, y0, res) and the agent's position (x, y); near its committed horizon (commit,
+    loiter: state.Plans'; horizon: Params' known, ahead, plan_curvature) it commits
+    further along the same plan or, when it cannot, plans afresh (R25's safety,
+    ctrsim.planning.horizon)."""
     if not attempted[i]:
         return True
     if plan_goal[i, 0] != goal[0] or plan_goal[i, 1] != goal[1]:
+        return True
+    if hybrid and commit[i, 0] >= 0 and _horizon_due(i, colour, world, wps, arcs, n_wps, leg,
+                                                     commit, loiter, horizon):  # fmt: skip
         return True
     if failed[i]:
         return changed or ci != failed_cell[i, 0] or cj != failed_cell[i, 1]
@@ -144,6 +151,24 @@ def _needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed,
                               r, n_wps[i], flown)  # fmt: skip
     free = escape[i, : n_escape[i]]
     return not plan_clear(colour, wcell[i, : n_wps[i]], leg[i], ci, cj, free)
+
+
+@njit(cache=True, no_cfunc_wrapper=True)
+def _horizon_due(i, colour, world, wps, arcs, n_wps, leg, commit, loiter, horizon):
+    """Is agent i at its committed horizon with no further row of its plan to commit
+    to on its map colour? (R25's safety; arguments as _needs_plan's.) Commits further
+    when it can."""
+    known, ahead, kmax = horizon
+    m, r = n_wps[i], leg[i]
+    due, flown = horizon_due(world[3], world[4], wps[i], arcs[i], m, r, commit[i, 0], ahead)
+    if not due:
+        return False
+    row, turn = commit_row(colour, world[0], world[1], world[2], world[3], world[4], known,
+                           wps[i], arcs[i], m, r, flown, ahead, kmax, not loiter[i])  # fmt: skip
+    if row == NONE and turn == 0:
+        return True
+    commit[i, 0], commit[i, 1] = row, turn
+    return False
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
@@ -358,7 +383,8 @@ def run_steps(flat_state, k, first, k_end, hearing):
                                changed, colour[i], wcell, n_wps, leg, escape, n_escape,
                                agents.plan_goal, team.goal, wps, plans.arcs,
                                (maps.x0, maps.y0, maps.res, p[i, 0], p[i, 1]),
-                               params.hybrid):  # fmt: skip
+                               params.hybrid, plans.commit, plans.loiter,
+                               (params.known, params.ahead, params.plan_curvature)):  # fmt: skip
                 continue
             s = -1  # a hybrid plan starts from the agent's pose: planned in Python (R25)
             if not params.hybrid:

@@ -176,8 +176,12 @@ class HybridPlanner:
         rows = self.ws.search(colour, self.conf, np.asarray(pose, np.float64))
         if rows is None:
             return None
+        return self.as_plan(rows[:, [X, Y]], rows[:, [PSI, CURVATURE, LENGTH]])
+
+    def as_plan(self, xy: np.ndarray, arcs: np.ndarray) -> Plan:
+        """The Plan of the arcs (m, 3: psi, curvature, length; rad, 1/m, m) flown from the
+        points xy (m, 2; m)."""
         x0, y0, res = self.conf[:3]
-        xy = rows[:, [X, Y]]
-        cells = np.array([cell_of(p, (x0, y0), res, colour.shape) for p in xy],
+        cells = np.array([cell_of(p, (x0, y0), res, self.ws.shape) for p in xy],
                          np.int64).reshape(-1, 2)  # fmt: skip
-        return Plan(cells, 0, cells, xy, rows[:, [PSI, CURVATURE, LENGTH]])
+        return Plan(cells, 0, cells, xy, arcs)

@@ -92,7 +92,7 @@ def primitive_step(s: Scenario) -> float:
 def warn_planning(s: Scenario) -> None:
     """SPEC R25: warn when hybrid plans fly with a margin rho below the tracking error
     measured, or with a turn lag the measurement did not have, and when a reversal does
-    not fit in what an agent sees (warn_reversal)."""
+    not fit in what an agent knows (warn_reversal)."""
     if not is_hybrid(s):
         return
     warn_reversal(s)
@@ -106,19 +106,40 @@ def warn_planning(s: Scenario) -> None:
                       "the obstacles (SPEC R25)", ScenarioWarning, stacklevel=4)  # fmt: skip
 
 
+def horizon_known(s: Scenario) -> float:
+    """How far (m) from an agent its map's white cells are known free and outside every
+    obstacle's margin, where a hybrid plan may commit (SPEC R25's safety): r_d -
+    sqrt 2 (rho + delta_r). An obstacle cell is seen when its nearest point is within r_d
+    (R1); a cell is gray when it meets an obstacle's rectangle inflated by rho (R3), so
+    within sqrt 2 rho of an obstacle point; a point is within sqrt 2 delta_r of every
+    point of its cell."""
+    a = s.agents
+    return a.detection_radius - math.sqrt(2.0) * (a.rho + s.world.resolution)
+
+
+def horizon_ahead(s: Scenario) -> float:
+    """How near (m) of plan a committed horizon is due (SPEC R25's safety): two steps at
+    the fastest ground speed, the largest airspeed, the mean wind and three gust sigmas."""
+    band = s.vehicle.airspeed_range
+    fastest = (band[1] if band else s.agents.speed) + math.hypot(*s.wind.velocity)
+    return 2.0 * s.sim.dt * (fastest + 3.0 * s.wind.gust)
+
+
 def warn_reversal(s: Scenario) -> None:
-    """SPEC R25 with R1: warn when 2 R_plan + rho > r_d. An agent sees an obstacle's
-    cells up to r_d away and their gray margin rho nearer; one it meets round a corner
-    may leave no way on but back, and the circle of a reversal reaches 2 R_plan across
-    from where it starts: beyond what the agent has seen free, a plan can find no arc
-    clear of the margin (R7 keeps the blocked one)."""
-    reach = 2.0 * plan_radius(s) + s.agents.rho
-    if reach > s.agents.detection_radius:
-        warnings.warn(f"{s.name}: a reversal of a hybrid plan, 2 R_plan + rho = {reach:.4g} m "
-                      f"(R_plan = {plan_radius(s):.4g} m in the wind), reaches beyond "
-                      f"agents.detection_radius = {fmt_value(s.agents.detection_radius)} m; an "
-                      "agent may sense an obstacle too late to turn clear of it (SPEC R25, "
-                      "R1)", ScenarioWarning, stacklevel=5)  # fmt: skip
+    """SPEC R25's safety with R1: warn when 2 R_plan > horizon_known. A hybrid plan is
+    committed to only as far as a loiter circle, 2 R_plan across, fits in the cells an
+    agent knows free (ctrsim.planning.horizon); where none fits even from where it is,
+    no plan can be committed to and it flies them as far as they go: an obstacle met
+    round a corner may leave no way on but back, beyond what it has seen free."""
+    loiter, known = 2.0 * plan_radius(s), horizon_known(s)
+    if loiter > known:
+        wind = " in the wind" if any(s.wind.velocity) else ""
+        warnings.warn(f"{s.name}: a loiter circle of a hybrid plan, 2 R_plan = {loiter:.4g} m "
+                      f"(R_plan = {plan_radius(s):.4g} m{wind}), does not fit in the "
+                      f"{known:.4g} m an agent knows free, agents.detection_radius - sqrt 2 "
+                      "(agents.rho + world.resolution); an agent may sense an obstacle too "
+                      "late to turn clear of it (SPEC R25, R1)", ScenarioWarning,
+                      stacklevel=5)  # fmt: skip
 
 
 def check_planning(s: Scenario, p: list[str]) -> None:
