@@ -163,7 +163,7 @@ def test_an_exported_run_reads_back_as_its_obstacles(tmp_path, name) -> None:
     polygons = [f for f in json.loads(zones.read_text())["features"]
                 if f["properties"]["kind"] in ("obstacle", "no-fly")]  # fmt: skip
     assert len(polygons) == 4  # three obstacles and one no-fly zone, each one polygon
-    back = _load(tmp_path, [{"geojson": str(zones)}])
+    back = _load(tmp_path, [{"geojson": zones.name}])
     for kind in ("obstacle", "no-fly"):
         assert np.array_equal(obstacle_grid(back, (kind,)), obstacle_grid(first, (kind,)))
 
@@ -211,8 +211,8 @@ BOWTIE = [_lonlat_ring([(10, 10), (50, 50), (50, 10), (10, 50)])]
         ({**FILE, "size": [1.0, 1.0]}, None, "give either corner_geo"),
         ({**FILE, "kind": "wall"}, [], r"obstacles\[0\].kind = 'wall' must be one of"),
         ({"geojson": "missing.geojson"}, None,
-         r"obstacles\[0\].geojson: cannot read .*missing.geojson"),
-        (FILE, _one("Point", [8.5, 47.4]), r"feature 0: a 'Point', but obstacles must be Polygons"),
+         r"obstacles\[0\].geojson = 'missing.geojson': no such file"),
+        (FILE, _one("Point", [8.5, 47.4]), r"feature 0: a Point, but obstacles must be Polygons"),
         (FILE, _one("Polygon", BOWTIE), r"feature 0 polygon 0: not a valid polygon \(Self-inter"),
         (FILE, _one("Polygon", [[[8.5, 47.4], [8.6, 47.4], [8.6, 47.5]]]),
          r"ring 0: a ring must be an array of at least 4 positions"),
@@ -267,7 +267,7 @@ def test_a_polygon_too_thin_to_claim_a_cell_is_said(tmp_path) -> None:
 def test_deeply_nested_geojson_is_refused(tmp_path) -> None:
     (tmp_path / "deep.geojson").write_text("[" * 100_000 + "]" * 100_000)
     with pytest.raises(
-        ctrsim.ScenarioError, match=r"obstacles\[0\].geojson: cannot read .*Recursion"
+        ctrsim.ScenarioError, match=r"obstacles\[0\].geojson = 'deep.geojson': JSON nested too deep"
     ):
         _load(tmp_path, [{"geojson": "deep.geojson"}])
 

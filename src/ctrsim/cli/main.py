@@ -35,7 +35,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """ctrsim run: simulate, write the run folder and the figure, print a summary."""
     from ..engine.simulate import simulate
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, outside_files=args.outside_files)
     if args.set:
         scenario = with_overrides(scenario, parse_set(args.set))
     out = Path(args.out) if args.out else Path("runs") / folder_name(scenario.name)
@@ -122,7 +122,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     """ctrsim validate: load and check a scenario file, print its derived values."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ScenarioWarning)
-        s = load_scenario(args.file)
+        s = load_scenario(args.file, outside_files=args.outside_files)
     for w in caught:
         print(f"warning: {printable(str(w.message))}")
     nx, ny = s.world.shape
@@ -207,6 +207,14 @@ def _add_run(sub) -> None:
     )
     run.add_argument("--report", action="store_true",
                      help="also write report.html into DIR (see ctrsim report)")  # fmt: skip
+    _outside_files(run)
+
+
+def _outside_files(parser: argparse.ArgumentParser) -> None:
+    """--outside-files: let a scenario name files outside its own folder."""
+    parser.add_argument("--outside-files", action="store_true",
+                        help="let the scenario name files (an obstacle's geojson) outside its "
+                        "own folder: an absolute path, .. or a link out of it")  # fmt: skip
 
 
 def _add_run_folder_commands(sub) -> None:
@@ -310,6 +318,7 @@ def _add_scenario_commands(sub) -> None:
         description="Load and validate a scenario; list every problem. Exit 0 if valid, 2 if not.",
     )  # fmt: skip
     val.add_argument("file", metavar="FILE", help="built-in name or path to a .toml file")
+    _outside_files(val)
     _command(
         sub, cmd_warmup,
         "warmup", help="compile the numba kernels ahead of time (for images and cluster nodes)",

@@ -80,8 +80,10 @@ def _stragglers(result: Result) -> list[str]:
             continue
         deadlocks = len(result.events_of("deadlock", i))
         no_path = len(result.events_of("no_path", i))
+        loiters = len(result.events_of("loiter", i))
         causes = [f"{deadlocks} deadlock events"] if deadlocks else []
         causes += [f"{no_path} no-path events"] if no_path else []
+        causes += [f"{loiters} loiters (no plan it could commit to)"] if loiters else []
         hints = []
         if deadlocks and s.sim.memory == "none":
             hints.append("--set sim.memory=static (remember the walls it has seen)")

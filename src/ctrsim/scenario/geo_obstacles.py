@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import stat
 import warnings
 from pathlib import Path
 from typing import Any
@@ -35,6 +37,13 @@ GEO_KEYS = ("corner_geo", "geojson")
 CHUNK_CELLS = 65_536  # cells tested against a polygon at once (one shapely box each)
 SKIPPED_KINDS = ("target", "formation circle", "path")  # ctrsim export's other features
 PURPOSE = "an obstacle in geographic coordinates"  # what needs the geo extra
+MAX_GEOJSON_BYTES = 64 * 1024 * 1024  # the largest GeoJSON file an obstacle may name
+GEOJSON_TYPES = ("Point", "MultiPoint", "LineString", "MultiLineString", "Polygon",
+                 "MultiPolygon", "GeometryCollection", "Feature", "FeatureCollection")  # fmt: skip
+OUTSIDE_HINT = (
+    "load_scenario(..., outside_files=True) or ctrsim run / validate "
+    "--outside-files"
+)  # how a caller allows files outside the scenario's folder
 
 
 def is_geographic(raw: Any) -> bool:
@@ -163,12 +172,62 @@ def _features(data: Any, where: str, kind: str) -> list[tuple[str, Any, str]]:
         return _features(data.get("geometry"), where, own if own in OBSTACLE_KINDS else kind)
     if data.get("type") in ("Polygon", "MultiPolygon"):
         return [(where, data, kind)]
-    raise CtrsimError(f"{where}: a {data.get('type')!r}, but obstacles must be Polygons or "
-                      "MultiPolygons")  # fmt: skip
+    kind = data.get("type")
+    what = f"a {kind}" if kind in GEOJSON_TYPES else "not a GeoJSON object"  # quote no content
+    raise CtrsimError(f"{where}: {what}, but obstacles must be Polygons or MultiPolygons")
 
 
-def _shapes(grid: _Grid, raw: dict[str, Any], where: str, base: Path) -> list[tuple[Any, str]]:
-    """The ENU shapes one geographic [[obstacles]] table gives, each with its kind."""
+def _geojson_file(name: str, base: Path, outside: bool, where: str) -> Path:
+    """The regular file (resolved, links followed) of an obstacle's geojson = name, taken
+    from base when relative; with outside False it must lie inside base (no absolute
+    path, no way out through .. or a link). Raise CtrsimError naming the bound."""
+    given = Path(name)
+    try:
+        real = (given if given.is_absolute() else base / given).resolve(strict=True)
+        root = base.resolve()
+    except (OSError, RuntimeError):
+        raise CtrsimError(f"{where} = {name!r}: no such file (from {base})") from None
+    if not outside and (given.is_absolute() or not real.is_relative_to(root)):
+        raise CtrsimError(f"{where} = {name!r} lies outside the scenario's folder {root}: "
+                          "give a relative path inside it, or allow files outside "
+                          f"({OUTSIDE_HINT})")  # fmt: skip
+    try:
+        info = os.stat(real)
+    except OSError:
+        raise CtrsimError(f"{where} = {name!r}: cannot read {real}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise CtrsimError(f"{where} = {name!r} is not a regular file")
+    if info.st_size > MAX_GEOJSON_BYTES:
+        raise CtrsimError(f"{where} = {name!r} has {info.st_size} bytes, above the "
+                          f"{MAX_GEOJSON_BYTES} a GeoJSON file of obstacles may have")  # fmt: skip
+    return real
+
+
+def _read_json(path: Path, where: str) -> Any:
+    """The JSON of the regular file path, read to at most MAX_GEOJSON_BYTES; its content
+    is quoted in no message."""
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(MAX_GEOJSON_BYTES + 1)
+    except OSError as exc:
+        raise CtrsimError(f"{where}: cannot read {path} ({exc.strerror})") from None
+    if len(raw) > MAX_GEOJSON_BYTES:
+        raise CtrsimError(f"{where}: the file grew above {MAX_GEOJSON_BYTES} bytes")
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise CtrsimError(f"{where}: not UTF-8 text (byte {exc.start})") from None
+    except json.JSONDecodeError as exc:
+        raise CtrsimError(f"{where}: not JSON ({exc.msg} at line {exc.lineno}, column "
+                          f"{exc.colno})") from None  # fmt: skip
+    except RecursionError:
+        raise CtrsimError(f"{where}: JSON nested too deep") from None
+
+
+def _shapes(grid: _Grid, raw: dict[str, Any], where: str, base: Path,
+            outside: bool) -> list[tuple[Any, str]]:  # fmt: skip
+    """The ENU shapes one geographic [[obstacles]] table gives, each with its kind (its
+    file as _geojson_file allows it)."""
     kind = raw.get("kind", "obstacle")
     shapely = require("shapely", "geo", PURPOSE)
     if "corner_geo" in raw:
@@ -182,14 +241,10 @@ def _shapes(grid: _Grid, raw: dict[str, Any], where: str, base: Path) -> list[tu
                               f"[-90, 90] x [-180, 180] and size = {size} > 0")  # fmt: skip
         (x, y) = grid.enu(np.array([float(corner[0])]), np.array([float(corner[1])]))[0]
         return [(shapely.box(x, y, x + size[0], y + size[1]), kind)]
-    path = Path(raw["geojson"]) if isinstance(raw["geojson"], str) else None
-    if path is None:
+    if not isinstance(raw["geojson"], str):
         raise CtrsimError(f"{where}.geojson = {raw['geojson']!r} must be a file path")
-    path = path if path.is_absolute() else base / path
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-        raise CtrsimError(f"{where}.geojson: cannot read {path} ({exc!r})") from None
+    path = _geojson_file(raw["geojson"], base, outside, f"{where}.geojson")
+    data = _read_json(path, f"{where}.geojson = {raw['geojson']!r}")
     shapes = []
     for at, geometry, own in _features(data, f"{where} ({path.name})", kind):
         polygons = (geometry.get("coordinates") if geometry["type"] == "MultiPolygon"
@@ -201,12 +256,13 @@ def _shapes(grid: _Grid, raw: dict[str, Any], where: str, base: Path) -> list[tu
     return shapes
 
 
-def expand(raw_obstacles: list[Any], world: World | None, base: Path, problems: list[str]
-           ) -> list[tuple[str, Any]]:  # fmt: skip
+def expand(raw_obstacles: list[Any], world: World | None, base: Path, problems: list[str],
+           outside: bool = False) -> list[tuple[str, Any]]:  # fmt: skip
     """(name, raw table) of every obstacle: plain tables as given, geographic ones as the
     rectangles resolve gives, in place and named obstacles[k] rectangle m. world is None
     when it is unusable (its problems are reported elsewhere): geographic tables are then
-    left out. Problems of geographic tables go to problems."""
+    left out. Problems of geographic tables go to problems. A GeoJSON file must lie in
+    base unless outside."""
     out: list[tuple[str, Any]] = []
     for k, raw in enumerate(raw_obstacles):
         where = f"obstacles[{k}]"
@@ -214,7 +270,7 @@ def expand(raw_obstacles: list[Any], world: World | None, base: Path, problems: 
             out.append((where, raw))
         elif world is not None:
             try:
-                tables = resolve(raw, world, where, base)
+                tables = resolve(raw, world, where, base, outside)
             except CtrsimError as exc:
                 said = str(exc)
                 problems.append(said if said.startswith(where) else f"{where}: {said}")
@@ -227,10 +283,12 @@ def expand(raw_obstacles: list[Any], world: World | None, base: Path, problems: 
     return out
 
 
-def resolve(raw: dict[str, Any], world: World, where: str, base: Path) -> list[dict[str, Any]]:
+def resolve(raw: dict[str, Any], world: World, where: str, base: Path,
+            outside: bool = False) -> list[dict[str, Any]]:  # fmt: skip
     """The plain [[obstacles]] tables (corner, size, kind; on the grid) that cover the
-    geographic table raw conservatively, a GeoJSON path taken from base when relative;
-    raise CtrsimError naming the problem. world must be valid (usable_world)."""
+    geographic table raw conservatively, a GeoJSON path taken from base when relative
+    (inside base unless outside); raise CtrsimError naming the problem. world must be
+    valid (usable_world)."""
     extra = set(raw) - {*GEO_KEYS, "size", "kind"}
     both = ("corner_geo" in raw) == ("geojson" in raw)
     if extra or both or ("geojson" in raw and "size" in raw):
@@ -245,7 +303,7 @@ def resolve(raw: dict[str, Any], world: World, where: str, base: Path) -> list[d
                           "[lat, lon, alt] to place the area on the Earth")  # fmt: skip
     grid = _Grid(world)
     masks = {k: np.zeros((grid.nx, grid.ny), bool) for k in OBSTACLE_KINDS}
-    for shape, own in _shapes(grid, raw, where, base):
+    for shape, own in _shapes(grid, raw, where, base, outside):
         off = grid.outside(shape)
         if off is not None:
             raise CtrsimError(f"{where}: {off}")

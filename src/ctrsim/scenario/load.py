@@ -39,8 +39,11 @@ _SECTIONS: dict[str, type] = {
 }
 
 
-def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scenario:
-    """Build and validate a Scenario from parsed TOML data; raise ScenarioError on any problem."""
+def scenario_from_dict(data: dict[str, Any], source: str | None = None, *,
+                       outside_files: bool = False) -> Scenario:  # fmt: skip
+    """Build and validate a Scenario from parsed TOML data; raise ScenarioError on any
+    problem. Files it names (an obstacle's geojson) must lie in the folder of source (a
+    file; else the working directory) unless outside_files."""
     reader = _Reader()
     known = ("name", "description", *_SECTIONS, *OPTIONAL_TABLES, "obstacles")
     for key in data:
@@ -64,7 +67,7 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None) -> Scena
         raw_obstacles = []
     world = sections["world"] if _usable(sections["world"], reader.failed) else None
     base = Path(source).parent if source and Path(source).is_file() else Path.cwd()
-    tables = geo_obstacles.expand(raw_obstacles, world, base, reader.problems)
+    tables = geo_obstacles.expand(raw_obstacles, world, base, reader.problems, outside_files)
     obstacles = tuple(reader.table(Obstacle, name, o) for name, o in tables)
     scenario = Scenario(name=name if isinstance(name, str) and name else "unnamed",
                         description=description if isinstance(description, str) else "",
@@ -109,7 +112,7 @@ def builtin_names() -> list[str]:
     return packaged_names("scenarios")
 
 
-def load_scenario(path_or_name: str | Path) -> Scenario:
+def load_scenario(path_or_name: str | Path, *, outside_files: bool = False) -> Scenario:
     """Load and validate a scenario from a TOML file or a built-in name.
 
     Parameters
@@ -118,6 +121,11 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
         A path to a ``.toml`` file, or the name of a built-in scenario
         (:func:`builtin_names`). A file of that name wins over a built-in; a folder
         does not.
+    outside_files : bool, default False
+        Let the scenario name files (an obstacle's ``geojson``) outside its own folder:
+        an absolute path, one through ``..`` or a link out of it. By default such a
+        reference is refused, as is any file that is not a regular file of at most
+        64 MiB.
 
     Returns
     -------
@@ -151,10 +159,11 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
         text, source = read_toml_text(text_path, "scenarios", "scenario")
     except TomlSourceError as exc:
         raise ScenarioError([str(exc)], text_path) from None
-    return loads_scenario(text, source)
+    return loads_scenario(text, source, outside_files=outside_files)
 
 
-def loads_scenario(text: str, source: str | None = None) -> Scenario:
+def loads_scenario(text: str, source: str | None = None, *,
+                   outside_files: bool = False) -> Scenario:  # fmt: skip
     """Parse and validate scenario TOML text.
 
     Parameters
@@ -162,7 +171,10 @@ def loads_scenario(text: str, source: str | None = None) -> Scenario:
     text : str
         The TOML text of a scenario file.
     source : str, optional
-        Where the text came from, for the messages.
+        Where the text came from, for the messages; a file's folder is where the files
+        the scenario names are looked for (else the working directory).
+    outside_files : bool, default False
+        As for :func:`load_scenario`.
 
     Returns
     -------
@@ -189,7 +201,7 @@ def loads_scenario(text: str, source: str | None = None) -> Scenario:
         data = parse_toml(text)
     except TomlSourceError as exc:
         raise ScenarioError([str(exc)], source) from None
-    return scenario_from_dict(data, source)
+    return scenario_from_dict(data, source, outside_files=outside_files)
 
 
 def with_overrides(scenario: Scenario, overrides: dict[str, Any]) -> Scenario:

@@ -244,7 +244,7 @@ def _series_images(result: Result) -> str:
     return "\n".join(parts)
 
 
-EVENT_KINDS = ("phase_switch", "deadlock", "deadlock_resolution", "no_path", "avoid",
+EVENT_KINDS = ("phase_switch", "deadlock", "deadlock_resolution", "no_path", "loiter", "avoid",
                "rank_conflict", "rank_change", "error")  # fmt: skip
 MAX_EVENTS = 1000  # listed in the page; the run folder keeps them all
 
@@ -261,6 +261,9 @@ def _event_text(e: Event) -> str:
         return "deadlock resolution: remembers static obstacles"
     if e.kind == "no_path":
         return f"no path: flies {d['fallback']}"
+    if e.kind == "loiter":  # SPEC R25's safety
+        x, y = d["at"]
+        return f"loiters from ({x:.4g}, {y:.4g}) m: no plan it can commit to further"
     if e.kind == "avoid":  # SPEC R25b
         gap = d["predicted_distance"]
         seen = "no agent in sight" if gap is None else f"{gap:.3g} m predicted under its law"
