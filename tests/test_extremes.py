@@ -11,6 +11,7 @@ import pytest
 import ctrsim
 from ctrsim.cli.main import main
 from ctrsim.scenario import with_overrides
+from ctrsim.scenario.load import scenario_from_dict
 
 REFUSED = {
     "sim.dt": (5e-324, "sim.t_max / sim.dt = inf steps exceeds the limit"),
@@ -154,3 +155,37 @@ def test_a_run_that_meets_a_non_finite_position_ends_readable(tmp_path, monkeypa
     assert np.isfinite(result.positions).all()
     back = ctrsim.Result.load(result.save(tmp_path / "run"))
     assert np.array_equal(back.positions, result.positions) and not back.completed
+
+
+@pytest.mark.parametrize("bank", [1e-310, 5e-324])
+def test_a_denormal_bank_is_refused_naming_it(bank: float) -> None:
+    """Issue 31, item 3: vehicle.max_bank denormal raised ZeroDivisionError in validation."""
+    said = r"vehicle.max_bank = .* degrees is too small to turn: R_min = vbar\^2 / \(g tan"
+    with pytest.raises(ctrsim.ScenarioError, match=said):
+        with_overrides(short(), {"vehicle.model": "fixed-wing", "vehicle.max_bank": bank})
+
+
+@pytest.mark.parametrize(("table", "message"), [
+    ({"corner_geo": [10**400, 8.5], "size": [10.0, 10.0]}, "needs size = \\[east, north\\]"),
+    ({"corner_geo": [47.4, 8.5], "size": [10**400, 10.0]}, "needs size = \\[east, north\\]"),
+])  # fmt: skip
+def test_an_integer_beyond_a_float_is_refused_in_geographic_obstacles(table, message) -> None:
+    """Issue 31, item 3: a corner_geo with a huge integer raised OverflowError."""
+    pytest.importorskip("shapely")
+    pytest.importorskip("pymap3d")
+    data = short().to_dict()
+    data["world"]["geo_origin"] = [47.4, 8.5, 400.0]
+    data["obstacles"] = [table]
+    with pytest.raises(ctrsim.ScenarioError, match=message):
+        scenario_from_dict(data)
+
+
+def test_recording_fewer_steps_than_one_record_still_draws(tmp_path) -> None:
+    """Issue 31, item 4: sim.record_every above the run's steps made the figure ask for
+    4e12 floats; the run keeps its first and last step and draws them."""
+    out = tmp_path / "run"
+    assert main(["run", "paper-fig1", "--out", str(out), "--set", "sim.t_max=50",
+                 "--set", "sim.record_every=100000"]) == 0  # fmt: skip
+    result = ctrsim.Result.load(out)
+    assert result.t[0] == 0.0 and result.t[-1] == pytest.approx(50.0)
+    assert (out / "trajectory.png").stat().st_size > 10_000

@@ -10,8 +10,14 @@ from typing import Any
 
 
 def is_finite_number(v: Any) -> bool:
-    """A finite real number: not a bool, not a string, not nan or inf."""
-    return isinstance(v, Real) and not isinstance(v, bool) and math.isfinite(v)
+    """A finite real number: not a bool, not a string, not nan or inf, and (an integer)
+    within a float's range."""
+    if not isinstance(v, Real) or isinstance(v, bool):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:  # an integer beyond a float's range
+        return False
 
 
 def not_positive(options: Iterable[tuple[str, Any]]) -> list[str]:

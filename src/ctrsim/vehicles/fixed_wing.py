@@ -99,6 +99,9 @@ def check(s: Scenario) -> list[str]:
         return [f"vehicle.min_turn_radius = {fmt_value(v.min_turn_radius)} must be > 0"]
     if v.max_bank is not None and not 0 < v.max_bank < 90:
         return [f"vehicle.max_bank = {fmt_value(v.max_bank)} must lie in (0, 90) degrees"]
+    if not math.isfinite(s.min_turn_radius):
+        return [f"vehicle.max_bank = {fmt_value(v.max_bank)} degrees is too small to turn: "
+                "R_min = vbar^2 / (g tan max_bank) is not a finite number of metres"]  # fmt: skip
     turn = s.max_turn_rate * s.sim.dt
     if not turn <= math.pi / 2:
         return [
