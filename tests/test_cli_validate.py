@@ -335,3 +335,28 @@ def test_validate_prints_the_sensing_and_the_place_on_the_earth(tmp_path, capsys
     out = capsys.readouterr().out
     assert "sensing: position noise 0.3 m, own position noise 0 m, missed cells 0.1" in out
     assert "on the Earth: origin at 47.4 deg N, 8.5 deg E, 400 m" in out
+
+
+@pytest.mark.parametrize("sweep", ["deadlock-study", "file"])
+def test_validate_checks_a_sweep_as_a_sweep(sweep, tmp_path, capsys):
+    """Issue 31, item 7: validate on a sweep file listed 25 bogus scenario problems; it
+    checks the sweep (every point's scenario), by file or built-in name."""
+    name = sweep
+    if sweep == "file":
+        name = str(tmp_path / "s.toml")
+        Path(name).write_text('scenario = "paper-fig1"\nruns_per_point = 3\nseed = 1\n'
+                              '[grid]\n"sim.memory" = ["none", "static"]\n')  # fmt: skip
+    assert main(["validate", name]) == 0
+    out = capsys.readouterr().out
+    assert "a valid sweep (" in out and "unknown" not in out
+    if sweep == "file":
+        assert "(2 points x 3 runs = 6 runs" in out
+
+
+def test_validate_names_a_sweeps_problems(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text('scenario = "paper-fig1"\nruns_per_point = 2\nseed = 1\n'
+                    '[grid]\n"agents.speed" = [1.0, -1.0]\n')  # fmt: skip
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "invalid sweep" in err and "agents.speed = -1" in err

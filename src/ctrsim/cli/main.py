@@ -118,8 +118,45 @@ def cmd_sweep_report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+SWEEP_ONLY_KEYS = ("grid", "runs_per_point", "generator", "perturb")  # no scenario has these
+
+
+def _is_sweep(name: str) -> bool:
+    """Is name a sweep file (a regular TOML file with a sweep's own top-level keys), or
+    a built-in sweep that no scenario file or built-in of that name hides?"""
+    from ..scenario.reader import TomlSourceError, parse_toml, read_toml_text
+    from ..sweep.spec import builtin_sweeps
+
+    if not Path(name).is_file():
+        return name in builtin_sweeps() and name not in builtin_names()
+    try:
+        data = parse_toml(read_toml_text(name, "sweeps", "sweep")[0])
+    except TomlSourceError:
+        return False  # load_scenario says what is wrong with it
+    return any(key in data for key in SWEEP_ONLY_KEYS)
+
+
+def _validate_sweep(name: str) -> int:
+    """ctrsim validate on a sweep: check it as ctrsim sweep does, every point's scenario
+    built (an invalid one raises SweepError: exit 2)."""
+    from ..sweep.spec import load_sweep
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ScenarioWarning)
+        sweep = load_sweep(name)
+    print(f"{printable(sweep.name)}: a valid sweep ({len(sweep.points)} points x "
+          f"{sweep.runs_per_point} runs = {sweep.total} runs; ctrsim sweep runs it)")  # fmt: skip
+    if caught:
+        print(f"  {len(caught)} warnings from its points' first draws (a sweep keeps each "
+              "run's in its warnings column)")  # fmt: skip
+    return EXIT_OK
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
-    """ctrsim validate: load and check a scenario file, print its derived values."""
+    """ctrsim validate: load and check a scenario file, print its derived values; a
+    sweep file is checked as a sweep."""
+    if _is_sweep(args.file):
+        return _validate_sweep(args.file)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", ScenarioWarning)
         s = load_scenario(args.file, outside_files=args.outside_files)
@@ -193,7 +230,8 @@ def _add_run(sub) -> None:
         "run", help="simulate a scenario and write its run folder",
         description="Simulate SCENARIO and write scenario.toml, trajectory.npz, events.jsonl, "
         "metrics.json and trajectory.png into DIR. Exit 0 when the run completed (formation "
-        "reached or not), 2 for an invalid scenario, 1 otherwise.",
+        "reached or not), 2 for an invalid scenario, 130 on Ctrl-C (DIR holds the steps "
+        "computed so far), 1 otherwise.",
     )  # fmt: skip
     run.add_argument("scenario", metavar="SCENARIO", help="built-in name or path to a .toml file")
     run.add_argument("--out", metavar="DIR", help="output folder (default: runs/<name>)")
@@ -315,7 +353,8 @@ def _add_scenario_commands(sub) -> None:
     val = _command(
         sub, cmd_validate,
         "validate", help="check a scenario file",
-        description="Load and validate a scenario; list every problem. Exit 0 if valid, 2 if not.",
+        description="Load and validate a scenario, or a sweep file (every point's scenario); "
+        "list every problem. Exit 0 if valid, 2 if not.",
     )  # fmt: skip
     val.add_argument("file", metavar="FILE", help="built-in name or path to a .toml file")
     _outside_files(val)
@@ -340,6 +379,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="ctrsim",
         description="Decentralized multi-UAV close target reconnaissance: plan with A* on "
         "sensed grid maps, then circle the target in a regular polygon.",
+        epilog=f"Exit status: {EXIT_OK} done, {EXIT_INVALID} an invalid scenario or sweep "
+        f"file, {EXIT_INTERRUPTED} interrupted (Ctrl-C; what finished is stored), "
+        f"{EXIT_FAILED} any other failure.",
     )
     parser.add_argument("--version", action="version", version=f"ctrsim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
