@@ -411,9 +411,17 @@ def main(argv: list[str] | None = None) -> int:
         print("ctrsim: " + "\n".join(printable(line) for line in lines), file=sys.stderr)
         return EXIT_INVALID if isinstance(exc, SweepError) else EXIT_FAILED
     except KeyboardInterrupt:
-        print("ctrsim: interrupted; what finished is stored (a sweep resumes when run again)",
+        print(f"ctrsim: interrupted; {INTERRUPTED.get(args.command, 'nothing was written')}",
               file=sys.stderr)  # fmt: skip
         return EXIT_INTERRUPTED
+
+
+# what a command interrupted by Ctrl-C outside a run (its steps, kept) has left
+INTERRUPTED = {
+    "sweep": "the finished runs are stored, and the sweep resumes when run again",
+    "run": "the run folder is as it was before, or written whole",
+    "fly": "the run folder is as it was before, or written whole",
+}
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..scenario import Scenario
+from .atomic import replacing, write_folder, write_text
 from .trajectory import COLUMNS
 
 
@@ -193,7 +194,10 @@ class Result:
         Parameters
         ----------
         directory : str or path-like
-            Created if needed; files in it of the same names are replaced.
+            Created if needed; files in it of the same names are replaced. Each file is
+            written whole under a temporary name and renamed into place (a link there is
+            replaced, not followed), a new folder is renamed into place once complete,
+            and Ctrl-C is held back until the folder is written.
         metrics : dict, optional
             :meth:`metrics`, when the caller has them already (a long run's take seconds).
 
@@ -216,18 +220,19 @@ class Result:
         (True, True)
         """
         out = Path(directory)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "scenario.toml").write_text(self.scenario.to_toml(), encoding="utf-8")
-        columns = {c.name: getattr(self, c.name) for c in COLUMNS}
-        np.savez(out / "trajectory.npz", t=self.t, rank=self.rank,
-                 **{k: v for k, v in columns.items() if v is not None})  # fmt: skip
-        with open(out / "events.jsonl", "w", encoding="utf-8") as fh:
-            fh.writelines(e.to_json() + "\n" for e in self.events)
-        (out / "metrics.json").write_text(
-            json.dumps(self.metrics() if metrics is None else metrics, indent=2) + "\n",
-            encoding="utf-8",
-        )
+        figures = self.metrics() if metrics is None else metrics
+        write_folder(out, lambda folder: self._write(folder, figures))
         return out
+
+    def _write(self, out: Path, metrics: dict[str, Any]) -> None:
+        """Write the run folder's files into out, each whole (results.atomic)."""
+        write_text(out / "scenario.toml", self.scenario.to_toml())
+        columns = {c.name: getattr(self, c.name) for c in COLUMNS}
+        with replacing(out / "trajectory.npz") as path, open(path, "wb") as fh:
+            np.savez(fh, t=self.t, rank=self.rank,
+                     **{k: v for k, v in columns.items() if v is not None})  # fmt: skip
+        write_text(out / "events.jsonl", "".join(e.to_json() + "\n" for e in self.events))
+        write_text(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
 
     @classmethod
     def load(cls, directory: str | Path) -> Result:

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..results.atomic import save_figure
 from .style import (
     MAX_PATH_POINTS,
     NO_FLY_EDGE,
@@ -301,8 +302,7 @@ def save_trajectory_figure(
     result: Result, path: str | Path, metrics: dict[str, Any] | None = None
 ) -> Path:
     """Write the trajectory figure as PNG (metrics: as for trajectory_figure)."""
-    fig = trajectory_figure(result, metrics)
-    fig.savefig(path)
+    save_figure(trajectory_figure(result, metrics), Path(path))
     return Path(path)
 
 
@@ -386,7 +386,6 @@ def save_figures(
     out = Path(directory)
     paths = [save_trajectory_figure(result, out / "trajectory.png", metrics)]
     if result.scenario.dim == 3:
-        fig = trajectory_figure_3d(result)
-        fig.savefig(out / "trajectory-3d.png")
+        save_figure(trajectory_figure_3d(result), out / "trajectory-3d.png")
         paths.append(out / "trajectory-3d.png")
     return paths

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..results.atomic import write_text
 from ..results.plans import arc_points, plan_rows
 from ..results.result import Event, Result
 from .series import kinds_of, series_figure
@@ -351,5 +352,5 @@ def write_report(run_dir: str | Path, out: str | Path | None = None) -> Path:
     )
     target = Path(out) if out is not None else src / "report.html"
     target.parent.mkdir(parents=True, exist_ok=True)
-    target.write_text(page, encoding="utf-8")
+    write_text(target, page)
     return target

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..results.atomic import save_figure
 from ..results.formed import radius_errors, side_errors, slot_errors
 from ..results.trajectory import PHASE_FORMATION
 from .style import agent_colour, agent_style, drawn_rows, title_name
@@ -211,5 +212,5 @@ def series_figure(result: Result, kind: str) -> Figure:
 
 def save_series(result: Result, kind: str, path: str | Path) -> Path:
     """Write one time-series figure as PNG."""
-    series_figure(result, kind).savefig(path)
+    save_figure(series_figure(result, kind), Path(path))
     return Path(path)

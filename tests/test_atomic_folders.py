@@ -1,0 +1,114 @@
+"""Run folders written whole (issue 31, items 6 and 10): Ctrl-C while a folder is
+written leaves it as it was or complete, a failed write leaves no partial file, two
+writers into one folder leave a readable one, and no file is written through a link."""
+
+from __future__ import annotations
+
+import errno
+import os
+import signal
+import threading
+
+import numpy as np
+import pytest
+
+import ctrsim
+from ctrsim.cli.main import main
+from ctrsim.results import atomic
+from ctrsim.scenario import with_overrides
+from ctrsim.viz.plot import save_figures
+
+
+@pytest.fixture(scope="module")
+def result() -> ctrsim.Result:
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 20.0})
+    return ctrsim.simulate(s)
+
+
+def _leftovers(folder) -> list[str]:
+    return sorted(p.name for p in folder.parent.rglob("*") if "partial" in p.name)
+
+
+def test_ctrl_c_while_a_folder_is_written_comes_after_it(result, tmp_path, monkeypatch) -> None:
+    """A SIGINT delivered in the middle of writing the trajectory is raised once the
+    folder is complete: it reads back (it had no metrics.json and report refused it)."""
+    savez = np.savez
+
+    def interrupted(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)
+        return savez(*args, **kwargs)
+
+    monkeypatch.setattr(np, "savez", interrupted)
+    out = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        result.save(out)
+    back = ctrsim.Result.load(out)
+    assert np.array_equal(back.positions, result.positions) and not _leftovers(out)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_new_folder_that_fails_midway_is_not_left(result, tmp_path, monkeypatch) -> None:
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(np, "savez", full)
+    out = tmp_path / "run"
+    with pytest.raises(OSError, match="No space"):
+        result.save(out)
+    assert not out.exists() and not _leftovers(out)
+
+
+def test_a_failed_rewrite_keeps_the_folder_as_it_was(result, tmp_path, monkeypatch) -> None:
+    out = result.save(tmp_path / "run")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    def full(path, text):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(atomic.Path, "write_text", lambda self, *a, **k: full(self, a))
+    with pytest.raises(OSError, match="No space"):
+        result.save(out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert not _leftovers(out)
+
+
+def test_two_writers_into_one_folder_leave_a_readable_one(result, tmp_path) -> None:
+    """Two ctrsim run into one --out left a trajectory.npz with a bad CRC in 3 of 4
+    trials; each file is now renamed into place whole."""
+    out = tmp_path / "run"
+    result.save(out)
+    errors = []
+
+    def write() -> None:
+        try:
+            for _ in range(5):
+                result.save(out)
+        except Exception as exc:  # reported by the assertion below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=write) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors
+    assert np.array_equal(ctrsim.Result.load(out).positions, result.positions)
+    assert not _leftovers(out)
+
+
+def test_no_file_is_written_through_a_link(result, tmp_path) -> None:
+    """ctrsim report and plot followed a link planted in a run folder and overwrote the
+    file outside it; the link itself is replaced now."""
+    out = result.save(tmp_path / "run")
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    for name in ("metrics.json", "report.html", "trajectory.png", "errors.png"):
+        (out / name).unlink(missing_ok=True)
+        (out / name).symlink_to(victim)
+    result.save(out)
+    assert main(["report", str(out)]) == 0
+    assert main(["plot", str(out), "--kind", "errors", "--out", str(out / "errors.png")]) == 0
+    save_figures(result, out)
+    assert victim.read_text() == "keep me"
+    assert not any((out / n).is_symlink() for n in ("metrics.json", "report.html",
+                                                    "trajectory.png", "errors.png"))  # fmt: skip
