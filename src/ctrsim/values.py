@@ -20,6 +20,14 @@ def is_finite_number(v: Any) -> bool:
         return False
 
 
+def shown(v: Any) -> str:
+    """A number as a message quotes it: repr, but an integer beyond a float's range by
+    its number of digits."""
+    if isinstance(v, int) and not isinstance(v, bool) and not is_finite_number(v):
+        return f"an integer of {len(str(abs(v)))} digits"
+    return repr(v)
+
+
 def not_positive(options: Iterable[tuple[str, Any]]) -> list[str]:
     """For each (name, value) that is no finite number > 0, the problem, naming the
     command-line option --name and the value."""

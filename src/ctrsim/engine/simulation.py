@@ -23,7 +23,8 @@ from ..results.result import Event, Result
 from ..results.trajectory import PHASE_FORMATION
 from ..scenario import Scenario, with_overrides
 from ..scenario.checks import run_bytes
-from ..scenario.world import cell_index
+from ..scenario.world import cell_index, largest_patch
+from ..values import is_finite_number, shown
 from .run import CHUNK, Run
 from .snapshot import SimState, direction, is_number
 from .state import PAUSE, PAUSE_ASKED, PAUSED
@@ -39,7 +40,8 @@ class Simulation:
     of the steps so far, simulate()'s bit for bit when stepped to the end without
     commands. A failure inside a step (or Ctrl-C) is recorded as an `error` event and
     ends the run, keeping the steps before it; the exception then reaches the caller.
-    Raises ScenarioError for an invalid scenario, RunMemoryError if it cannot be held.
+    Raises TypeError for anything but a Scenario (load one with ctrsim.load_scenario),
+    ScenarioError for an invalid scenario, RunMemoryError if it cannot be held.
 
     Parameters
     ----------
@@ -62,6 +64,9 @@ class Simulation:
     """
 
     def __init__(self, scenario: Scenario, seed: int | None = None) -> None:
+        if not isinstance(scenario, Scenario):
+            raise TypeError(f"scenario = {scenario!r} must be a ctrsim.Scenario (for a file or "
+                            "a built-in name: Simulation(ctrsim.load_scenario(name)))")  # fmt: skip
         s = scenario if seed is None else with_overrides(scenario, {"sim.seed": seed})
         s.validate(warn=False)
         ensure_compiled()
@@ -157,8 +162,8 @@ class Simulation:
             if not self.scenario.has("turn_rate_action"):
                 raise ValueError(f"turn_rates: a {self.scenario.vehicle.model} vehicle turns "
                                  "at once; command a direction instead (commands=...)")  # fmt: skip
-            if not is_number(rate) or not math.isfinite(rate):
-                raise ValueError(f"turn_rates[{agent}] = {rate!r} must be a finite number "
+            if not is_number(rate) or not is_finite_number(rate):
+                raise ValueError(f"turn_rates[{agent}] = {shown(rate)} must be a finite number "
                                  "(rad/s)")  # fmt: skip
             rates[agent] = float(rate)
         for agent, u in directions.items():
@@ -230,10 +235,21 @@ class Simulation:
         if self._laws is not None:
             raise ValueError("place: the next step's laws are computed already (law_commands);"
                              " place the agents before asking for them")  # fmt: skip
-        p = np.asarray(positions, dtype=np.float64)
+        try:
+            p = np.asarray(positions, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError):
+            raise ValueError(f"place: positions must be numbers, of shape ({s.n_agents}, "
+                             f"{s.dim}) (m)") from None  # fmt: skip
         if p.shape != (s.n_agents, s.dim) or not np.isfinite(p).all():
             raise ValueError(f"place: positions of shape {p.shape} must be finite, of shape "
                              f"({s.n_agents}, {s.dim}) (m)")  # fmt: skip
+        same = [(a, b) for a in range(s.n_agents) for b in range(a)
+                if np.array_equal(p[a], p[b])]  # fmt: skip
+        if same:
+            a, b = same[0]
+            raise ValueError(f"place: agents {b} and {a} both at {p[a].tolist()} m: two "
+                             "agents cannot be at one point (the laws divide by their "
+                             "distance)")  # fmt: skip
         trajectory = self._run.state.trajectory.positions
         trajectory[self._k % trajectory.shape[0]] = p
         if headings is not None:
@@ -331,6 +347,11 @@ class Simulation:
             or not size % 2
         ):
             raise ValueError(f"size = {size!r} must be an odd integer >= 1 (cells)")
+        most = largest_patch(self.scenario.world.shape)
+        if size > most:
+            raise ValueError(f"size = {size} must be at most {most} cells (twice the grid's "
+                             "longer side and one: beyond, a patch shows only "
+                             "outside)")  # fmt: skip
         s, st = self.scenario, self._run.state
         colour = st.maps.colour[agent]
         p = st.trajectory.positions[self._k % st.trajectory.positions.shape[0], agent]

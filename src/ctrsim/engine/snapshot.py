@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from ..values import is_finite_number, shown
+
 UNIT_TOLERANCE = 1e-6  # how far from 1 a commanded direction's length may be
 
 
@@ -51,17 +53,17 @@ def direction(agent: int, value: Any) -> tuple[float, float]:
     """A command as a unit planar direction: an angle (rad, CCW from +x) or a unit 2D
     vector; anything else is a ValueError naming the agent and the value."""
     if is_number(value):
+        if not is_finite_number(value):
+            raise ValueError(f"commands[{agent}] = {shown(value)}: an angle must be finite")
         angle = float(value)
-        if not math.isfinite(angle):
-            raise ValueError(f"commands[{agent}] = {value!r}: an angle must be finite")
         return math.cos(angle), math.sin(angle)
     try:
         if isinstance(value, bool | str | bytes):
             raise TypeError(value)
         u = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f"commands[{agent}] = {value!r}: a direction is an angle (rad) or "
-                         "a unit 2D vector") from None  # fmt: skip
+                         "a unit 2D vector of finite numbers") from None  # fmt: skip
     if u.shape != (2,):
         raise ValueError(f"commands[{agent}] = {value!r}: a direction vector has 2 "
                          f"components, not shape {u.shape}")  # fmt: skip

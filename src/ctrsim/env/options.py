@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from ..scenario import Scenario
+from ..scenario.world import largest_patch
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,11 @@ class EnvOptions:
                     name, "a number >= 0"
                 )
                 raise ValueError(f"{name} = {value!r} must be {need}")
+        most = largest_patch(s.world.shape)
+        if self.patch > most:
+            raise ValueError(f"patch = {self.patch} must be at most {most} cells (twice the "
+                             "grid's longer side and one: beyond, a patch shows only "
+                             "outside)")  # fmt: skip
         for name in ("hold_time", "t_max"):
             value = getattr(self, name)
             if value is not None and not (isinstance(value, int | float) and value > 0):

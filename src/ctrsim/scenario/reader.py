@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..values import fmt_value
+from ..values import fmt_value, shown
 
 if TYPE_CHECKING:
     from .model import Vec2
@@ -89,12 +89,8 @@ class _Reader:
         except OverflowError:
             number = math.inf
         if not math.isfinite(number):
-            shown = (
-                value
-                if isinstance(value, float)
-                else f"{number} (an integer of {len(str(value))} digits)"
-            )
-            self.problems.append(f"{path} = {shown} must be finite")
+            quoted = value if isinstance(value, float) else f"{number} ({shown(value)})"
+            self.problems.append(f"{path} = {quoted} must be finite")
             return None
         return number
 

@@ -29,6 +29,12 @@ def cell_indices(points: np.ndarray, x0: float, y0: float, res: float
     return i, j
 
 
+def largest_patch(shape: tuple[int, int]) -> int:
+    """The widest map patch (cells on a side) worth cutting from a grid of shape: twice
+    its longer side and one; a wider one about any cell adds only cells outside it."""
+    return 2 * max(shape) + 1
+
+
 def obstacle_grid(scenario: Scenario, kinds: tuple[str, ...] | None = None) -> np.ndarray:
     """True obstacle cells (obstacles and no-fly zones, or only those of kinds) as a
     uint8 grid indexed [i, j]."""
