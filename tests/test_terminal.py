@@ -3,6 +3,7 @@ scenario says reaches the terminal as control characters or bidirectional marks.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -30,12 +31,31 @@ def scenario_file(tmp_path: Path, name: str, **extra: str) -> Path:
 
 @pytest.mark.parametrize(
     ("name", "folder"),
-    [("../../x", "_.._x"), ("/tmp/evil", "_tmp_evil"), ("..", "unnamed"), (".", "unnamed"),
-     ("ok-name_1.2", "ok-name_1.2"), ("a" * 300, "a" * 100), ("..hidden", "hidden")],
+    [("../../x", "_.._x-"), ("/tmp/evil", "_tmp_evil-"), ("..", "unnamed-"), (".", "unnamed-"),
+     ("ok-name_1.2", "ok-name_1.2"), ("a" * 300, "a" * 87 + "-"), ("..hidden", "hidden-")],
 )  # fmt: skip
 def test_folder_name_is_one_safe_folder(name: str, folder: str) -> None:
-    """Separators and other characters become '_', no leading dot, bounded length."""
-    assert folder_name(name) == folder
+    """Separators and other characters become '_', no leading dot, bounded length; a
+    name that was changed ends in a tag of its own (12 hex digits of its SHA-256)."""
+    got = folder_name(name)
+    assert len(got) <= 100 and not got.startswith(".") and "/" not in got
+    if folder.endswith("-"):
+        assert got.startswith(folder) and re.fullmatch(r"[0-9a-f]{12}", got[len(folder) :])
+    else:
+        assert got == folder
+
+
+def test_folder_names_of_different_names_differ() -> None:
+    """Issue 31, item 11: "a b" and "a/b" both gave a_b; a name shaped like a tagged
+    one is tagged too."""
+    names = ["a b", "a/b", "a_b", "a\\b", "a" * 300, "a" * 301, ".a", "a", "",
+             folder_name("a b")]  # fmt: skip
+    assert len({folder_name(n) for n in names}) == len(names)
+
+
+def test_printable_doubles_a_backslash() -> None:
+    """A name that spells out an escape is not shown as the escaped character."""
+    assert printable("a\\x1b") == "a\\\\x1b" and printable("a\x1b") == "a\\x1b"
 
 
 @pytest.mark.parametrize("name", ["../../x", "/tmp/evil-ctrsim", "..", "a/b"])

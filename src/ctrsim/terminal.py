@@ -4,6 +4,7 @@ line's own value parsers, and the one-line progress bar of the long-running comm
 from __future__ import annotations
 
 import argparse
+import hashlib
 import math
 import re
 import sys
@@ -15,27 +16,35 @@ from .errors import ScenarioError
 
 # C0 and C1 controls (ESC, BEL, newline, ...), DEL, the bidirectional marks, embeddings,
 # overrides and isolates that can reorder what a terminal shows, the zero-width characters
-# that can hide text, and the Unicode line and paragraph separators
+# that can hide text, the Unicode line and paragraph separators, and the backslash itself
 _UNSAFE = re.compile(
-    "[\x00-\x1f\x7f-\x9f\u061c\u200b-\u200f\u2028-\u202e\u2060\u2066-\u2069\ufeff]"
+    "[\\\\\x00-\x1f\x7f-\x9f\u061c\u200b-\u200f\u2028-\u202e\u2060\u2066-\u2069\ufeff]"
 )
 _FOLDER_UNSAFE = re.compile(r"[^A-Za-z0-9._-]")
+_TAGGED = re.compile(r"-[0-9a-f]{12}$")  # how folder_name's tag ends a name
 MAX_FOLDER_NAME = 100  # characters of a default run folder's name
 
 
 def printable(text: str) -> str:
     """text with every control character and bidirectional mark written as its Python
     escape (ESC as \\x1b, U+202E as \\u202e), so that printing it cannot move the cursor,
-    ring the bell, change colours or reorder the line."""
+    ring the bell, change colours or reorder the line; a backslash as two, so that an
+    escape shown is never one the text spelt out."""
     return _UNSAFE.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"), text)
 
 
 def folder_name(name: str) -> str:
-    """A single, safe folder name for a scenario name: letters, digits, '.', '_' and '-'
-    kept, anything else (path separators included) as '_', no leading dot (so neither
-    '..' nor a hidden folder), at most MAX_FOLDER_NAME characters; 'unnamed' if empty."""
-    safe = _FOLDER_UNSAFE.sub("_", name).lstrip(".")[:MAX_FOLDER_NAME]
-    return safe or "unnamed"
+    """A single, safe folder name for a scenario name, one for each name: a name of
+    letters, digits, '.', '_' and '-' with no leading dot, at most MAX_FOLDER_NAME
+    characters and not ending as a tag does, is its own folder name; any other has
+    anything else (path separators included) as '_', no leading dot (so neither '..' nor
+    a hidden folder), and a tag of its own: '-' and 12 hexadecimal digits of its SHA-256
+    (so 'a b' and 'a/b' differ; 'unnamed-<tag>' where nothing is left)."""
+    safe = _FOLDER_UNSAFE.sub("_", name).lstrip(".")
+    if safe == name and 0 < len(name) <= MAX_FOLDER_NAME and not _TAGGED.search(name):
+        return name
+    tag = hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:12]
+    return f"{safe[: MAX_FOLDER_NAME - 13] or 'unnamed'}-{tag}"
 
 
 def print_problems(exc: ScenarioError) -> None:
