@@ -110,3 +110,20 @@ def test_the_good_folder_still_loads_exactly(good: Path) -> None:
         assert r.positions.tobytes() == data["positions"].tobytes()
     lines = (good / "events.jsonl").read_text().splitlines()
     assert [json.loads(e.to_json()) for e in r.events] == [json.loads(x) for x in lines]
+
+
+def test_a_folder_written_under_looser_bounds_reads_with_a_warning(tmp_path) -> None:
+    """Issue 31, item 11: Result.load re-validated a folder with today's bounds and
+    refused one saved before them; it reads the scenario as run, with a warning naming
+    the bound (wind.gust's headway bound came after such runs)."""
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 5.0})
+    out = ctrsim.simulate(s).save(tmp_path / "run")
+    text = (out / "scenario.toml").read_text()
+    (out / "scenario.toml").write_text(text.replace("[wind]", "[wind]\ngust = 5.0")
+                                       if "[wind]" in text else text + "\n[wind]\ngust = 5.0\n")  # fmt: skip
+    with pytest.warns(ctrsim.ScenarioWarning, match=r"read as written, though it breaks a "
+                      r"bound of this version: wind.gust = 5"):  # fmt: skip
+        back = ctrsim.Result.load(out)
+    assert back.scenario.wind.gust == 5.0 and len(back.t) == 51
+    with pytest.raises(ctrsim.ScenarioError, match="wind.gust = 5"):
+        ctrsim.load_scenario(out / "scenario.toml")

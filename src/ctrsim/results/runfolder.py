@@ -13,7 +13,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import RunFolderError, ScenarioError
-from ..scenario import Scenario, loads_scenario
+from ..scenario import Scenario
+from ..scenario.load import scenario_from_dict
+from ..scenario.reader import TomlSourceError, parse_toml
 from ..values import is_finite_number
 from .comms import LINK_FIGURES
 from .metric_table import STREAMED
@@ -26,11 +28,16 @@ OPTIONAL = tuple(c.name for c in COLUMNS if c.name not in REQUIRED)  # heading: 
 
 
 def _scenario(folder: Path) -> Scenario:
+    """The folder's scenario as it was run: a bound this version added or tightened
+    since it was written is a ScenarioWarning, not a refusal (scenario_from_dict)."""
     path = folder / "scenario.toml"
     try:
-        return loads_scenario(path.read_text(encoding="utf-8"), str(path))
+        data = parse_toml(path.read_text(encoding="utf-8"))
+        return scenario_from_dict(data, str(path), bounds=False)
     except UnicodeDecodeError:
         raise RunFolderError(f"{path}: not UTF-8 text") from None
+    except TomlSourceError as exc:
+        raise RunFolderError(f"{path}: not a valid scenario ({exc})") from None
     except ScenarioError as exc:
         raise RunFolderError(f"{path}: not a valid scenario ({exc.problems[0]})") from None
 

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
-from ..errors import ScenarioError
+from ..errors import ScenarioError, ScenarioWarning
 from . import geo_obstacles
 from .checks import MAX_CELLS, _check_bounds
 from .model import (
@@ -40,10 +41,12 @@ _SECTIONS: dict[str, type] = {
 
 
 def scenario_from_dict(data: dict[str, Any], source: str | None = None, *,
-                       outside_files: bool = False) -> Scenario:  # fmt: skip
+                       outside_files: bool = False, bounds: bool = True) -> Scenario:  # fmt: skip
     """Build and validate a Scenario from parsed TOML data; raise ScenarioError on any
     problem. Files it names (an obstacle's geojson) must lie in the folder of source (a
-    file; else the working directory) unless outside_files."""
+    file; else the working directory) unless outside_files. With bounds False, a
+    scenario that reads whole but breaks a bound (one an older version did not have) is
+    returned with a ScenarioWarning listing what it breaks: what a run folder holds."""
     reader = _Reader()
     known = ("name", "description", *_SECTIONS, *OPTIONAL_TABLES, "obstacles")
     for key in data:
@@ -73,11 +76,13 @@ def scenario_from_dict(data: dict[str, Any], source: str | None = None, *,
                         description=description if isinstance(description, str) else "",
                         obstacles=obstacles, **optional, **sections)  # fmt: skip
     # bounds of everything that could be read; those involving an unreadable key are moot
-    problems = reader.problems + [
-        p for p in _check_bounds(scenario) if not any(key in p for key in reader.failed)
-    ]
-    if problems:
-        raise ScenarioError(problems, source)
+    broken = [p for p in _check_bounds(scenario) if not any(key in p for key in reader.failed)]
+    if reader.problems or (broken and bounds):
+        raise ScenarioError(reader.problems + broken, source)
+    if broken:
+        warnings.warn(f"{source or name}: read as written, though it breaks a bound of this "
+                      f"version: {'; '.join(broken)}", ScenarioWarning, stacklevel=2)  # fmt: skip
+        return scenario
     warn_scenario(scenario)
     return scenario
 
