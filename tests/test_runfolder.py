@@ -119,11 +119,12 @@ def test_a_folder_written_under_looser_bounds_reads_with_a_warning(tmp_path) -> 
     s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"sim.t_max": 5.0})
     out = ctrsim.simulate(s).save(tmp_path / "run")
     text = (out / "scenario.toml").read_text()
-    (out / "scenario.toml").write_text(text.replace("[wind]", "[wind]\ngust = 5.0")
-                                       if "[wind]" in text else text + "\n[wind]\ngust = 5.0\n")  # fmt: skip
+    gusty = "[wind]\ngust = 5.0"
+    changed = text.replace("[wind]", gusty) if "[wind]" in text else f"{text}\n{gusty}\n"
+    (out / "scenario.toml").write_text(changed)
     with pytest.warns(ctrsim.ScenarioWarning, match=r"read as written, though it breaks a "
                       r"bound of this version: wind.gust = 5"):  # fmt: skip
         back = ctrsim.Result.load(out)
     assert back.scenario.wind.gust == 5.0 and len(back.t) == 51
-    with pytest.raises(ctrsim.ScenarioError, match="wind.gust = 5"):
+    with pytest.raises(ctrsim.ScenarioError, match=r"wind\.gust = 5"):
         ctrsim.load_scenario(out / "scenario.toml")
