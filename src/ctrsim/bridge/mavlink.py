@@ -10,15 +10,17 @@ sensed from the scenario's map around the reported positions (hardware in the lo
 with simulated sensing). The run it records is the reported positions, step by step.
 
 A vehicle that has reported nothing for longer than the timeout is lost: a `lost` event,
-no more setpoints to it (its autopilot's failsafe takes over), and its agent stays where
-it was last seen, for the others to avoid. pymavlink is the `mavlink` extra.
+no more setpoints to it (its autopilot's failsafe takes over, or the hold or landing
+options.on_exit asks for, which every vehicle is also asked for when the flight ends),
+and its agent stays where it was last seen, for the others to avoid. pymavlink is the
+`mavlink` extra.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from types import ModuleType
 from typing import Any
 
@@ -42,6 +44,8 @@ BRIDGE_SYSTEM, BRIDGE_COMPONENT = 255, 191  # a ground station's id; MAV_COMP_ID
 MODE_AFTER = 1.0  # s (vehicle time) of setpoints before the mode is asked: PX4 refuses
 # OFFBOARD without a setpoint stream
 HEARTBEAT_PERIOD = 1.0  # s (vehicle time)
+MAX_OFFSET = 1e6  # m: a reported position farther than this from the origin is none
+LATE_REBOOT = 60.0  # s: a report this much older than the last is a rebooted vehicle's
 
 
 def mavutil() -> ModuleType:
@@ -64,6 +68,7 @@ class Link:
             raise CtrsimError(f"--vehicle {agent}={address}: cannot open ({exc})") from None
         self.position: np.ndarray | None = None
         self.velocity = np.zeros(3)
+        self.boot_ms: int | None = None  # time_boot_ms of the last position taken
         self.seen = math.nan  # time.monotonic() of the last position
         self.target = (1, 1)  # system, component: the sender of the positions
         self.heartbeat: Any = None
@@ -75,7 +80,7 @@ class Link:
         HEARTBEAT and COMMAND_ACKs. The vehicle is the system whose position came
         first; what other systems on the connection send is ignored."""
         wanted = POSITIONS[self.options.position]
-        while (msg := self.conn.recv_match(blocking=False)) is not None:
+        for msg in self._messages():
             source = (msg.get_srcSystem(), msg.get_srcComponent())
             if self.position is not None and source[0] != self.target[0]:
                 continue
@@ -92,22 +97,48 @@ class Link:
             elif kind == "COMMAND_ACK":
                 self.acks.append(msg)
 
+    def _messages(self) -> Iterator[Any]:
+        """The messages waiting. Over UDP each datagram is parsed on its own, whatever the
+        one before held: pymavlink's parser keeps a truncated datagram's bytes and reads
+        the next datagrams' packets as their rest, so one bad datagram after each good
+        one lost every report."""
+        conn, mu = self.conn, mavutil()
+        if not isinstance(conn, mu.mavudp):
+            while (msg := conn.recv_match(blocking=False)) is not None:
+                yield msg
+            return
+        while data := conn.recv():
+            if conn.first_byte:
+                conn.auto_mavlink_version(data)
+            messages = conn.mav.parse_buffer(data) or []
+            conn.mav.buf, conn.mav.buf_index = bytearray(), 0  # what is left: the datagram's
+            conn.mav.expected_length = mu.mavlink.HEADER_LEN_V1 + 2
+            for msg in messages:
+                conn.post_message(msg)
+                yield msg
+
     def _position(self, msg: Any) -> bool:
         """Take the position and velocity of a LOCAL_POSITION_NED or GLOBAL_POSITION_INT;
-        False (nothing taken) for one that is no position: not finite, or lat = lon = 0
-        (ArduPilot's before a GPS fix)."""
+        False (nothing taken) for one that is no position: not finite, lat = lon = 0
+        (ArduPilot's before a GPS fix), a latitude or longitude beyond the globe's, a
+        position more than MAX_OFFSET from the scenario's origin, or a report older
+        (by its time_boot_ms) than the last one taken, which arrived late; a report
+        LATE_REBOOT or more older is the vehicle's after a reboot."""
+        boot = msg.time_boot_ms
+        if self.boot_ms is not None and 0 < self.boot_ms - boot < LATE_REBOOT * 1000:
+            return False
         if msg.get_type() == "LOCAL_POSITION_NED":  # NED to ENU (SPEC R23)
             p = ned(np.array([msg.x, msg.y, msg.z]))
             v = ned(np.array([msg.vx, msg.vy, msg.vz]))
-        elif msg.lat == 0 and msg.lon == 0:
+        elif (msg.lat == 0 and msg.lon == 0) or abs(msg.lat) > 90e7 or abs(msg.lon) > 180e7:
             return False
         else:  # 1e-7 degrees, mm above mean sea level (see the README on the datum)
             e, n, u = local(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3, self.origin)
             p = np.array([float(e), float(n), float(u)])
             v = ned(np.array([msg.vx, msg.vy, msg.vz]) * 0.01)  # cm/s
-        if not (np.isfinite(p).all() and np.isfinite(v).all()):
+        if not (np.isfinite(p).all() and np.isfinite(v).all()) or np.abs(p).max() > MAX_OFFSET:
             return False
-        self.position, self.velocity = p, v
+        self.position, self.velocity, self.boot_ms = p, v, boot
         return True
 
     def age(self, now: float) -> float:
@@ -147,6 +178,28 @@ def mode_params(link: Link, mode: str) -> tuple[float, float, float]:
     raise CtrsimError(f"--mode {mode}: vehicle {link.agent} ({link.address}) is "
                       f"{'PX4' if px4 else f'autopilot {hb.autopilot}, type {hb.type}'}, which has "
                       f"no such mode ({'OFFBOARD' if px4 else 'GUIDED'} is its own)")  # fmt: skip
+
+
+def exit_command(link: Link, action: str) -> tuple[int, tuple[float, ...]] | None:
+    """The COMMAND_LONG (command, params) that asks link's vehicle to hold ("hold": PX4's
+    AUTO.LOITER, ArduPilot's LOITER) or land ("land": PX4's AUTO.LAND, ArduPilot's
+    MAV_CMD_NAV_LAND at its position) where it is; None for "none" or an autopilot whose
+    HEARTBEAT has not been heard or that has no such mode."""
+    mu, hb = mavutil(), link.heartbeat
+    if action == "none" or hb is None:
+        return None
+    m = mu.mavlink
+    if hb.autopilot == m.MAV_AUTOPILOT_PX4:
+        return m.MAV_CMD_DO_SET_MODE, mu.px4_map["LOITER" if action == "hold" else "LAND"]
+    if action == "land":
+        return m.MAV_CMD_NAV_LAND, ()  # lat = lon = 0: where it is (ArduPilot)
+    names = mu.mode_mapping_byname(hb.type) or {}
+    if "LOITER" not in names:
+        return None
+    return m.MAV_CMD_DO_SET_MODE, (
+        float(m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
+        float(names["LOITER"]),
+    )
 
 
 def _open(s: Scenario, vehicles: Mapping[int, str], options: FlightOptions) -> dict[int, Link]:
@@ -259,6 +312,18 @@ class _Flight:
                 self.events.append(Event(t, link.agent, "lost", {
                     "connection": link.address, "silent_for": round(link.age(now), 3),
                     "last_position": link.position[: self.s.dim].tolist()}))  # fmt: skip
+                self._exit(link, t)
+
+    def _exit(self, link: Link, t: float) -> None:
+        """Ask link's vehicle for options.on_exit (hold or land), if any; say so."""
+        action = self.options.on_exit
+        if action == "none":
+            return
+        command = exit_command(link, action)
+        if command is not None:
+            link.command(command[0], *command[1])
+        self.events.append(Event(t, link.agent, "commanded", {
+            "on_exit": action, "sent": command is not None}))  # fmt: skip
 
     def _place(self) -> np.ndarray:
         """Place every agent at its vehicle's last report; return the positions."""
@@ -337,6 +402,8 @@ class _Flight:
             for link in self._active():  # the last row: the last reports
                 link.poll()
             self._place()
+        for link in self._active():  # the lost ones were asked when they were lost
+            self._exit(link, self.sim.t)
         self.events.append(Event(self.sim.t, -1, "flight_end", {"reason": reason}))
         result = self.sim.result()
         result.events = sorted(result.events + self.events, key=lambda e: e.time)

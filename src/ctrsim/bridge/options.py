@@ -7,10 +7,14 @@ from dataclasses import dataclass
 
 from ..values import not_positive
 
-__all__ = ["MODES", "POSITIONS", "FakeOptions", "FlightOptions"]
+__all__ = ["MODES", "ON_EXIT", "POSITIONS", "FakeOptions", "FlightOptions"]
 
 POSITIONS = {"local": "LOCAL_POSITION_NED", "global": "GLOBAL_POSITION_INT"}
 MODES = ("OFFBOARD", "GUIDED")  # PX4's offboard mode, ArduPilot's
+# what the bridge asks of a vehicle it loses or when the flight ends: nothing (the
+# autopilot's own failsafe: PX4 leaves OFFBOARD after COM_OF_LOSS_T), hold position
+# (loiter) or land, where it is
+ON_EXIT = ("none", "hold", "land")
 
 
 @dataclass(frozen=True)
@@ -20,8 +24,9 @@ class FlightOptions:
     or a SITL run faster than real time), positions from LOCAL_POSITION_NED ("local",
     its NED origin at the scenario's origin) or GLOBAL_POSITION_INT ("global", through
     world.geo_origin), arming and a mode change only when asked, up to wait s (wall) for
-    every vehicle's first position, and an end once the formation has held for
-    hold_time when until_formed."""
+    every vehicle's first position, an end once the formation has held for hold_time
+    when until_formed, and on_exit (ON_EXIT) asked of a vehicle when it is lost and of
+    every vehicle when the flight ends."""
 
     rate: float = 10.0
     timeout: float = 1.0
@@ -31,6 +36,7 @@ class FlightOptions:
     mode: str | None = None
     wait: float = 30.0
     until_formed: bool = False
+    on_exit: str = "none"
 
     def problems(self) -> list[str]:
         """What is wrong with these options, each naming the option and its bound."""
@@ -41,6 +47,8 @@ class FlightOptions:
                      f"(1 / --rate = {1.0 / self.rate:g} s)")  # fmt: skip
         if self.position not in POSITIONS:
             p.append(f"--position = {self.position!r} must be one of {', '.join(POSITIONS)}")
+        if self.on_exit not in ON_EXIT:
+            p.append(f"--on-exit = {self.on_exit!r} must be one of {', '.join(ON_EXIT)}")
         if self.mode is not None and self.mode not in MODES:
             p.append(f"--mode = {self.mode!r} must be OFFBOARD (PX4) or GUIDED (ArduPilot)")
         return p

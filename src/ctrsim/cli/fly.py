@@ -10,7 +10,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..bridge.options import MODES, POSITIONS, FakeOptions, FlightOptions
+from ..bridge.options import MODES, ON_EXIT, POSITIONS, FakeOptions, FlightOptions
 
 
 def _default(options: type, name: str) -> Any:
@@ -48,7 +48,8 @@ def cmd_fly(args: argparse.Namespace) -> int:
         raise ValueError("ctrsim fly needs --vehicle I=CONN for every agent, or --fake-vehicles")
     options = FlightOptions(rate=args.rate, timeout=args.timeout, speedup=args.speedup,
                             position=args.position, arm=args.arm, mode=args.mode,
-                            wait=args.wait, until_formed=args.until_formed)  # fmt: skip
+                            wait=args.wait, until_formed=args.until_formed,
+                            on_exit=args.on_exit)  # fmt: skip
     if options.problems():  # before a folder is made or a process started
         raise ValueError("; ".join(options.problems()))
     out = Path(args.out) if args.out else Path("flights") / folder_name(scenario.name)
@@ -159,6 +160,11 @@ def _add_autopilot_options(fly: argparse.ArgumentParser) -> None:
     fly.add_argument("--mode", choices=MODES, default=_default(FlightOptions, "mode"),
                      help="ask each vehicle for this mode (PX4: OFFBOARD, ArduPilot: GUIDED) "
                      "once setpoints have streamed for 1 s")  # fmt: skip
+    fly.add_argument("--on-exit", choices=ON_EXIT, default=_default(FlightOptions, "on_exit"),
+                     help="ask a vehicle to hold (loiter) or land where it is when it is lost "
+                     "and when the flight ends; none (default): the setpoints stop and its "
+                     "autopilot's failsafe acts (PX4 leaves OFFBOARD after "
+                     "COM_OF_LOSS_T)")  # fmt: skip
 
 
 def add_fly_commands(sub, command: Callable) -> None:
