@@ -2,9 +2,19 @@
 
 from __future__ import annotations
 
+import dataclasses
+
+import pytest
+
 import ctrsim
+from ctrsim.results.result import Event
 from ctrsim.results.verdict import verdicts
 from ctrsim.scenario import with_overrides
+
+
+@pytest.fixture(scope="module")
+def fig1_result() -> ctrsim.Result:
+    return ctrsim.simulate(ctrsim.load_scenario("paper-fig1"))
 
 
 def _lines(name: str, overrides: dict, metrics: dict | None = None) -> dict[str, list[str]]:
@@ -72,3 +82,21 @@ def test_the_report_header_counts_every_step(tmp_path) -> None:
     s = with_overrides(ctrsim.load_scenario("pocket"), {"sim.record_every": 7, "sim.t_max": 50.0})
     page = write_report(ctrsim.simulate(s).save(tmp_path / "r")).read_text()
     assert "3 agents, 500 steps of 0.1 s (every 7th recorded), 2D" in page
+
+
+def test_a_flight_that_lost_a_vehicle_before_the_hold_ended_did_not_form(fig1_result) -> None:
+    """Issue 31, item 7: a flight that lost its leader reported "formation reached" (the
+    followers parked beside its frozen agent); a vehicle lost before the hold ended
+    means the formation was not reached, and the verdict says which and when."""
+    m = fig1_result.metrics()
+    assert m["formation_reached"]
+    t = m["time_to_formation"] + 1.0
+    flight = dataclasses.replace(fig1_result, events=[
+        *fig1_result.events, Event(t, 0, "lost", {"connection": "udpin:127.0.0.1:1"})])  # fmt: skip
+    lost = flight.metrics()
+    assert not lost["formation_reached"]
+    said = dict(verdicts(flight, lost))["formation"]
+    assert f"vehicle 0 was lost at t = {t:.1f} s, before the hold ended" in said
+    late = dataclasses.replace(fig1_result, events=[
+        *fig1_result.events, Event(fig1_result.t[-1], 0, "lost", {})])  # fmt: skip
+    assert late.metrics()["formation_reached"]  # lost after the hold: it had formed

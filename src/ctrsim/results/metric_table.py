@@ -29,7 +29,9 @@ METRICS = (
            "of its own (the slot order at every step of the hold, R21b) and every side "
            "between angular neighbours within ``formation_tol * l`` of ``l`` (with time "
            "spacing the slot test takes the sides' place, R28), the slot order is right "
-           "at the end and no two agents end with one rank (SPEC R29)"),
+           "at the end and no two agents end with one rank (SPEC R29); in a flight (SPEC "
+           "R24), no vehicle was lost before the hold ended (a lost one's agent stands "
+           "where it was last seen)"),
     Metric("time_to_formation", "s", "that ``t_f`` in seconds, or null", streamed=True),
     Metric("formation_time_1pct", "s", "the first time from which every side error stays "
            "below 1 % of ``l`` (time spacing: every slot error below 1 % of a slot, SPEC "

@@ -332,8 +332,11 @@ def compute_metrics(result: Result) -> dict[str, Any]:
     target = last[:2]
     order_ok = slot_order_ok(s, pos[-1], result.rank, target, last[2:])
     unique = len(set(result.rank.tolist())) == s.n_agents  # SPEC R29: no rank held twice
+    formed = figures["time_to_formation"]
+    stale = formed is not None and any(e.time <= formed + s.hold_time for e in result.events
+                                       if e.kind == "lost")  # SPEC R24: a frozen agent  # fmt: skip
     out = {
-        "formation_reached": figures["time_to_formation"] is not None and order_ok and unique,
+        "formation_reached": formed is not None and order_ok and unique and not stale,
         "time_to_formation": figures["time_to_formation"],
         "formation_time_1pct": figures["formation_time_1pct"],
         "formation_held_fraction": figures["formation_held_fraction"],

@@ -36,7 +36,11 @@ def _formation(result: Result, m: dict[str, Any]) -> str:
     if m["formation_reached"]:
         return f"reached at t = {m['time_to_formation']:.1f} s{frame}; {errors}"
     arrived = all(int(r) > 0 for r in result.rank)
-    if arrived and not m["slot_order_ok"]:
+    lost = result.events_of("lost")
+    if lost and m["time_to_formation"] is not None:
+        why = (f"; vehicle {lost[0].agent} was lost at t = {lost[0].time:.1f} s, before the "
+               "hold ended: its agent stands where it was last seen")  # fmt: skip
+    elif arrived and not m["slot_order_ok"]:
         why = "; the agents end out of their rank order"
     elif arrived and all(v <= bound for _, v, bound, _ in checks):
         why = (f"; the errors are within tolerance at the end, but the formation has not "
