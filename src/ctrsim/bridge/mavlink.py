@@ -354,7 +354,8 @@ class _Flight:
         p, t = self._place(), self.sim.t
         if self.options.until_formed:
             now = self.sim.state
-            formed = formed_at(self.s, p, now.phases, now.ranks, now.step)
+            every = len(active) == len(self.links)  # a lost vehicle's agent is frozen
+            formed = every and formed_at(self.s, p, now.phases, now.ranks, now.step)
             self.held = self.held + 1 if formed else 0
             if self.held >= held_rows(self.s):  # as the metrics count it
                 return "formed"
