@@ -3,8 +3,11 @@ one RunFolderError naming the file and what is wrong, never a traceback."""
 
 from __future__ import annotations
 
+import io
 import json
+import re
 import shutil
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -61,6 +64,26 @@ def truncate(name: str) -> Callable[[Path], None]:
     return corrupt
 
 
+def zip_bomb(folder: Path) -> None:
+    """trajectory.npz whose positions' .npy header declares 1e9 x 3 x 2 floats (48 GB)
+    over a few bytes: reading the array allocates what the header says."""
+    with np.load(folder / "trajectory.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    with zipfile.ZipFile(folder / "trajectory.npz", "w") as z:
+        for key, a in arrays.items():
+            buf = io.BytesIO()
+            if key == "positions":
+                np.lib.format.write_array_header_1_0(
+                    buf, {"descr": "<f8", "fortran_order": False, "shape": (10**9, 3, 2)}
+                )
+                buf.write(bytes(64))
+            else:
+                np.save(buf, a)
+            z.writestr(f"{key}.npy", buf.getvalue())
+
+
+DEEP = "[" * 200_000 + "]" * 200_000
+
 CORRUPTIONS = {
     "empty-npz": (write("trajectory.npz", b""), "trajectory.npz: cannot be read"),
     "truncated-npz": (truncate("trajectory.npz"), "trajectory.npz: cannot be read"),
@@ -82,6 +105,18 @@ CORRUPTIONS = {
                         "trajectory.npz: positions has shape"),
     "scenario-invalid": (write("scenario.toml", "name = 3\n"), "scenario.toml: not a valid"),
     "scenario-missing": (lambda f: (f / "scenario.toml").unlink(), "missing scenario.toml"),
+    "positions-1e300": (rewrite_npz(positions=lambda p: p * 0 + 1e300),
+                        "a position lies more than 100 area diagonals"),
+    "positions-complex": (rewrite_npz(positions=lambda p: p.astype(complex)),
+                          "complex128.. the scenario needs an array of real numbers"),
+    "zip-bomb": (zip_bomb, "positions has shape .1000000000, 3, 2. .float64.. the scenario"),
+    "metrics-deep": (write("metrics.json", DEEP), "metrics.json: not JSON"),
+    "events-deep": (write("events.jsonl", DEEP + "\n"), "events.jsonl: line 1 is not JSON"),
+    "event-detail": (write("events.jsonl", '{"time": 0.0, "agent": 0, "kind": "phase_switch", '
+                           '"detail": {}}\n'), "line 1: a phase_switch event needs a valid 'rank'"),
+    "replan-waypoints": (write("events.jsonl", '{"time": 0.0, "agent": 0, "kind": "replan", '
+                               '"detail": {"reason": "initial", "waypoints": "x"}}\n'),
+                         "a replan event needs a valid 'waypoints'"),
 }  # fmt: skip
 
 
@@ -99,7 +134,7 @@ def test_corrupt_folder_gives_one_clear_error(case: str, good: Path, tmp_path: P
     for command in (["report", str(folder)], ["plot", str(folder), "--kind", "errors"]):
         assert main(command) == 1
         err = capsys.readouterr().err
-        assert message.split(":")[0] in err and "Traceback" not in err
+        assert re.search(message.split(":")[0], err) and "Traceback" not in err
         assert len(err.strip().splitlines()) == 1
 
 

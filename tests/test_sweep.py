@@ -385,8 +385,8 @@ def test_ctrl_c_of_a_dask_sweep_is_quiet_and_keeps_what_finished(tmp_path) -> No
     total = load_sweep("deadlock-study").total
     assert stored >= 1 and len(read_rows(out)[1]) < total, "interrupted part-way"
     assert proc.returncode == 130
-    assert "Traceback" not in err
-    assert "interrupted; what finished is stored" in err
+    assert "Traceback" not in err and "CancelledError" not in err
+    assert "interrupted; the finished runs are stored, and the sweep resumes" in err
 
 
 def _children(pid: int) -> list[int]:

@@ -23,6 +23,7 @@ from .trajectory import COLUMNS, REQUIRED
 
 FILES = ("scenario.toml", "trajectory.npz", "events.jsonl", "metrics.json")
 ARRAYS = ("t", *REQUIRED, "rank")
+FARTHEST = 100  # area diagonals from the area's centre: no position of a run lies beyond
 OPTIONAL = tuple(c.name for c in COLUMNS if c.name not in REQUIRED)  # heading: since the
 # vehicle models (SPEC R16); the others where the run records them
 
@@ -42,44 +43,116 @@ def _scenario(folder: Path) -> Scenario:
         raise RunFolderError(f"{path}: not a valid scenario ({exc.problems[0]})") from None
 
 
+def _read_member(
+    data: zipfile.ZipFile, key: str, shape: tuple[int, ...] | None, longest: int, path: Path
+) -> np.ndarray:
+    """Array key of the npz data, its .npy header checked before any data is read: real
+    numbers, of shape (or, shape None, one-dimensional of at most longest rows), so that
+    a header declaring a huge array (a zip bomb) allocates nothing."""
+    fmt = np.lib.format
+    with data.open(f"{key}.npy") as f:
+        version = fmt.read_magic(f)
+        read = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
+        declared, _, dtype = read(f)
+        ok = (np.issubdtype(dtype, np.number) and not np.issubdtype(dtype, np.complexfloating)
+              and (declared == shape if shape is not None
+                   else len(declared) == 1 and declared[0] <= longest))  # fmt: skip
+        if not ok:
+            need = f"shape {shape}" if shape is not None else f"at most {longest} rows, 1D"
+            raise RunFolderError(f"{path}: {key} has shape {declared} ({dtype}); the scenario "
+                                 f"needs an array of real numbers of {need}")  # fmt: skip
+        f.seek(0)
+        return fmt.read_array(f, allow_pickle=False)
+
+
 def _arrays(folder: Path, s: Scenario) -> dict[str, np.ndarray]:
     """The arrays of trajectory.npz (heading, turn_rate and estimate where written),
-    their shapes checked against the scenario."""
+    their shapes checked against the scenario before they are read, positions within
+    FARTHEST area diagonals of the area's centre."""
     path = folder / "trajectory.npz"
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in (*ARRAYS, *OPTIONAL) if k in data.files}
+        with zipfile.ZipFile(path) as data:
+            names = {n[:-4] for n in data.namelist() if n.endswith(".npy")}
+            absent = [k for k in ARRAYS if k not in names]
+            if absent:
+                raise RunFolderError(f"{path}: has no {', '.join(map(repr, absent))} array")
+            t = _read_member(data, "t", None, s.steps + 1, path)
+            shapes = {c.name: c.shape(s, len(t)) for c in COLUMNS} | {"rank": (s.n_agents,)}
+            arrays = {"t": t} | {k: _read_member(data, k, shapes[k], 0, path)
+                                 for k in (*ARRAYS, *OPTIONAL)
+                                 if k in names and k != "t"}  # fmt: skip
+    except RunFolderError:
+        raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
         raise RunFolderError(f"{path}: cannot be read ({type(exc).__name__}: truncated, "
                              "empty or not written by ctrsim)") from None  # fmt: skip
-    absent = [k for k in ARRAYS if k not in arrays]
-    if absent:
-        raise RunFolderError(f"{path}: has no {', '.join(map(repr, absent))} array")
-    t, positions = arrays["t"], arrays["positions"]
-    n, dim = s.n_agents, s.dim
-    if t.ndim != 1:
-        raise RunFolderError(f"{path}: t has shape {t.shape}; it must be one-dimensional")
-    shapes = {c.name: c.shape(s, len(t)) for c in COLUMNS} | {"t": (len(t),), "rank": (n,)}
-    wants = {k: (arrays[k], shapes[k]) for k in (*ARRAYS, *OPTIONAL) if k in arrays}
-    for key, (a, shape) in wants.items():
-        if a.shape != shape or not np.issubdtype(a.dtype, np.number):
-            raise RunFolderError(
-                f"{path}: {key} has shape {a.shape} ({a.dtype}); the scenario's {n} agents in "
-                f"{dim}D over {len(t)} times need a numeric array of shape {shape}"
-            )
     if len(t) == 0:
         raise RunFolderError(f"{path}: holds no time step")
+    positions = arrays["positions"]
     if not (np.isfinite(t).all() and np.isfinite(positions).all()):
         raise RunFolderError(f"{path}: t or positions hold NaN or infinite values")
+    w = s.world
+    centre = np.array(w.origin) + 0.5 * np.array(w.size)
+    reach = FARTHEST * math.hypot(*w.size)
+    if np.abs(positions[..., :2] - centre).max() > reach:
+        raise RunFolderError(f"{path}: a position lies more than {FARTHEST} area diagonals "
+                             f"({reach:.4g} m) from the area's centre: no run goes "
+                             "there")  # fmt: skip
     return arrays
 
 
+def _number(v: Any) -> bool:
+    return is_finite_number(v)
+
+
+def _integer(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _rows(width: int) -> Any:
+    """A check of a list of lists of width finite numbers each."""
+    return lambda v: (
+        isinstance(v, list)
+        and all(
+            isinstance(r, list) and len(r) == width and all(map(is_finite_number, r)) for r in v
+        )
+    )
+
+
+# what the readers take from an event's detail, by kind: key -> check of its value
+DETAILS: dict[str, dict[str, Any]] = {
+    "phase_switch": {"rank": _integer},
+    "replan": {"reason": lambda v: isinstance(v, str), "waypoints": _rows(2)},
+    "no_path": {"fallback": lambda v: isinstance(v, str)},
+    "deadlock": {"best_distance": _number, "window": _number},
+    "loiter": {"at": lambda v: _rows(2)([v])},
+    "avoid": {"state": lambda v: isinstance(v, str),
+              "predicted_distance": lambda v: v is None or _number(v)},
+    "rank_conflict": {"rank": _integer, "other": _integer},
+    "rank_change": {"rank": _integer, "previous_rank": _integer},
+    "error": {"message": lambda v: isinstance(v, str)},
+    "flight_end": {"reason": lambda v: isinstance(v, str)},
+}  # fmt: skip
+
+
+def _detail_problem(kind: str, detail: dict[str, Any]) -> str | None:
+    """What is wrong with an event's detail for what the readers take from it, or None."""
+    for key, ok in DETAILS.get(kind, {}).items():
+        if key not in detail or not ok(detail[key]):
+            return f"a {kind} event needs a valid {key!r} in its detail"
+    arcs = detail.get("arcs")
+    if kind == "replan" and arcs is not None and not (
+            _rows(3)(arcs) and len(arcs) == len(detail["waypoints"])):  # fmt: skip
+        return "a replan event's 'arcs' must be one [psi, curvature, length] per waypoint"
+    return None
+
+
 def _event(path: Path, number: int, line: str) -> dict[str, Any]:
-    """One line of events.jsonl, checked."""
+    """One line of events.jsonl, checked (DETAILS)."""
     try:
         e = json.loads(line)
-    except json.JSONDecodeError:
-        raise RunFolderError(f"{path}: line {number} is not JSON") from None
+    except (json.JSONDecodeError, RecursionError):
+        raise RunFolderError(f"{path}: line {number} is not JSON (or nested too deep)") from None
     time, agent = (e.get("time"), e.get("agent")) if isinstance(e, dict) else (None, None)
     ok = (isinstance(time, int | float) and not isinstance(time, bool) and math.isfinite(time)
           and isinstance(agent, int) and not isinstance(agent, bool)
@@ -89,6 +162,9 @@ def _event(path: Path, number: int, line: str) -> dict[str, Any]:
             f"{path}: line {number} is not an event (an object with a number 'time', an "
             "integer 'agent', a string 'kind' and an object 'detail')"
         )
+    problem = _detail_problem(e["kind"], e["detail"])
+    if problem:
+        raise RunFolderError(f"{path}: line {number}: {problem}")
     return e
 
 
@@ -108,8 +184,8 @@ def _metrics(folder: Path, s: Scenario) -> dict[str, Any]:
     path = folder / "metrics.json"
     try:
         metrics = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError):
-        raise RunFolderError(f"{path}: not JSON") from None
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
+        raise RunFolderError(f"{path}: not JSON (or nested too deep)") from None
     wall = metrics.get("wall_time") if isinstance(metrics, dict) else None
     if not is_finite_number(wall):
         raise RunFolderError(f"{path}: needs an object with a finite number 'wall_time'")

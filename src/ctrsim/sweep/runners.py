@@ -163,7 +163,8 @@ def _quiet_workers_plugin() -> Any:
     The terminal's Ctrl-C reaches the workers too (one process group); each would print
     its asyncio runner's tracebacks while the client, interrupted as well, closes them.
     A heartbeat in flight while the cluster closes fails with CommClosedError, which the
-    worker logs with a traceback although nothing is wrong.
+    worker logs with a traceback although nothing is wrong, and a task the client
+    cancelled ends with CancelledError, which its state machine logs as a warning.
     """
     import logging
     import signal
@@ -183,7 +184,11 @@ def _quiet_workers_plugin() -> Any:
                 closing = worker.status in (Status.closing, Status.closed)
                 return not (closing and "during heartbeat" in record.getMessage())
 
+            def not_cancelled(record: logging.LogRecord) -> bool:  # a task the client gave up
+                return "ended with CancelledError" not in record.getMessage()
+
             logging.getLogger("distributed.worker").addFilter(open_or_other)
+            logging.getLogger("distributed.worker.state_machine").addFilter(not_cancelled)
 
     return QuietWorkers()
 
