@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import ctrsim
+from ctrsim.cli.main import main
 
 mavutil = pytest.importorskip("pymavlink.mavutil", reason='pip install "ctrsim[mavlink]"')
 from ctrsim.bridge.fake_vehicle import free_udp_ports  # noqa: E402
@@ -152,3 +153,29 @@ def _fly_listening(endpoints: list[Endpoint], s: ctrsim.Scenario, **options) -> 
 def test_on_exit_is_checked() -> None:
     with pytest.raises(ctrsim.CtrsimError, match=r"--on-exit = 'loiter' must be one of none, "):
         fly(_two_agents(), {0: "udpin:127.0.0.1:1"}, FlightOptions(on_exit="loiter"))
+
+
+@pytest.mark.parametrize(("argv", "said"), [
+    (["--rate", "1e300"], "--rate = 1e+300 Hz must lie in [0.1, 1000]"),
+    (["--rate", "1e-300"], "--rate = 1e-300 Hz must lie in [0.1, 1000]"),
+    (["--speedup", "1e9"], "--speedup = 1e+09 must be at most 1000"),
+])  # fmt: skip
+def test_a_fake_vehicles_clock_is_bounded(argv, said, capsys) -> None:
+    """--rate 1e300 hung a fake vehicle (no step advanced its clock) and 1e-300 raised
+    OverflowError in its sleep; both are refused naming the bound, as for ctrsim fly."""
+    assert main(["fake-vehicle", "paper-fig1", "--connect", "udpout:127.0.0.1:9", *argv]) == 1
+    assert said in capsys.readouterr().err
+    assert main(["fly", "paper-fig1", "--fake-vehicles", *argv]) == 1
+    assert said in capsys.readouterr().err
+
+
+def test_a_log_file_is_not_a_link(tmp_path, capsys) -> None:
+    """pymavlink opens a .bin path as a DataFlash log: the fake vehicle then failed with
+    AttributeError deep inside; a path that is no live link is refused by name."""
+    log = tmp_path / "x.bin"
+    log.write_bytes(b"hello")
+    assert main(["fake-vehicle", "paper-fig1", "--connect", str(log)]) == 1
+    err = capsys.readouterr().err
+    assert f"--connect {log}: not a live MAVLink link" in err and "Traceback" not in err
+    with pytest.raises(ctrsim.CtrsimError, match=r"--vehicle 0=/.*x.bin: not a live MAVLink"):
+        fly(_two_agents(), {0: str(log), 1: "udpin:127.0.0.1:9"}, FlightOptions(wait=0.1))

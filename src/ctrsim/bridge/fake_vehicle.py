@@ -33,8 +33,8 @@ from ..engine.state import params_of
 from ..geo.frames import geodetic, ned
 from ..registry import names
 from ..scenario import Scenario, dump_toml, with_overrides
-from ..values import not_positive
 from .mavlink import MAV_FRAME_LOCAL_NED, mavutil
+from .mavlink import connect as open_link
 from .options import FakeOptions
 
 __all__ = ["FakeOptions", "FakeVehicle", "Fleet", "free_udp_ports"]
@@ -73,21 +73,15 @@ class FakeVehicle:
             raise ValueError(f"--agent = {agent}: {s.name} has agents 0 .. {s.n_agents - 1}")
         self.s, self.agent = s, agent
         self.options = o = options or FakeOptions()
-        problems = not_positive((("rate", o.rate), ("speedup", o.speedup),
-                                 ("setpoint-timeout", o.setpoint_timeout)))  # fmt: skip
+        problems = o.problems()
         if problems:
             raise ValueError("; ".join(problems))
         if not 1 <= o.system_id <= 255:
             raise ValueError(f"--system-id = {o.system_id} must lie in [1, 255] (MAVLink)")
         if o.global_position and s.world.geo_origin is None:
             raise ValueError(f"--global: {s.name} has no world.geo_origin")
-        mu = mavutil()
-        self.mav = mu.mavlink
-        try:
-            self.conn = mu.mavlink_connection(connect, source_system=o.system_id,
-                                              source_component=1)  # fmt: skip
-        except Exception as exc:  # pymavlink raises what the socket or device raised
-            raise ValueError(f"--connect {connect}: cannot open ({exc})") from None
+        self.mav = mavutil().mavlink
+        self.conn = open_link(connect, o.system_id, 1, "--connect ")
         self.p = np.zeros(3)
         self.p[: s.dim] = s.start_positions[agent]
         self.v = np.zeros(3)

@@ -53,6 +53,26 @@ def mavutil() -> ModuleType:
     return require("pymavlink.mavutil", "mavlink", "the MAVLink bridge")
 
 
+def connect(address: str, system: int, component: int, option: str) -> Any:
+    """A live pymavlink connection to address (its source system and component), or a
+    CtrsimError naming the option (its text before the address, as "--connect "): an
+    address that cannot be opened, or a path pymavlink would read as a log file (.bin,
+    .log, .tlog) rather than a link."""
+    mu = mavutil()
+    try:
+        conn = mu.mavlink_connection(address, source_system=system, source_component=component)
+    except Exception as exc:  # pymavlink raises what the socket or device raised
+        raise CtrsimError(f"{option}{address}: cannot open ({exc})") from None
+    if not isinstance(conn, mu.mavfile) or isinstance(conn, mu.mavlogfile):
+        close = getattr(conn, "close", None)
+        if close is not None:
+            close()
+        raise CtrsimError(f"{option}{address}: not a live MAVLink link (pymavlink reads a "
+                          "file path such as a .bin, .log or .tlog as a log); give udpin:, "
+                          "udpout:, tcp: or a serial device")  # fmt: skip
+    return conn
+
+
 class Link:
     """One vehicle: its MAVLink connection, what it last reported, and whether it is
     lost. Positions are kept in the scenario's ENU frame, (3,) m."""
@@ -60,12 +80,7 @@ class Link:
     def __init__(self, agent: int, address: str, options: FlightOptions,
                  origin: tuple[float, ...] | None) -> None:  # fmt: skip
         self.agent, self.address, self.options, self.origin = agent, address, options, origin
-        mu = mavutil()
-        try:
-            self.conn = mu.mavlink_connection(address, source_system=BRIDGE_SYSTEM,
-                                              source_component=BRIDGE_COMPONENT)  # fmt: skip
-        except Exception as exc:  # pymavlink raises what the socket or device raised
-            raise CtrsimError(f"--vehicle {agent}={address}: cannot open ({exc})") from None
+        self.conn = connect(address, BRIDGE_SYSTEM, BRIDGE_COMPONENT, f"--vehicle {agent}=")
         self.position: np.ndarray | None = None
         self.velocity = np.zeros(3)
         self.boot_ms: int | None = None  # time_boot_ms of the last position taken

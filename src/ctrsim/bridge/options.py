@@ -17,6 +17,21 @@ MODES = ("OFFBOARD", "GUIDED")  # PX4's offboard mode, ArduPilot's
 ON_EXIT = ("none", "hold", "land")
 
 
+RATES = (0.1, 1000.0)  # Hz, of setpoints or of a fake vehicle's physics and reports
+MOST_SPEEDUP = 1000.0  # a vehicle clock at most this many times the wall clock's
+
+
+def clock_problems(rate: float, speedup: float) -> list[str]:
+    """--rate within RATES and --speedup at most MOST_SPEEDUP: a period of 1e-300 s of
+    vehicle time never advanced a fake vehicle, one of 1e300 s overflowed the sleep."""
+    p = []
+    if not RATES[0] <= rate <= RATES[1]:
+        p.append(f"--rate = {rate:g} Hz must lie in [{RATES[0]:g}, {RATES[1]:g}]")
+    if speedup > MOST_SPEEDUP:
+        p.append(f"--speedup = {speedup:g} must be at most {MOST_SPEEDUP:g}")
+    return p
+
+
 @dataclass(frozen=True)
 class FlightOptions:
     """How the bridge flies: setpoints at rate Hz and vehicles lost after timeout s
@@ -42,6 +57,7 @@ class FlightOptions:
         """What is wrong with these options, each naming the option and its bound."""
         p = not_positive((("rate", self.rate), ("timeout", self.timeout),
                           ("speedup", self.speedup), ("wait", self.wait)))  # fmt: skip
+        p += clock_problems(self.rate, self.speedup) if not p else []
         if not p and self.timeout < 1.0 / self.rate:
             p.append(f"--timeout = {self.timeout:g} s must be at least one setpoint period "
                      f"(1 / --rate = {1.0 / self.rate:g} s)")  # fmt: skip
@@ -79,3 +95,9 @@ class FakeOptions:
     system_id: int = 1
     setpoint_timeout: float = 0.5
     global_position: bool = False
+
+    def problems(self) -> list[str]:
+        """What is wrong with these options, each naming the option and its bound."""
+        p = not_positive((("rate", self.rate), ("speedup", self.speedup),
+                          ("setpoint-timeout", self.setpoint_timeout)))  # fmt: skip
+        return p or clock_problems(self.rate, self.speedup)
