@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import subprocess
@@ -171,3 +172,24 @@ def test_simplified_keeps_the_corners_only() -> None:
     assert simplified(ell, 0.1).tolist() == [0, 49, 69]
     with pytest.raises(ValueError, match="tolerance = 0 m must be > 0"):
         simplified(line, 0.0)
+
+
+def test_an_export_beyond_100_km_of_height_is_refused_and_writes_nothing(tmp_path) -> None:
+    """Issue 31, item 10: an altitude of 1e300 m was exported (NaN or 1e300 in the
+    files); a height beyond 100 km has no place on the Earth: a CtrsimError naming it,
+    and neither file nor plan folder is left."""
+    from ctrsim.geo.geojson import write_geojson
+    from ctrsim.geo.qgc import write_plans
+
+    s = with_overrides(ctrsim.load_scenario("paper-fig3"),
+                       {"formation.altitude": 1e300, "sim.t_max": 2.0,
+                        "world.geo_origin": [47.4, 8.5, 400.0]})  # fmt: skip
+    result = ctrsim.simulate(s)
+    with pytest.raises(ctrsim.CtrsimError, match=r"a height of 1e\+300 m above the frame's "
+                       "origin lies beyond 100000 m"):  # fmt: skip
+        write_plans(result, tmp_path / "plans")
+    assert not (tmp_path / "plans").exists()
+    high = dataclasses.replace(result, positions=result.positions + [0.0, 0.0, 2e5])
+    with pytest.raises(ctrsim.CtrsimError, match="beyond 100000 m"):
+        write_geojson(high, tmp_path / "x.geojson")
+    assert not (tmp_path / "x.geojson").exists()

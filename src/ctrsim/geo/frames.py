@@ -59,6 +59,19 @@ def origin_of(s: Scenario, origin: tuple[float, float, float] | None = None
     return float(given[0]), float(given[1]), float(given[2])
 
 
+HIGHEST = 1e5  # m above or below a frame's origin that a point on the Earth may be
+
+
+def check_heights(s: Scenario, up: np.ndarray | float) -> None:
+    """Raise CtrsimError when a height (m) in s's frame is beyond HIGHEST or not a
+    number: nothing flies there, and the conversions would write inf or NaN."""
+    height = np.abs(np.asarray(up, float))
+    if height.size and not height.max() <= HIGHEST:
+        raise CtrsimError(f"{s.name}: a height of {float(height.max()):.4g} m above the "
+                          f"frame's origin lies beyond {HIGHEST:g} m, where nothing flies: it "
+                          "has no place on the Earth")  # fmt: skip
+
+
 def geodetic(
     s: Scenario,
     east: np.ndarray,
@@ -89,7 +102,8 @@ def geodetic(
     Raises
     ------
     ctrsim.CtrsimError
-        When neither ``origin`` nor ``world.geo_origin`` is given.
+        When neither ``origin`` nor ``world.geo_origin`` is given, or a height is beyond
+        HIGHEST (100 km) or not a number.
 
     Examples
     --------
@@ -107,6 +121,7 @@ def geodetic(
     array([  0., 100.])
     """
     lat0, lon0, h0 = origin_of(s, origin)
+    check_heights(s, up)
     lat, lon, alt = pymap3d().enu2geodetic(np.asarray(east, float), np.asarray(north, float),
                                             np.asarray(up, float), lat0, lon0, h0)  # fmt: skip
     return np.asarray(lat), np.asarray(lon), np.asarray(alt)

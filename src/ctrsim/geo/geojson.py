@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..extras import require
+from ..results.atomic import write_text
 from ..results.result import Result
 from ..scenario import Scenario
 from ..viz.style import MAX_PATH_POINTS, drawn_rows
@@ -159,5 +160,5 @@ def write_geojson(result: Result, out: str | Path,
         ``out``.
     """
     path = Path(out)
-    path.write_text(json.dumps(run_geojson(result, origin)) + "\n", encoding="utf-8")
+    write_text(path, json.dumps(run_geojson(result, origin), allow_nan=False) + "\n")
     return path

@@ -11,8 +11,9 @@ from typing import Any
 
 import numpy as np
 
+from ..results.atomic import write_text
 from ..results.result import Result
-from .frames import geodetic
+from .frames import check_heights, geodetic
 from .geojson import degrees, regions
 
 __all__ = ["agent_plan", "fences", "simplified", "write_plans"]
@@ -96,6 +97,7 @@ def agent_plan(result: Result, agent: int, tolerance: float = 0.5, altitude: flo
     g = s.target.position
     glat, glon, _ = geodetic(s, np.array([g[0]]), np.array([g[1]]), 0.0, origin)
     loiter_h = (s.formation.altitude - home_up) if s.dim == 3 else altitude
+    check_heights(s, loiter_h)
     items.append(_item(len(items) + 1, NAV_LOITER_UNLIM,
                        [0, 0, -s.formation.radius, None, r(glat[0]), r(glon[0]),
                         round(float(loiter_h), 3)]))  # fmt: skip
@@ -117,13 +119,15 @@ def agent_plan(result: Result, agent: int, tolerance: float = 0.5, altitude: flo
 def write_plans(result: Result, directory: str | Path, tolerance: float = 0.5,
                 altitude: float = 30.0,
                 origin: tuple[float, float, float] | None = None) -> list[Path]:  # fmt: skip
-    """Write agent_plan for every agent as directory/agent-<i>.plan; return the paths."""
+    """Write agent_plan for every agent as directory/agent-<i>.plan, each file whole
+    (results.atomic), once every plan is made (a run no plan can be made of writes
+    nothing); return the paths."""
     out = Path(directory)
+    fence = fences(result, origin)  # the same for every agent
+    plans = [agent_plan(result, i, tolerance, altitude, origin, fence)
+             for i in range(result.scenario.n_agents)]  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
-    paths, fence = [], fences(result, origin)  # the same for every agent
-    for i in range(result.scenario.n_agents):
-        plan = agent_plan(result, i, tolerance, altitude, origin, fence)
-        path = out / f"agent-{i}.plan"
-        path.write_text(json.dumps(plan, indent=2) + "\n", encoding="utf-8")
-        paths.append(path)
+    paths = [out / f"agent-{i}.plan" for i in range(len(plans))]
+    for path, plan in zip(paths, plans, strict=True):
+        write_text(path, json.dumps(plan, indent=2, allow_nan=False) + "\n")
     return paths
