@@ -15,6 +15,7 @@ from ctrsim.geometry import GRAY, WHITE
 from ctrsim.planning.horizon import (
     NONE,
     commit_row,
+    horizon_due,
     known_rows,
     loiter_rows,
     loiter_turn,
@@ -26,7 +27,7 @@ from ctrsim.scenario import with_overrides
 from ctrsim.scenario.planning import horizon_known
 from ctrsim.viz.report import event_list
 
-KNOWN = 15.0 - math.sqrt(2.0) * (3.0 + 1.0)  # r_d = 15 m, rho = 3 m, 1 m cells
+KNOWN = 15.0 - 1.05 - (math.sqrt(2.0) + 0.25) * 1.0  # r_d = 15 m, tracking 1.05 m, 1 m cells
 KMAX = 1.0 / 2.5  # R_plan = 2.5 m
 AHEAD = 0.2
 CORRIDOR = Path(__file__).parent / "fixtures" / "fixed-wing-corridor-dead-end.toml"
@@ -50,7 +51,7 @@ def _corridor() -> np.ndarray:
     return colour
 
 
-def test_the_known_radius_is_r_d_less_the_margin_and_a_cell() -> None:
+def test_the_known_radius_is_r_d_less_the_tracking_bound_and_a_cell() -> None:
     s = ctrsim.load_scenario(CORRIDOR)
     assert horizon_known(s) == pytest.approx(KNOWN)
 
@@ -89,7 +90,7 @@ def test_a_corridor_narrower_than_a_turn_is_committed_to_before_its_entrance() -
     assert commit_row(colour, 0.0, 0.0, 1.0, *inside, KNOWN, xy, arcs, len(xy), k, 0.0, AHEAD,
                       KMAX, True) == (NONE, 0)  # fmt: skip
     # the cells it could not commit to from there: the corridor's, as far as it knows
-    marked = uncommitted_cells(colour, np.array([0.0, 0.0, 1.0]), inside, KNOWN, AHEAD,
+    marked = uncommitted_cells(colour, np.array([0.0, 0.0, 1.0]), inside, KNOWN, AHEAD, KMAX,
                                xy[k:], arcs[k:], cells[k:])  # fmt: skip
     last = known_rows(colour, 0.0, 0.0, 1.0, *inside, KNOWN, xy[k:], arcs[k:], len(xy) - k, 0,
                       0.0)  # fmt: skip
@@ -107,27 +108,26 @@ def test_the_loiter_flies_the_plan_to_its_horizon_then_a_closed_circle() -> None
     assert to_row(rows, 0, 0.0, len(rows) - 1) == pytest.approx(3 * 2.0 + 2.0 * math.pi / KMAX)
 
 
-def test_the_corridor_world_flies_no_step_inside_and_arrives_when_it_remembers() -> None:
+@pytest.mark.parametrize("memory", ["none", "static"])
+def test_the_corridor_world_flies_no_step_inside_and_goes_round(memory) -> None:
     """fixed-wing-safety's world 144 (R_min = 2.5 m, still air), whose agent flew 136
-    steps inside an obstacle before plans were committed to: with memory it loiters at
-    the corridor, keeps out of it and reaches B(p_g, D) round the obstacles."""
-    s = with_overrides(ctrsim.load_scenario(CORRIDOR), {"sim.memory": "static"})
+    steps inside an obstacle before plans were committed to: it loiters at the
+    corridor, keeps out of it from then on and reaches B(p_g, D) round the obstacles."""
+    s = with_overrides(ctrsim.load_scenario(CORRIDOR), {"sim.memory": memory})
     result = ctrsim.simulate(s)
-    m = result.metrics()
-    assert m["steps_inside_obstacle"] == 0
+    assert result.metrics()["steps_inside_obstacle"] == 0
     assert (result.rank > 0).all()
     loiter = result.events_of("loiter", 0)[0]
     listed = [row for row in event_list(result)["rows"] if row[2] == "loiter"]
     x, y = loiter.detail["at"]
     assert listed[0][3] == f"loiters from ({x:.4g}, {y:.4g}) m: no plan it can commit to further"
-    flown = result.events_of("replan", 0)
-    assert any(e.detail["reason"] == "horizon" for e in flown)
+    assert 165.0 < x < 172.0 and 140.0 < y < 152.0  # at the corridor's mouth (x > 166)
 
 
-@pytest.mark.slow
-def test_the_corridor_world_without_memory_flies_no_step_inside() -> None:
-    """The same world as the paper's memory (none): the agent forgets the walls of the
-    pocket it is in and circles there (R8's second case), never inside an obstacle."""
-    result = ctrsim.simulate(ctrsim.load_scenario(CORRIDOR))
-    assert result.metrics()["steps_inside_obstacle"] == 0
-    assert result.events_of("loiter", 0) and result.events_of("deadlock", 0)
+def test_a_horizon_is_due_within_ahead_of_its_row() -> None:
+    """horizon_due: the plan length from the agent to the committed row's start, against
+    ahead; the agent's progress along its row by projection."""
+    xy, arcs, _ = _straight(30.0, 50.0, 30.5)
+    assert horizon_due(33.0, 30.7, xy, arcs, len(xy), 1, 3, 3.1) == (True, 1.0)
+    assert horizon_due(33.0, 30.7, xy, arcs, len(xy), 1, 3, 2.9) == (False, 1.0)
+    assert horizon_due(33.0, 30.7, xy, arcs, len(xy), 1, 4, 3.1)[0] is False

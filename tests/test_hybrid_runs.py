@@ -277,15 +277,15 @@ def test_a_fixed_wing_with_no_heading_yet_plans_any_start_heading() -> None:
 def test_a_loiter_circle_beyond_what_an_agent_knows_warns() -> None:
     """fixed-wing-safety's world whose agent met an obstacle round a corner too late to
     turn clear (R_plan = 8.45 m in the wind) warns: a loiter circle, 2 R_plan across,
-    does not fit in r_d - sqrt 2 (rho + delta_r) = 9.34 m (r_d = 15 m, rho = 3 m, 1 m
-    cells); in still air R_min = 4.5 m fits (9 m) and does not warn, 5 m does."""
+    does not fit in r_d less the tracking bound and 1.66 cells = 12.29 m (r_d = 15 m, 1 m
+    cells); in still air R_min = 6 m fits (12 m) and does not warn, 6.2 m does."""
     path = Path(__file__).parent / "fixtures" / "fixed-wing-sensed-late.toml"
     with pytest.warns(ctrsim.ScenarioWarning, match=r"2 R_plan = 16.9 m \(R_plan = 8.45 m in "
-                      r"the wind\), does not fit in the 9.343 m an agent knows"):  # fmt: skip
+                      r"the wind\), does not fit in the 12.29 m an agent knows"):  # fmt: skip
         s = ctrsim.load_scenario(path)
-    still = {"wind.velocity": [0.0, 0.0], "vehicle.min_turn_radius": 4.5}
+    still = {"wind.velocity": [0.0, 0.0], "vehicle.min_turn_radius": 6.0}
     with warnings.catch_warnings():
         warnings.simplefilter("error", ctrsim.ScenarioWarning)
         with_overrides(s, still)
-    with pytest.warns(ctrsim.ScenarioWarning, match=r"2 R_plan = 10 m"):
-        with_overrides(s, still | {"vehicle.min_turn_radius": 5.0})
+    with pytest.warns(ctrsim.ScenarioWarning, match=r"2 R_plan = 12.4 m"):
+        with_overrides(s, still | {"vehicle.min_turn_radius": 6.2})

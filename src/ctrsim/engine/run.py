@@ -196,7 +196,8 @@ class Run:
         params = self.state.params
         cells = uncommitted_cells(self.state.maps.colour[i], self.hybrid.conf,
                                   tuple(self._pose(i)[:2]), params.known, params.ahead,
-                                  plan.targets, plan.arcs, plan.cells)  # fmt: skip
+                                  params.plan_curvature, plan.targets, plan.arcs,
+                                  plan.cells)  # fmt: skip
         self.unsafe[i].update(map(tuple, cells.tolist()))
 
     def _loiter(self, i: int) -> Plan:

@@ -5,11 +5,11 @@ a fixed-wing cannot stop: where such a cell turns out blocked only once the agen
 a passage narrower than a turn, no flyable arc leads out (R7 then keeps the blocked
 plan). So an agent commits to a plan only as far as it knows it can leave it: up to a
 pose Q, a row's start, from which a loiter circle of radius R_plan lies in free cells it
-knows, with the plan from where it is to Q in known free cells too. Known: within
-`known` (ctrsim.scenario.planning.horizon_known) of the agent's position, where every
-white cell is free and outside the margin of any obstacle not seen (R1, R3). A plan
-whose rest lies wholly in known free cells and ends in B(p_g, D) is committed to its
-end.
+knows, with the plan from where it is to Q in known free cells too. Known: white and
+within `known` (ctrsim.scenario.planning.horizon_known) of the agent's position, where
+every obstacle within the tracking bound of an arc through white cells has been seen
+(R1), so that its margin is gray (R3). A plan whose rest lies wholly in known free cells
+and ends in B(p_g, D) is committed to its end.
 
 When the agent comes within `ahead` metres of Q, the step first tries to commit further
 along the same plan on its present map (commit_row); failing that, a fresh plan is made,
@@ -147,15 +147,19 @@ def loiter_rows(xy: np.ndarray, arcs: np.ndarray, leg: int, c: int, turn: int,
 
 
 def uncommitted_cells(colour: np.ndarray, world: np.ndarray, position: tuple[float, float],
-                      known: float, ahead: float, xy: np.ndarray, arcs: np.ndarray,
-                      cells: np.ndarray) -> np.ndarray:  # fmt: skip
+                      known: float, ahead: float, kmax: float, xy: np.ndarray,
+                      arcs: np.ndarray, cells: np.ndarray) -> np.ndarray:  # fmt: skip
     """The cells (r, 2) of a fresh hybrid plan (xy (m, 2), arcs (m, 3) as commit_row's,
-    cells (m, 2) their cells) that the agent at position (m) could not commit to: its
-    rows at least ahead (m) of plan from it up to the last it reaches through cells
-    known white (colour, world's x0, y0, res; known, m). None of them has a loiter
-    circle in what it knows: the way the plan takes there is too narrow to turn in."""
+    cells (m, 2) their cells) that the agent at position (m), which could commit to none
+    of its rows, must keep out of: its rows at least ahead (m) of plan from it, up to the
+    last it reaches through cells known white (colour, world's x0, y0, res; known, m),
+    from which no loiter circle of curvature kmax fits in the white cells at all, known
+    or not. There the way is too narrow to turn in and leads beyond what the agent
+    knows; a row that failed only for want of knowledge is left free."""
     x0, y0, res = world[:3]
     last = known_rows(colour, x0, y0, res, position[0], position[1], known, xy, arcs,
                       len(xy), 0, 0.0)  # fmt: skip
-    rows = [r for r in range(1, last + 1) if to_row(arcs, 0, 0.0, r) >= ahead]
+    rows = [r for r in range(1, last + 1) if to_row(arcs, 0, 0.0, r) >= ahead
+            and loiter_turn(colour, x0, y0, res, position[0], position[1], np.inf, xy[r, 0],
+                            xy[r, 1], arcs[r, 0], kmax) == 0]  # fmt: skip
     return cells[rows].reshape(-1, 2)

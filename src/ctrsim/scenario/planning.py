@@ -107,14 +107,16 @@ def warn_planning(s: Scenario) -> None:
 
 
 def horizon_known(s: Scenario) -> float:
-    """How far (m) from an agent its map's white cells are known free and outside every
-    obstacle's margin, where a hybrid plan may commit (SPEC R25's safety): r_d -
-    sqrt 2 (rho + delta_r). An obstacle cell is seen when its nearest point is within r_d
-    (R1); a cell is gray when it meets an obstacle's rectangle inflated by rho (R3), so
-    within sqrt 2 rho of an obstacle point; a point is within sqrt 2 delta_r of every
-    point of its cell."""
-    a = s.agents
-    return a.detection_radius - math.sqrt(2.0) * (a.rho + s.world.resolution)
+    """How far (m) from an agent a hybrid plan may commit (SPEC R25's safety): r_d -
+    MEASURED_TRACKING - (sqrt 2 + 1/4) delta_r. A vehicle follows a plan's arcs within
+    the tracking bound; a sample is within a cell diagonal of every point of its cell
+    and the samples are a quarter cell apart. So every obstacle cell within the tracking
+    bound of an arc flown through white cells within this distance has its nearest point
+    within r_d: it is seen (R1), and the cells within rho of it are gray on the map (R3,
+    rho at least the tracking bound, else validation warns). Such an arc keeps out of
+    every obstacle, whatever the agent has not seen."""
+    reach = MEASURED_TRACKING + (math.sqrt(2.0) + 0.25) * s.world.resolution
+    return s.agents.detection_radius - reach
 
 
 def horizon_ahead(s: Scenario) -> float:
@@ -136,10 +138,10 @@ def warn_reversal(s: Scenario) -> None:
         wind = " in the wind" if any(s.wind.velocity) else ""
         warnings.warn(f"{s.name}: a loiter circle of a hybrid plan, 2 R_plan = {loiter:.4g} m "
                       f"(R_plan = {plan_radius(s):.4g} m{wind}), does not fit in the "
-                      f"{known:.4g} m an agent knows free, agents.detection_radius - sqrt 2 "
-                      "(agents.rho + world.resolution); an agent may sense an obstacle too "
-                      "late to turn clear of it (SPEC R25, R1)", ScenarioWarning,
-                      stacklevel=5)  # fmt: skip
+                      f"{known:.4g} m an agent knows free, agents.detection_radius less the "
+                      f"tracking bound ({MEASURED_TRACKING} m) and 1.66 cells; an agent may "
+                      "sense an obstacle too late to turn clear of it (SPEC R25, R1)",
+                      ScenarioWarning, stacklevel=5)  # fmt: skip
 
 
 def check_planning(s: Scenario, p: list[str]) -> None:
