@@ -189,3 +189,31 @@ def test_recording_fewer_steps_than_one_record_still_draws(tmp_path) -> None:
     result = ctrsim.Result.load(out)
     assert result.t[0] == 0.0 and result.t[-1] == pytest.approx(50.0)
     assert (out / "trajectory.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(("overrides", "said"), [
+    ({"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 3.0, "vehicle.heading_gain": 1e-6},
+     r"the heading loop settles over .* = 1e\+06 m, beyond agents.detection_radius - agents.rho"),
+    ({"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 3.0,
+      "vehicle.turn_time_constant": 1e6}, "the heading loop settles over"),
+    ({"sensing.miss_probability": 0.999999}, r"sensing.miss_probability = 0.999999 must be at "
+     r"most 0.9441: a cell missed in all 120 steps"),
+    ({"sensing.own_position_noise": 50.0}, "sensing.own_position_noise = 50 must be at most "
+     "agents.rho = 3 m"),
+    ({"sensing.position_noise": 50.0}, "sensing.position_noise = 50 must be at most l_a - "
+     "eps_a = 4.66 m"),
+])  # fmt: skip
+def test_what_the_scheme_cannot_survive_is_refused(overrides, said) -> None:
+    """Issue 31, item 1: each of these validated and flew hundreds of steps inside an
+    obstacle (or pairs 0.02 m apart); the bounds are derived in the messages."""
+    with pytest.raises(ctrsim.ScenarioError, match=said):
+        with_overrides(short(), overrides)
+
+
+@pytest.mark.parametrize("overrides", [
+    {"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 5.0},
+    {"sensing.miss_probability": 0.3}, {"sensing.own_position_noise": 1.0},
+    {"sensing.position_noise": 1.0},
+])  # fmt: skip
+def test_what_the_robustness_study_flies_stays_valid(overrides) -> None:
+    with_overrides(short(), overrides)

@@ -119,6 +119,41 @@ def check_sensing(s: Scenario, p: list[str]) -> None:
         if not 0 <= value < 1:
             p.append(f"sensing.{key} = {_fmt(value)} must lie in [0, 1) (a probability "
                      "per step)")  # fmt: skip
+    if not p:
+        p += _sensing_safety(s)
+
+
+MISSED_FOR_GOOD = 1e-3  # the largest chance that a cell is missed all the way in (R22)
+
+
+def _sensing_safety(s: Scenario) -> list[str]:
+    """What the scheme survives of R22's errors (m, steps). An obstacle cell comes into
+    reach at r_d and the agent can be at its margin after N = (r_d - rho) / (vbar dt)
+    steps: missed in every one of them (miss_probability^N) above MISSED_FOR_GOOD, the
+    plan runs through it. An own position off by more than rho (one sigma) puts the
+    vehicle past the margin in a third of the steps whatever it plans; another agent's
+    off by more than l_a - eps_a (one sigma) leaves the avoidance nothing to keep (each
+    of these validated and flew through obstacles, or pairs within 0.02 m)."""
+    n, a, p = s.sensing, s.agents, []
+    travel = a.speed * s.sim.dt
+    ratio = (a.detection_radius - a.rho) / travel if travel > 0 else math.inf
+    steps = max(1, math.floor(ratio)) if math.isfinite(ratio) else 0  # 0: endless, never all missed
+    if steps and n.miss_probability > 0 and n.miss_probability**steps > MISSED_FOR_GOOD:
+        most = MISSED_FOR_GOOD ** (1.0 / steps)
+        p.append(f"sensing.miss_probability = {_fmt(n.miss_probability)} must be at most "
+                 f"{most:.4g}: a cell missed in all {steps} steps from agents.detection_radius "
+                 f"to its margin (probability above {MISSED_FOR_GOOD:g}) is planned "
+                 "through (SPEC R22)")  # fmt: skip
+    if n.own_position_noise > a.rho:
+        p.append(f"sensing.own_position_noise = {_fmt(n.own_position_noise)} must be at most "
+                 f"agents.rho = {_fmt(a.rho)} m: an own position off by more than the margin "
+                 "puts the vehicle past it whatever it plans (SPEC R22)")  # fmt: skip
+    safe = s.l_a - s.formation.eps_a
+    if n.position_noise > safe:
+        p.append(f"sensing.position_noise = {_fmt(n.position_noise)} must be at most l_a - "
+                 f"eps_a = {safe:.4g} m: another agent sensed off by more than the distance "
+                 "kept leaves the avoidance nothing to keep (SPEC R22)")  # fmt: skip
+    return p
 
 
 def origin_problems(g: tuple[float, ...], key: str) -> list[str]:
