@@ -85,13 +85,15 @@ def _two_agents(name: str = "paper-fig1", **extra) -> ctrsim.Scenario:
     return with_overrides(s, overrides)
 
 
-def _fly_against(endpoints: list[Endpoint], s, **options) -> ctrsim.Result:
+def _fly_against(endpoints: list[Endpoint], s, linger: float = 0.0, **options) -> ctrsim.Result:
+    """fly s against the endpoints, which go on reading for linger s after it."""
     for e in endpoints:
         e.start()
     try:
         vehicles = {i: f"udpin:127.0.0.1:{e.port}" for i, e in enumerate(endpoints)}
         return fly(s, vehicles, FlightOptions(wait=10.0, **options))
     finally:
+        time.sleep(linger)
         for e in endpoints:
             e.stop.set()
             e.join()
@@ -174,9 +176,9 @@ def test_a_mode_the_autopilot_lacks_is_refused_before_flying() -> None:
         assert not e.of("SET_POSITION_TARGET_LOCAL_NED") and not e.of("COMMAND_LONG")
 
 
-def test_global_position_through_geo_origin() -> None:
-    """--position global: GLOBAL_POSITION_INT (1e-7 degrees, mm) placed in the ENU
-    frame by world.geo_origin, within a centimetre."""
+def on_the_earth() -> tuple[ctrsim.Scenario, list[tuple[int, int, int]]]:
+    """_two_agents with a world.geo_origin, and GLOBAL_POSITION_INT's (lat, lon in 1e-7
+    degrees, alt in mm) of each start."""
     pymap3d = pytest.importorskip("pymap3d")
     origin = [47.397, 8.546, 488.0]
     s = _two_agents(**{"world.geo_origin": origin})
@@ -184,6 +186,13 @@ def test_global_position_through_geo_origin() -> None:
     for x, y in s.agents.starts:
         lat, lon, alt = pymap3d.enu2geodetic(x, y, 0.0, *origin)
         fields.append((round(lat * 1e7), round(lon * 1e7), round(alt * 1e3)))
+    return s, fields
+
+
+def test_global_position_through_geo_origin() -> None:
+    """--position global: GLOBAL_POSITION_INT (1e-7 degrees, mm) placed in the ENU
+    frame by world.geo_origin, within a centimetre."""
+    s, fields = on_the_earth()
     result = _fly_against(_endpoints(s, fields), s, position="global")
     assert np.allclose(result.positions[0], s.agents.starts, atol=0.01)
 

@@ -16,7 +16,7 @@ from ctrsim.cli.main import main
 mavutil = pytest.importorskip("pymavlink.mavutil", reason='pip install "ctrsim[mavlink]"')
 from ctrsim.bridge.fake_vehicle import free_udp_ports  # noqa: E402
 from ctrsim.bridge.mavlink import FlightOptions, Link, fly  # noqa: E402
-from test_mavlink import Endpoint, _endpoints, _fly_against, _two_agents  # noqa: E402
+from test_mavlink import Endpoint, _endpoints, _fly_against, _two_agents, on_the_earth  # noqa: E402
 
 M = mavutil.mavlink
 
@@ -104,13 +104,7 @@ class FarLatitude(Endpoint):
 
 
 def test_a_latitude_beyond_the_pole_is_no_position() -> None:
-    pymap3d = pytest.importorskip("pymap3d")
-    origin = [47.397, 8.546, 488.0]
-    s = _two_agents(**{"world.geo_origin": origin})
-    fields = []
-    for x, y in s.agents.starts:
-        lat, lon, alt = pymap3d.enu2geodetic(x, y, 0.0, *origin)
-        fields.append((round(lat * 1e7), round(lon * 1e7), round(alt * 1e3)))
+    s, fields = on_the_earth()
     endpoints = _endpoints(s, fields)
     endpoints[0].__class__ = FarLatitude
     result = _fly_against(endpoints, s, position="global")
@@ -123,7 +117,7 @@ def test_on_exit_asks_each_px4_vehicle_to_hold_or_land(on_exit, mode) -> None:
     PX4's AUTO.LOITER or AUTO.LAND, and a commanded event says so; none sends nothing."""
     s = _two_agents()
     endpoints = _endpoints(s)
-    result = _fly_listening(endpoints, s, on_exit=on_exit)
+    result = _fly_against(endpoints, s, linger=0.5, on_exit=on_exit)
     for i, e in enumerate(endpoints):
         (command,) = e.of("COMMAND_LONG")
         assert command.command == M.MAV_CMD_DO_SET_MODE
@@ -132,22 +126,8 @@ def test_on_exit_asks_each_px4_vehicle_to_hold_or_land(on_exit, mode) -> None:
         (said,) = result.events_of("commanded", agent=i)
         assert said.detail == {"on_exit": on_exit, "sent": True}
     endpoints = _endpoints(s)
-    _fly_listening(endpoints, s)
+    _fly_against(endpoints, s, linger=0.5)
     assert not any(e.of("COMMAND_LONG") for e in endpoints)
-
-
-def _fly_listening(endpoints: list[Endpoint], s: ctrsim.Scenario, **options) -> ctrsim.Result:
-    """fly against the endpoints, which go on reading for 0.5 s after the flight."""
-    for e in endpoints:
-        e.start()
-    try:
-        vehicles = {i: f"udpin:127.0.0.1:{e.port}" for i, e in enumerate(endpoints)}
-        return fly(s, vehicles, FlightOptions(wait=10.0, **options))
-    finally:
-        time.sleep(0.5)
-        for e in endpoints:
-            e.stop.set()
-            e.join()
 
 
 def test_on_exit_is_checked() -> None:
