@@ -7,6 +7,8 @@ from __future__ import annotations
 import errno
 import os
 import signal
+import subprocess
+import sys
 import threading
 
 import numpy as np
@@ -112,3 +114,35 @@ def test_no_file_is_written_through_a_link(result, tmp_path) -> None:
     assert victim.read_text() == "keep me"
     assert not any((out / n).is_symlink() for n in ("metrics.json", "report.html",
                                                     "trajectory.png", "errors.png"))  # fmt: skip
+
+
+def test_a_figure_path_without_a_suffix_gets_matplotlibs_format(result, tmp_path) -> None:
+    """As savefig does: `ctrsim plot --out fig` writes fig.png (the temporary name's
+    suffix must not choose the format)."""
+    out = result.save(tmp_path / "run")
+    assert main(["plot", str(out), "--kind", "errors", "--out", str(tmp_path / "fig")]) == 0
+    assert (tmp_path / "fig.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_ctrl_c_held_where_sigint_is_the_default_still_ends_the_process(tmp_path) -> None:
+    """With SIGINT at SIG_DFL (no Python handler), a Ctrl-C held while a folder is
+    written still ends the process once the folder is complete."""
+    code = (
+        "import os, signal, ctrsim\n"
+        "from ctrsim.scenario import with_overrides\n"
+        "s = with_overrides(ctrsim.load_scenario('paper-fig1'), {'sim.t_max': 2.0})\n"
+        "r = ctrsim.simulate(s)\n"
+        "signal.signal(signal.SIGINT, signal.SIG_DFL)\n"
+        "import numpy as np\n"
+        "savez = np.savez\n"
+        "def interrupted(*a, **k):\n"
+        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "    return savez(*a, **k)\n"
+        "np.savez = interrupted\n"
+        f"r.save({str(tmp_path / 'run')!r})\n"
+        "print('not reached')\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)  # fmt: skip
+    assert done.returncode == -signal.SIGINT and "not reached" not in done.stdout
+    assert ctrsim.Result.load(tmp_path / "run").t[-1] == pytest.approx(2.0)

@@ -335,10 +335,13 @@ class _Flight:
         if action == "none":
             return
         command = exit_command(link, action)
+        detail: dict[str, Any] = {"on_exit": action, "sent": command is not None}
         if command is not None:
-            link.command(command[0], *command[1])
-        self.events.append(Event(t, link.agent, "commanded", {
-            "on_exit": action, "sent": command is not None}))  # fmt: skip
+            try:
+                link.command(command[0], *command[1])
+            except Exception as exc:  # a broken link: the flight's result is kept
+                detail |= {"sent": False, "error": repr(exc)}
+        self.events.append(Event(t, link.agent, "commanded", detail))
 
     def _place(self) -> np.ndarray:
         """Place every agent at its vehicle's last report; return the positions."""

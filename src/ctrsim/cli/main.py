@@ -80,7 +80,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
             result, args.agent or 0, float(result.t[-1]) if args.time is None else args.time, out
         )
     else:
-        save_series(result, args.kind, out)
+        out = save_series(result, args.kind, out)
     print(f"{args.kind} plot written to {out}")
     return EXIT_OK
 

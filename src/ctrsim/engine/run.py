@@ -126,7 +126,7 @@ class Run:
             agents.failed_cell[i] = cell
             self.events.append(no_path(t, i, had_plan))
         if self.hybrid is not None and commit == (NONE, 0):
-            plan, commit, loiter = self._fallback(i, plan, t)
+            plan, commit, loiter = self._fallback(i, plan, t, reason == "horizon")
         if plan is None:
             return
         self._install(i, plan)
@@ -160,17 +160,22 @@ class Run:
                                params.ahead, params.plan_curvature, True)  # fmt: skip
         return int(row), int(turn)
 
-    def _fallback(self, i: int, plan: Plan | None, t: float) -> tuple[Plan | None, tuple, bool]:
+    def _fallback(self, i: int, plan: Plan | None, t: float,
+                  due: bool) -> tuple[Plan | None, tuple, bool]:  # fmt: skip
         """SPEC R25's safety: agent i's fresh hybrid plan (None: no path) cannot be
         committed to. With a committed horizon Q on its plan, it flies there and loiters
-        (and its plans keep out of the way it could not commit to); with a plan known
+        (and its plans keep out of the way it could not commit to), or flies on the
+        loiter it is on while that is not due (due: its horizon is); with a plan known
         free to B(p_g, D), it keeps that; with neither (a first plan), it flies the fresh
         one as R25 and R7 have it. Returns (the plan to install or None, its committed
         horizon, whether it loiters)."""
-        held = (int(self.state.plans.commit[i, 0]), int(self.state.plans.commit[i, 1]))
+        plans = self.state.plans
+        held = (int(plans.commit[i, 0]), int(plans.commit[i, 1]))
         if held[0] >= 0:
             if plan is not None:  # its way is too narrow to turn in: never that way again
                 self._avoid(i, plan)
+            if plans.loiter[i] and not due:
+                return None, held, True
             loiter = self._loiter(i)
             self.events.append(loitered(t, i, loiter.targets[-1].tolist()))
             return loiter, (len(loiter.targets) - 1, held[1]), True

@@ -35,10 +35,17 @@ def write_text(path: Path, text: str) -> None:
         temporary.write_text(text, encoding="utf-8")
 
 
-def save_figure(fig: Any, path: Path, **options: Any) -> None:
-    """fig.savefig to path whole (as write_text), its format from path's suffix."""
+def save_figure(fig: Any, path: Path, **options: Any) -> Path:
+    """fig.savefig to path whole (as write_text), its format from path's suffix; a path
+    without one gets matplotlib's default format's (as savefig gives it). Returns the
+    path written."""
+    import matplotlib
+
+    if not path.suffix:
+        path = path.with_name(f"{path.name}.{matplotlib.rcParams['savefig.format']}")
     with replacing(path) as temporary:
-        fig.savefig(temporary, format=path.suffix.lstrip(".") or None, **options)
+        fig.savefig(temporary, format=path.suffix.lstrip("."), **options)
+    return path
 
 
 @contextmanager
@@ -54,10 +61,14 @@ def held_interrupts() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGINT, previous if previous is not None else signal.SIG_DFL)
-    if caught and previous is signal.default_int_handler:
+    if not caught:
+        return
+    if previous is signal.default_int_handler:
         raise KeyboardInterrupt
-    if caught and callable(previous):
+    if callable(previous):
         previous(signal.SIGINT, None)
+    elif previous == signal.SIG_DFL:  # as it would have been: the process ends
+        signal.raise_signal(signal.SIGINT)
 
 
 def write_folder(out: Path, write: Callable[[Path], None]) -> None:
@@ -70,10 +81,15 @@ def write_folder(out: Path, write: Callable[[Path], None]) -> None:
             write(out)
             return
         out.parent.mkdir(parents=True, exist_ok=True)
-        temporary = out.with_name(f".{out.name}.{os.getpid()}.partial")
+        temporary = out.with_name(f".{out.name}.{os.getpid()}-{threading.get_ident()}.partial")
         try:
             temporary.mkdir()
             write(temporary)
-            os.rename(temporary, out)
+            try:
+                os.rename(temporary, out)
+            except OSError:  # another writer made the folder meanwhile: file by file
+                if not out.is_dir():
+                    raise
+                write(out)
         finally:
             shutil.rmtree(temporary, ignore_errors=True)

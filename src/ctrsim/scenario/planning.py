@@ -119,12 +119,18 @@ def horizon_known(s: Scenario) -> float:
     return s.agents.detection_radius - reach
 
 
+def fastest_ground_speed(s: Scenario) -> float:
+    """The fastest an agent goes over the ground (m/s): the largest airspeed (SPEC R27),
+    the mean wind and three gust sigmas (R18)."""
+    band = s.vehicle.airspeed_range
+    airspeed = band[1] if band else s.agents.speed
+    return airspeed + math.hypot(*s.wind.velocity) + 3.0 * s.wind.gust
+
+
 def horizon_ahead(s: Scenario) -> float:
     """How near (m) of plan a committed horizon is due (SPEC R25's safety): two steps at
-    the fastest ground speed, the largest airspeed, the mean wind and three gust sigmas."""
-    band = s.vehicle.airspeed_range
-    fastest = (band[1] if band else s.agents.speed) + math.hypot(*s.wind.velocity)
-    return 2.0 * s.sim.dt * (fastest + 3.0 * s.wind.gust)
+    the fastest ground speed."""
+    return 2.0 * s.sim.dt * fastest_ground_speed(s)
 
 
 def warn_reversal(s: Scenario) -> None:

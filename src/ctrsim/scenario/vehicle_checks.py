@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 from ..errors import ScenarioWarning
 from ..targets import strongest_effective_wind
 from ..values import fmt_value as _fmt
+from .planning import fastest_ground_speed
 
 if TYPE_CHECKING:
     from .model import Scenario
@@ -128,14 +129,15 @@ MISSED_FOR_GOOD = 1e-3  # the largest chance that a cell is missed all the way i
 
 def _sensing_safety(s: Scenario) -> list[str]:
     """What the scheme survives of R22's errors (m, steps). An obstacle cell comes into
-    reach at r_d and the agent can be at its margin after N = (r_d - rho) / (vbar dt)
-    steps: missed in every one of them (miss_probability^N) above MISSED_FOR_GOOD, the
-    plan runs through it. An own position off by more than rho (one sigma) puts the
-    vehicle past the margin in a third of the steps whatever it plans; another agent's
-    off by more than l_a - eps_a (one sigma) leaves the avoidance nothing to keep (each
-    of these validated and flew through obstacles, or pairs within 0.02 m)."""
+    reach at r_d and the agent can be at its margin after N = (r_d - rho) / (v dt)
+    steps, v the fastest ground speed (fastest_ground_speed): missed in every one of
+    them (miss_probability^N) above MISSED_FOR_GOOD, the plan runs through it. An own
+    position off by more than rho (one sigma) puts the vehicle past the margin in a
+    third of the steps whatever it plans; another agent's off by more than l_a - eps_a
+    (one sigma) leaves the avoidance nothing to keep (each of these validated and flew
+    through obstacles, or pairs within 0.02 m)."""
     n, a, p = s.sensing, s.agents, []
-    travel = a.speed * s.sim.dt
+    travel = fastest_ground_speed(s) * s.sim.dt
     ratio = (a.detection_radius - a.rho) / travel if travel > 0 else math.inf
     steps = max(1, math.floor(ratio)) if math.isfinite(ratio) else 0  # 0: endless, never all missed
     if steps and n.miss_probability > 0 and n.miss_probability**steps > MISSED_FOR_GOOD:
@@ -149,7 +151,7 @@ def _sensing_safety(s: Scenario) -> list[str]:
                  f"agents.rho = {_fmt(a.rho)} m: an own position off by more than the margin "
                  "puts the vehicle past it whatever it plans (SPEC R22)")  # fmt: skip
     safe = s.l_a - s.formation.eps_a
-    if n.position_noise > safe:
+    if n.position_noise > 0 and n.position_noise > safe:
         p.append(f"sensing.position_noise = {_fmt(n.position_noise)} must be at most l_a - "
                  f"eps_a = {safe:.4g} m: another agent sensed off by more than the distance "
                  "kept leaves the avoidance nothing to keep (SPEC R22)")  # fmt: skip

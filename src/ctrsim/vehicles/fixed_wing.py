@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 from numba import njit
 
+from ..scenario.planning import fastest_ground_speed
 from ..values import fmt_value, param
 from .kernels import displace, fixed_wing_kernel, heading_kernel, turn_command_kernel
 
@@ -89,16 +90,17 @@ def turn_command(s: Scenario, psi: float, cx: float, cy: float, feed: float = 0.
 
 
 def _settling_problems(s: Scenario) -> list[str]:
-    """The heading loop's settling distance, vbar (1 / k_psi + tau) (m: a first-order
-    loop's time constant and the turn lag, flown at vbar), at most r_d - rho: beyond it
+    """The heading loop's settling distance, v (1 / k_psi + tau) (m: a first-order
+    loop's time constant and the turn lag, flown at the fastest ground speed v), at most
+    r_d - rho: beyond it
     the vehicle flies on past any obstacle it senses before it turns at all (a gain of
     1e-6 or a lag of 1e6 s validated and flew 633 steps through an obstacle)."""
     lag = s.vehicle.params.turn_time_constant or 0.0
-    settling = s.agents.speed * (1.0 / heading_gain(s) + lag)
+    settling = fastest_ground_speed(s) * (1.0 / heading_gain(s) + lag)
     reach = s.agents.detection_radius - s.agents.rho
     if settling <= reach:
         return []
-    return [f"vehicle: the heading loop settles over vbar (1 / heading_gain + "
+    return [f"vehicle: the heading loop settles over v (1 / heading_gain + "
             f"turn_time_constant) = {settling:.4g} m, beyond agents.detection_radius - "
             f"agents.rho = {reach:.4g} m: the vehicle would fly past what it senses before "
             "turning (raise vehicle.heading_gain or shorten "

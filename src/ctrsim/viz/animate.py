@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..results.atomic import replacing
 from ..results.plans import arc_points, plan_rows
 from ..terminal import show_progress
 from .beliefs import Beliefs, legend_handles
@@ -326,7 +327,8 @@ def save_map(result: Result, agent: int, time: float, out: str | Path, dpi: int 
     frame = next(render_frames(result, np.array([time]), dpi, agent))
     from PIL import Image
 
-    Image.fromarray(frame).save(out)
+    with replacing(Path(out)) as temporary:  # whole, and never through a link
+        Image.fromarray(frame).save(temporary, format="PNG")
     return Path(out)
 
 

@@ -302,8 +302,7 @@ def save_trajectory_figure(
     result: Result, path: str | Path, metrics: dict[str, Any] | None = None
 ) -> Path:
     """Write the trajectory figure as PNG (metrics: as for trajectory_figure)."""
-    save_figure(trajectory_figure(result, metrics), Path(path))
-    return Path(path)
+    return save_figure(trajectory_figure(result, metrics), Path(path))
 
 
 def trajectory_figure_3d(result: Result) -> Figure:
@@ -386,6 +385,5 @@ def save_figures(
     out = Path(directory)
     paths = [save_trajectory_figure(result, out / "trajectory.png", metrics)]
     if result.scenario.dim == 3:
-        save_figure(trajectory_figure_3d(result), out / "trajectory-3d.png")
-        paths.append(out / "trajectory-3d.png")
+        paths.append(save_figure(trajectory_figure_3d(result), out / "trajectory-3d.png"))
     return paths

@@ -212,5 +212,4 @@ def series_figure(result: Result, kind: str) -> Figure:
 
 def save_series(result: Result, kind: str, path: str | Path) -> Path:
     """Write one time-series figure as PNG."""
-    save_figure(series_figure(result, kind), Path(path))
-    return Path(path)
+    return save_figure(series_figure(result, kind), Path(path))
