@@ -1,9 +1,12 @@
-"""Fuzzing the scenario files: the built-in scenarios, mutated (wrong types,
-deleted keys, extreme and non-finite numbers, huge and tiny sizes, nesting, truncated
-text). `ctrsim validate` exits 0 or 2 and never raises; what validates runs (for at
-most MAX_STEPS steps, to keep CI fast) without an error, and no valid point-model
-scenario puts an agent inside an obstacle, unless it was warned that an obstacle meets
-B(p_g, D), where phase 2 does not avoid obstacles (SPEC R14).
+"""Fuzzing the scenario files: the built-in scenarios, and four with the features none
+of them has (FEATURES: sensing, hybrid planning, a radio, obstacles on the Earth),
+mutated (wrong types, deleted keys, extreme and non-finite numbers, huge and tiny
+sizes, nesting, truncated text). `ctrsim validate` exits 0 or 2 and never raises; what
+validates runs (for at most MAX_STEPS steps, to keep CI fast) without an error and with
+finite positions; no valid point-model scenario with exact sensing puts an agent inside
+an obstacle unless it was warned that an obstacle meets B(p_g, D), where phase 2 does
+not avoid obstacles (SPEC R14), and no hybrid-planned one that validates without any
+warning does (SPEC R25's safety).
 
 Hypothesis runs derandomized (a fixed seed) with a bounded number of examples and no
 example database, so every CI run tries the same scenarios. A longer campaign:
@@ -22,6 +25,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -31,7 +35,35 @@ from ctrsim.scenario import builtin_names, with_overrides
 from ctrsim.scenario.reader import dump_toml, read_toml_source
 
 MAX_STEPS = 3000
+# the features no built-in has, each added to one: imperfect sensing (SPEC R22), hybrid
+# planning (R25, R25b), a radio (R29) and obstacles on the Earth (R23)
+FEATURES = {
+    "paper-fig1+sensing": ("paper-fig1", {"sensing": {
+        "position_noise": 0.3, "own_position_noise": 0.3, "miss_probability": 0.1,
+        "agent_miss_probability": 0.1}}),
+    "fixed-wing-fig1+hybrid": ("fixed-wing-fig1", {"planning": {"method": "hybrid"}}),
+    "paper-fig1+comms": ("paper-fig1", {"comms": {
+        "range": 40.0, "loss": 0.3, "burst": 4.0, "latency": 0.5, "jitter": 0.2,
+        "rate": 5.0}}),
+    "paper-fig1+geo": ("paper-fig1", {"world": {"geo_origin": [47.397, 8.546, 488.0]},
+                                      "obstacles": [{"corner_geo": [47.3975, 8.5465],
+                                                     "size": [30.0, 20.0]}]}),
+}  # fmt: skip
+
+
+def _with(base: str, extra: dict) -> dict:
+    """Built-in base's data with extra's tables merged in (its obstacles appended)."""
+    data = tomllib.loads(read_toml_source(base, "scenarios")[0].decode())
+    for key, value in extra.items():
+        if key == "obstacles":
+            data["obstacles"] = [*data.get("obstacles", []), *value]
+        else:
+            data[key] = {**data.get(key, {}), **value}
+    return data
+
+
 TEXTS = {name: read_toml_source(name, "scenarios")[0].decode() for name in builtin_names()}
+TEXTS |= {name: dump_toml(_with(*spec)) for name, spec in FEATURES.items()}
 BUILTIN = {name: tomllib.loads(text) for name, text in TEXTS.items()}
 EXAMPLES = int(os.environ.get("CTRSIM_FUZZ_EXAMPLES", "500"))  # more: a longer campaign
 FUZZ = settings(max_examples=EXAMPLES, derandomize=os.environ.get("CTRSIM_FUZZ_RANDOM") is None,
@@ -124,8 +156,9 @@ def _validate(path: Path) -> tuple[int, str]:
 @FUZZ
 @given(text=mutated_scenarios())
 def test_mutated_scenarios_validate_cleanly_and_valid_ones_run_safely(text: str, tmp_path_factory):
-    """validate: 0 or 2, never an exception; a valid one runs without an error event and,
-    for the point model without the R14 warning, with no step inside an obstacle."""
+    """validate: 0 or 2, never an exception; a valid one runs without an error event, with
+    finite positions and, where the module's docstring says, no step inside an
+    obstacle."""
     path = tmp_path_factory.mktemp("fuzz") / "scenario.toml"
     path.write_text(text, encoding="utf-8")
     code, printed = _validate(path)
@@ -141,7 +174,10 @@ def test_mutated_scenarios_validate_cleanly_and_valid_ones_run_safely(text: str,
             s = with_overrides(s, {"sim.t_max": MAX_STEPS * s.sim.dt})
     near_target = any("phase 2 does not avoid obstacles" in str(w.message) for w in caught)
     result = ctrsim.simulate(s)
-    event(f"ran; near target {near_target}; inside {result.metrics()['steps_inside_obstacle'] > 0}")
+    inside = result.metrics()["steps_inside_obstacle"]
+    event(f"ran; near target {near_target}; inside {inside > 0}")
     assert result.events_of("error") == []
-    if not near_target:
-        assert result.metrics()["steps_inside_obstacle"] == 0, text
+    assert np.isfinite(result.positions).all()
+    guaranteed = (s.vehicle.model == "point" and not s.noisy) or s.planning.method == "hybrid"
+    if guaranteed and not (near_target if s.vehicle.model == "point" else caught):
+        assert inside == 0, text  # the point model's guarantee, and hybrid plans' (R25)
