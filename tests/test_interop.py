@@ -95,3 +95,43 @@ def test_mavsdk_reads_every_item_of_an_exported_plan_as_written(mission_raw, nam
         for back, (lat, lon) in zip(data.geofence_items, vertices, strict=True):
             assert back.command == FENCE_VERTEX
             assert _nearest(back.x, lat) and _nearest(back.y, lon)
+
+
+def test_mavsdk_as_a_ground_station_reads_a_fake_vehicle_and_arms_it(tmp_path) -> None:
+    """MAVSDK as a ground station: a fake vehicle's position (GLOBAL_POSITION_INT), its
+    heading and, once MAVSDK's Action plugin has armed it (COMMAND_LONG, acknowledged),
+    its armed state (HEARTBEAT) read as a real ground station reads them."""
+    from mavsdk import ComponentType, Configuration, Mavsdk
+    from mavsdk.plugins.action.action import Action
+    from mavsdk.plugins.telemetry.telemetry import Telemetry
+
+    from ctrsim.bridge.fake_vehicle import FakeVehicle
+    from ctrsim.bridge.options import FakeOptions
+    from ctrsim.geo.frames import local
+
+    s = with_overrides(ctrsim.load_scenario("paper-fig1"), {"world.geo_origin": ORIGIN})
+    port = free_udp_ports(1)[0]
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+    vehicle = FakeVehicle(s, 0, f"udpout:127.0.0.1:{port}", None,
+                          FakeOptions(global_position=True))  # fmt: skip
+    flying = threading.Thread(target=vehicle.run, args=(8.0,), daemon=True)
+    flying.start()
+    try:
+        system = sdk.first_autopilot(10.0)
+        assert system is not None
+        telemetry = Telemetry(system)
+        assert not telemetry.armed()
+        Action(system).arm()
+        time.sleep(1.5)  # a HEARTBEAT or two
+        assert telemetry.armed() and vehicle.armed
+        position, heading = telemetry.position(), telemetry.heading().heading_deg
+        p, v = vehicle.p.copy(), vehicle.v.copy()
+    finally:
+        flying.join()
+        sdk.destroy()
+    east, north, _ = local(position.latitude_deg, position.longitude_deg,
+                          position.absolute_altitude_m, ORIGIN)  # fmt: skip
+    assert math.hypot(east - p[0], north - p[1]) < 3.0  # within a second's flight at vbar
+    course = math.degrees(math.atan2(v[0], v[1])) % 360.0
+    assert abs((heading - course + 180.0) % 360.0 - 180.0) < 5.0
