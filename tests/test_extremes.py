@@ -193,7 +193,7 @@ def test_recording_fewer_steps_than_one_record_still_draws(tmp_path) -> None:
 
 @pytest.mark.parametrize(("overrides", "said"), [
     ({"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 3.0, "vehicle.heading_gain": 1e-6},
-     r"the heading loop settles over .* = 1e\+06 m, beyond agents.detection_radius - agents.rho"),
+     r"the heading loop settles over .* = 1e\+06 m at the fastest ground speed v, beyond"),
     ({"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": 3.0,
       "vehicle.turn_time_constant": 1e6}, "the heading loop settles over"),
     ({"sensing.miss_probability": 0.999999}, r"sensing.miss_probability = 0.999999 must be at "

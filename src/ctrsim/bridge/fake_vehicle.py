@@ -33,8 +33,8 @@ from ..engine.state import params_of
 from ..geo.frames import geodetic, ned
 from ..registry import names
 from ..scenario import Scenario, dump_toml, with_overrides
-from .mavlink import MAV_FRAME_LOCAL_NED, mavutil
-from .mavlink import connect as open_link
+from .link import MAV_FRAME_LOCAL_NED, mavutil
+from .link import connect as open_link
 from .options import FakeOptions
 
 __all__ = ["FakeOptions", "FakeVehicle", "Fleet", "free_udp_ports"]

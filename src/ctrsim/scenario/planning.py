@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import ScenarioWarning
 from ..values import fmt_value, param
+from .vehicle_checks import fastest_ground_speed
 
 if TYPE_CHECKING:
     from .model import Scenario
@@ -117,14 +118,6 @@ def horizon_known(s: Scenario) -> float:
     every obstacle, whatever the agent has not seen."""
     reach = MEASURED_TRACKING + (math.sqrt(2.0) + 0.25) * s.world.resolution
     return s.agents.detection_radius - reach
-
-
-def fastest_ground_speed(s: Scenario) -> float:
-    """The fastest an agent goes over the ground (m/s): the largest airspeed (SPEC R27),
-    the mean wind and three gust sigmas (R18)."""
-    band = s.vehicle.airspeed_range
-    airspeed = band[1] if band else s.agents.speed
-    return airspeed + math.hypot(*s.wind.velocity) + 3.0 * s.wind.gust
 
 
 def horizon_ahead(s: Scenario) -> float:

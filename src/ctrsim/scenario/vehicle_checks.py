@@ -12,7 +12,6 @@ from typing import TYPE_CHECKING
 from ..errors import ScenarioWarning
 from ..targets import strongest_effective_wind
 from ..values import fmt_value as _fmt
-from .planning import fastest_ground_speed
 
 if TYPE_CHECKING:
     from .model import Scenario
@@ -22,7 +21,8 @@ def check_vehicle(s: Scenario, p: list[str]) -> None:
     """The vehicle model's own bounds (ctrsim.registry), those of the [wind] table, and
     agents.headings."""
     w = s.wind
-    p.extend(s.vehicle_slot.check(s))
+    own = s.vehicle_slot.check(s)
+    p.extend(own or settling_problems(s))
     speed = math.hypot(*w.velocity)
     if s.agents.speed > 0 and not speed < s.agents.speed:
         p.append(
@@ -122,6 +122,35 @@ def check_sensing(s: Scenario, p: list[str]) -> None:
                      "per step)")  # fmt: skip
     if not p:
         p += _sensing_safety(s)
+
+
+def settling_problems(s: Scenario) -> list[str]:
+    """A turn-limited vehicle's heading loop settles within r_d - rho: v (1 / k_psi +
+    tau) (m; a first-order loop's time constant and the turn lag, flown at the fastest
+    ground speed v; k_psi the vehicle model's kernel value heading_gain). Beyond it the
+    vehicle flies on past any obstacle it senses before it turns at all (a gain of 1e-6
+    or a lag of 1e6 s validated and flew 633 steps through an obstacle)."""
+    gain = s.vehicle_slot.kernel_values(s).get("heading_gain")
+    if not s.has("turn_rate_state") or not gain:
+        return []
+    lag = getattr(s.vehicle.params, "turn_time_constant", None) or 0.0
+    settling = fastest_ground_speed(s) * (1.0 / gain + lag)
+    reach = s.agents.detection_radius - s.agents.rho
+    if settling <= reach:
+        return []
+    return [f"vehicle: the heading loop settles over v (1 / heading_gain + "
+            f"turn_time_constant) = {settling:.4g} m at the fastest ground speed v, beyond "
+            f"agents.detection_radius - agents.rho = {reach:.4g} m: the vehicle would fly "
+            "past what it senses before turning (raise vehicle.heading_gain or shorten "
+            "vehicle.turn_time_constant)"]  # fmt: skip
+
+
+def fastest_ground_speed(s: Scenario) -> float:
+    """The fastest an agent goes over the ground (m/s): the largest airspeed (SPEC R27),
+    the mean wind and three gust sigmas (R18)."""
+    band = s.vehicle.airspeed_range
+    airspeed = band[1] if band else s.agents.speed
+    return airspeed + math.hypot(*s.wind.velocity) + 3.0 * s.wind.gust
 
 
 MISSED_FOR_GOOD = 1e-3  # the largest chance that a cell is missed all the way in (R22)

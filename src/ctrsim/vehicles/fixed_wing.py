@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING
 
 from numba import njit
 
-from ..scenario.planning import fastest_ground_speed
 from ..values import fmt_value, param
 from .kernels import displace, fixed_wing_kernel, heading_kernel, turn_command_kernel
 
@@ -89,24 +88,6 @@ def turn_command(s: Scenario, psi: float, cx: float, cy: float, feed: float = 0.
     return turn_command_kernel(psi, psi_d, heading_gain(s), s.max_turn_rate, feed)
 
 
-def _settling_problems(s: Scenario) -> list[str]:
-    """The heading loop's settling distance, v (1 / k_psi + tau) (m: a first-order
-    loop's time constant and the turn lag, flown at the fastest ground speed v), at most
-    r_d - rho: beyond it
-    the vehicle flies on past any obstacle it senses before it turns at all (a gain of
-    1e-6 or a lag of 1e6 s validated and flew 633 steps through an obstacle)."""
-    lag = s.vehicle.params.turn_time_constant or 0.0
-    settling = fastest_ground_speed(s) * (1.0 / heading_gain(s) + lag)
-    reach = s.agents.detection_radius - s.agents.rho
-    if settling <= reach:
-        return []
-    return [f"vehicle: the heading loop settles over v (1 / heading_gain + "
-            f"turn_time_constant) = {settling:.4g} m, beyond agents.detection_radius - "
-            f"agents.rho = {reach:.4g} m: the vehicle would fly past what it senses before "
-            "turning (raise vehicle.heading_gain or shorten "
-            "vehicle.turn_time_constant)"]  # fmt: skip
-
-
 def check(s: Scenario) -> list[str]:
     """Exactly one of R_min and the bank, each in its range; a step turns at most a
     quarter turn; k_psi > 0, tau >= 0; a circle of radius L_g wider than R_min (R18b)."""
@@ -133,8 +114,6 @@ def check(s: Scenario) -> list[str]:
     if v.turn_time_constant is not None and not v.turn_time_constant >= 0:
         p.append(f"vehicle.turn_time_constant = {fmt_value(v.turn_time_constant)} must be >= 0 "
                  "(tau, s)")  # fmt: skip
-    if not p:
-        p += _settling_problems(s)
     r_min, radius = s.min_turn_radius, s.formation.radius
     if radius > 0 and not radius > r_min:
         p.append(
