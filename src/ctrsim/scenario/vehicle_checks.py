@@ -179,8 +179,8 @@ def _sensing_safety(s: Scenario) -> list[str]:
         p.append(f"sensing.own_position_noise = {_fmt(n.own_position_noise)} must be at most "
                  f"agents.rho = {_fmt(a.rho)} m: an own position off by more than the margin "
                  "puts the vehicle past it whatever it plans (SPEC R22)")  # fmt: skip
-    safe = s.l_a - s.formation.eps_a
-    if n.position_noise > 0 and n.position_noise > safe:
+    safe = s.l_a - s.formation.eps_a if n.position_noise > 0 and s.n_agents >= 2 else math.inf
+    if n.position_noise > safe:
         p.append(f"sensing.position_noise = {_fmt(n.position_noise)} must be at most l_a - "
                  f"eps_a = {safe:.4g} m: another agent sensed off by more than the distance "
                  "kept leaves the avoidance nothing to keep (SPEC R22)")  # fmt: skip
