@@ -27,7 +27,7 @@ from numba import njit
 
 from ..control.transit import arc_projection
 from ..geometry import WHITE
-from .hybrid import arc_point
+from .hybrid import _cell, arc_point
 
 NONE = -1  # no pose of the plan can be committed to (or no bound: the whole plan)
 LOITER_ARCS = 4  # a loiter circle is flown as quarter turns (an arc's progress is an angle)
@@ -38,10 +38,8 @@ def _known_white(colour, x0, y0, res, cx, cy, known, x, y):
     """Is (x, y) within known (m) of (cx, cy), in a white cell of colour?"""
     if (x - cx) ** 2 + (y - cy) ** 2 > known * known:
         return False
-    fi, fj = (x - x0) / res, (y - y0) / res
-    if not (0.0 <= fi < colour.shape[0] and 0.0 <= fj < colour.shape[1]):
-        return False
-    return colour[int(fi), int(fj)] == WHITE
+    i, j = _cell(x, y, x0, y0, res, colour.shape[0], colour.shape[1])
+    return i >= 0 and colour[i, j] == WHITE
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
