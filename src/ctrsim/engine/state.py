@@ -21,7 +21,7 @@ import numpy as np
 
 from ..control.phases import PHASE_TRANSIT
 from ..control.time_phase import new_table
-from ..geometry import cell_of
+from ..geometry import block_counts, cell_of
 from ..links.comms import MESSAGE, slots
 from ..results.trajectory import COLUMNS, ring_rows
 from ..scenario import Scenario
@@ -53,6 +53,7 @@ class Maps(NamedTuple):
     black: np.ndarray  # (n, nx, ny) uint16: black sources per cell
     near: np.ndarray  # (n, nx, ny) uint16: black cells within the margin
     colour: np.ndarray  # (n, nx, ny) uint8: WHITE, GRAY, BLACK
+    blocks: np.ndarray  # (n, 2, bx, by) int32: non-white cells per block (geometry.block_counts)
     plan: np.ndarray  # (n, nx, ny) uint8: the colours at the last planning attempt
     dirty: np.ndarray  # (n, nx, ny) uint8: changed since then
     dirty_list: np.ndarray  # (n, DIRTY_CAPACITY) int64: those cells, linear
@@ -258,6 +259,7 @@ def new_maps(truth: np.ndarray, s: Scenario, n: int, n_sources: int) -> Maps:
         res=float(s.world.resolution), margin=int(s.margin_cells),
         seen=lazy_zeros(shape, np.uint8), black=lazy_zeros(shape, np.uint16),
         near=lazy_zeros(shape, np.uint16), colour=lazy_zeros(shape, np.uint8),
+        blocks=np.zeros((n, *block_counts(truth).shape), np.int32),
         plan=lazy_zeros(shape, np.uint8), dirty=lazy_zeros(shape, np.uint8),
         dirty_list=np.zeros((n, DIRTY_CAPACITY), np.int64), status=np.zeros((n, 4), np.int64),
         sources=np.zeros((n, max(n_sources, 1), 2), np.int64),

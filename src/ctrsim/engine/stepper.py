@@ -255,6 +255,7 @@ def run_steps(flat_state, k, first, k_end, hearing):
     wcell, n_wps, leg, escape, n_escape = (plans.wcell, plans.n_wps, plans.leg, plans.escape,
                                            plans.n_escape)  # fmt: skip
     truth, seen, black, near, colour = maps.truth, maps.seen, maps.black, maps.near, maps.colour
+    blocks = maps.blocks
     status, sources, n_sources, last, has_last = (maps.status, maps.sources, maps.n_sources,
                                                   maps.last, maps.has_last)  # fmt: skip
     keys, tags, slots, copies, counts = memo.keys, memo.tags, memo.slots, memo.copies, memo.counts
@@ -318,12 +319,12 @@ def run_steps(flat_state, k, first, k_end, hearing):
                                team.missed)  # fmt: skip
             sense_agent(i, p[i, 0], p[i, 1], detected[:g], remember[i], truth, maps.r_d,
                         maps.x0, maps.y0, maps.res, maps.margin, seen, black, near, colour,
-                        plan, dirty, dirty_list, status, sources, n_sources, last,
+                        blocks, plan, dirty, dirty_list, status, sources, n_sources, last,
                         has_last, params.miss, params.seed, k)  # fmt: skip
             ci, cj = cells[i, 0], cells[i, 1]
             changed = status[i, N_DIFF] > 0
             if not needs_plan(i, ci, cj, params.on_conflict, attempted, failed, failed_cell,
-                               changed, colour[i], wcell, n_wps, leg, escape, n_escape,
+                               changed, colour[i], blocks[i], wcell, n_wps, leg, escape, n_escape,
                                agents.plan_goal, team.goal, wps, plans.arcs,
                                (maps.x0, maps.y0, maps.res, p[i, 0], p[i, 1]),
                                params.hybrid, plans.commit, plans.loiter,

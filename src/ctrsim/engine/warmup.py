@@ -120,7 +120,8 @@ def compile_sensing() -> None:
     sensed = np.zeros((1, 2), np.int64)
     AgentMap(st.maps.truth, s, st.maps, 0).sense(st.trajectory.positions[0][0], sensed, False)
     plans = st.plans
-    plan_clear(st.maps.colour[0], plans.wcell[0, :1], 0, 0, 0, plans.escape[0, :0])
+    plan_clear(st.maps.colour[0], st.maps.blocks[0], plans.wcell[0, :1], 0, 0, 0,
+               plans.escape[0, :0])  # fmt: skip
 
 
 def compile_step(hears: bool = False) -> None:
@@ -146,7 +147,7 @@ def compile_figures() -> None:
 def compile_planner() -> None:
     """Compile (or load) the planner by making a plan on the probe's world."""
     s, st = probe()
-    planner_for(s).plan(st.maps.colour[0], (2, 2))
+    planner_for(s).plan(st.maps.colour[0], (2, 2), None, st.maps.blocks[0])
 
 
 def available_cores() -> int:

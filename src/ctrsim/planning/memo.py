@@ -6,6 +6,7 @@ import numpy as np
 from numba import njit
 
 from ..engine.state import KEEP, copy_bytes, new_memo
+from ..geometry import NO_BLOCKS
 from .plan import Plan, Planner
 
 EMPTY, SEEN, KEPT = 0, 1, 2  # PlanMemo table entries: free; key seen once; copy kept
@@ -109,15 +110,16 @@ class PlanMemo:
         return int(self.memo.counts[REUSED])
 
     def plan(self, colour: np.ndarray, start: tuple[int, int], fingerprint: int,
-             goal: tuple[int, int] | None = None) -> Plan | None:  # fmt: skip
-        """The plan Planner.plan(colour, start, goal) gives, made now or reused (goal
-        None: the planner's goal as it stands)."""
+             goal: tuple[int, int] | None = None,
+             blocks: np.ndarray = NO_BLOCKS) -> Plan | None:  # fmt: skip
+        """The plan Planner.plan(colour, start, goal, blocks) gives, made now or reused
+        (goal None: the planner's goal as it stands)."""
         key = (fingerprint, *start, *(self.planner.goal if goal is None else goal))
         m = self.memo
         s = memo_reuse(m.keys, m.tags, m.slots, m.copies, m.counts, *key, colour)
         if s >= 0:
             return self.plans[s]
-        plan = self.planner.plan(colour, start, key[3:])
+        plan = self.planner.plan(colour, start, key[3:], blocks)
         t = _memo_find(m.keys, m.tags, *key)
         tag = m.tags[t]
         if tag == EMPTY:  # first time: remember the key only
