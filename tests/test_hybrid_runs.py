@@ -238,6 +238,21 @@ def test_the_law_study_draw_that_cut_into_an_obstacle_flies_clear() -> None:
     assert hybrid["steps_inside_obstacle"] == 0 and hybrid["min_obstacle_clearance"] > 3.0
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper-fig1", "paper-fig2", "ring-6"])
+def test_the_built_ins_flown_by_fixed_wings_with_hybrid_plans_form_clear(name: str) -> None:
+    """Issue 27's target: the built-ins flown by fixed-wings with R_min up to rho (here
+    at rho, 3 m) and hybrid plans, phase-lock in still air, form without a step inside
+    an obstacle, the plans within their curvature bound."""
+    s = ctrsim.load_scenario(name)
+    s = with_overrides(s, {"vehicle.model": "fixed-wing", "vehicle.min_turn_radius": s.agents.rho,
+                           "formation.law": "phase-lock", "planning.method": "hybrid"})  # fmt: skip
+    m = ctrsim.simulate(s).metrics()
+    assert m["formation_reached"], m["time_to_formation"]
+    assert m["steps_inside_obstacle"] == 0 and m["min_obstacle_clearance"] > 0.0
+    assert 0.0 < m["plan_curvature_max"] <= 1.0 / plan_radius(s) + 1e-12
+
+
 def test_a_margin_below_the_measured_tracking_error_warns(small: ctrsim.Scenario) -> None:
     with pytest.warns(ctrsim.ScenarioWarning, match=r"agents.rho = 0.2 m is below the largest"):
         with_overrides(small, {"agents.rho": 0.2})

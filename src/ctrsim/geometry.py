@@ -159,13 +159,18 @@ def segment_clear(colour: np.ndarray, i0: int, j0: int, i1: int, j1: int, free: 
     return _traverse(i0, j0, i1, j1, free[:0], colour, free, True, blocks) >= 0
 
 
+def block_shape(shape: tuple[int, int]) -> tuple[int, int, int]:
+    """The shape of the block summary (block_counts) of a grid of shape (nx, ny)."""
+    return (2, -(-shape[0] >> FINE), -(-shape[1] >> FINE))
+
+
 def block_counts(colour: np.ndarray) -> np.ndarray:
     """The block summary of a colour grid (nx, ny), (2, bx, by) int32 with bx = ceil(nx /
     2**FINE), by likewise: [0] the number of non-white cells in each block of 2**FINE
     cells a side, [1, :cx, :cy] in each block of 2**COARSE (cx = ceil(nx / 2**COARSE)),
     the rest 0. Segment tests cross blocks it counts empty without walking them."""
     nx, ny = colour.shape
-    out = np.zeros((2, -(-nx >> FINE), -(-ny >> FINE)), np.int32)
+    out = np.zeros(block_shape(colour.shape), np.int32)
     for level, shift in enumerate((FINE, COARSE)):
         size = 1 << shift
         bx, by = -(-nx >> shift), -(-ny >> shift)

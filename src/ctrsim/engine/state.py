@@ -21,7 +21,7 @@ import numpy as np
 
 from ..control.phases import PHASE_TRANSIT
 from ..control.time_phase import new_table
-from ..geometry import block_counts, cell_of
+from ..geometry import block_shape, cell_of
 from ..links.comms import MESSAGE, slots
 from ..results.trajectory import COLUMNS, ring_rows
 from ..scenario import Scenario
@@ -259,7 +259,7 @@ def new_maps(truth: np.ndarray, s: Scenario, n: int, n_sources: int) -> Maps:
         res=float(s.world.resolution), margin=int(s.margin_cells),
         seen=lazy_zeros(shape, np.uint8), black=lazy_zeros(shape, np.uint16),
         near=lazy_zeros(shape, np.uint16), colour=lazy_zeros(shape, np.uint8),
-        blocks=np.zeros((n, *block_counts(truth).shape), np.int32),
+        blocks=np.zeros((n, *block_shape(truth.shape)), np.int32),
         plan=lazy_zeros(shape, np.uint8), dirty=lazy_zeros(shape, np.uint8),
         dirty_list=np.zeros((n, DIRTY_CAPACITY), np.int64), status=np.zeros((n, 4), np.int64),
         sources=np.zeros((n, max(n_sources, 1), 2), np.int64),
