@@ -98,6 +98,7 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """
 
 
+@pytest.mark.slow  # an animation rendered whole
 def test_gif_memory_stays_flat(long_run_dir, tmp_path) -> None:
     """A 10,000-step run: 10x more frames cost no more than a few MiB of peak memory."""
     peaks = {}
@@ -135,6 +136,7 @@ def test_animate_command_and_bad_folder(short_run, tmp_path, capsys) -> None:
     assert "not a run folder" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # an animation rendered whole
 def test_run_with_animate_flag(tmp_path) -> None:
     """ctrsim run --animate writes the animation next to the run files."""
     out = tmp_path / "r"

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -153,6 +154,7 @@ def _validate(path: Path) -> tuple[int, str]:
     return code, out.getvalue() + err.getvalue()
 
 
+@pytest.mark.slow  # a campaign of runs: with the end-to-end runs, not in the fast default
 @FUZZ
 @given(text=mutated_scenarios())
 def test_mutated_scenarios_validate_cleanly_and_valid_ones_run_safely(text: str, tmp_path_factory):

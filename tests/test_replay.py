@@ -124,6 +124,7 @@ def test_recorded_steps_follow_record_every() -> None:
     assert steps[:3].tolist() == [0, 7, 14] and steps[-1] == 100
 
 
+@pytest.mark.slow  # an animation rendered whole
 def test_plot_map_and_animate_agent(tmp_path, capsys) -> None:
     """`ctrsim plot --kind map --agent I --time T` writes a PNG that differs between agents
     and from the animation's frame without a map; `animate --agent` writes a GIF; a bad
@@ -163,6 +164,7 @@ def test_gusty_runs_replay_however_far_apart_the_rows(tmp_path) -> None:
                  "--out", str(tmp_path / "m.png")]) == 0  # fmt: skip
 
 
+@pytest.mark.slow  # an animation rendered whole
 def test_animate_agent_on_a_short_run_draws_every_frame(tmp_path) -> None:
     """A 20 s run animated in 301 frames has several frames per recorded row: each draws
     the row's map (no frame is left without one)."""
