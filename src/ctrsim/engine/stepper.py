@@ -332,8 +332,9 @@ def run_steps(flat_state, k, first, k_end, hearing):
                 continue
             s = -1  # a hybrid plan starts from the agent's pose: planned in Python (R25)
             if not params.hybrid:
-                s = memo_reuse(keys, tags, slots, copies, counts, status[i, FINGERPRINT], ci,
-                               cj, team.goal[0], team.goal[1], colour[i])  # fmt: skip
+                s = memo_reuse(keys, tags, slots, copies, memo.copy_blocks, counts,
+                               status[i, FINGERPRINT], ci, cj, team.goal[0], team.goal[1],
+                               colour[i], blocks[i])  # fmt: skip
             if s < 0:
                 cursor[AGENT] = i
                 return EXIT_REPLAN

@@ -104,8 +104,8 @@ def compile_bookkeeping() -> None:
     p, team, memo, maps = st.trajectory.positions[0], st.team, st.memo, st.maps
     detected_cells(p, 0, st.params.r_d2, st.agents.growth, team.cells, team.last_cell,
                    team.detected, team.missed)  # fmt: skip
-    memo_reuse(memo.keys, memo.tags, memo.slots, memo.copies, memo.counts, 0, 0, 0, 0, 0,
-               maps.colour[0])  # fmt: skip
+    memo_reuse(memo.keys, memo.tags, memo.slots, memo.copies, memo.copy_blocks, memo.counts,
+               0, 0, 0, 0, 0, maps.colour[0], maps.blocks[0])  # fmt: skip
     mark_planned(maps, 0)
     plans, cells = st.plans, np.zeros((2, 2), np.int64)  # a fresh plan's arrays, as a Plan
     stepper.install_plan(0, np.zeros((2, 2)), cells, cells[:0], np.zeros((0, 3)), plans.wps,
