@@ -11,9 +11,7 @@ import pytest
 from ctrsim.geometry import (
     BLACK,
     GRAY,
-    NO_BLOCKS,
     WHITE,
-    block_counts,
     cell_centre,
     cell_of,
     segment_clear,
@@ -192,14 +190,9 @@ def test_symmetric_under_reversal() -> None:
 
 
 def _segment_clear(colour: np.ndarray, s: Cell, e: Cell, free: list[Cell]) -> bool:
-    """Call the compiled segment_clear with the free cells as an (k, 2) array, walking
-    every cell and with the block summary; both must agree."""
+    """Call the compiled segment_clear with the free cells as an (k, 2) array."""
     free_arr = np.asarray(free, np.int64).reshape(-1, 2)
-    walked = bool(segment_clear(colour, s[0], s[1], e[0], e[1], free_arr, NO_BLOCKS))
-    blocks = block_counts(colour)
-    skipped = bool(segment_clear(colour, s[0], s[1], e[0], e[1], free_arr, blocks))
-    assert walked == skipped, (s, e, free)
-    return walked
+    return bool(segment_clear(colour, s[0], s[1], e[0], e[1], free_arr))
 
 
 @pytest.mark.parametrize("density", [0.0, 0.05, 0.2, 0.5])
@@ -223,47 +216,6 @@ def test_segment_clear_matches_definition(density: float) -> None:
         n_true += expected
         assert _segment_clear(colour, s, e, free) == expected, (s, e, free)
     assert 0 < n_true < 300 or density == 0.0
-
-
-def test_segment_clear_across_empty_blocks_matches_definition() -> None:
-    """On large sparse maps (where the block summary lets the walk cross whole blocks in
-    one move) segment_clear still answers exactly by R5's definition, in both directions
-    and at every slope, with obstacles placed next to block edges and corners."""
-    rng = np.random.default_rng(29)
-    n_true = n_false = 0
-    for _ in range(300):
-        shape = (int(rng.integers(20, 150)), int(rng.integers(20, 150)))
-        colour = np.zeros(shape, np.uint8)
-        for _ in range(int(rng.integers(0, 24))):  # small patches, often at a block's border
-            a = int(rng.integers(shape[0]))
-            b = int(rng.integers(shape[1]))
-            if rng.random() < 0.5:
-                a, b = min(a | 7, shape[0] - 1), min(b & ~63, shape[1] - 1)
-            w, h = (int(v) for v in rng.integers(1, 4, 2))
-            colour[a : a + w, b : b + h] = (GRAY, BLACK)[int(rng.integers(2))]
-        s = (int(rng.integers(shape[0])), int(rng.integers(shape[1])))
-        e = (int(rng.integers(shape[0])), int(rng.integers(shape[1])))
-        if rng.random() < 0.3:  # a segment grazing a cell's corner diagonally
-            k = int(min(shape[0] - 1 - s[0], shape[1] - 1 - s[1]))
-            e = (s[0] + k, s[1] + k)
-        expected = all(colour[c] == WHITE for c in brute_cells(s, e))
-        n_true += expected
-        n_false += not expected
-        assert _segment_clear(colour, s, e, []) == expected, (s, e)
-        assert _segment_clear(colour, e, s, []) == expected, (e, s)
-    assert n_true > 50 and n_false > 20
-
-
-def test_block_counts_counts_non_white_cells_per_block() -> None:
-    """The block summary of a grid that is not a multiple of the block sizes (8 and 64)."""
-    colour = np.zeros((10, 17), np.uint8)
-    colour[0, 0] = GRAY
-    colour[7, 7] = BLACK
-    colour[9, 16] = BLACK
-    blocks = block_counts(colour)
-    assert blocks.shape == (2, 2, 3) and blocks.dtype == np.int32
-    assert blocks[0].tolist() == [[2, 0, 0], [0, 0, 1]]
-    assert blocks[1].tolist() == [[3, 0, 0], [0, 0, 0]]
 
 
 def test_segment_clear_empty_free_needs_all_white() -> None:

@@ -8,7 +8,7 @@ from scipy import ndimage
 
 from ctrsim import Scenario, loads_scenario
 from ctrsim.engine.gridmap import AgentMap
-from ctrsim.geometry import BLACK, GRAY, WHITE, block_counts
+from ctrsim.geometry import BLACK, GRAY, WHITE
 from ctrsim.scenario.world import obstacle_grid
 
 Rect = tuple[float, float, float, float]  # corner x, corner y, size x, size y
@@ -197,8 +197,7 @@ def test_fresh_map_is_white_and_unchanged() -> None:
 def test_colour_matches_reference_along_walk(
     memory: str, rho: float, r_d: float, seed: int
 ) -> None:
-    """After every sense() the colours equal a from-scratch R1-R3 colouring, and the
-    block summary kept with them equals one counted from scratch."""
+    """After every sense() the colours equal a from-scratch R1-R3 colouring."""
     s = make_scenario(rho, r_d, memory)
     truth = obstacle_grid(s)
     amap = AgentMap(truth, s)
@@ -214,7 +213,6 @@ def test_colour_matches_reference_along_walk(
         black[cells[:, 0], cells[:, 1]] = True
         n_black += int(black.any())
         assert np.array_equal(amap.colour, reference_colour(black, s.margin_cells))
-        assert np.array_equal(amap.maps.blocks[0], block_counts(amap.colour))
     assert n_black > 20
 
 

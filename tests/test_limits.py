@@ -216,7 +216,7 @@ def test_a_run_this_machine_cannot_hold_is_one_clear_error() -> None:
     done = subprocess.run([sys.executable, "-c", SHORT_OF_MEMORY], capture_output=True,
                           text=True, timeout=300)  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert "refused: " in done.stdout and "allocates up to 2.08 GiB" in done.stdout
+    assert "refused: " in done.stdout and "allocates up to 2.07 GiB" in done.stdout
 
 
 def test_a_long_run_draws_a_bounded_number_of_points() -> None:

@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 import ctrsim
-from ctrsim.geometry import BLACK, GRAY, WHITE, block_counts
+from ctrsim.geometry import BLACK, WHITE
 from ctrsim.planning import KEPT, N_COPIES, N_KEYS, PlanMemo, Planner
-from ctrsim.planning.memo import _equal_by_blocks
 from ctrsim.scenario import with_overrides
 
 
@@ -125,31 +124,3 @@ def test_a_stuck_agent_reuses_plans_and_the_run_equals_the_reference(monkeypatch
     assert reused[-1] > len(reused) // 2
     assert fast.positions.tobytes() == slow.positions.tobytes()
     assert fast.events == slow.events
-
-
-def test_maps_compared_by_their_block_summaries_as_whole() -> None:
-    """The memo's comparison through the block summaries says equal exactly when the
-    grids are equal: sparse grids not a multiple of the blocks (8, 64), equal or one
-    cell apart anywhere (a colour changed, or a cell moved within its block, which keeps
-    every count)."""
-    rng = np.random.default_rng(24)
-    seen = {True: 0, False: 0}
-    for _ in range(400):
-        shape = (int(rng.integers(1, 200)), int(rng.integers(1, 200)))
-        a = np.full(shape, WHITE, np.uint8)
-        for _ in range(int(rng.integers(0, 30))):
-            a[int(rng.integers(shape[0])), int(rng.integers(shape[1]))] = (GRAY, BLACK)[
-                int(rng.integers(2))]  # fmt: skip
-        b = a.copy()
-        change = int(rng.integers(3))
-        x, y = int(rng.integers(shape[0])), int(rng.integers(shape[1]))
-        if change == 1:  # one colour changed
-            b[x, y] = (WHITE, GRAY, BLACK)[(int(a[x, y]) + 1) % 3]
-        elif change == 2 and a[x, y] != WHITE:  # moved to a white neighbour in its block
-            nx = x ^ 1 if (x ^ 1) < shape[0] else x
-            if a[nx, y] == WHITE and nx != x:
-                b[nx, y], b[x, y] = a[x, y], WHITE
-        same = bool(np.array_equal(a, b))
-        assert _equal_by_blocks(a, block_counts(a), b, block_counts(b)) == same
-        seen[same] += 1
-    assert seen[True] > 50 and seen[False] > 100

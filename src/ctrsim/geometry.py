@@ -10,8 +10,6 @@ from .scenario.world import cell_index
 WHITE = 0
 GRAY = 1
 BLACK = 2
-FINE, COARSE = 3, 6  # a block summary's levels: blocks of 2**FINE and 2**COARSE cells a side
-NO_BLOCKS = np.zeros((0, 0, 0), np.int32)  # no block summary: segment tests walk every cell
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -36,103 +34,63 @@ def _visit(out, n, i, j, colour, free, check):
     return n + 1 if cell_clear(colour, i, j, free) else -1
 
 
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _to_edge(c, step, mask):
-    """Cells from c to the last cell of its block (of mask + 1 cells a side) in the
-    direction step (+1 or -1)."""
-    return (c | mask) - c if step > 0 else c & mask
-
-
-@njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def _quotient(a, b, inverse):
-    """a // b for 0 <= a and 0 < b, from the float a * inverse (inverse = 1 / b) corrected
-    by at most one either way: exact, without an integer division."""
-    q = np.int64(a * inverse)
-    if q * b > a:
-        q -= 1
-    elif (q + 1) * b <= a:
-        q += 1
-    return q
-
-
 @njit(cache=True, no_cfunc_wrapper=True)
-def _walk(u, v, du, dv, out, colour, free, check, blocks):
-    """The supercover walk of _traverse along its major axis, the first index: from cell
-    (u, v) by (du, dv) with |dv| <= |du|. The arrays are indexed (u, v); for a segment
-    whose major axis is j they are transposed views, so this loop exists once."""
-    n = _visit(out, np.int64(0), u, v, colour, free, check)
-    if n < 0:
-        return -1
-    su = 1 if du >= 0 else -1
-    sv = 1 if dv >= 0 else -1
-    du = abs(du)
-    dv = abs(dv)
-    ddu = 2 * du
-    ddv = 2 * dv
-    skip = check and blocks.shape[0] > 0
-    over_ddu = 1.0 / max(ddu, 1)
-    over_ddv = 1.0 / max(ddv, 1)
-    error = du
-    errorprev = du
-    t = 0
-    while t < du:
-        mask = 0  # the block about (u, v) with no non-white cell: coarse, fine or none
-        if skip:
-            if blocks[1, u >> COARSE, v >> COARSE] == 0:
-                mask = (1 << COARSE) - 1
-            elif blocks[0, u >> FINE, v >> FINE] == 0:
-                mask = (1 << FINE) - 1
-        if mask > 0:
-            k = min(du - t, _to_edge(u, su, mask))
-            if ddv > 0:
-                k = min(k, _quotient((_to_edge(v, sv, mask) + 1) * ddu - error, ddv, over_ddv))
-            if k > 0:
-                total = error + k * ddv
-                m = _quotient(total - 1, ddu, over_ddu)
-                u += su * k
-                v += sv * m
-                error = total - m * ddu
-                errorprev = error
-                t += k
-                continue
-        u += su
-        error += ddv
-        if error > ddu:
-            v += sv
-            error -= ddu
-            if error + errorprev <= ddu and n >= 0:
-                n = _visit(out, n, u, v - sv, colour, free, check)
-            if error + errorprev >= ddu and n >= 0:
-                n = _visit(out, n, u - su, v, colour, free, check)
-        if n >= 0:
-            n = _visit(out, n, u, v, colour, free, check)
-        if n < 0:
-            return -1
-        errorprev = error
-        t += 1
-    return n
-
-
-@njit(cache=True, no_cfunc_wrapper=True)
-def _traverse(i0, j0, i1, j1, out, colour, free, check, blocks):
+def _traverse(i0, j0, i1, j1, out, colour, free, check):
     """Integer supercover traversal (Dedu) of the segment between two cell centres.
 
     Where the segment passes exactly through a grid corner both side cells are met,
     matching R4's no-corner-cutting rule. Each cell goes to _visit: with check False
     the cells are written to out; with check True the walk stops at the first cell that
-    is neither white nor in free, and returns -1. Otherwise returns the number of cells
-    (with check and a block summary, a count of no meaning but >= 0).
-
-    With check and a non-empty block summary (block_counts) the walk crosses a block with
-    no non-white cell (a coarse one where it can, else a fine one) in one move: the k
-    steps that stay inside it, with the error term after them in closed form (the error
-    stays in (0, 2 du], so the minor axis advances (e + 2 k dv - 1) // (2 du) cells),
-    since every cell they meet is white.
+    is neither white nor in free, and returns -1. Otherwise returns the number of cells.
     """
-    if abs(j1 - j0) > abs(i1 - i0):  # j major: the same walk on transposed views
-        return _walk(j0, i0, j1 - j0, i1 - i0, out[:, ::-1], colour.T, free[:, ::-1], check,
-                     blocks.transpose((0, 2, 1)))  # fmt: skip
-    return _walk(i0, j0, i1 - i0, j1 - j0, out, colour, free, check, blocks)
+    n = _visit(out, np.int64(0), i0, j0, colour, free, check)
+    dx = i1 - i0
+    dy = j1 - j0
+    xstep = 1 if dx >= 0 else -1
+    ystep = 1 if dy >= 0 else -1
+    dx = abs(dx)
+    dy = abs(dy)
+    ddx = 2 * dx
+    ddy = 2 * dy
+    x = i0
+    y = j0
+    if ddx >= ddy:
+        error = dx
+        errorprev = dx
+        for _ in range(dx):
+            x += xstep
+            error += ddy
+            if error > ddx:
+                y += ystep
+                error -= ddx
+                if error + errorprev <= ddx and n >= 0:
+                    n = _visit(out, n, x, y - ystep, colour, free, check)
+                if error + errorprev >= ddx and n >= 0:
+                    n = _visit(out, n, x - xstep, y, colour, free, check)
+            if n >= 0:
+                n = _visit(out, n, x, y, colour, free, check)
+            if n < 0:
+                return -1
+            errorprev = error
+    else:
+        error = dy
+        errorprev = dy
+        for _ in range(dy):
+            y += ystep
+            error += ddx
+            if error > ddy:
+                x += xstep
+                error -= ddy
+                if error + errorprev <= ddy and n >= 0:
+                    n = _visit(out, n, x - xstep, y, colour, free, check)
+                if error + errorprev >= ddy and n >= 0:
+                    n = _visit(out, n, x, y - ystep, colour, free, check)
+            if n >= 0:
+                n = _visit(out, n, x, y, colour, free, check)
+            if n < 0:
+                return -1
+            errorprev = error
+    return n
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -143,41 +101,16 @@ def supercover(i0: int, j0: int, i1: int, j1: int, out: np.ndarray) -> int:
     corner, both side cells are included, matching R4's no-corner-cutting rule. out needs
     2 * (|i1 - i0| + |j1 - j0|) + 1 rows. Returns the number of cells written.
     """
-    colour = np.zeros((1, 1), np.uint8)
-    return _traverse(i0, j0, i1, j1, out, colour, out[:0], False, np.zeros((0, 0, 0), np.int32))
+    return _traverse(i0, j0, i1, j1, out, np.zeros((1, 1), np.uint8), out[:0], False)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def segment_clear(colour: np.ndarray, i0: int, j0: int, i1: int, j1: int, free: np.ndarray,
-                  blocks: np.ndarray) -> bool:  # fmt: skip
+def segment_clear(colour: np.ndarray, i0: int, j0: int, i1: int, j1: int, free: np.ndarray) -> bool:
     """Is every supercover cell of the segment white, or one of the cells listed in free?
 
     Walks the segment once and stops at the first obstructed cell; stores nothing.
-    blocks is colour's block summary (block_counts, or kept as the map changes), or
-    NO_BLOCKS to test every cell; the answer is the same.
     """
-    return _traverse(i0, j0, i1, j1, free[:0], colour, free, True, blocks) >= 0
-
-
-def block_shape(shape: tuple[int, int]) -> tuple[int, int, int]:
-    """The shape of the block summary (block_counts) of a grid of shape (nx, ny)."""
-    return (2, -(-shape[0] >> FINE), -(-shape[1] >> FINE))
-
-
-def block_counts(colour: np.ndarray) -> np.ndarray:
-    """The block summary of a colour grid (nx, ny), (2, bx, by) int32 with bx = ceil(nx /
-    2**FINE), by likewise: [0] the number of non-white cells in each block of 2**FINE
-    cells a side, [1, :cx, :cy] in each block of 2**COARSE (cx = ceil(nx / 2**COARSE)),
-    the rest 0. Segment tests cross blocks it counts empty without walking them."""
-    nx, ny = colour.shape
-    out = np.zeros(block_shape(colour.shape), np.int32)
-    for level, shift in enumerate((FINE, COARSE)):
-        size = 1 << shift
-        bx, by = -(-nx >> shift), -(-ny >> shift)
-        padded = np.zeros((bx * size, by * size), np.int32)
-        padded[:nx, :ny] = colour != WHITE
-        out[level, :bx, :by] = padded.reshape(bx, size, by, size).sum(axis=(1, 3))
-    return out
+    return _traverse(i0, j0, i1, j1, free[:0], colour, free, True) >= 0
 
 
 def colour_of_blocked(blocked: np.ndarray) -> np.ndarray:

@@ -13,11 +13,10 @@ from ..planning.hybrid import arcs_clear
 
 
 @njit(cache=True, no_cfunc_wrapper=True, inline="always")
-def needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed, colour, blocks,
-                wcell, n_wps, leg, escape, n_escape, plan_goal, goal, wps, arcs, world, hybrid,
+def needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed, colour, wcell,
+                n_wps, leg, escape, n_escape, plan_goal, goal, wps, arcs, world, hybrid,
                 commit, loiter, horizon):  # fmt: skip
-    """SPEC R6: is a fresh plan due (changed: the map differs from the last attempt's;
-    blocks: the map's block summary)?
+    """SPEC R6: is a fresh plan due (changed: the map differs from the last attempt's)?
     A failed attempt (R7) is retried once the map or the agent's cell has changed, since
     on the same map from the same cell it would fail again. Any attempt is stale once
     the goal cell has moved since it was made (R26: a moving target). A hybrid plan's
@@ -48,7 +47,7 @@ def needs_plan(i, ci, cj, on_conflict, attempted, failed, failed_cell, changed, 
         return not arcs_clear(colour, world[0], world[1], world[2], ci, cj, wps[i], arcs[i],
                               r, n_wps[i], flown)  # fmt: skip
     free = escape[i, : n_escape[i]]
-    return not plan_clear(colour, blocks, wcell[i, : n_wps[i]], leg[i], ci, cj, free)
+    return not plan_clear(colour, wcell[i, : n_wps[i]], leg[i], ci, cj, free)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)

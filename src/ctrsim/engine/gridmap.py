@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..geometry import BLACK, COARSE, FINE, GRAY, WHITE, cell_index_kernel
+from ..geometry import BLACK, GRAY, WHITE, cell_index_kernel
 from ..scenario import Scenario
 from .arrays import widened
 from .noise import CELL, uniform
@@ -38,9 +38,8 @@ def _cell_hash(cell, c):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _refresh(a, b, black, near, colour, blocks, plan, dirty, dirty_list, status):
-    """Recompute the colour of cell (a, b) and keep the block summary, the diff count and
-    the dirty list current."""
+def _refresh(a, b, black, near, colour, plan, dirty, dirty_list, status):
+    """Recompute the colour of cell (a, b) and keep the diff count and dirty list current."""
     if black[a, b] > 0:
         c = BLACK
     elif near[a, b] > 0:
@@ -54,9 +53,6 @@ def _refresh(a, b, black, near, colour, blocks, plan, dirty, dirty_list, status)
     cell = a * colour.shape[1] + b  # the fingerprint: XOR of every non-white cell's share
     status[FINGERPRINT] ^= _cell_hash(cell, old) ^ _cell_hash(cell, c)
     colour[a, b] = c
-    d = (c != WHITE) - (old != WHITE)  # the block summary (geometry.block_counts)
-    blocks[0, a >> FINE, b >> FINE] += d
-    blocks[1, a >> COARSE, b >> COARSE] += d
     if dirty[a, b] == 0:
         dirty[a, b] = 1
         if status[N_DIRTY] < dirty_list.shape[0]:
@@ -67,7 +63,7 @@ def _refresh(a, b, black, near, colour, blocks, plan, dirty, dirty_list, status)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _add_black(i, j, delta, m, black, near, colour, blocks, plan, dirty, dirty_list, status):
+def _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, status):
     """Add delta (+1 or -1) black sources at cell (i, j); update its margin window."""
     old = black[i, j]
     black[i, j] = old + delta
@@ -80,13 +76,13 @@ def _add_black(i, j, delta, m, black, near, colour, blocks, plan, dirty, dirty_l
         for b in range(max(0, j - m), min(ny, j + m + 1)):
             near[a, b] += d
             if near[a, b] == edge or (a == i and b == j):  # else its colour stays
-                _refresh(a, b, black, near, colour, blocks, plan, dirty, dirty_list, status)
+                _refresh(a, b, black, near, colour, plan, dirty, dirty_list, status)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
 def _sense_static(
     truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m,
-    black, near, colour, blocks, plan, dirty, dirty_list, status, miss, seed, k, agent,
+    black, near, colour, plan, dirty, dirty_list, status, miss, seed, k, agent,
 ):  # fmt: skip
     """Update static obstacle cells seen from (x, y); (qx, qy) is the previous position.
 
@@ -117,33 +113,30 @@ def _sense_static(
             if want != (seen[i, j] == 1):
                 seen[i, j] = 1 if want else 0
                 delta = 1 if want else -1
-                _add_black(i, j, delta, m, black, near, colour, blocks, plan, dirty, dirty_list,
-                           status)  # fmt: skip
+                _add_black(i, j, delta, m, black, near, colour, plan, dirty, dirty_list, status)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _move_sources(new_cells, old_cells, m, black, near, colour, blocks, plan, dirty, dirty_list,
-                  status):  # fmt: skip
+def _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, status):
     """Replace the agent sources old_cells by new_cells (rows (i, j)); adds before removing."""
     for k in range(new_cells.shape[0]):
         _add_black(new_cells[k, 0], new_cells[k, 1], np.int64(1), m,
-                   black, near, colour, blocks, plan, dirty, dirty_list, status)  # fmt: skip
+                   black, near, colour, plan, dirty, dirty_list, status)  # fmt: skip
     for k in range(old_cells.shape[0]):
         _add_black(old_cells[k, 0], old_cells[k, 1], np.int64(-1), m,
-                   black, near, colour, blocks, plan, dirty, dirty_list, status)  # fmt: skip
+                   black, near, colour, plan, dirty, dirty_list, status)  # fmt: skip
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
 def _sense(
     truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m, new_cells, old_cells,
-    black, near, colour, blocks, plan, dirty, dirty_list, status, miss, seed, k, agent,
+    black, near, colour, plan, dirty, dirty_list, status, miss, seed, k, agent,
 ):  # fmt: skip
     """One step of sensing: static cells seen from (x, y), then the agent sources moved."""
     _sense_static(truth, seen, x, y, qx, qy, r, remember, x0, y0, res, m,
-                  black, near, colour, blocks, plan, dirty, dirty_list, status, miss, seed, k,
+                  black, near, colour, plan, dirty, dirty_list, status, miss, seed, k,
                   agent)  # fmt: skip
-    _move_sources(new_cells, old_cells, m, black, near, colour, blocks, plan, dirty, dirty_list,
-                  status)  # fmt: skip
+    _move_sources(new_cells, old_cells, m, black, near, colour, plan, dirty, dirty_list, status)
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -169,8 +162,8 @@ def sync_plan(colour, plan, dirty, dirty_list, status):
 @njit(cache=True, no_cfunc_wrapper=True)
 def sense_agent(
     i, x, y, new_cells, remember, truth, r_d, x0, y0, res, m,
-    seen, black, near, colour, blocks, plan, dirty, dirty_list, status, sources, n_sources, last,
-    has_last, miss, seed, k,
+    seen, black, near, colour, plan, dirty, dirty_list, status, sources, n_sources, last, has_last,
+    miss, seed, k,
 ):  # fmt: skip
     """Agent i senses from (x, y) (R1): its static cells (each missed in step k with
     probability miss, SPEC R22, drawn from seed), then its agent sources replaced by
@@ -179,8 +172,8 @@ def sense_agent(
     qx, qy = (last[i, 0], last[i, 1]) if has_last[i] else (x, y)
     n_old = n_sources[i]
     _sense(truth, seen[i], x, y, qx, qy, r_d, remember, x0, y0, res, m, new_cells,
-           sources[i, :n_old], black[i], near[i], colour[i], blocks[i], plan[i], dirty[i],
-           dirty_list[i], status[i], miss, seed, k, i)  # fmt: skip
+           sources[i, :n_old], black[i], near[i], colour[i], plan[i], dirty[i], dirty_list[i],
+           status[i], miss, seed, k, i)  # fmt: skip
     for r in range(new_cells.shape[0]):
         sources[i, r, 0] = new_cells[r, 0]
         sources[i, r, 1] = new_cells[r, 1]
@@ -217,8 +210,8 @@ class AgentMap:
         m = self.maps
         sense_agent(self.index, float(position[0]), float(position[1]), cells, remember,
                     m.truth, m.r_d, m.x0, m.y0, m.res, m.margin, m.seen, m.black, m.near,
-                    m.colour, m.blocks, m.plan, m.dirty, m.dirty_list, m.status, m.sources,
-                    m.n_sources, m.last, m.has_last, 0.0, 0, 0)  # fmt: skip
+                    m.colour, m.plan, m.dirty, m.dirty_list, m.status, m.sources, m.n_sources,
+                    m.last, m.has_last, 0.0, 0, 0)  # fmt: skip
 
     @property
     def fingerprint(self) -> int:

@@ -117,9 +117,7 @@ class Run:
             plan = self.hybrid.plan(self._avoiding(i), self._pose(i), goal)
             commit = self._commit(i, plan)
         else:
-            plan = self.memo.plan(
-                maps.colour[i], cell, int(maps.status[i, FINGERPRINT]), goal, maps.blocks[i]
-            )
+            plan = self.memo.plan(maps.colour[i], cell, int(maps.status[i, FINGERPRINT]), goal)
         mark_planned(maps, i)
         agents.attempted[i] = True
         agents.plan_goal[i] = goal

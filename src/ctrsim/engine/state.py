@@ -21,7 +21,7 @@ import numpy as np
 
 from ..control.phases import PHASE_TRANSIT
 from ..control.time_phase import new_table
-from ..geometry import block_shape, cell_of
+from ..geometry import cell_of
 from ..links.comms import MESSAGE, slots
 from ..results.trajectory import COLUMNS, ring_rows
 from ..scenario import Scenario
@@ -53,7 +53,6 @@ class Maps(NamedTuple):
     black: np.ndarray  # (n, nx, ny) uint16: black sources per cell
     near: np.ndarray  # (n, nx, ny) uint16: black cells within the margin
     colour: np.ndarray  # (n, nx, ny) uint8: WHITE, GRAY, BLACK
-    blocks: np.ndarray  # (n, 2, bx, by) int32: non-white cells per block (geometry.block_counts)
     plan: np.ndarray  # (n, nx, ny) uint8: the colours at the last planning attempt
     dirty: np.ndarray  # (n, nx, ny) uint8: changed since then
     dirty_list: np.ndarray  # (n, DIRTY_CAPACITY) int64: those cells, linear
@@ -138,7 +137,6 @@ class Memo(NamedTuple):
     tags: np.ndarray  # (size,) int8: EMPTY, SEEN, KEPT
     slots: np.ndarray  # (size,) int64: the copy of a KEPT key
     copies: np.ndarray  # (s, nx, ny) uint8: the maps
-    copy_blocks: np.ndarray  # (s, 2, bx, by) int32: their block summaries (geometry.block_counts)
     counts: np.ndarray  # (3,) int64: keys, copies, reuses
     kept_n_wp: np.ndarray  # (s,) int64: 0 for a kept "no path"
     kept_wp: np.ndarray  # (s, KEEP, 2) int64
@@ -260,7 +258,6 @@ def new_maps(truth: np.ndarray, s: Scenario, n: int, n_sources: int) -> Maps:
         res=float(s.world.resolution), margin=int(s.margin_cells),
         seen=lazy_zeros(shape, np.uint8), black=lazy_zeros(shape, np.uint16),
         near=lazy_zeros(shape, np.uint16), colour=lazy_zeros(shape, np.uint8),
-        blocks=np.zeros((n, *block_shape(truth.shape)), np.int32),
         plan=lazy_zeros(shape, np.uint8), dirty=lazy_zeros(shape, np.uint8),
         dirty_list=np.zeros((n, DIRTY_CAPACITY), np.int64), status=np.zeros((n, 4), np.int64),
         sources=np.zeros((n, max(n_sources, 1), 2), np.int64),
@@ -272,11 +269,10 @@ def new_memo(shape: tuple[int, int], max_bytes: int, max_keys: int) -> Memo:
     """An empty memo for maps of shape (nx, ny): a table for max_keys keys, and as many
     copies as max_bytes holds (at least one)."""
     size = 1 << (2 * max_keys - 1).bit_length()  # a power of two, at least 2 max_keys
-    n = max(1, max_bytes // copy_bytes(shape))  # 655 of 200 x 200 cells, 29 of 1e6
+    n = max(1, max_bytes // copy_bytes(shape))  # 726 of 200 x 200 cells, 33 of 1e6
     return Memo(
         keys=lazy_zeros((size, 5), np.int64), tags=lazy_zeros((size,), np.int8),
         slots=lazy_zeros((size,), np.int64), copies=lazy_zeros((n, *shape), np.uint8),
-        copy_blocks=lazy_zeros((n, *block_shape(shape)), np.int32),
         counts=np.zeros(3, np.int64), kept_n_wp=lazy_zeros((n,), np.int64),
         kept_wp=lazy_zeros((n, KEEP, 2), np.int64), kept_xy=lazy_zeros((n, KEEP, 2), np.float64),
         kept_n_escape=lazy_zeros((n,), np.int64), kept_escape=lazy_zeros((n, KEEP, 2), np.int64),
@@ -284,10 +280,8 @@ def new_memo(shape: tuple[int, int], max_bytes: int, max_keys: int) -> Memo:
 
 
 def copy_bytes(shape: tuple[int, int]) -> int:
-    """Bytes a kept copy takes: the map and its block summary, and its plan's waypoints
-    and escape prefix."""
-    blocks = 4 * int(np.prod(block_shape(shape)))
-    return shape[0] * shape[1] + blocks + 3 * 16 * KEEP + 16
+    """Bytes a kept copy takes: the map, and its plan's waypoints and escape prefix."""
+    return shape[0] * shape[1] + 3 * 16 * KEEP + 16
 
 
 def new_plans(n: int, size: int = KEEP) -> Plans:

@@ -255,7 +255,6 @@ def run_steps(flat_state, k, first, k_end, hearing):
     wcell, n_wps, leg, escape, n_escape = (plans.wcell, plans.n_wps, plans.leg, plans.escape,
                                            plans.n_escape)  # fmt: skip
     truth, seen, black, near, colour = maps.truth, maps.seen, maps.black, maps.near, maps.colour
-    blocks = maps.blocks
     status, sources, n_sources, last, has_last = (maps.status, maps.sources, maps.n_sources,
                                                   maps.last, maps.has_last)  # fmt: skip
     keys, tags, slots, copies, counts = memo.keys, memo.tags, memo.slots, memo.copies, memo.counts
@@ -319,12 +318,12 @@ def run_steps(flat_state, k, first, k_end, hearing):
                                team.missed)  # fmt: skip
             sense_agent(i, p[i, 0], p[i, 1], detected[:g], remember[i], truth, maps.r_d,
                         maps.x0, maps.y0, maps.res, maps.margin, seen, black, near, colour,
-                        blocks, plan, dirty, dirty_list, status, sources, n_sources, last,
+                        plan, dirty, dirty_list, status, sources, n_sources, last,
                         has_last, params.miss, params.seed, k)  # fmt: skip
             ci, cj = cells[i, 0], cells[i, 1]
             changed = status[i, N_DIFF] > 0
             if not needs_plan(i, ci, cj, params.on_conflict, attempted, failed, failed_cell,
-                               changed, colour[i], blocks[i], wcell, n_wps, leg, escape, n_escape,
+                               changed, colour[i], wcell, n_wps, leg, escape, n_escape,
                                agents.plan_goal, team.goal, wps, plans.arcs,
                                (maps.x0, maps.y0, maps.res, p[i, 0], p[i, 1]),
                                params.hybrid, plans.commit, plans.loiter,
@@ -332,9 +331,8 @@ def run_steps(flat_state, k, first, k_end, hearing):
                 continue
             s = -1  # a hybrid plan starts from the agent's pose: planned in Python (R25)
             if not params.hybrid:
-                s = memo_reuse(keys, tags, slots, copies, memo.copy_blocks, counts,
-                               status[i, FINGERPRINT], ci, cj, team.goal[0], team.goal[1],
-                               colour[i], blocks[i])  # fmt: skip
+                s = memo_reuse(keys, tags, slots, copies, counts, status[i, FINGERPRINT], ci,
+                               cj, team.goal[0], team.goal[1], colour[i])  # fmt: skip
             if s < 0:
                 cursor[AGENT] = i
                 return EXIT_REPLAN

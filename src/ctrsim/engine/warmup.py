@@ -104,8 +104,8 @@ def compile_bookkeeping() -> None:
     p, team, memo, maps = st.trajectory.positions[0], st.team, st.memo, st.maps
     detected_cells(p, 0, st.params.r_d2, st.agents.growth, team.cells, team.last_cell,
                    team.detected, team.missed)  # fmt: skip
-    memo_reuse(memo.keys, memo.tags, memo.slots, memo.copies, memo.copy_blocks, memo.counts,
-               0, 0, 0, 0, 0, maps.colour[0], maps.blocks[0])  # fmt: skip
+    memo_reuse(memo.keys, memo.tags, memo.slots, memo.copies, memo.counts, 0, 0, 0, 0, 0,
+               maps.colour[0])  # fmt: skip
     mark_planned(maps, 0)
     plans, cells = st.plans, np.zeros((2, 2), np.int64)  # a fresh plan's arrays, as a Plan
     stepper.install_plan(0, np.zeros((2, 2)), cells, cells[:0], np.zeros((0, 3)), plans.wps,
@@ -120,8 +120,7 @@ def compile_sensing() -> None:
     sensed = np.zeros((1, 2), np.int64)
     AgentMap(st.maps.truth, s, st.maps, 0).sense(st.trajectory.positions[0][0], sensed, False)
     plans = st.plans
-    plan_clear(st.maps.colour[0], st.maps.blocks[0], plans.wcell[0, :1], 0, 0, 0,
-               plans.escape[0, :0])  # fmt: skip
+    plan_clear(st.maps.colour[0], plans.wcell[0, :1], 0, 0, 0, plans.escape[0, :0])
 
 
 def compile_step(hears: bool = False) -> None:
@@ -147,7 +146,7 @@ def compile_figures() -> None:
 def compile_planner() -> None:
     """Compile (or load) the planner by making a plan on the probe's world."""
     s, st = probe()
-    planner_for(s).plan(st.maps.colour[0], (2, 2), None, st.maps.blocks[0])
+    planner_for(s).plan(st.maps.colour[0], (2, 2))
 
 
 def available_cores() -> int:

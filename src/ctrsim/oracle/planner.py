@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..geometry import GRAY, NO_BLOCKS, WHITE, cell_centre
+from ..geometry import GRAY, WHITE, cell_centre
 from ..planning import Plan, plan_clear
 from ..planning.waypoints import prune
 
@@ -114,13 +114,11 @@ class ReferencePlanner:
             return None
         cells = np.array(prefix + rest, np.int64)
         out = np.empty(len(cells) + 1, np.int64)
-        n_wp = prune.py_func(cells, len(prefix), colour, NO_BLOCKS, out)
+        n_wp = prune.py_func(cells, len(prefix), colour, out)
         w = cells[out[:n_wp]]
         return Plan(cells, len(prefix), w, cell_centre(w, self.world[:2], self.world[2]))
 
     def clear_from(self, plan: Plan, leg: int, colour: np.ndarray, cell: tuple[int, int]) -> bool:
         """Is the rest of plan, from the agent's cell through W_leg, unobstructed?"""
         free = plan.cells[: plan.n_escape]
-        return bool(
-            plan_clear.py_func(colour, NO_BLOCKS, plan.waypoints, leg, cell[0], cell[1], free)
-        )
+        return bool(plan_clear.py_func(colour, plan.waypoints, leg, cell[0], cell[1], free))

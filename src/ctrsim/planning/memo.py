@@ -6,7 +6,6 @@ import numpy as np
 from numba import njit
 
 from ..engine.state import KEEP, copy_bytes, new_memo
-from ..geometry import COARSE, FINE, NO_BLOCKS, block_counts
 from .plan import Plan, Planner
 
 EMPTY, SEEN, KEPT = 0, 1, 2  # PlanMemo table entries: free; key seen once; copy kept
@@ -51,47 +50,11 @@ def _equal(a, b):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _equal_by_blocks(a, a_blocks, b, b_blocks):
-    """Are two colour grids equal, given their block summaries (geometry.block_counts)?
-    Blocks whose counts of non-white cells differ differ; blocks empty in both are all
-    white in both; only the cells of the fine blocks non-white in both are compared."""
-    nx, ny = a.shape
-    fine = 1 << FINE
-    per = 1 << (COARSE - FINE)  # fine blocks a coarse block's side
-    for ci in range(a_blocks.shape[1]):
-        for cj in range(a_blocks.shape[2]):
-            if a_blocks[1, ci, cj] != b_blocks[1, ci, cj]:
-                return False
-            if a_blocks[1, ci, cj] == 0:
-                continue
-            for fi in range(ci * per, min((ci + 1) * per, a_blocks.shape[1])):
-                for fj in range(cj * per, min((cj + 1) * per, a_blocks.shape[2])):
-                    if a_blocks[0, fi, fj] != b_blocks[0, fi, fj]:
-                        return False
-                    if a_blocks[0, fi, fj] == 0:
-                        continue
-                    for x in range(fi * fine, min((fi + 1) * fine, nx)):
-                        for y in range(fj * fine, min((fj + 1) * fine, ny)):
-                            if a[x, y] != b[x, y]:
-                                return False
-    return True
-
-
-@njit(cache=True, no_cfunc_wrapper=True)
-def memo_reuse(keys, tags, slots, copies, copy_blocks, counts, fingerprint, i, j, gi, gj,
-               colour, blocks):  # fmt: skip
+def memo_reuse(keys, tags, slots, copies, counts, fingerprint, i, j, gi, gj, colour):
     """The slot of a kept plan made on a map equal to colour from cell (i, j) to the goal
-    cell (gi, gj), or -1; the arrays are the fields of that name of a state.Memo, blocks
-    colour's block summary (or NO_BLOCKS: the maps are compared whole)."""
+    cell (gi, gj), or -1; the arrays are the fields of that name of a state.Memo."""
     t = _memo_find(keys, tags, fingerprint, i, j, gi, gj)
-    if tags[t] != KEPT:
-        return -1
-    s = slots[t]
-    if blocks.shape[0] == 0:
-        same = _equal(copies[s], colour)
-    else:
-        same = _equal_by_blocks(copies[s], copy_blocks[s], colour, blocks)
-    if not same:
+    if tags[t] != KEPT or not _equal(copies[slots[t]], colour):
         return -1
     counts[REUSED] += 1
     return slots[t]
@@ -146,17 +109,15 @@ class PlanMemo:
         return int(self.memo.counts[REUSED])
 
     def plan(self, colour: np.ndarray, start: tuple[int, int], fingerprint: int,
-             goal: tuple[int, int] | None = None,
-             blocks: np.ndarray = NO_BLOCKS) -> Plan | None:  # fmt: skip
-        """The plan Planner.plan(colour, start, goal, blocks) gives, made now or reused
-        (goal None: the planner's goal as it stands)."""
+             goal: tuple[int, int] | None = None) -> Plan | None:  # fmt: skip
+        """The plan Planner.plan(colour, start, goal) gives, made now or reused (goal
+        None: the planner's goal as it stands)."""
         key = (fingerprint, *start, *(self.planner.goal if goal is None else goal))
         m = self.memo
-        s = memo_reuse(m.keys, m.tags, m.slots, m.copies, m.copy_blocks, m.counts, *key, colour,
-                       blocks)  # fmt: skip
+        s = memo_reuse(m.keys, m.tags, m.slots, m.copies, m.counts, *key, colour)
         if s >= 0:
             return self.plans[s]
-        plan = self.planner.plan(colour, start, key[3:], blocks)
+        plan = self.planner.plan(colour, start, key[3:])
         t = _memo_find(m.keys, m.tags, *key)
         tag = m.tags[t]
         if tag == EMPTY:  # first time: remember the key only
@@ -171,7 +132,7 @@ class PlanMemo:
                 m.tags[t] = KEPT
                 m.slots[t] = m.counts[N_COPIES]
                 m.counts[N_COPIES] += 1
-            self._keep(int(m.slots[t]), colour, blocks, plan)
+            self._keep(int(m.slots[t]), colour, plan)
         return plan
 
     def _fits(self, plan: Plan | None) -> bool:
@@ -182,10 +143,9 @@ class PlanMemo:
         self.memo.tags[t] = tag
         self.memo.counts[N_KEYS] += 1
 
-    def _keep(self, s: int, colour: np.ndarray, blocks: np.ndarray, plan: Plan | None) -> None:
+    def _keep(self, s: int, colour: np.ndarray, plan: Plan | None) -> None:
         m = self.memo
         m.copies[s] = colour
-        m.copy_blocks[s] = blocks if blocks.size else block_counts(colour)
         self.plans[s] = plan
         n_wp = 0 if plan is None else len(plan.waypoints)
         m.kept_n_wp[s] = n_wp

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..geometry import GRAY, NO_BLOCKS, WHITE, cell_centre, cell_of, segment_clear
+from ..geometry import GRAY, WHITE, cell_centre, cell_of, segment_clear
 from ..scenario import Scenario
 from ..scenario.planning import plan_radius, primitive_step
 from .astar import GOAL_BALL, GOAL_CELL, GOAL_WHITE, Workspace, search
@@ -26,8 +26,7 @@ def _copy_path(lin, n, ny, out, at):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def _make_plan(colour, blocks, si, sj, gi, gj, world, info, pos, heap, lin, generation, cells,
-               wp, wc, xy):  # fmt: skip
+def _make_plan(colour, si, sj, gi, gj, world, info, pos, heap, lin, generation, cells, wp, wc, xy):
     """R4 + R4b + R5 in one call: write S into cells, the waypoints' indices into wp,
     their cells into wc and their cell centres (world coordinates) into xy.
 
@@ -56,7 +55,7 @@ def _make_plan(colour, blocks, si, sj, gi, gj, world, info, pos, heap, lin, gene
         if first:
             n_escape = n_cells
             si, sj = lin[n - 1] // ny, lin[n - 1] % ny
-    n_wp = prune(cells[:n_cells], n_escape, colour, blocks, wp)
+    n_wp = prune(cells[:n_cells], n_escape, colour, wp)
     for k in range(n_wp):  # xy as geometry.cell_centre: origin + (cell + 0.5) * resolution
         wc[k, 0] = cells[wp[k], 0]
         wc[k, 1] = cells[wp[k], 1]
@@ -66,14 +65,12 @@ def _make_plan(colour, blocks, si, sj, gi, gj, world, info, pos, heap, lin, gene
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def plan_clear(colour, blocks, w, leg, ci, cj, free):
-    """Are the agent's cell -> W_leg and every segment W_leg -> ... -> W_M unobstructed
-    on colour (with its block summary blocks, or NO_BLOCKS)?"""
-    if leg < w.shape[0] and not segment_clear(colour, ci, cj, w[leg, 0], w[leg, 1], free,
-                                              blocks):  # fmt: skip
+def plan_clear(colour, w, leg, ci, cj, free):
+    """Are the agent's cell -> W_leg and every segment W_leg -> ... -> W_M unobstructed?"""
+    if leg < w.shape[0] and not segment_clear(colour, ci, cj, w[leg, 0], w[leg, 1], free):
         return False
     for k in range(leg, w.shape[0] - 1):
-        if not segment_clear(colour, w[k, 0], w[k, 1], w[k + 1, 0], w[k + 1, 1], free, blocks):
+        if not segment_clear(colour, w[k, 0], w[k, 1], w[k + 1, 0], w[k + 1, 1], free):
             return False
     return True
 
@@ -129,18 +126,15 @@ class Planner:
                       self.ws.generation, self.cells, self.wp, self.wc, self.xy)  # fmt: skip
 
     def plan(self, colour: np.ndarray, start: tuple[int, int],
-             goal: tuple[int, int] | None = None,
-             blocks: np.ndarray = NO_BLOCKS) -> Plan | None:  # fmt: skip
+             goal: tuple[int, int] | None = None) -> Plan | None:  # fmt: skip
         """A fresh plan from start on colour (R4, R4b, R5) to goal (a cell; None: the
-        planner's goal as it stands), or None when no path exists. blocks, colour's block
-        summary (ctrsim.geometry.block_counts, int32), makes Algorithm 1 cheaper on large
-        maps; the plan is the same without it."""
+        planner's goal as it stands), or None when no path exists."""
         if goal is not None and tuple(goal) != self.goal:
             if not self.moving:
                 raise ValueError(f"goal {tuple(goal)}: this planner's target is still, at "
                                  f"cell {self.goal}")  # fmt: skip
             self._aim(goal)
-        n, n_escape, n_wp = _make_plan(colour, blocks, start[0], start[1], *self._args)
+        n, n_escape, n_wp = _make_plan(colour, start[0], start[1], *self._args)
         if n == 0:
             return None
         cells = self.cells[:n].copy()

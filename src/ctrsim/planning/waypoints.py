@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..geometry import NO_BLOCKS, as_cell, cell_clear, colour_of_blocked, segment_clear
+from ..geometry import as_cell, cell_clear, colour_of_blocked, segment_clear
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
@@ -37,15 +37,13 @@ def _run_reach(path, w, colour, free):
 
 
 @njit(cache=True, no_cfunc_wrapper=True)
-def prune(path, n_escape, colour, blocks, out):
+def prune(path, n_escape, colour, out):
     """Write into out the indices into path of its waypoints (SPEC R5); return their count.
 
     A segment is unobstructed when every supercover cell is white or one of the first
     n_escape cells of path (an R4b escape prefix); consecutive cells of the path are a
     legal A* move and always unobstructed. Segments along a repeated move are settled
-    by _run_reach without walking them (most of the work on long straight runs); the
-    others cross colour's all-white blocks in one move each (blocks, the block summary,
-    or NO_BLOCKS: geometry.segment_clear).
+    by _run_reach without walking them (most of the work on long straight runs).
     """
     n = path.shape[0]
     free = path[:n_escape]
@@ -56,7 +54,7 @@ def prune(path, n_escape, colour, blocks, out):
     while i < n:
         w = out[m - 1]
         a, b = path[w], path[i]
-        if i <= reach or segment_clear(colour, a[0], a[1], b[0], b[1], free, blocks):
+        if i <= reach or segment_clear(colour, a[0], a[1], b[0], b[1], free):
             i += 1
         else:
             out[m] = i - 1
@@ -68,13 +66,10 @@ def prune(path, n_escape, colour, blocks, out):
     return m
 
 
-def waypoint_indices(path: np.ndarray, colour: np.ndarray, n_escape: int = 0,
-                     blocks: np.ndarray = NO_BLOCKS) -> np.ndarray:  # fmt: skip
-    """Indices into the (k, 2) int64 cell array path of the waypoints W (SPEC R5) on the
-    (nx, ny) uint8 colour grid, with its block summary blocks (geometry.block_counts) or
-    NO_BLOCKS (the same answer, every cell walked)."""
+def waypoint_indices(path: np.ndarray, colour: np.ndarray, n_escape: int = 0) -> np.ndarray:
+    """Indices into the (k, 2) cell array path of the waypoints W (SPEC R5)."""
     out = np.empty(len(path) + 1, np.int64)
-    m = prune(path, n_escape, colour, blocks, out)
+    m = prune(path, n_escape, colour, out)
     return out[:m]
 
 

@@ -203,18 +203,17 @@ def _check_motion(s: Scenario, p: list[str], grid_ok: bool) -> None:
 def run_bytes(s: Scenario) -> dict[str, int]:
     """What a run of s allocates at most (bytes), by part: the recorded trajectory (and
     the ring it is recorded through, with sim.record_every > 1), the agents' maps (8
-    bytes a cell each, and their block summaries: 8 bytes a block of 8 x 8), what every
-    cell costs once (A* and Algorithm 1 work arrays, the true grid, the metrics' grid:
-    112 bytes), the agents' sensing arrays (n^2 blocks of the deadlock growth), the plan
-    memo (PlanMemo's 32 MiB of copies and its 4 MiB key table) and a fixed part.
-    Measured against tracemalloc and the arrays mapped lazily in tests/test_limits.py."""
+    bytes a cell each), what every cell costs once (A* and Algorithm 1 work arrays, the
+    true grid, the metrics' grid: 112 bytes), the agents' sensing arrays (n^2 blocks of
+    the deadlock growth), the plan memo (PlanMemo's 32 MiB of copies and its 4 MiB key
+    table) and a fixed part. Measured against tracemalloc
+    and the arrays mapped lazily in tests/test_limits.py."""
     n, (nx, ny) = s.n_agents, s.world.shape
     row = row_bytes(s)  # every recorded column and t (ctrsim.results.trajectory)
     rows = kept_count(s.steps, s.sim.record_every)
     if s.sim.record_every > 1:
         rows += min(s.steps + 1, RING_STEPS + 1)
-    maps = n * (nx * ny * 8 + 8 * -(-nx // 8) * -(-ny // 8))
-    return {"trajectory": rows * row, "maps": maps, "grid": nx * ny * 112,
+    return {"trajectory": rows * row, "maps": n * nx * ny * 8, "grid": nx * ny * 112,
             "sensing": 1300 * n * n + (n * n * s.dim * 8 if s.noisy else 0),
             "memo": 36 << 20, "fixed": 8 << 20}  # fmt: skip
 
