@@ -5,7 +5,6 @@ writers into one folder leave a readable one, and no file is written through a l
 from __future__ import annotations
 
 import errno
-import os
 import signal
 import subprocess
 import sys
@@ -37,7 +36,7 @@ def test_ctrl_c_while_a_folder_is_written_comes_after_it(result, tmp_path, monke
     savez = np.savez
 
     def interrupted(*args, **kwargs):
-        os.kill(os.getpid(), signal.SIGINT)
+        signal.raise_signal(signal.SIGINT)  # in this thread: delivered before it returns
         return savez(*args, **kwargs)
 
     monkeypatch.setattr(np, "savez", interrupted)
@@ -128,7 +127,7 @@ def test_ctrl_c_held_where_sigint_is_the_default_still_ends_the_process(tmp_path
     """With SIGINT at SIG_DFL (no Python handler), a Ctrl-C held while a folder is
     written still ends the process once the folder is complete."""
     code = (
-        "import os, signal, ctrsim\n"
+        "import signal, ctrsim\n"
         "from ctrsim.scenario import with_overrides\n"
         "s = with_overrides(ctrsim.load_scenario('paper-fig1'), {'sim.t_max': 2.0})\n"
         "r = ctrsim.simulate(s)\n"
@@ -136,7 +135,7 @@ def test_ctrl_c_held_where_sigint_is_the_default_still_ends_the_process(tmp_path
         "import numpy as np\n"
         "savez = np.savez\n"
         "def interrupted(*a, **k):\n"
-        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "    signal.raise_signal(signal.SIGINT)\n"
         "    return savez(*a, **k)\n"
         "np.savez = interrupted\n"
         f"r.save({str(tmp_path / 'run')!r})\n"
