@@ -41,10 +41,11 @@ def neighbour_pairs(positions: np.ndarray, target: np.ndarray) -> np.ndarray:
 def side_errors(positions: np.ndarray, target: np.ndarray, side: float) -> np.ndarray:
     """| ||p_i - p_j|| - l | for each pair of angular neighbours, shape (T, m)."""
     pairs = neighbour_pairs(positions, target)
-    a = np.take_along_axis(positions[..., :2], pairs[..., 0, None], axis=-2)
-    b = np.take_along_axis(positions[..., :2], pairs[..., 1, None], axis=-2)
-    d = a - b
-    return np.abs(np.hypot(d[..., 0], d[..., 1]) - side)
+    x, y = positions[..., 0], positions[..., 1]  # gathered a coordinate at a time: faster
+    i, j = pairs[..., 0], pairs[..., 1]
+    dx = np.take_along_axis(x, i, axis=-1) - np.take_along_axis(x, j, axis=-1)
+    dy = np.take_along_axis(y, i, axis=-1) - np.take_along_axis(y, j, axis=-1)
+    return np.abs(np.hypot(dx, dy) - side)
 
 
 def wrapped(angles: np.ndarray) -> np.ndarray:

@@ -150,7 +150,7 @@ class Tally:
                 self.held_after += int(ok[max(0, self.found - self.rows) :].sum())
         self.pair = min(self.pair, _pairwise_min(pos))
         if s.obstacles:
-            self.clearance = min(self.clearance, _obstacle_clearance(s, pos))
+            self.clearance = _obstacle_clearance(s, pos, self.clearance)
         self.inside += _steps_inside(s, self.grid, pos)
         joined = packed if self.last is None else np.concatenate([self.last[None], packed])
         self._motion(joined, n, dim)
@@ -276,12 +276,23 @@ def _pairwise_min(positions: np.ndarray) -> float:
     return best
 
 
-def _obstacle_clearance(scenario: Scenario, positions: np.ndarray) -> float:
-    """Smallest distance from any agent to any true obstacle (0 inside) over these steps."""
+def _obstacle_clearance(scenario: Scenario, positions: np.ndarray, known: float) -> float:
+    """The smaller of known (m) and the smallest distance from any agent to any true
+    obstacle (0 inside) over these steps, positions (m, n, dim). An obstacle no nearer
+    to the steps' bounding box than known is not looked at point by point: the box's gap
+    is computed with the same roundings as each point's and is at most each point's
+    distance (less a margin for hypot's last bit), so it cannot change the answer."""
     p = positions[..., :2]
-    best = math.inf
+    if not p.size:
+        return known
+    lo, hi = p.min(axis=(0, 1)), p.max(axis=(0, 1))
+    best = known
     for o in scenario.obstacles:
         x0, y0, x1, y1 = o.inflated(0.0)
+        gap_x = max(max(x0 - float(hi[0]), 0.0), float(lo[0]) - x1)
+        gap_y = max(max(y0 - float(hi[1]), 0.0), float(lo[1]) - y1)
+        if float(np.hypot(gap_x, gap_y)) * (1.0 - 1e-12) >= best:  # 1e-12: hypot's ulp
+            continue
         dx = np.maximum(np.maximum(x0 - p[..., 0], 0.0), p[..., 0] - x1)
         dy = np.maximum(np.maximum(y0 - p[..., 1], 0.0), p[..., 1] - y1)
         best = min(best, float(np.hypot(dx, dy).min()))
