@@ -41,11 +41,17 @@ def test_ctrl_c_while_a_folder_is_written_comes_after_it(result, tmp_path, monke
 
     monkeypatch.setattr(np, "savez", interrupted)
     out = tmp_path / "run"
-    with pytest.raises(KeyboardInterrupt):
-        result.save(out)
+    # the case under test: Python's own SIGINT handler (a first run in a fresh venv once
+    # gave its pytest worker another one; the other dispositions have their own tests)
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            result.save(out)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     back = ctrsim.Result.load(out)
     assert np.array_equal(back.positions, result.positions) and not _leftovers(out)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
 def test_a_new_folder_that_fails_midway_is_not_left(result, tmp_path, monkeypatch) -> None:
