@@ -11,11 +11,11 @@ Run on demand: python benchmarks/bench_large.py [--agents N] [--seed S] [--basel
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import subprocess
 import sys
 from pathlib import Path
+
+from bench_sim import alternate  # the same fresh processes, alternating with a baseline
 
 # builds the world of argv[1] agents from seed argv[2], runs it argv[3] times after one
 # short untimed run (kernels loaded); prints the fastest run's figures and a digest
@@ -53,16 +53,6 @@ print(json.dumps({"wall": wall, "timings": r.timings, "searches": searches,
 """
 
 
-def child(agents: int, seed: int, repeats: int, tree: Path | None) -> dict:
-    """Run CHILD in a fresh process, on this installation or on the source tree `tree`."""
-    env = dict(os.environ)
-    if tree is not None:
-        env["PYTHONPATH"] = str(tree / "src")
-    out = subprocess.run([sys.executable, "-c", CHILD, str(agents), str(seed), str(repeats)],
-                         capture_output=True, text=True, check=True, env=env)  # fmt: skip
-    return json.loads(out.stdout.strip().splitlines()[-1])
-
-
 def report(label: str, r: dict) -> str:
     """One line of figures of a CHILD's result."""
     shares = ", ".join(f"{k} {100 * v / r['wall']:4.1f} %" for k, v in r["timings"].items())
@@ -82,15 +72,8 @@ def main() -> None:
     args = parser.parse_args()
     print(f"{os.cpu_count()} CPUs, Python {sys.version.split()[0]}; 1000 x 1000, "
           f"{args.agents} agents, 10,000 steps, seed {args.seed}")  # fmt: skip
-    best: dict | None = None
-    base: dict | None = None
-    for _ in range(args.rounds):
-        r = child(args.agents, args.seed, args.repeats, None)
-        best = r if best is None or r["wall"] < best["wall"] else best
-        if args.baseline is not None:
-            b = child(args.agents, args.seed, args.repeats, args.baseline)
-            base = b if base is None or b["wall"] < base["wall"] else base
-    assert best is not None
+    argv = [str(args.agents), str(args.seed), str(args.repeats)]
+    best, base = alternate(CHILD, argv, args.baseline, args.rounds)
     print(report("this tree", best))
     if base is not None:
         same = "identical" if base["digest"] == best["digest"] else "DIFFERENT"

@@ -74,31 +74,43 @@ def shares(timings: dict[str, float], wall: float) -> str:
     return ", ".join(f"{k} {100 * v / wall:4.1f} %" for k, v in timings.items())
 
 
-def child(scenario: str, overrides: dict, repeats: int, tree: Path | None = None) -> dict:
-    """Run CHILD in a fresh process, on this installation or on the source tree `tree`."""
+def run_child(code: str, argv: list[str], tree: Path | None = None) -> dict:
+    """Run code in a fresh process with argv, on this installation or on the source tree
+    `tree`; the JSON of its last line of output."""
     env = dict(os.environ)
     if tree is not None:
         env["PYTHONPATH"] = str(tree / "src")
-    out = subprocess.run([sys.executable, "-c", CHILD, scenario, json.dumps(overrides),
-                          str(repeats)], capture_output=True, text=True, check=True,
-                         env=env)  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True,
+                         check=True, env=env)  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def alternate(code: str, argv: list[str], baseline: Path | None,
+              rounds: int) -> tuple[dict, dict | None]:  # fmt: skip
+    """The fastest (by "wall") of `rounds` processes of code on this installation and,
+    alternating with them, on the baseline tree: both sides see the same moments of the
+    machine."""
+    best: dict | None = None
+    base: dict | None = None
+    for _ in range(rounds):
+        r = run_child(code, argv)
+        best = r if best is None or r["wall"] < best["wall"] else best
+        if baseline is not None:
+            b = run_child(code, argv, baseline)
+            base = b if base is None or b["wall"] < base["wall"] else base
+    assert best is not None
+    return best, base
+
+
+def child(scenario: str, overrides: dict, repeats: int, tree: Path | None = None) -> dict:
+    """Run CHILD in a fresh process, on this installation or on the source tree `tree`."""
+    return run_child(CHILD, [scenario, json.dumps(overrides), str(repeats)], tree)
 
 
 def timed(scenario: str, overrides: dict, repeats: int, baseline: Path | None,
           rounds: int) -> tuple[dict, dict | None]:  # fmt: skip
-    """The fastest of `rounds` CHILD processes on this installation and, alternating with
-    them, on the baseline tree: both sides see the same moments of the machine."""
-    best: dict | None = None
-    base: dict | None = None
-    for _ in range(rounds):
-        r = child(scenario, overrides, repeats)
-        best = r if best is None or r["wall"] < best["wall"] else best
-        if baseline is not None:
-            b = child(scenario, overrides, repeats, baseline)
-            base = b if base is None or b["wall"] < base["wall"] else base
-    assert best is not None
-    return best, base
+    """The fastest of `rounds` CHILD processes, alternating with the baseline's."""
+    return alternate(CHILD, [scenario, json.dumps(overrides), str(repeats)], baseline, rounds)
 
 
 def versus(r: dict, base: dict | None) -> str:
